@@ -1,0 +1,14 @@
+# Stages in data-flow order; a stage may only depend on stages listed before it.
+set(PTM_STAGES geometry sim extract reconstruct label calib hw studio)
+foreach(stage IN LISTS PTM_STAGES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ptm/${stage}/CMakeLists.txt)
+    add_subdirectory(ptm/${stage})
+  endif()
+endforeach()
+
+if(PTM_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)
+  add_subdirectory(apps)
+endif()
