@@ -1,0 +1,189 @@
+// Marker extraction: bright retro-reflective markers on an almost black 8-bit image -> sub-pixel
+// blob centroids.
+//
+// Pipeline per frame (one pass over the image plus a small window per blob):
+//   1. Threshold. Fixed (`threshold_dn`) or adaptive: T = b + max(k sigma, min_contrast), where
+//      the background level b and noise sigma come from a sparse histogram of the frame (median
+//      and the 84-50 percentile spread, robust to the few bright pixels), optionally smoothed over
+//      frames by the per-camera extractor.
+//   2. Runs. Each row is scanned 64 pixels at a time: a SIMD compare builds a 64-bit "bright and
+//      inside the ROI" mask; an all-zero mask (the common case: the image is almost all dark) is
+//      skipped without further work, otherwise runs are read off the mask with count-trailing-zeros.
+//      SSE2 at the x86-64-v2 baseline; AVX2 is chosen at run time (__builtin_cpu_supports).
+//   3. Labelling. Runs of consecutive rows that touch (8-connectivity) are joined by union-find
+//      (Rosenfeld & Pfaltz 1966, the run-based variant of He et al. 2008). Shape moments of a run
+//      are closed-form, so area, bounding box and binary second moments need no pixel access.
+//   4. Per blob: filters (area, elongation), then the sub-pixel centroid
+//         c = sum_p (I(p) - b) p / sum_p (I(p) - b)
+//      over the blob's bounding box grown by `centroid_margin_px`, with pixels of other blobs
+//      excluded. The window catches the anti-aliased fringe below the threshold, which a
+//      centroid over the thresholded pixels alone would cut off (a bias of up to ~0.1 px for a
+//      3 px marker); noise in the window is zero-mean because the weights are not clipped.
+//   5. Merged markers: a blob whose binary shape is elongated (sqrt(l_max / l_min) of its second
+//      moments above `merged_elongation`) or not filled like an ellipse is flagged kMerged; if the
+//      intensity profile along its major axis has two peaks it is split at the valley into two
+//      blobs (flag kSplit), each centroided over its side of the dividing line.
+// Coordinates: pixel centres at integers, x right, y down (ptm::Intrinsics' convention).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace ptm {
+
+// A read-only 8-bit monochrome image; `stride_bytes` >= width (rows may be padded).
+struct ImageView {
+  const uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  std::ptrdiff_t stride_bytes = 0;
+
+  const uint8_t* Row(int y) const { return data + y * stride_bytes; }
+  bool IsValid(std::string* why = nullptr) const;
+};
+
+enum BlobFlag : uint32_t {
+  kBlobTouchesBorder = 1u << 0,  // the bounding box touches the image border (centroid biased)
+  kBlobSaturated = 1u << 1,      // at least one pixel at or above `saturation_dn`
+  kBlobMerged = 1u << 2,         // shape says likely two (or more) touching markers
+  kBlobSplit = 1u << 3,          // this blob is one half of a merged blob split at the valley
+  kBlobTouchesRoi = 1u << 4,     // the blob touches the edge of the region-of-interest mask
+};
+
+struct Blob {
+  double x = 0.0;            // sub-pixel centroid, px
+  double y = 0.0;            // px
+  int area_px = 0;           // pixels at or above the threshold
+  int x_min = 0, y_min = 0;  // bounding box of those pixels, inclusive
+  int x_max = 0, y_max = 0;
+  int peak_dn = 0;           // brightest pixel
+  double sum_dn = 0.0;       // background-subtracted intensity in the centroid window
+  double roundness = 1.0;    // sqrt(l_min / l_max) of the binary second moments, 1 for a disk
+  double elongation = 1.0;   // 1 / roundness
+  uint32_t flags = 0;        // BlobFlag bits
+};
+
+struct ExtractOptions {
+  enum class ThresholdMode { kFixed, kAdaptive };
+  // How the threshold is chosen.
+  ThresholdMode threshold_mode = ThresholdMode::kAdaptive;
+  // Fixed mode: pixels >= threshold_dn are bright (1..255).
+  int threshold_dn = 40;
+  // Fixed mode: background level subtracted in the centroid, DN; negative = estimate per frame.
+  double background_dn = -1.0;
+  // Adaptive mode: threshold = background + max(threshold_k_sigma * noise, min_contrast_dn).
+  double threshold_k_sigma = 6.0;
+  // Adaptive mode: lower bound of threshold - background, DN.
+  double min_contrast_dn = 10.0;
+  // Adaptive mode: weight of the new frame in the running background estimate (1 = this frame).
+  double background_smoothing = 1.0;
+  // Histogram sampling steps for the background estimate (rows, columns), px.
+  int background_row_step = 8;
+  int background_col_step = 4;
+  // Blobs with fewer / more pixels above the threshold are dropped.
+  int min_area_px = 1;
+  int max_area_px = 5000;
+  // Blobs (after any split) more elongated than this are dropped (sqrt of eigenvalue ratio).
+  double max_elongation = 4.0;
+  // Blobs of at least merged_min_area_px more elongated than this are flagged kMerged ...
+  double merged_elongation = 1.45;
+  int merged_min_area_px = 12;
+  // ... and so are blobs whose area is below merged_fill times that of their moment ellipse.
+  double merged_fill = 0.80;
+  // Split merged blobs with two intensity peaks at the valley between them.
+  bool split_merged = true;
+  // Pixels at or above this value are saturated.
+  int saturation_dn = 255;
+  // The centroid window is the bounding box grown by this many pixels.
+  int centroid_margin_px = 2;
+  // Optional region of interest, same size as the image: nonzero = inside. data == nullptr: all.
+  ImageView roi_mask;
+  // At most this many blobs per frame (the brightest-area ones are not chosen: the first found
+  // in raster order are kept and ExtractSummary::truncated is set).
+  int max_blobs = 4096;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+struct ExtractSummary {
+  bool ok = false;
+  std::string message;        // why !ok (bad image, bad options)
+  int threshold_dn = 0;       // threshold used
+  double background_dn = 0;   // background level used in the centroids
+  double noise_dn = 0;        // estimated noise sigma (adaptive mode), DN
+  int num_runs = 0;
+  int num_components = 0;     // connected components before filtering
+  int num_rejected_area = 0;
+  int num_rejected_elongation = 0;
+  int num_merged = 0;         // blobs flagged kMerged
+  int num_split = 0;          // merged blobs that were split
+  bool truncated = false;     // more than max_blobs blobs
+};
+
+// Background level (median) and noise sigma (84th percentile - median, interpolated within the
+// integer bins) of a sparse sample of the image. Bright markers cover < 1% of a frame and do not
+// move either statistic noticeably.
+void EstimateBackground(const ImageView& image, int row_step, int col_step, double* level_dn,
+                        double* noise_dn);
+
+// Per-camera extractor: owns the scratch buffers (no allocation after the first frames) and the
+// running background estimate. Not thread-safe; use one per camera.
+class MarkerExtractor {
+ public:
+  explicit MarkerExtractor(ExtractOptions options = {});
+
+  const ExtractOptions& options() const { return options_; }
+  // Resets the running background estimate.
+  void Reset();
+
+  // Extracts the blobs of one frame into *blobs (cleared first). Never throws on bad images:
+  // the summary says what was wrong.
+  ExtractSummary Extract(const ImageView& image, std::vector<Blob>* blobs);
+
+  struct Run {
+    int y, x0, x1;  // pixels [x0, x1) of row y
+    int parent;     // union-find
+  };
+  // A connected component of runs; moments of its binary pixels (closed form per run).
+  struct Component {
+    int first_member = 0, num_members = 0;  // slice of member_runs_
+    int area = 0;
+    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    int x_min = 0, y_min = 0, x_max = 0, y_max = 0;
+    int peak = 0;
+  };
+
+ private:
+  int Find(int i);
+  void Centroid(const ImageView& image, const Component& c, double background, int threshold,
+                const double* line, int side, Blob* blob) const;
+  bool TrySplit(const ImageView& image, const Component& c, double background, int threshold,
+                Blob* a, Blob* b);
+
+  ExtractOptions options_;
+  bool have_background_ = false;
+  double background_dn_ = 0.0;
+  double noise_dn_ = 0.0;
+  std::vector<Run> runs_;
+  std::vector<int> row_start_;  // index of the first run of each row (size height + 1)
+  std::vector<int> root_to_component_;
+  std::vector<Component> components_;
+  std::vector<int> scan_;  // [x0, x1) pairs of one row
+  std::vector<int> member_runs_;  // run indices grouped by component
+  std::vector<float> profile_;
+};
+
+// One-shot convenience wrapper.
+std::vector<Blob> ExtractBlobs(const ImageView& image, const ExtractOptions& options = {},
+                               ExtractSummary* summary = nullptr);
+
+// Runs of pixels >= threshold (and inside the optional mask row) in one row, appended to *runs
+// as [x0, x1) pairs. Exposed for tests and benchmarks; `use_avx2` < 0 picks at run time.
+void ScanRowRuns(const uint8_t* row, const uint8_t* mask_row, int width, uint8_t threshold,
+                 std::vector<int>* runs, int use_avx2 = -1);
+bool CpuHasAvx2();
+
+}  // namespace ptm
