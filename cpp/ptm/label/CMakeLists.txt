@@ -1,0 +1,12 @@
+# label: distance table, polyhedra search, labeling element model (Kurihara et al. 2002, sec. 3).
+ptm_add_library(label
+  SRCS body_model.cc distance_table.cc rigid_fit.cc part_search.cc body_search.cc labeler.cc
+       thread_pool.cc scenes.cc
+  DEPS Eigen3::Eigen Threads::Threads)
+
+ptm_add_test(label_test
+  SRCS body_model_test.cc distance_table_test.cc rigid_fit_test.cc part_search_test.cc
+       labeler_test.cc thread_pool_test.cc
+  DEPS ptm_label)
+
+ptm_add_benchmark(label_benchmark SRCS label_benchmark.cc DEPS ptm_label)

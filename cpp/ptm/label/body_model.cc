@@ -1,0 +1,148 @@
+#include "ptm/label/body_model.h"
+
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+#include <Eigen/SVD>
+
+namespace ptm::label {
+
+double PlanarSpread(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 3) return 0.0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : points) centroid += p;
+  centroid /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - centroid) * (p - centroid).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov);
+  const Eigen::Vector3d s = svd.singularValues().cwiseSqrt();
+  return s(0) > 0 ? s(1) / s(0) : 0.0;
+}
+
+namespace {
+
+std::string MarkerName(const BodyModel& m, int idx) {
+  if (idx >= 0 && idx < m.num_markers()) return "'" + m.marker_names[idx] + "'";
+  return "#" + std::to_string(idx);
+}
+
+bool Fail(std::string* why, const std::string& msg) {
+  if (why) *why = msg;
+  return false;
+}
+
+bool PartHas(const PartModel& part, int marker) {
+  for (int m : part.markers)
+    if (m == marker) return true;
+  return false;
+}
+
+}  // namespace
+
+bool BodyModel::IsValid(std::string* why) const {
+  std::unordered_map<std::string, int> names;
+  for (int i = 0; i < num_markers(); ++i) {
+    if (marker_names[i].empty()) return Fail(why, "marker #" + std::to_string(i) + " has an empty name");
+    if (!names.emplace(marker_names[i], i).second)
+      return Fail(why, "duplicate marker name '" + marker_names[i] + "'");
+  }
+  if (parts.empty()) return Fail(why, "body model has no parts");
+  std::vector<int> in_part(num_markers(), 0);
+  std::set<std::string> part_names;
+  for (const PartModel& part : parts) {
+    const std::string pn = "part '" + part.name + "'";
+    if (part.name.empty()) return Fail(why, "a part has an empty name");
+    if (!part_names.insert(part.name).second) return Fail(why, "duplicate " + pn);
+    if (part.markers.size() != part.local_mm.size())
+      return Fail(why, pn + ": " + std::to_string(part.markers.size()) + " markers but " +
+                           std::to_string(part.local_mm.size()) + " coordinates");
+    if (part.markers.size() < 3)
+      return Fail(why, pn + " has " + std::to_string(part.markers.size()) +
+                           " markers; a rigid part needs at least 3");
+    if (!(part.tolerance_mm > 0.0))
+      return Fail(why, pn + ": tolerance_mm must be > 0, got " + std::to_string(part.tolerance_mm));
+    std::set<int> seen;
+    for (size_t k = 0; k < part.markers.size(); ++k) {
+      const int m = part.markers[k];
+      if (m < 0 || m >= num_markers()) return Fail(why, pn + ": unknown marker " + MarkerName(*this, m));
+      if (!seen.insert(m).second) return Fail(why, pn + ": marker " + MarkerName(*this, m) + " listed twice");
+      if (!part.local_mm[k].allFinite())
+        return Fail(why, pn + ": marker " + MarkerName(*this, m) + " has non-finite coordinates");
+      in_part[m] = 1;
+    }
+    for (size_t a = 0; a < part.markers.size(); ++a)
+      for (size_t b = a + 1; b < part.markers.size(); ++b)
+        if ((part.local_mm[a] - part.local_mm[b]).norm() < 1e-6)
+          return Fail(why, pn + ": markers " + MarkerName(*this, part.markers[a]) + " and " +
+                               MarkerName(*this, part.markers[b]) + " coincide");
+    // Collinear vertices leave the rotation about their line undetermined.
+    double size = 0.0;
+    for (size_t a = 0; a < part.markers.size(); ++a)
+      for (size_t b = a + 1; b < part.markers.size(); ++b)
+        size = std::max(size, (part.local_mm[a] - part.local_mm[b]).norm());
+    if (PlanarSpread(part.local_mm) * size < 0.5 || PlanarSpread(part.local_mm) < 0.02) {
+      std::ostringstream os;
+      os << pn << ": markers";
+      for (int m : part.markers) os << " " << MarkerName(*this, m);
+      os << " are collinear";
+      return Fail(why, os.str());
+    }
+  }
+  auto check_band = [&](const std::string& ctx, double lo, double hi) {
+    if (!(lo >= 0.0 && hi >= lo)) {
+      std::ostringstream os;
+      os << ctx << ": invalid band [" << lo << ", " << hi << "] mm";
+      return Fail(why, os.str());
+    }
+    return true;
+  };
+  for (const LinkModel& link : links) {
+    if (link.part_a < 0 || link.part_a >= num_parts() || link.part_b < 0 || link.part_b >= num_parts())
+      return Fail(why, "link refers to unknown part #" +
+                           std::to_string(link.part_a < 0 || link.part_a >= num_parts() ? link.part_a : link.part_b));
+    if (link.part_a == link.part_b) return Fail(why, "link joins part '" + parts[link.part_a].name + "' to itself");
+    const PartModel& pa = parts[link.part_a];
+    const PartModel& pb = parts[link.part_b];
+    const std::string ctx = "link '" + pa.name + "'-'" + pb.name + "'";
+    for (const LinkBand& band : link.bands) {
+      if (!PartHas(pa, band.marker_a))
+        return Fail(why, ctx + ": marker " + MarkerName(*this, band.marker_a) + " is not in part '" + pa.name + "'");
+      if (!PartHas(pb, band.marker_b))
+        return Fail(why, ctx + ": marker " + MarkerName(*this, band.marker_b) + " is not in part '" + pb.name + "'");
+      if (!check_band(ctx + " band " + MarkerName(*this, band.marker_a) + "-" + MarkerName(*this, band.marker_b),
+                      band.min_mm, band.max_mm))
+        return false;
+    }
+  }
+  std::vector<int> is_extra(num_markers(), 0);
+  for (const ExtraModel& extra : extras) {
+    if (extra.marker < 0 || extra.marker >= num_markers())
+      return Fail(why, "extra refers to unknown marker " + MarkerName(*this, extra.marker));
+    const std::string ctx = "extra " + MarkerName(*this, extra.marker);
+    if (in_part[extra.marker]) return Fail(why, ctx + " is also in a rigid part");
+    if (is_extra[extra.marker]) return Fail(why, ctx + " listed twice");
+    is_extra[extra.marker] = 1;
+    if (extra.bands.empty()) return Fail(why, ctx + " has no distance bands");
+    for (const ExtraBand& band : extra.bands) {
+      if (band.part < 0 || band.part >= num_parts())
+        return Fail(why, ctx + ": unknown part #" + std::to_string(band.part));
+      if (!PartHas(parts[band.part], band.marker))
+        return Fail(why, ctx + ": marker " + MarkerName(*this, band.marker) + " is not in part '" +
+                             parts[band.part].name + "'");
+      if (!check_band(ctx + " band to " + MarkerName(*this, band.marker), band.min_mm, band.max_mm)) return false;
+    }
+  }
+  for (int m = 0; m < num_markers(); ++m)
+    if (!in_part[m] && !is_extra[m])
+      return Fail(why, "marker " + MarkerName(*this, m) + " is in no part and is not an extra");
+  return true;
+}
+
+void BodyModel::Check() const {
+  std::string why;
+  if (!IsValid(&why)) throw std::invalid_argument("invalid body model: " + why);
+}
+
+}  // namespace ptm::label

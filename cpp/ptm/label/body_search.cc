@@ -1,0 +1,210 @@
+#include "ptm/label/body_search.h"
+
+#include <algorithm>
+#include <numeric>
+
+namespace ptm::label {
+
+CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
+  model.Check();
+  CompiledBody body;
+  body.num_markers = model.num_markers();
+  const int np = model.num_parts();
+  body.parts.resize(np);
+  body.part_markers.resize(np);
+  body.shared.resize(np);
+  body.links.resize(np);
+  for (int p = 0; p < np; ++p) {
+    const PartModel& part = model.parts[p];
+    CompiledPart& cp = body.parts[p];
+    cp.num_markers = static_cast<int>(part.markers.size());
+    cp.tolerance = static_cast<float>(part.tolerance_mm);
+    cp.local = part.local_mm;
+    cp.triangles = RankTriangles(part, max_triangles);
+    body.part_markers[p] = part.markers;
+  }
+  auto local_of = [&](int p, int marker) {
+    const auto& pm = body.part_markers[p];
+    return static_cast<int>(std::find(pm.begin(), pm.end(), marker) - pm.begin());
+  };
+  for (int p = 0; p < np; ++p)
+    for (int q = 0; q < np; ++q) {
+      if (p == q) continue;
+      for (int v = 0; v < body.parts[p].num_markers; ++v) {
+        const int w = local_of(q, body.part_markers[p][v]);
+        if (w < body.parts[q].num_markers) body.shared[p].push_back({v, q, w});
+      }
+    }
+  for (const LinkModel& link : model.links)
+    for (const LinkBand& band : link.bands) {
+      const int va = local_of(link.part_a, band.marker_a);
+      const int vb = local_of(link.part_b, band.marker_b);
+      const float lo = static_cast<float>(band.min_mm), hi = static_cast<float>(band.max_mm);
+      body.links[link.part_a].push_back({link.part_b, va, vb, lo, hi});
+      body.links[link.part_b].push_back({link.part_a, vb, va, lo, hi});
+    }
+  for (const ExtraModel& extra : model.extras) {
+    body.extra_marker.push_back(extra.marker);
+    std::vector<CompiledBody::ExtraRef> refs;
+    for (const ExtraBand& band : extra.bands)
+      refs.push_back({band.part, local_of(band.part, band.marker), static_cast<float>(band.min_mm),
+                      static_cast<float>(band.max_mm)});
+    body.extras.push_back(std::move(refs));
+  }
+  return body;
+}
+
+namespace {
+
+// Whether candidate c of part p fits the parts already chosen in ws->chosen.
+bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, const BodyWorkspace& ws) {
+  const int* map = sets[p].mapping(c);
+  const Eigen::Vector3d* pos = sets[p].position(c);
+  const std::vector<int>& markers = body.part_markers[p];
+  const int m = body.parts[p].num_markers;
+  for (int v = 0; v < m; ++v) {
+    const int pt = map[v];
+    if (pt >= 0 && ws.point_count[pt] > 0 && ws.point_marker[pt] != markers[v]) return false;
+  }
+  for (const CompiledBody::SharedRef& s : body.shared[p]) {
+    const int cq = ws.chosen[s.other_part];
+    if (cq < 0) continue;
+    const int pq = sets[s.other_part].mapping(cq)[s.other_local];
+    if (map[s.local] >= 0 && pq >= 0) {
+      if (map[s.local] != pq) return false;
+    } else {
+      const double lim = body.parts[p].tolerance + body.parts[s.other_part].tolerance;
+      if ((pos[s.local] - sets[s.other_part].position(cq)[s.other_local]).squaredNorm() > lim * lim) return false;
+    }
+  }
+  for (const CompiledBody::LinkRef& l : body.links[p]) {
+    const int cq = ws.chosen[l.other_part];
+    if (cq < 0) continue;
+    const double d = (pos[l.local] - sets[l.other_part].position(cq)[l.other_local]).norm();
+    if (d < l.min_mm || d > l.max_mm) return false;
+  }
+  return true;
+}
+
+void Apply(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, int delta, BodyWorkspace* ws) {
+  const int* map = sets[p].mapping(c);
+  const std::vector<int>& markers = body.part_markers[p];
+  for (int v = 0; v < body.parts[p].num_markers; ++v) {
+    const int pt = map[v];
+    if (pt < 0) continue;
+    ws->point_count[pt] += delta;
+    ws->point_marker[pt] = markers[v];
+  }
+  ws->chosen[p] = delta > 0 ? c : -1;
+}
+
+void ResetWorkspace(const CompiledBody& body, int num_points, BodyWorkspace* ws) {
+  ws->point_count.assign(num_points, 0);
+  ws->point_marker.assign(num_points, -1);
+  ws->chosen.assign(body.parts.size(), -1);
+}
+
+constexpr double kEps = 1e-9;
+
+struct Dfs {
+  const CompiledBody& body;
+  const std::vector<CandidateSet>& sets;
+  BodyWorkspace* ws;
+  int64_t max_nodes;
+  BodyChoice best;
+  int64_t nodes = 0;
+  bool aborted = false;
+
+  void Run(int depth, double score) {
+    if (aborted) return;
+    if (++nodes > max_nodes) {
+      aborted = true;
+      return;
+    }
+    const int num = static_cast<int>(ws->order.size());
+    if (depth == num) {
+      if (score > best.score + kEps) {
+        best.score = score;
+        best.chosen = ws->chosen;
+      }
+      return;
+    }
+    if (score + ws->suffix_bound[depth] <= best.score + kEps) return;
+    const int p = ws->order[depth];
+    const CandidateSet& set = sets[p];
+    for (int c = 0; c < set.size() && !aborted; ++c) {
+      if (score + set[c].score + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted by score
+      if (!Compatible(body, sets, p, c, *ws)) continue;
+      Apply(body, sets, p, c, +1, ws);
+      Run(depth + 1, score + set[c].score);
+      Apply(body, sets, p, c, -1, ws);
+    }
+    Run(depth + 1, score);
+  }
+};
+
+}  // namespace
+
+BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                     int64_t max_nodes, BodyWorkspace* ws) {
+  const int np = static_cast<int>(body.parts.size());
+  ResetWorkspace(body, num_points, ws);
+  ws->order.clear();
+  for (int p = 0; p < np; ++p)
+    if (sets[p].size() > 0) ws->order.push_back(p);
+  std::stable_sort(ws->order.begin(), ws->order.end(), [&](int a, int b) { return sets[a].size() < sets[b].size(); });
+  const int num = static_cast<int>(ws->order.size());
+  ws->suffix_bound.assign(num + 1, 0.0);
+  for (int d = num - 1; d >= 0; --d) ws->suffix_bound[d] = ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score);
+  Dfs dfs{body, sets, ws, max_nodes, {}, 0, false};
+  dfs.best.chosen.assign(np, -1);
+  dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
+  dfs.Run(0, 0.0);
+  dfs.best.nodes = dfs.nodes;
+  dfs.best.complete = !dfs.aborted;
+  return dfs.best;
+}
+
+BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                               int64_t max_combinations, BodyWorkspace* ws) {
+  const int np = static_cast<int>(body.parts.size());
+  BodyChoice best;
+  best.chosen.assign(np, -1);
+  best.score = 0.0;
+  std::vector<int> combo(np, -1);  // odometer: -1 (absent) .. size-1
+  int64_t count = 0;
+  while (true) {
+    if (++count > max_combinations) {
+      best.complete = false;
+      break;
+    }
+    // Check the whole combination from scratch.
+    ResetWorkspace(body, num_points, ws);
+    bool ok = true;
+    double score = 0;
+    for (int p = 0; p < np && ok; ++p) {
+      if (combo[p] < 0) continue;
+      if (!Compatible(body, sets, p, combo[p], *ws)) {
+        ok = false;
+        break;
+      }
+      Apply(body, sets, p, combo[p], +1, ws);
+      score += sets[p][combo[p]].score;
+    }
+    if (ok && score > best.score + kEps) {
+      best.score = score;
+      best.chosen = combo;
+    }
+    int p = 0;
+    while (p < np) {
+      if (++combo[p] < sets[p].size()) break;
+      combo[p] = -1;
+      ++p;
+    }
+    if (p == np) break;
+  }
+  best.nodes = count;
+  return best;
+}
+
+}  // namespace ptm::label

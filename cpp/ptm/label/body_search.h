@@ -1,0 +1,65 @@
+// Whole-body consistency (Kurihara et al. 2002, section 3.1, step 4: the labeling element model).
+//
+// Given the candidates of every part, choose at most one candidate per part so that
+//   - every point is used by at most one marker (a shared joint marker may be used by several
+//     parts, but then they must all put it on the same point, or, when one of them only
+//     estimates it, within the sum of their tolerances);
+//   - every link band between two chosen parts holds (observed or estimated positions);
+// maximising the summed candidate score (support = observed markers first, then -rms/tol).
+// SolveBody() is a depth-first branch and bound: parts with the fewest candidates first,
+// candidates best first, "part absent" last, pruned when the score so far plus the best score
+// of every remaining part cannot beat the incumbent. SolveBodyExhaustive() is the paper's
+// baseline: every combination enumerated and checked.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "ptm/label/body_model.h"
+#include "ptm/label/part_search.h"
+
+namespace ptm::label {
+
+struct CompiledBody {
+  struct SharedRef {
+    int local, other_part, other_local;
+  };
+  struct LinkRef {
+    int other_part, local, other_local;
+    float min_mm, max_mm;
+  };
+  struct ExtraRef {
+    int part, local;
+    float min_mm, max_mm;
+  };
+  std::vector<CompiledPart> parts;
+  std::vector<std::vector<int>> part_markers;  // per part: global marker of each local vertex
+  std::vector<std::vector<SharedRef>> shared;  // per part
+  std::vector<std::vector<LinkRef>> links;  // per part, both directions
+  std::vector<int> extra_marker;  // per extra: global marker index
+  std::vector<std::vector<ExtraRef>> extras;  // per extra
+  int num_markers = 0;
+};
+
+CompiledBody CompileBody(const BodyModel& model, int max_triangles);
+
+struct BodyChoice {
+  std::vector<int> chosen;  // per part: candidate index or -1
+  double score = 0;
+  int64_t nodes = 0;  // search nodes (or combinations) visited
+  bool complete = true;  // false if the node budget ran out (best found so far returned)
+};
+
+// Scratch for the solvers (one per thread).
+struct BodyWorkspace {
+  std::vector<int> point_count, point_marker, order, chosen;
+  std::vector<double> suffix_bound;
+};
+
+BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                     int64_t max_nodes, BodyWorkspace* ws);
+
+BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                               int64_t max_combinations, BodyWorkspace* ws);
+
+}  // namespace ptm::label

@@ -1,0 +1,64 @@
+#include "ptm/label/distance_table.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace ptm::label {
+
+void DistanceTable::Build(const double* xyz, int n) {
+  if (n < 0 || n > 65535) throw std::invalid_argument("DistanceTable: n = " + std::to_string(n) + " out of range");
+  n_ = n;
+  matrix_.assign(static_cast<size_t>(n) * n, 0.0f);
+  const int num_pairs = n * (n - 1) / 2;
+  scratch_.resize(num_pairs);
+  float max_d = 0.0f;
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    const double xi = xyz[3 * i], yi = xyz[3 * i + 1], zi = xyz[3 * i + 2];
+    float* row = matrix_.data() + static_cast<size_t>(i) * n;
+    for (int j = i + 1; j < n; ++j) {
+      const double dx = xyz[3 * j] - xi, dy = xyz[3 * j + 1] - yi, dz = xyz[3 * j + 2] - zi;
+      const float d = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
+      row[j] = d;
+      matrix_[static_cast<size_t>(j) * n + i] = d;
+      scratch_[k++] = Pair{d, static_cast<uint16_t>(i), static_cast<uint16_t>(j)};
+      max_d = std::max(max_d, d);
+    }
+  }
+  pairs_.resize(num_pairs);
+  sorted_d_.resize(num_pairs);
+  if (num_pairs == 0) return;
+  // Counting sort into buckets, then insertion sort inside each bucket (about 2 pairs each).
+  const int num_buckets = std::max(1, num_pairs / 2);
+  const float scale = max_d > 0 ? (num_buckets - 1) / max_d : 0.0f;
+  bucket_start_.assign(num_buckets + 1, 0);
+  for (const Pair& p : scratch_) ++bucket_start_[static_cast<int>(p.d * scale) + 1];
+  for (int b = 0; b < num_buckets; ++b) bucket_start_[b + 1] += bucket_start_[b];
+  for (const Pair& p : scratch_) pairs_[bucket_start_[static_cast<int>(p.d * scale)]++] = p;
+  // bucket_start_[b] now holds the end of bucket b; sort each bucket.
+  uint32_t begin = 0;
+  for (int b = 0; b < num_buckets; ++b) {
+    const uint32_t end = bucket_start_[b];
+    for (uint32_t x = begin + 1; x < end; ++x) {
+      const Pair v = pairs_[x];
+      uint32_t y = x;
+      // Pairs were generated in (i, j) order, so a stable insertion sort keeps ties by pair index.
+      while (y > begin && pairs_[y - 1].d > v.d) {
+        pairs_[y] = pairs_[y - 1];
+        --y;
+      }
+      pairs_[y] = v;
+    }
+    begin = end;
+  }
+  for (int x = 0; x < num_pairs; ++x) sorted_d_[x] = pairs_[x].d;
+}
+
+std::pair<int, int> DistanceTable::Range(float lo, float hi) const {
+  const auto first = std::lower_bound(sorted_d_.begin(), sorted_d_.end(), lo);
+  const auto last = std::upper_bound(first, sorted_d_.end(), hi);
+  return {static_cast<int>(first - sorted_d_.begin()), static_cast<int>(last - sorted_d_.begin())};
+}
+
+}  // namespace ptm::label

@@ -1,0 +1,201 @@
+// Labeling benchmarks against the paper (Kurihara et al. 2002, Tables 1 and 3, Pentium III 1 GHz)
+// and against method = kReference (the paper's algorithm as written) on this machine.
+//
+//   bench/label_benchmark                      # every benchmark, then the comparison tables
+//   bench/label_benchmark --benchmark_filter=Table1
+//
+// Table 1: six congruent polyhedra of 4..7 markers in scenes of 24..42 markers, no links.
+// Table 3: 20 markers on 5 asymmetric parts (10% dropout, 2 ghosts, 0.5 mm noise).
+// Full body: 48 markers on 15 parts, 10% dropout, 2 ghosts, 0.5 mm noise, with and without the
+// temporal prior (a smooth 100 Hz motion).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ptm/label/labeler.h"
+#include "ptm/label/scenes.h"
+
+namespace ptm::label {
+namespace {
+
+std::map<std::string, double> g_us;  // benchmark name -> microseconds per frame
+
+struct Frames {
+  std::vector<double> xyz;
+  int num_frames = 0, n = 0;
+};
+
+// Frames padded with NaN rows to a common row count.
+Frames Pack(const std::vector<Scene>& scenes) {
+  Frames f;
+  for (const Scene& s : scenes) f.n = std::max(f.n, s.num_points());
+  for (const Scene& s : scenes) {
+    f.xyz.insert(f.xyz.end(), s.xyz.begin(), s.xyz.end());
+    f.xyz.insert(f.xyz.end(), 3 * (f.n - s.num_points()), std::nan(""));
+  }
+  f.num_frames = static_cast<int>(scenes.size());
+  return f;
+}
+
+void RunFrames(benchmark::State& state, Labeler& lab, const Frames& frames, bool prior) {
+  size_t f = 0;
+  LabelResult last;
+  bool have_last = false;
+  int64_t count = 0;
+  for (auto _ : state) {
+    LabelResult r = lab.Label(frames.xyz.data() + 3 * frames.n * f, frames.n, prior && have_last ? &last : nullptr);
+    benchmark::DoNotOptimize(r.assignment.data());
+    if (prior) {
+      last = std::move(r);
+      have_last = true;
+    }
+    if (++f == static_cast<size_t>(frames.num_frames)) {
+      f = 0;
+      have_last = false;  // the sequence restarts: no prior across the wrap
+    }
+    ++count;
+  }
+  state.SetItemsProcessed(count);
+}
+
+void RunBatch(benchmark::State& state, Labeler& lab, const Frames& frames) {
+  for (auto _ : state) {
+    auto rs = lab.LabelBatch(frames.xyz.data(), frames.num_frames, frames.n);
+    benchmark::DoNotOptimize(rs.data());
+  }
+  state.SetItemsProcessed(state.iterations() * frames.num_frames);
+}
+
+const int kCells[][2] = {{4, 24}, {4, 30}, {4, 36}, {4, 42}, {5, 30}, {5, 36},
+                         {5, 42}, {6, 36}, {6, 42}, {7, 42}};
+const double kPaperMs[] = {1.54, 2.29, 3.08, 4.00, 7.81, 7.85, 10.2, 16.6, 21.2, 45.7};
+
+std::string CellName(int m, int n) { return std::to_string(m) + "x6/" + std::to_string(n); }
+
+void RegisterAll() {
+  // Table 1 cells: one scene per cell (different random placements per seed), fast and reference.
+  for (int c = 0; c < 10; ++c) {
+    const int m = kCells[c][0], n = kCells[c][1];
+    std::vector<Scene> scenes;
+    const Table1Case base = MakeTable1Case(m, n, 1000 * m + n);
+    scenes.push_back(base.scene);
+    auto frames = std::make_shared<Frames>(Pack(scenes));
+    auto fast = std::make_shared<Labeler>(base.model, LabelerOptions{});
+    LabelerOptions ro;
+    ro.method = Method::kReference;
+    ro.max_nodes = int64_t{1} << 40;
+    auto ref = std::make_shared<Labeler>(base.model, ro);
+    LabelerOptions two;
+    two.num_threads = 2;
+    auto fast2 = std::make_shared<Labeler>(base.model, two);
+    const std::string cell = CellName(m, n);
+    benchmark::RegisterBenchmark(("Table1/fast/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *fast, *frames, false);
+    });
+    benchmark::RegisterBenchmark(("Table1/reference/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *ref, *frames, false);
+    })->MinTime(0.2);
+    // Two threads inside one frame (part searches on the pool) and across frames (batch).
+    benchmark::RegisterBenchmark(("Table1/fast_2threads_parts/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *fast2, *frames, false);
+    });
+    std::vector<Scene> many(64, base.scene);
+    auto batch = std::make_shared<Frames>(Pack(many));
+    benchmark::RegisterBenchmark(("Table1/batch_1thread/" + cell).c_str(), [=](benchmark::State& st) {
+      RunBatch(st, *fast, *batch);
+    });
+    benchmark::RegisterBenchmark(("Table1/batch_2threads/" + cell).c_str(), [=](benchmark::State& st) {
+      RunBatch(st, *fast2, *batch);
+    });
+  }
+  // Table 3 and the full body: 200 frames each.
+  {
+    const ArticulatedBody body = ArticulatedBody::Table3(3);
+    std::mt19937_64 rng(33);
+    std::vector<Scene> scenes;
+    for (int f = 0; f < 200; ++f) scenes.push_back(body.Sample(rng, 0.1, 2, 0.5));
+    auto frames = std::make_shared<Frames>(Pack(scenes));
+    auto fast = std::make_shared<Labeler>(body.model(), LabelerOptions{});
+    LabelerOptions ro;
+    ro.method = Method::kReference;
+    auto ref = std::make_shared<Labeler>(body.model(), ro);
+    benchmark::RegisterBenchmark("Table3/fast", [=](benchmark::State& st) { RunFrames(st, *fast, *frames, false); });
+    benchmark::RegisterBenchmark("Table3/reference", [=](benchmark::State& st) { RunFrames(st, *ref, *frames, false); });
+  }
+  {
+    const ArticulatedBody body = ArticulatedBody::FullBody48(4);
+    std::mt19937_64 rng(44);
+    std::vector<Scene> random_poses, motion;
+    for (int f = 0; f < 200; ++f) random_poses.push_back(body.Sample(rng, 0.1, 2, 0.5));
+    for (int f = 0; f < 200; ++f) motion.push_back(MakeScene(body.Motion(f / 100.0), rng, 0.1, 2, 0.5));
+    auto frames = std::make_shared<Frames>(Pack(random_poses));
+    auto seq = std::make_shared<Frames>(Pack(motion));
+    auto fast = std::make_shared<Labeler>(body.model(), LabelerOptions{});
+    benchmark::RegisterBenchmark("FullBody48/no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *frames, false); });
+    benchmark::RegisterBenchmark("FullBody48/motion_no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, false); });
+    benchmark::RegisterBenchmark("FullBody48/motion_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, true); });
+  }
+}
+
+class Collector : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      if (r.run_type != Run::RT_Iteration || r.iterations == 0) continue;
+      // Microseconds per frame: from items/s when the benchmark counts frames.
+      const double sec_per_iter = r.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(r.time_unit);
+      auto it = r.counters.find("items_per_second");
+      g_us[r.benchmark_name()] =
+          (it != r.counters.end() && it->second.value > 0) ? 1e6 / it->second.value : sec_per_iter * 1e6;
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+};
+
+double Get(const std::string& name) {
+  auto it = g_us.find(name);
+  return it == g_us.end() ? -1.0 : it->second;
+}
+
+void PrintTables() {
+  std::printf("\nTable 1 (serial, one frame, microseconds; paper: Pentium III 1 GHz)\n");
+  std::printf("%-8s %10s %10s %12s %10s %10s %14s %14s\n", "cell", "paper_us", "fast_us", "reference_us",
+              "x_paper", "x_ref", "2thr_parts_x", "2thr_batch_x");
+  for (int c = 0; c < 10; ++c) {
+    const std::string cell = CellName(kCells[c][0], kCells[c][1]);
+    const double fast = Get("Table1/fast/" + cell), ref = Get("Table1/reference/" + cell);
+    const double par = Get("Table1/fast_2threads_parts/" + cell);
+    const double b1 = Get("Table1/batch_1thread/" + cell), b2 = Get("Table1/batch_2threads/" + cell);
+    if (fast <= 0) continue;
+    std::printf("%-8s %10.0f %10.2f %12.1f %10.0f %10.1f %14.2f %14.2f\n", cell.c_str(), kPaperMs[c] * 1e3, fast, ref,
+                kPaperMs[c] * 1e3 / fast, ref > 0 ? ref / fast : 0.0, par > 0 ? fast / par : 0.0,
+                b2 > 0 ? b1 / b2 : 0.0);
+  }
+  const double t3 = Get("Table3/fast"), t3r = Get("Table3/reference");
+  if (t3 > 0)
+    std::printf("\nTable 3 (20 markers, 5 parts): paper 310 us, fast %.2f us (x%.0f), reference %.1f us (x%.1f), goal <= 10 us\n",
+                t3, 310.0 / t3, t3r, t3r / t3);
+  const double fb = Get("FullBody48/no_prior"), fbm = Get("FullBody48/motion_no_prior"), fbp = Get("FullBody48/motion_prior");
+  if (fb > 0)
+    std::printf("Full body 48 markers, 10%% dropout, 2 ghosts: random poses %.2f us (goal <= 30), motion %.2f us, "
+                "motion with prior %.2f us (goal <= 10)\n",
+                fb, fbm, fbp);
+}
+
+}  // namespace
+}  // namespace ptm::label
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  ptm::label::RegisterAll();
+  ptm::label::Collector reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  ptm::label::PrintTables();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,264 @@
+#include "ptm/label/labeler.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+#include <tuple>
+
+#include "ptm/label/distance_table.h"
+#include "ptm/label/thread_pool.h"
+
+namespace ptm::label {
+
+bool LabelerOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (max_triangles < 0) return fail("max_triangles must be >= 0, got " + std::to_string(max_triangles));
+  if (max_candidates < 1) return fail("max_candidates must be >= 1, got " + std::to_string(max_candidates));
+  if (min_found < 3) return fail("min_found must be >= 3, got " + std::to_string(min_found));
+  if (!(confirm_factor >= 1.0)) return fail("confirm_factor must be >= 1, got " + std::to_string(confirm_factor));
+  if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
+  if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
+  if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
+  return true;
+}
+
+void LabelerOptions::Check() const {
+  std::string why;
+  if (!IsValid(&why)) throw std::invalid_argument("invalid labeler options: " + why);
+}
+
+struct Labeler::Workspace {
+  DistanceTable table;
+  std::vector<CandidateSet> sets;
+  std::vector<PartWorkspace> part_ws;
+  BodyWorkspace body_ws;
+  std::vector<double> pts;
+  std::vector<int> rows;
+  std::vector<char> pruned;
+  std::vector<int> marker_point, estimate_count;
+  std::vector<Eigen::Vector3d> estimate_sum;
+  std::vector<std::tuple<double, int, int>> extra_pairs;
+  std::vector<char> point_used, extra_done;
+};
+
+Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(model)), options_(options) {
+  options_.Check();
+  body_ = CompileBody(model_, options_.max_triangles);
+  pool_ = std::make_unique<ThreadPool>(options_.num_threads);
+  const int nt = pool_->num_threads();
+  for (int w = 0; w < nt; ++w) {
+    auto ws = std::make_unique<Workspace>();
+    ws->sets.resize(model_.num_parts());
+    ws->part_ws.resize(w == 0 ? nt : 1);
+    workspaces_.push_back(std::move(ws));
+  }
+}
+
+Labeler::~Labeler() = default;
+
+LabelResult Labeler::Label(const double* xyz, int n, const LabelResult* prior) {
+  return LabelFrame(xyz, n, prior, workspaces_[0].get(), pool_->num_threads() > 1);
+}
+
+std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, int n) {
+  std::vector<LabelResult> out(std::max(0, num_frames));
+  if (num_frames <= 0) return out;
+  const size_t stride = static_cast<size_t>(n) * 3;
+  if (!options_.use_prior) {
+    pool_->ParallelFor(num_frames, [&](int f, int worker) {
+      out[f] = LabelFrame(xyz + stride * f, n, nullptr, workspaces_[worker].get(), false);
+    });
+  } else {
+    const int chunk = options_.prior_chunk;
+    const int num_chunks = (num_frames + chunk - 1) / chunk;
+    pool_->ParallelFor(num_chunks, [&](int c, int worker) {
+      const int begin = c * chunk, end = std::min(num_frames, begin + chunk);
+      for (int f = begin; f < end; ++f)
+        out[f] = LabelFrame(xyz + stride * f, n, f > begin ? &out[f - 1] : nullptr, workspaces_[worker].get(), false);
+    });
+  }
+  return out;
+}
+
+LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws,
+                                bool parallel_parts) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (n < 0) throw std::invalid_argument("Label: negative point count " + std::to_string(n));
+  const int np = model_.num_parts();
+  // Compact the finite rows.
+  ws->pts.resize(static_cast<size_t>(n) * 3);
+  ws->rows.clear();
+  int m = 0;
+  for (int r = 0; r < n; ++r) {
+    const double* p = xyz + 3 * r;
+    if (!(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]))) continue;
+    ws->pts[3 * m] = p[0];
+    ws->pts[3 * m + 1] = p[1];
+    ws->pts[3 * m + 2] = p[2];
+    ws->rows.push_back(r);
+    ++m;
+  }
+  if (m > 65535) throw std::invalid_argument("Label: too many points (" + std::to_string(m) + " > 65535)");
+  const double* pts = ws->pts.data();
+
+  PartSearchOptions pso;
+  pso.max_candidates = options_.max_candidates;
+  pso.min_found = options_.min_found;
+  pso.confirm_factor = options_.confirm_factor;
+  pso.all_triangles = options_.all_triangles;
+
+  // Temporal prior: prune a part to its re-confirmed, complete tracked candidate.
+  ws->pruned.assign(np, 0);
+  int num_pruned = 0;
+  if (prior != nullptr && static_cast<int>(prior->parts.size()) == np) {
+    for (int p = 0; p < np; ++p) {
+      CandidateSet& set = ws->sets[p];
+      set.Reset(body_.parts[p].num_markers);
+      if (!prior->parts[p].found) continue;
+      if (TrackPart(body_.parts[p], prior->parts[p].world_from_part, pts, m, pso, &ws->part_ws[0], &set) &&
+          set.HasFull()) {
+        ws->pruned[p] = 1;
+        ++num_pruned;
+      } else {
+        set.Reset(body_.parts[p].num_markers);
+      }
+    }
+  }
+  if (num_pruned < np) {
+    ws->table.Build(pts, m);
+    auto search = [&](int p, int worker) {
+      if (ws->pruned[p]) return;
+      if (options_.method == Method::kFast)
+        SearchPart(body_.parts[p], pts, m, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
+      else
+        SearchPartReference(body_.parts[p], pts, m, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
+    };
+    if (parallel_parts)
+      pool_->ParallelFor(np, search);
+    else
+      for (int p = 0; p < np; ++p) search(p, 0);
+  }
+
+  LabelResult result;
+  const bool ok = SolveAndFill(ws, pts, m, &result);
+  if (num_pruned > 0 && !ok) {
+    // The prior's parts did not all survive the whole-body check: label this frame from scratch.
+    return LabelFrame(xyz, n, nullptr, ws, parallel_parts);
+  }
+  result.used_prior = num_pruned > 0;
+  for (int p = 0; p < np; ++p) result.parts[p].tracked = ws->pruned[p] && result.parts[p].found;
+  // Map compact indices back to input rows.
+  std::vector<int> assignment(n, -1);
+  for (int k = 0; k < m; ++k) assignment[ws->rows[k]] = result.assignment[k];
+  result.assignment = std::move(assignment);
+  result.time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult* result) {
+  const int np = model_.num_parts();
+  const int nm = model_.num_markers();
+  BodyChoice choice = options_.method == Method::kFast
+                          ? SolveBody(body_, ws->sets, m, options_.max_nodes, &ws->body_ws)
+                          : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws);
+  result->nodes = choice.nodes;
+  result->search_complete = choice.complete;
+  for (int p = 0; p < np; ++p)
+    if (ws->pruned[p] && choice.chosen[p] < 0) return false;
+
+  result->assignment.assign(m, -1);
+  result->parts.assign(np, PartResult{});
+  ws->marker_point.assign(nm, -1);
+  ws->estimate_count.assign(nm, 0);
+  ws->estimate_sum.assign(nm, Eigen::Vector3d::Zero());
+  ws->point_used.assign(m, 0);
+  for (int p = 0; p < np; ++p) {
+    const CandidateSet& set = ws->sets[p];
+    PartResult& pr = result->parts[p];
+    pr.num_candidates = set.size();
+    pr.triangle_hits = set.triangle_hits;
+    const int c = choice.chosen[p];
+    if (c < 0) continue;
+    pr.found = true;
+    pr.num_found = set[c].num_found;
+    pr.rms_mm = set[c].rms_mm;
+    pr.world_from_part = set[c].world_from_part;
+    const int* map = set.mapping(c);
+    const Eigen::Vector3d* pos = set.position(c);
+    for (int v = 0; v < set.num_markers(); ++v) {
+      const int gm = body_.part_markers[p][v];
+      if (map[v] >= 0) {
+        result->assignment[map[v]] = gm;
+        ws->marker_point[gm] = map[v];
+        ws->point_used[map[v]] = 1;
+      } else {
+        ws->estimate_sum[gm] += pos[v];
+        ++ws->estimate_count[gm];
+      }
+    }
+  }
+  // Known marker positions (observed, else estimated) for the extras' bands.
+  auto marker_pos = [&](int gm, Eigen::Vector3d* out) {
+    if (ws->marker_point[gm] >= 0) {
+      const int k = ws->marker_point[gm];
+      *out = Eigen::Vector3d(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]);
+      return true;
+    }
+    if (ws->estimate_count[gm] > 0) {
+      *out = ws->estimate_sum[gm] / ws->estimate_count[gm];
+      return true;
+    }
+    return false;
+  };
+  for (int gm = 0; gm < nm; ++gm)
+    if (ws->marker_point[gm] < 0 && ws->estimate_count[gm] > 0) {
+      result->estimated_markers.push_back(gm);
+      result->estimated_positions.push_back(ws->estimate_sum[gm] / ws->estimate_count[gm]);
+    }
+  // Extras: every unused point satisfying all checkable bands; best (smallest normalised
+  // deviation from the band centres) first, each extra and each point used once.
+  ws->extra_pairs.clear();
+  const int ne = static_cast<int>(body_.extras.size());
+  for (int e = 0; e < ne; ++e) {
+    const auto& refs = body_.extras[e];
+    int active = 0;
+    Eigen::Vector3d anchor[64];
+    float lo[64], hi[64];
+    for (const auto& ref : refs) {
+      if (active >= 64) break;
+      if (choice.chosen[ref.part] < 0) continue;
+      if (!marker_pos(body_.part_markers[ref.part][ref.local], &anchor[active])) continue;
+      lo[active] = ref.min_mm;
+      hi[active] = ref.max_mm;
+      ++active;
+    }
+    if (active < std::min<int>(options_.extra_min_bands, static_cast<int>(refs.size())) || active == 0) continue;
+    for (int k = 0; k < m; ++k) {
+      if (ws->point_used[k]) continue;
+      const Eigen::Vector3d x(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]);
+      double cost = 0;
+      bool ok = true;
+      for (int a = 0; a < active && ok; ++a) {
+        const double d = (x - anchor[a]).norm();
+        if (d < lo[a] || d > hi[a]) ok = false;
+        cost += std::abs(d - 0.5 * (lo[a] + hi[a])) / (0.5 * (hi[a] - lo[a]) + 1.0);
+      }
+      if (ok) ws->extra_pairs.emplace_back(cost / active, e, k);
+    }
+  }
+  std::sort(ws->extra_pairs.begin(), ws->extra_pairs.end());
+  ws->extra_done.assign(ne, 0);
+  for (const auto& [cost, e, k] : ws->extra_pairs) {
+    if (ws->extra_done[e] || ws->point_used[k]) continue;
+    ws->extra_done[e] = 1;
+    ws->point_used[k] = 1;
+    result->assignment[k] = body_.extra_marker[e];
+  }
+  return true;
+}
+
+}  // namespace ptm::label

@@ -1,0 +1,117 @@
+// Realtime per-frame labeling of an unlabeled 3D point cloud (Kurihara et al. 2002, section 3):
+// distance table -> per-part triangle search and confirmation -> whole-body consistency with the
+// labeling element model -> extras through their distance bands.
+//
+// Contract:
+//   - Input: n points, mm, any rigid placement (no up axis, no floor); rows with a non-finite
+//     coordinate are ignored (assignment -1).
+//   - Output per frame: a marker index or -1 for every input row, estimated positions of the
+//     missing markers of found parts (never reported as observed), per-part pose, residual and
+//     candidate counts.
+//   - Rigid-motion invariant: only distances and rigid fits are used.
+//   - No blind inheritance: a temporal prior (the previous result) can only prune a part's search
+//     to one candidate that is re-confirmed from this frame's points with every marker observed;
+//     if the pruned parts do not all survive the whole-body check the frame is labeled again
+//     without the prior. A clean frame is labeled the same after any garbage frame.
+//   - Threads: part searches (Label) or frames (LabelBatch) run on a pool; every result is
+//     written by task index, so results are identical for any pool size.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "ptm/label/body_model.h"
+#include "ptm/label/body_search.h"
+#include "ptm/label/part_search.h"
+#include "ptm/label/rigid_fit.h"
+
+namespace ptm::label {
+
+class ThreadPool;
+
+enum class Method {
+  kFast,  // sorted distance table, range queries, branch-and-bound whole-body search
+  kReference,  // the paper as written: linear table scans, exhaustive combination
+};
+
+struct LabelerOptions {
+  // Pool size including the calling thread; <= 0: hardware concurrency.
+  int num_threads = 1;
+  Method method = Method::kFast;
+  // Triangles ranked per part (most distinctive first); 0 = all.
+  int max_triangles = 12;
+  // Candidates kept per part and frame.
+  int max_candidates = 64;
+  // Observed vertices a part candidate needs (>= 3).
+  int min_found = 3;
+  // Eq. 1 confirmation radius, in part tolerances (before the least-squares refit).
+  double confirm_factor = 2.0;
+  // Search every ranked triangle even when a part was already found complete.
+  bool all_triangles = false;
+  // Branch-and-bound node budget (fast) or combination budget (reference) per frame.
+  int64_t max_nodes = 1000000;
+  // LabelBatch: use the previous frame's result as a temporal prior.
+  bool use_prior = false;
+  // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
+  // parallel with results independent of the pool size.
+  int prior_chunk = 64;
+  // Extras need at least this many of their bands checkable (parts found).
+  int extra_min_bands = 2;
+
+  bool IsValid(std::string* why) const;
+  void Check() const;  // throws std::invalid_argument naming the field and value
+};
+
+struct PartResult {
+  bool found = false;
+  int num_found = 0;  // observed vertices
+  double rms_mm = 0;  // least-squares residual of the observed vertices
+  RigidTransform world_from_part;
+  int num_candidates = 0;  // confirmed candidates of this part's search
+  int triangle_hits = 0;  // matched triangles before confirmation
+  bool tracked = false;  // found through the temporal prior
+};
+
+struct LabelResult {
+  std::vector<int> assignment;  // per input row: marker index or -1
+  std::vector<int> estimated_markers;  // markers of found parts that were not observed
+  std::vector<Eigen::Vector3d> estimated_positions;  // mm, same order
+  std::vector<PartResult> parts;
+  int64_t nodes = 0;  // whole-body search nodes (or combinations)
+  bool search_complete = true;  // false if the node budget ran out
+  bool used_prior = false;  // the prior pruned the search and was kept
+  double time_us = 0;  // wall time of this frame inside C++
+};
+
+class Labeler {
+ public:
+  Labeler(BodyModel model, LabelerOptions options);
+  ~Labeler();
+  Labeler(const Labeler&) = delete;
+  Labeler& operator=(const Labeler&) = delete;
+
+  const BodyModel& model() const { return model_; }
+  const LabelerOptions& options() const { return options_; }
+  const CompiledBody& compiled() const { return body_; }
+
+  // One frame; xyz holds n rows of 3 doubles (mm). prior may be null.
+  LabelResult Label(const double* xyz, int n, const LabelResult* prior = nullptr);
+  // num_frames frames of n rows each, contiguous. Frames run in parallel on the pool.
+  std::vector<LabelResult> LabelBatch(const double* xyz, int num_frames, int n);
+
+ private:
+  struct Workspace;
+  LabelResult LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws, bool parallel_parts);
+  bool SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult* result);
+
+  BodyModel model_;
+  LabelerOptions options_;
+  CompiledBody body_;
+  std::unique_ptr<ThreadPool> pool_;
+  std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
+};
+
+}  // namespace ptm::label

@@ -1,0 +1,338 @@
+#include "ptm/label/labeler.h"
+
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "ptm/label/scenes.h"
+
+namespace ptm::label {
+namespace {
+
+struct Score {
+  int visible = 0, correct = 0, wrong = 0, ghosts_labeled = 0;
+  int findable = 0, findable_correct = 0;  // markers of parts with >= 3 visible markers
+};
+
+void Accumulate(const BodyModel& model, const Scene& s, const LabelResult& r, Score* score) {
+  std::vector<int> visible(model.num_markers(), 0);
+  for (int t : s.truth)
+    if (t >= 0) visible[t] = 1;
+  std::vector<int> findable(model.num_markers(), 0);
+  for (const PartModel& part : model.parts) {
+    int v = 0;
+    for (int mk : part.markers) v += visible[mk];
+    if (v >= 3)
+      for (int mk : part.markers) findable[mk] = 1;
+  }
+  for (int k = 0; k < s.num_points(); ++k) {
+    if (s.truth[k] >= 0) {
+      ++score->visible;
+      if (r.assignment[k] == s.truth[k]) ++score->correct;
+      else if (r.assignment[k] >= 0) ++score->wrong;
+      if (findable[s.truth[k]]) {
+        ++score->findable;
+        score->findable_correct += r.assignment[k] == s.truth[k];
+      }
+    } else if (r.assignment[k] >= 0) {
+      ++score->ghosts_labeled;
+    }
+  }
+}
+
+void RigidMove(std::vector<double>* xyz, const RigidTransform& t) {
+  for (size_t k = 0; k < xyz->size(); k += 3) {
+    const Eigen::Vector3d x = t * Eigen::Vector3d((*xyz)[k], (*xyz)[k + 1], (*xyz)[k + 2]);
+    (*xyz)[k] = x(0);
+    (*xyz)[k + 1] = x(1);
+    (*xyz)[k + 2] = x(2);
+  }
+}
+
+TEST(Labeler, CleanFullBodyIsLabeledCompletely) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(1);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(5);
+  for (int f = 0; f < 50; ++f) {
+    const Scene s = body.Sample(rng, 0.0, 0, 0.3);
+    const LabelResult r = lab.Label(s.xyz.data(), s.num_points());
+    for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(r.assignment[k], s.truth[k]) << "frame " << f;
+    EXPECT_TRUE(r.estimated_markers.empty());
+    for (const PartResult& p : r.parts) {
+      EXPECT_TRUE(p.found);
+      EXPECT_LT(p.rms_mm, 1.5);
+      EXPECT_GE(p.num_candidates, 1);
+    }
+    EXPECT_TRUE(r.search_complete);
+    EXPECT_GT(r.time_us, 0.0);
+  }
+}
+
+TEST(Labeler, DropoutAndGhostsRarelyMislabel) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(2);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(6);
+  Score score;
+  int estimated = 0;
+  double est_err2 = 0;
+  for (int f = 0; f < 300; ++f) {
+    std::mt19937_64 pose_rng(1000 + f);
+    const std::vector<Eigen::Vector3d> world = body.Pose(pose_rng, 35.0);
+    const Scene s = MakeScene(world, rng, 0.1, 2, 0.5);
+    const LabelResult r = lab.Label(s.xyz.data(), s.num_points());
+    Accumulate(body.model(), s, r, &score);
+    for (size_t e = 0; e < r.estimated_markers.size(); ++e) {
+      est_err2 += (r.estimated_positions[e] - world[r.estimated_markers[e]]).squaredNorm();
+      ++estimated;
+    }
+  }
+  EXPECT_GT(score.findable_correct, 0.995 * score.findable);
+  EXPECT_GT(score.correct, 0.8 * score.visible);  // 3-marker parts that lost one cannot be found
+  EXPECT_LT(score.wrong, 0.002 * score.visible);
+  EXPECT_LT(score.ghosts_labeled, 6);
+  ASSERT_GT(estimated, 100);
+  EXPECT_LT(std::sqrt(est_err2 / estimated), 5.0);
+}
+
+TEST(Labeler, InvariantUnderRigidMotionOfScene) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(3);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(7);
+  for (int f = 0; f < 40; ++f) {
+    Scene s = body.Sample(rng, 0.1, 2, 0.5);
+    const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(5000, -3000, 1234);
+    RigidMove(&s.xyz, t);
+    const LabelResult b = lab.Label(s.xyz.data(), s.num_points());
+    ASSERT_EQ(a.assignment, b.assignment) << "frame " << f;
+    ASSERT_EQ(a.estimated_markers, b.estimated_markers);
+    for (size_t e = 0; e < a.estimated_positions.size(); ++e)
+      EXPECT_LT((t * a.estimated_positions[e] - b.estimated_positions[e]).norm(), 1e-3);
+  }
+}
+
+TEST(Labeler, IdenticalForOneAndManyThreads) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(4);
+  LabelerOptions one, many;
+  many.num_threads = 3;
+  Labeler lab1(body.model(), one), lab3(body.model(), many);
+  std::mt19937_64 rng(8);
+  std::vector<double> batch;
+  const int num_frames = 64;
+  int n = 0;
+  for (int f = 0; f < num_frames; ++f) {
+    Scene s = body.Sample(rng, 0.0, 2, 0.5);
+    n = s.num_points();
+    // Drop rows by NaN so that every frame has the same row count.
+    for (int k = 0; k < n; ++k)
+      if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.1) s.xyz[3 * k] = std::nan("");
+    batch.insert(batch.end(), s.xyz.begin(), s.xyz.end());
+  }
+  const auto r1 = lab1.LabelBatch(batch.data(), num_frames, n);
+  const auto r3 = lab3.LabelBatch(batch.data(), num_frames, n);
+  for (int f = 0; f < num_frames; ++f) {
+    ASSERT_EQ(r1[f].assignment, r3[f].assignment);
+    const LabelResult single = lab3.Label(batch.data() + 3 * n * f, n);  // parallel part searches
+    ASSERT_EQ(single.assignment, r1[f].assignment);
+    for (size_t p = 0; p < single.parts.size(); ++p) ASSERT_EQ(single.parts[p].num_candidates, r1[f].parts[p].num_candidates);
+  }
+}
+
+TEST(Labeler, NanRowsIgnored) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(5);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(9);
+  Scene s = body.Sample(rng, 0.0, 0, 0.3);
+  std::vector<double> xyz = {std::nan(""), 0, 0};
+  xyz.insert(xyz.end(), s.xyz.begin(), s.xyz.end());
+  const LabelResult r = lab.Label(xyz.data(), s.num_points() + 1);
+  ASSERT_EQ(static_cast<int>(r.assignment.size()), s.num_points() + 1);
+  EXPECT_EQ(r.assignment[0], -1);
+  for (int k = 0; k < s.num_points(); ++k) EXPECT_EQ(r.assignment[k + 1], s.truth[k]);
+}
+
+TEST(Labeler, ReferenceAgreesWithFastOnUnambiguousScenes) {
+  const ArticulatedBody body = ArticulatedBody::Table3(6);
+  LabelerOptions ref;
+  ref.method = Method::kReference;
+  Labeler fast(body.model(), {}), slow(body.model(), ref);
+  std::mt19937_64 rng(10);
+  int compared = 0;
+  for (int f = 0; f < 60; ++f) {
+    const Scene s = body.Sample(rng, f % 2 ? 0.1 : 0.0, 2, 0.5);
+    const LabelResult a = fast.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = slow.Label(s.xyz.data(), s.num_points());
+    ASSERT_TRUE(b.search_complete);
+    // Unambiguous: every part has at most one confirmed candidate in both methods.
+    bool unambiguous = true;
+    for (size_t p = 0; p < a.parts.size(); ++p) {
+      ASSERT_EQ(a.parts[p].num_candidates, b.parts[p].num_candidates);
+      unambiguous = unambiguous && a.parts[p].num_candidates <= 1;
+    }
+    if (!unambiguous) continue;
+    ++compared;
+    ASSERT_EQ(a.assignment, b.assignment) << "frame " << f;
+  }
+  EXPECT_GT(compared, 40);
+}
+
+TEST(Labeler, ReferenceAgreesOnTable1Scenes) {
+  // Six congruent parts: the instances are interchangeable, but which points are labeled (and
+  // the per-part candidate counts) must agree.
+  for (int m : {4, 5}) {
+    const Table1Case tc = MakeTable1Case(m, 36, 100 + m);
+    LabelerOptions ref;
+    ref.method = Method::kReference;
+    Labeler fast(tc.model, {}), slow(tc.model, ref);
+    const LabelResult a = fast.Label(tc.scene.xyz.data(), tc.scene.num_points());
+    const LabelResult b = slow.Label(tc.scene.xyz.data(), tc.scene.num_points());
+    for (int k = 0; k < tc.scene.num_points(); ++k) {
+      EXPECT_EQ(a.assignment[k] >= 0, tc.scene.truth[k] >= 0);
+      EXPECT_EQ(b.assignment[k] >= 0, tc.scene.truth[k] >= 0);
+      if (a.assignment[k] >= 0) EXPECT_EQ(a.assignment[k] % m, tc.scene.truth[k] % m);  // same vertex
+    }
+    for (int p = 0; p < 6; ++p) {
+      EXPECT_EQ(a.parts[p].num_candidates, 6);
+      EXPECT_EQ(b.parts[p].num_candidates, 6);
+    }
+  }
+}
+
+TEST(Labeler, CleanFrameAfterGarbageWithPrior) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(7);
+  LabelerOptions opt;
+  opt.use_prior = true;
+  Labeler lab(body.model(), opt);
+  std::mt19937_64 rng(11);
+  const Scene clean1 = body.Sample(rng, 0.0, 0, 0.3);
+  // Garbage: the same number of points, uniformly random.
+  Scene garbage = clean1;
+  std::uniform_real_distribution<double> u(-1500, 1500);
+  for (double& v : garbage.xyz) v = u(rng);
+  // A second garbage kind: the body with every part shuffled to another part's place.
+  const Scene clean2 = body.Sample(rng, 0.0, 0, 0.3);
+  std::vector<double> batch;
+  const Scene* scenes[5] = {&clean1, &garbage, &clean2, &clean1, &clean2};
+  for (const Scene* s : scenes) {
+    ASSERT_EQ(s->num_points(), clean1.num_points());
+    batch.insert(batch.end(), s->xyz.begin(), s->xyz.end());
+  }
+  const auto rs = lab.LabelBatch(batch.data(), 5, clean1.num_points());
+  for (int f : {0, 2, 3, 4}) {
+    for (int k = 0; k < scenes[f]->num_points(); ++k) ASSERT_EQ(rs[f].assignment[k], scenes[f]->truth[k]) << "frame " << f;
+  }
+  // Frame 3 repeats frame 0 right after frame 2: the prior is wrong everywhere, still correct.
+  EXPECT_FALSE(rs[2].used_prior && rs[2].parts[0].tracked);
+  // And a prior that is right prunes the search.
+  const LabelResult again = lab.Label(clean1.xyz.data(), clean1.num_points(), &rs[0]);
+  EXPECT_TRUE(again.used_prior);
+  EXPECT_EQ(again.assignment, rs[0].assignment);
+}
+
+TEST(Labeler, WrongPriorDoesNotPropagate) {
+  // A prior from a permuted labeling (every marker of the scene moved to the place of another
+  // part) must not produce a wrong label.
+  const ArticulatedBody body = ArticulatedBody::FullBody48(8);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(12);
+  const Scene s = body.Sample(rng, 0.0, 0, 0.3);
+  LabelResult prior = lab.Label(s.xyz.data(), s.num_points());
+  std::rotate(prior.parts.begin(), prior.parts.begin() + 1, prior.parts.end());
+  const LabelResult r = lab.Label(s.xyz.data(), s.num_points(), &prior);
+  for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(r.assignment[k], s.truth[k]);
+}
+
+BodyModel SharedAndExtraModel() {
+  // thigh {HIP, T1, T2, KNEE}, shank {KNEE, S1, S2, ANK}: KNEE is shared. EXTRA is labeled by
+  // its distance bands to T1 and S1.
+  BodyModel m;
+  m.marker_names = {"HIP", "T1", "T2", "KNEE", "S1", "S2", "ANK", "EXTRA"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 0, -420}}, 3.0});
+  m.parts.push_back({"shank", {3, 4, 5, 6}, {{0, 0, 0}, {55, -20, -130}, {-35, 60, -240}, {5, 10, -400}}, 3.0});
+  return m;
+}
+
+TEST(Labeler, SharedJointMarkerAndExtra) {
+  BodyModel m = SharedAndExtraModel();
+  std::mt19937_64 rng(13);
+  // World: thigh at identity, shank rotated 40 deg about x at the knee.
+  const Eigen::Vector3d knee(10, 0, -420);
+  RigidTransform shank;
+  shank.rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  shank.translation = knee;
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 1; k < 4; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  world.push_back(Eigen::Vector3d(80, 20, -380));  // EXTRA
+  const double d1 = (world[7] - world[1]).norm(), d2 = (world[7] - world[4]).norm();
+  m.extras.push_back({7, {{0, 1, d1 - 5, d1 + 5}, {1, 4, d2 - 5, d2 + 5}}});
+  m.links.push_back({0, 1, {{2, 4, (world[2] - world[4]).norm() - 10, (world[2] - world[4]).norm() + 10}}});
+  Labeler lab(m, {});
+  for (int trial = 0; trial < 20; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(trial * 100.0, 0, 0);
+    std::vector<Eigen::Vector3d> moved;
+    for (const auto& w : world) moved.push_back(t * w);
+    const Scene s = MakeScene(moved, rng, 0.0, 2, 0.3);
+    const LabelResult r = lab.Label(s.xyz.data(), s.num_points());
+    for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(r.assignment[k], s.truth[k]);
+  }
+  // With the knee missing, both parts estimate it; one estimate is reported.
+  std::vector<Eigen::Vector3d> no_knee = world;
+  std::vector<double> xyz;
+  for (int k = 0; k < 8; ++k)
+    if (k != 3) xyz.insert(xyz.end(), {no_knee[k](0), no_knee[k](1), no_knee[k](2)});
+  const LabelResult r = lab.Label(xyz.data(), 7);
+  ASSERT_EQ(r.estimated_markers, std::vector<int>{3});
+  EXPECT_LT((r.estimated_positions[0] - knee).norm(), 1e-6);
+  EXPECT_EQ(r.assignment, (std::vector<int>{0, 1, 2, 4, 5, 6, 7}));
+}
+
+TEST(Labeler, LinksRejectInconsistentCandidates) {
+  // Two congruent instances of a linked part pair: only the combination satisfying the link
+  // band is chosen.
+  BodyModel m = SharedAndExtraModel();
+  m.marker_names.pop_back();
+  m.parts[1].markers = {7, 4, 5, 6};  // no shared marker now
+  m.marker_names.push_back("SKNEE");
+  // shank sits 100 mm below the thigh's KNEE marker.
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(10, 0, -520);
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 1; k < 4; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  world.push_back(shank * m.parts[1].local_mm[0]);
+  // A decoy shank far away.
+  RigidTransform decoy;
+  decoy.translation = Eigen::Vector3d(900, 0, 0);
+  for (int k = 0; k < 4; ++k) world.push_back(decoy * m.parts[1].local_mm[k]);
+  m.links.push_back({0, 1, {{3, 7, 90.0, 110.0}}});
+  Labeler lab(m, {});
+  std::mt19937_64 rng(14);
+  const Scene s = MakeScene(world, rng, 0.0, 0, 0.2);
+  const LabelResult r = lab.Label(s.xyz.data(), s.num_points());
+  EXPECT_EQ(r.parts[1].num_candidates, 2);
+  for (int k = 0; k < s.num_points(); ++k) {
+    const int expect = s.truth[k] < 8 ? s.truth[k] : -1;
+    EXPECT_EQ(r.assignment[k], expect);
+  }
+}
+
+TEST(LabelerOptions, CheckNamesField) {
+  LabelerOptions o;
+  o.min_found = 2;
+  try {
+    o.Check();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("min_found"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace ptm::label

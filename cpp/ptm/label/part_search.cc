@@ -1,0 +1,280 @@
+#include "ptm/label/part_search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace ptm::label {
+
+std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles) {
+  const int m = static_cast<int>(part.local_mm.size());
+  const double tol = part.tolerance_mm;
+  std::vector<TriangleSpec> out;
+  for (int a = 0; a < m; ++a)
+    for (int b = a + 1; b < m; ++b)
+      for (int c = b + 1; c < m; ++c) {
+        const Eigen::Vector3d& A = part.local_mm[a];
+        const Eigen::Vector3d& B = part.local_mm[b];
+        const Eigen::Vector3d& C = part.local_mm[c];
+        const double ab = (B - A).norm(), ac = (C - A).norm(), bc = (C - B).norm();
+        const double shortest = std::min({ab, ac, bc});
+        const double longest = std::max({ab, ac, bc});
+        // Height of the triangle over its longest edge: near-collinear triangles give an unstable frame.
+        const double height = (B - A).cross(C - A).norm() / longest;
+        if (height < std::max(2.0 * tol, 0.05 * longest)) continue;
+        const double gap = std::min({std::abs(ab - ac), std::abs(ab - bc), std::abs(ac - bc)});
+        TriangleSpec t;
+        t.score = std::min(1.0, gap / (2.0 * tol)) * 1e6 + std::min(shortest, height) ;
+        // Orient so that a-b is the longest edge (the range query with the fewest random hits
+        // in a body-sized cloud is the most selective one; any edge would be correct).
+        int ia = a, ib = b, ic = c;
+        if (ac >= ab && ac >= bc) std::swap(ib, ic);
+        else if (bc >= ab && bc >= ac) std::swap(ia, ic);
+        t.a = ia;
+        t.b = ib;
+        t.c = ic;
+        const Eigen::Vector3d& PA = part.local_mm[ia];
+        const Eigen::Vector3d& PB = part.local_mm[ib];
+        const Eigen::Vector3d& PC = part.local_mm[ic];
+        t.d_ab = static_cast<float>((PB - PA).norm());
+        t.d_ac = static_cast<float>((PC - PA).norm());
+        t.d_bc = static_cast<float>((PC - PB).norm());
+        t.stu.resize(m);
+        for (int k = 0; k < m; ++k) t.stu[k] = TriangleCoefficients(PA, PB, PC, part.local_mm[k]);
+        out.push_back(std::move(t));
+      }
+  std::stable_sort(out.begin(), out.end(), [](const TriangleSpec& x, const TriangleSpec& y) { return x.score > y.score; });
+  if (max_triangles > 0 && static_cast<int>(out.size()) > max_triangles) out.resize(max_triangles);
+  return out;
+}
+
+void CandidateSet::Reset(int num_markers) {
+  num_markers_ = num_markers;
+  candidates_.clear();
+  mapping_.clear();
+  position_.clear();
+  triangle_hits = 0;
+  triangles_searched = 0;
+}
+
+bool CandidateSet::Add(const Candidate& cand, const int* mapping, const Eigen::Vector3d* position, int max_candidates) {
+  const int m = num_markers_;
+  for (int c = 0; c < size(); ++c)
+    if (std::equal(mapping, mapping + m, this->mapping(c))) return false;
+  int pos = size();
+  while (pos > 0 && candidates_[pos - 1].score < cand.score) --pos;
+  if (pos >= max_candidates) return false;
+  candidates_.insert(candidates_.begin() + pos, cand);
+  mapping_.insert(mapping_.begin() + static_cast<size_t>(pos) * m, mapping, mapping + m);
+  position_.insert(position_.begin() + static_cast<size_t>(pos) * m, position, position + m);
+  if (size() > max_candidates) {
+    candidates_.pop_back();
+    mapping_.resize(mapping_.size() - m);
+    position_.resize(position_.size() - m);
+  }
+  return true;
+}
+
+bool CandidateSet::HasTriangle(int a, int b, int c, int pa, int pb, int pc) const {
+  for (int k = 0; k < size(); ++k) {
+    const int* mp = mapping(k);
+    if (mp[a] == pa && mp[b] == pb && mp[c] == pc) return true;
+  }
+  return false;
+}
+
+bool CandidateSet::HasFull() const {
+  for (const Candidate& c : candidates_)
+    if (c.num_found == num_markers_) return true;
+  return false;
+}
+
+namespace {
+
+inline Eigen::Vector3d Point(const double* xyz, int i) { return Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]); }
+
+void MarkUsed(PartWorkspace* ws, int n, int m) {
+  if (static_cast<int>(ws->stamp.size()) < n) ws->stamp.assign(n, 0);
+  if (++ws->current == 0) {
+    std::fill(ws->stamp.begin(), ws->stamp.end(), 0);
+    ws->current = 1;
+  }
+  for (int k = 0; k < m; ++k)
+    if (ws->mapping[k] >= 0) ws->stamp[ws->mapping[k]] = ws->current;
+}
+
+// Nearest point to `pred` not stamped as used, within radius; -1 if none.
+int Nearest(const double* xyz, int n, const Eigen::Vector3d& pred, double radius, const PartWorkspace& ws) {
+  double best = radius * radius;
+  int best_i = -1;
+  for (int i = 0; i < n; ++i) {
+    const double dx = xyz[3 * i] - pred(0), dy = xyz[3 * i + 1] - pred(1), dz = xyz[3 * i + 2] - pred(2);
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= best && ws.stamp[i] != ws.current) {
+      best = d2;
+      best_i = i;
+    }
+  }
+  return best_i;
+}
+
+// Least-squares refinement of ws->mapping into a candidate (see header). Returns true if added.
+bool Finish(const CompiledPart& part, const double* xyz, int n, const PartSearchOptions& options, PartWorkspace* ws,
+            CandidateSet* out) {
+  const int m = part.num_markers;
+  const double tol = part.tolerance;
+  ws->part_pts.resize(m);
+  ws->world_pts.resize(m);
+  ws->position.resize(m);
+  RigidTransform pose;
+  double rms = 0;
+  int found = 0;
+  bool done = false;
+  ws->dropped.assign(m, 0);  // a vertex dropped as an outlier is not taken again (no add/drop cycles)
+  for (int iter = 0; iter < 2 * m + 2 && !done; ++iter) {
+    found = 0;
+    for (int k = 0; k < m; ++k)
+      if (ws->mapping[k] >= 0) {
+        ws->part_pts[found] = part.local[k];
+        ws->world_pts[found] = Point(xyz, ws->mapping[k]);
+        ++found;
+      }
+    if (found < options.min_found || found < 3) return false;
+    rms = FitRigid(ws->part_pts.data(), ws->world_pts.data(), found, &pose);
+    // Drop the worst vertex outside tolerance, if any.
+    int worst = -1;
+    double worst_d = tol;
+    for (int k = 0; k < m; ++k)
+      if (ws->mapping[k] >= 0) {
+        const double d = (pose * part.local[k] - Point(xyz, ws->mapping[k])).norm();
+        if (d > worst_d) {
+          worst_d = d;
+          worst = k;
+        }
+      }
+    if (worst >= 0) {
+      ws->mapping[worst] = -1;
+      ws->dropped[worst] = 1;
+      continue;
+    }
+    // Look for missing vertices at their fitted positions.
+    bool added = false;
+    if (found < m) {
+      MarkUsed(ws, n, m);
+      for (int k = 0; k < m; ++k)
+        if (ws->mapping[k] < 0 && !ws->dropped[k]) {
+          const int i = Nearest(xyz, n, pose * part.local[k], tol, *ws);
+          if (i >= 0) {
+            ws->mapping[k] = i;
+            ws->stamp[i] = ws->current;
+            added = true;
+          }
+        }
+    }
+    done = !added;
+  }
+  if (!done) return false;
+  Candidate cand;
+  cand.num_found = found;
+  cand.rms_mm = rms;
+  cand.score = found * kSupportWeight - rms / tol;
+  cand.world_from_part = pose;
+  for (int k = 0; k < m; ++k) ws->position[k] = ws->mapping[k] >= 0 ? Point(xyz, ws->mapping[k]) : pose * part.local[k];
+  return out->Add(cand, ws->mapping.data(), ws->position.data(), options.max_candidates);
+}
+
+// Step 3 from a matched triangle (i -> a, j -> b, k -> c).
+void Confirm(const CompiledPart& part, const TriangleSpec& t, int i, int j, int k, const double* xyz, int n,
+             const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
+  const int m = part.num_markers;
+  ws->mapping.assign(m, -1);
+  ws->mapping[t.a] = i;
+  ws->mapping[t.b] = j;
+  ws->mapping[t.c] = k;
+  MarkUsed(ws, n, m);
+  const Eigen::Vector3d A = Point(xyz, i), B = Point(xyz, j), C = Point(xyz, k);
+  const double radius = options.confirm_factor * part.tolerance;
+  for (int v = 0; v < m; ++v) {
+    if (v == t.a || v == t.b || v == t.c) continue;
+    const int x = Nearest(xyz, n, FromTriangle(A, B, C, t.stu[v]), radius, *ws);  // eq. 1
+    if (x >= 0) {
+      ws->mapping[v] = x;
+      ws->stamp[x] = ws->current;
+    }
+  }
+  Finish(part, xyz, n, options, ws, out);
+}
+
+}  // namespace
+
+void SearchPart(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
+                const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
+  out->Reset(part.num_markers);
+  const float tol = part.tolerance;
+  for (const TriangleSpec& t : part.triangles) {
+    if (!options.all_triangles && out->HasFull()) break;
+    ++out->triangles_searched;
+    const auto [first, last] = table.Range(t.d_ab - tol, t.d_ab + tol);
+    for (int x = first; x < last; ++x) {
+      const DistanceTable::Pair pr = table.pair(x);
+      for (int orient = 0; orient < 2; ++orient) {
+        const int i = orient ? pr.j : pr.i;
+        const int j = orient ? pr.i : pr.j;
+        const float* ri = table.Row(i);
+        const float* rj = table.Row(j);
+        for (int k = 0; k < n; ++k) {
+          if (std::abs(ri[k] - t.d_ac) > tol || std::abs(rj[k] - t.d_bc) > tol || k == i || k == j) continue;
+          ++out->triangle_hits;
+          if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
+          Confirm(part, t, i, j, k, xyz, n, options, ws, out);
+        }
+      }
+    }
+  }
+}
+
+void SearchPartReference(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
+                         const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
+  out->Reset(part.num_markers);
+  const float tol = part.tolerance;
+  const std::vector<DistanceTable::Pair>& pairs = table.unsorted_pairs();
+  for (const TriangleSpec& t : part.triangles) {
+    if (!options.all_triangles && out->HasFull()) break;
+    ++out->triangles_searched;
+    // Linear scan of the table for edge a-b.
+    for (const DistanceTable::Pair& pr : pairs) {
+      if (std::abs(pr.d - t.d_ab) > tol) continue;
+      for (int orient = 0; orient < 2; ++orient) {
+        const int i = orient ? pr.j : pr.i;
+        const int j = orient ? pr.i : pr.j;
+        // Linear scan for edge a-c at i, then edge b-c read from the table.
+        for (const DistanceTable::Pair& q : pairs) {
+          if (q.i != i && q.j != i) continue;
+          if (std::abs(q.d - t.d_ac) > tol) continue;
+          const int k = q.i == i ? q.j : q.i;
+          if (k == j || std::abs(table.Distance(j, k) - t.d_bc) > tol) continue;
+          ++out->triangle_hits;
+          if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
+          Confirm(part, t, i, j, k, xyz, n, options, ws, out);
+        }
+      }
+    }
+  }
+}
+
+bool TrackPart(const CompiledPart& part, const RigidTransform& prior, const double* xyz, int n,
+               const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
+  const int m = part.num_markers;
+  ws->mapping.assign(m, -1);
+  MarkUsed(ws, n, m);
+  for (int v = 0; v < m; ++v) {
+    const int x = Nearest(xyz, n, prior * part.local[v], options.confirm_factor * part.tolerance, *ws);
+    if (x >= 0) {
+      ws->mapping[v] = x;
+      ws->stamp[x] = ws->current;
+    }
+  }
+  return Finish(part, xyz, n, options, ws, out);
+}
+
+}  // namespace ptm::label
