@@ -1,0 +1,1 @@
+"""Sub-commands of ``ptmocap``; each module defines ``register(subparsers)``."""
