@@ -1,5 +1,5 @@
 # Stages in data-flow order; a stage may only depend on stages listed before it.
-set(PTM_STAGES geometry sim extract reconstruct label calib hw studio)
+set(PTM_STAGES geometry sim extract reconstruct label calib hw stream studio)
 foreach(stage IN LISTS PTM_STAGES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ptm/${stage}/CMakeLists.txt)
     add_subdirectory(ptm/${stage})

@@ -12,6 +12,7 @@ void BindReconstruct(pybind11::module_& m);
 void BindLabel(pybind11::module_& m);
 void BindCalib(pybind11::module_& m);
 void BindHw(pybind11::module_& m);
+void BindStream(pybind11::module_& m);
 void BindStudio(pybind11::module_& m);
 
 }  // namespace ptm::bindings

@@ -30,6 +30,9 @@ PYBIND11_MODULE(_core, m) {
 #ifdef PTM_HAVE_HW
   ptm::bindings::BindHw(m);
 #endif
+#ifdef PTM_HAVE_STREAM
+  ptm::bindings::BindStream(m);
+#endif
 #ifdef PTM_HAVE_STUDIO
   ptm::bindings::BindStudio(m);
 #endif
