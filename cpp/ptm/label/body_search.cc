@@ -1,6 +1,7 @@
 #include "ptm/label/body_search.h"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 
 namespace ptm::label {
@@ -43,6 +44,23 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
       body.links[link.part_a].push_back({link.part_b, va, vb, lo, hi});
       body.links[link.part_b].push_back({link.part_a, vb, va, lo, hi});
     }
+  std::vector<char> free(np, 1);  // no links, shared markers or extras
+  for (int p = 0; p < np; ++p) free[p] = body.links[p].empty() && body.shared[p].empty();
+  for (const ExtraModel& extra : model.extras)
+    for (const ExtraBand& band : extra.bands) free[band.part] = 0;
+  body.symmetry_class.assign(np, -1);
+  for (int p = 0; p < np; ++p) {
+    if (!free[p]) continue;
+    for (int q = 0; q < p && body.symmetry_class[p] < 0; ++q) {
+      if (!free[q] || body.symmetry_class[q] >= 0 || body.parts[q].num_markers != body.parts[p].num_markers ||
+          body.parts[q].tolerance != body.parts[p].tolerance)
+        continue;
+      bool same = true;
+      for (int v = 0; v < body.parts[p].num_markers && same; ++v)
+        same = (body.parts[p].local[v] - body.parts[q].local[v]).norm() < 1e-9;
+      if (same) body.symmetry_class[p] = q;
+    }
+  }
   for (const ExtraModel& extra : model.extras) {
     body.extra_marker.push_back(extra.marker);
     std::vector<CompiledBody::ExtraRef> refs;
@@ -105,12 +123,35 @@ void ResetWorkspace(const CompiledBody& body, int num_points, BodyWorkspace* ws)
 }
 
 constexpr double kEps = 1e-9;
+constexpr int kUndecided = std::numeric_limits<int>::min();
+constexpr int kAbsent = std::numeric_limits<int>::max();
+
+int Key(const CandidateSet& set, int c) {
+  int key = kAbsent;
+  for (int v = 0; v < set.num_markers(); ++v)
+    if (set.mapping(c)[v] >= 0) key = std::min(key, set.mapping(c)[v]);
+  return key;
+}
+
+// Symmetry breaking: interchangeable parts take candidates in increasing key order.
+bool KeyOrdered(const CompiledBody& body, int p, int key, const BodyWorkspace& ws) {
+  const int cls = body.symmetry_class[p] >= 0 ? body.symmetry_class[p] : p;
+  const int np = static_cast<int>(body.parts.size());
+  for (int q = 0; q < np; ++q) {
+    if (q == p || ws.key[q] == kUndecided) continue;
+    const int cq = body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q;
+    if (cq != cls) continue;
+    if (q < p ? ws.key[q] > key : key > ws.key[q]) return false;
+  }
+  return true;
+}
 
 struct Dfs {
   const CompiledBody& body;
   const std::vector<CandidateSet>& sets;
   BodyWorkspace* ws;
   int64_t max_nodes;
+  std::vector<char> has_symmetry;
   BodyChoice best;
   int64_t nodes = 0;
   bool aborted = false;
@@ -132,14 +173,23 @@ struct Dfs {
     if (score + ws->suffix_bound[depth] <= best.score + kEps) return;
     const int p = ws->order[depth];
     const CandidateSet& set = sets[p];
+    const bool symmetric = has_symmetry[p];
     for (int c = 0; c < set.size() && !aborted; ++c) {
       if (score + set[c].score + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted by score
+      const int key = symmetric ? Key(set, c) : 0;
+      if (symmetric && !KeyOrdered(body, p, key, *ws)) continue;
       if (!Compatible(body, sets, p, c, *ws)) continue;
       Apply(body, sets, p, c, +1, ws);
+      ws->key[p] = key;
       Run(depth + 1, score + set[c].score);
+      ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
-    Run(depth + 1, score);
+    if (!symmetric || KeyOrdered(body, p, kAbsent, *ws)) {
+      ws->key[p] = kAbsent;
+      Run(depth + 1, score);
+      ws->key[p] = kUndecided;
+    }
   }
 };
 
@@ -156,7 +206,11 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   const int num = static_cast<int>(ws->order.size());
   ws->suffix_bound.assign(num + 1, 0.0);
   for (int d = num - 1; d >= 0; --d) ws->suffix_bound[d] = ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score);
-  Dfs dfs{body, sets, ws, max_nodes, {}, 0, false};
+  ws->key.assign(np, kUndecided);
+  std::vector<char> has_symmetry(np, 0);
+  for (int p = 0; p < np; ++p)
+    if (body.symmetry_class[p] >= 0) has_symmetry[p] = has_symmetry[body.symmetry_class[p]] = 1;
+  Dfs dfs{body, sets, ws, max_nodes, std::move(has_symmetry), {}, 0, false};
   dfs.best.chosen.assign(np, -1);
   dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
   dfs.Run(0, 0.0);

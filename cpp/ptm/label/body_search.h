@@ -36,6 +36,10 @@ struct CompiledBody {
   std::vector<std::vector<int>> part_markers;  // per part: global marker of each local vertex
   std::vector<std::vector<SharedRef>> shared;  // per part
   std::vector<std::vector<LinkRef>> links;  // per part, both directions
+  // Per part: the lowest-index part it is interchangeable with (identical rigid model and
+  // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
+  // requiring interchangeable parts to take candidates in increasing order of their first point.
+  std::vector<int> symmetry_class;
   std::vector<int> extra_marker;  // per extra: global marker index
   std::vector<std::vector<ExtraRef>> extras;  // per extra
   int num_markers = 0;
@@ -52,7 +56,7 @@ struct BodyChoice {
 
 // Scratch for the solvers (one per thread).
 struct BodyWorkspace {
-  std::vector<int> point_count, point_marker, order, chosen;
+  std::vector<int> point_count, point_marker, order, chosen, key;
   std::vector<double> suffix_bound;
 };
 

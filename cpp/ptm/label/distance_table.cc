@@ -9,21 +9,31 @@ namespace ptm::label {
 void DistanceTable::Build(const double* xyz, int n) {
   if (n < 0 || n > 65535) throw std::invalid_argument("DistanceTable: n = " + std::to_string(n) + " out of range");
   n_ = n;
-  matrix_.assign(static_cast<size_t>(n) * n, 0.0f);
+  matrix_.resize(static_cast<size_t>(n) * n);
   const int num_pairs = n * (n - 1) / 2;
   scratch_.resize(num_pairs);
+  // Full rows in float, structure of arrays so that the inner loop vectorises.
+  soa_.resize(3 * static_cast<size_t>(n));
+  float* x = soa_.data();
+  float* y = x + n;
+  float* z = y + n;
+  for (int i = 0; i < n; ++i) {
+    x[i] = static_cast<float>(xyz[3 * i]);
+    y[i] = static_cast<float>(xyz[3 * i + 1]);
+    z[i] = static_cast<float>(xyz[3 * i + 2]);
+  }
   float max_d = 0.0f;
   int k = 0;
   for (int i = 0; i < n; ++i) {
-    const double xi = xyz[3 * i], yi = xyz[3 * i + 1], zi = xyz[3 * i + 2];
     float* row = matrix_.data() + static_cast<size_t>(i) * n;
+    const float xi = x[i], yi = y[i], zi = z[i];
+    for (int j = 0; j < n; ++j) {
+      const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      row[j] = std::sqrt(dx * dx + dy * dy + dz * dz);
+    }
     for (int j = i + 1; j < n; ++j) {
-      const double dx = xyz[3 * j] - xi, dy = xyz[3 * j + 1] - yi, dz = xyz[3 * j + 2] - zi;
-      const float d = static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
-      row[j] = d;
-      matrix_[static_cast<size_t>(j) * n + i] = d;
-      scratch_[k++] = Pair{d, static_cast<uint16_t>(i), static_cast<uint16_t>(j)};
-      max_d = std::max(max_d, d);
+      scratch_[k++] = Pair{row[j], static_cast<uint16_t>(i), static_cast<uint16_t>(j)};
+      max_d = std::max(max_d, row[j]);
     }
   }
   pairs_.resize(num_pairs);

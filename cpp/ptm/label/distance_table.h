@@ -44,6 +44,7 @@ class DistanceTable {
   std::vector<Pair> scratch_;
   std::vector<uint32_t> bucket_start_;
   std::vector<float> sorted_d_;
+  std::vector<float> soa_;
 };
 
 }  // namespace ptm::label

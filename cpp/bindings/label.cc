@@ -1,0 +1,198 @@
+// Bindings of ptm::label: type conversion only. Python-facing API: ptmocap.label.
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "common.h"
+#include "ptm/label/labeler.h"
+#include "ptm/label/scenes.h"
+
+namespace py = pybind11;
+
+namespace ptm::bindings {
+
+namespace {
+
+using label::BodyModel;
+using label::LabelResult;
+
+py::array_t<double> ToArray(const std::vector<Eigen::Vector3d>& v) {
+  py::array_t<double> out({static_cast<py::ssize_t>(v.size()), py::ssize_t{3}});
+  auto a = out.mutable_unchecked<2>();
+  for (size_t k = 0; k < v.size(); ++k)
+    for (int d = 0; d < 3; ++d) a(k, d) = v[k](d);
+  return out;
+}
+
+std::vector<Eigen::Vector3d> FromArray(const py::array_t<double, py::array::c_style | py::array::forcecast>& a,
+                                       const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw std::invalid_argument(std::string(what) + " must have shape (n, 3)");
+  std::vector<Eigen::Vector3d> v(a.shape(0));
+  auto r = a.unchecked<2>();
+  for (py::ssize_t k = 0; k < a.shape(0); ++k) v[k] = Eigen::Vector3d(r(k, 0), r(k, 1), r(k, 2));
+  return v;
+}
+
+py::array_t<int32_t> ToIntArray(const std::vector<int>& v) {
+  py::array_t<int32_t> out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(v.size())});
+  auto a = out.mutable_unchecked<1>();
+  for (size_t k = 0; k < v.size(); ++k) a(k) = v[k];
+  return out;
+}
+
+py::tuple SceneTuple(const label::Scene& s) {
+  py::array_t<double> xyz({static_cast<py::ssize_t>(s.num_points()), py::ssize_t{3}});
+  std::copy(s.xyz.begin(), s.xyz.end(), xyz.mutable_data());
+  return py::make_tuple(xyz, ToIntArray(s.truth));
+}
+
+}  // namespace
+
+void BindLabel(py::module_& m) {
+  py::class_<label::PartModel>(m, "PartModel")
+      .def(py::init<>())
+      .def_readwrite("name", &label::PartModel::name)
+      .def_readwrite("markers", &label::PartModel::markers)
+      .def_property(
+          "local_mm", [](const label::PartModel& p) { return ToArray(p.local_mm); },
+          [](label::PartModel& p, const py::array_t<double, py::array::c_style | py::array::forcecast>& a) {
+            p.local_mm = FromArray(a, "local_mm");
+          })
+      .def_readwrite("tolerance_mm", &label::PartModel::tolerance_mm);
+  py::class_<label::LinkBand>(m, "LinkBand")
+      .def(py::init<>())
+      .def(py::init([](int a, int b, double lo, double hi) { return label::LinkBand{a, b, lo, hi}; }))
+      .def_readwrite("marker_a", &label::LinkBand::marker_a)
+      .def_readwrite("marker_b", &label::LinkBand::marker_b)
+      .def_readwrite("min_mm", &label::LinkBand::min_mm)
+      .def_readwrite("max_mm", &label::LinkBand::max_mm);
+  py::class_<label::LinkModel>(m, "LinkModel")
+      .def(py::init<>())
+      .def_readwrite("part_a", &label::LinkModel::part_a)
+      .def_readwrite("part_b", &label::LinkModel::part_b)
+      .def_readwrite("bands", &label::LinkModel::bands);
+  py::class_<label::ExtraBand>(m, "ExtraBand")
+      .def(py::init<>())
+      .def(py::init([](int part, int marker, double lo, double hi) { return label::ExtraBand{part, marker, lo, hi}; }))
+      .def_readwrite("part", &label::ExtraBand::part)
+      .def_readwrite("marker", &label::ExtraBand::marker)
+      .def_readwrite("min_mm", &label::ExtraBand::min_mm)
+      .def_readwrite("max_mm", &label::ExtraBand::max_mm);
+  py::class_<label::ExtraModel>(m, "ExtraModel")
+      .def(py::init<>())
+      .def_readwrite("marker", &label::ExtraModel::marker)
+      .def_readwrite("bands", &label::ExtraModel::bands);
+  py::class_<BodyModel>(m, "BodyModelData")
+      .def(py::init<>())
+      .def_readwrite("marker_names", &BodyModel::marker_names)
+      .def_readwrite("parts", &BodyModel::parts)
+      .def_readwrite("links", &BodyModel::links)
+      .def_readwrite("extras", &BodyModel::extras)
+      .def("check", &BodyModel::Check)
+      .def("is_valid", [](const BodyModel& b) {
+        std::string why;
+        const bool ok = b.IsValid(&why);
+        return py::make_tuple(ok, why);
+      });
+
+  py::enum_<label::Method>(m, "LabelMethod")
+      .value("FAST", label::Method::kFast)
+      .value("REFERENCE", label::Method::kReference);
+  py::class_<label::LabelerOptions>(m, "LabelerOptions")
+      .def(py::init<>())
+      .def_readwrite("num_threads", &label::LabelerOptions::num_threads)
+      .def_readwrite("method", &label::LabelerOptions::method)
+      .def_readwrite("max_triangles", &label::LabelerOptions::max_triangles)
+      .def_readwrite("max_candidates", &label::LabelerOptions::max_candidates)
+      .def_readwrite("min_found", &label::LabelerOptions::min_found)
+      .def_readwrite("confirm_factor", &label::LabelerOptions::confirm_factor)
+      .def_readwrite("all_triangles", &label::LabelerOptions::all_triangles)
+      .def_readwrite("max_nodes", &label::LabelerOptions::max_nodes)
+      .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
+      .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
+      .def_readwrite("extra_min_bands", &label::LabelerOptions::extra_min_bands)
+      .def("check", &label::LabelerOptions::Check);
+
+  py::class_<label::PartResult>(m, "PartResult")
+      .def_readonly("found", &label::PartResult::found)
+      .def_readonly("num_found", &label::PartResult::num_found)
+      .def_readonly("rms_mm", &label::PartResult::rms_mm)
+      .def_property_readonly("rotation", [](const label::PartResult& p) { return p.world_from_part.rotation; })
+      .def_property_readonly("translation", [](const label::PartResult& p) { return p.world_from_part.translation; })
+      .def_readonly("num_candidates", &label::PartResult::num_candidates)
+      .def_readonly("triangle_hits", &label::PartResult::triangle_hits)
+      .def_readonly("tracked", &label::PartResult::tracked);
+  py::class_<LabelResult>(m, "LabelResult")
+      .def_property_readonly("assignment", [](const LabelResult& r) { return ToIntArray(r.assignment); })
+      .def_property_readonly("estimated_markers", [](const LabelResult& r) { return ToIntArray(r.estimated_markers); })
+      .def_property_readonly("estimated_positions", [](const LabelResult& r) { return ToArray(r.estimated_positions); })
+      .def_readonly("parts", &LabelResult::parts)
+      .def_readonly("nodes", &LabelResult::nodes)
+      .def_readonly("search_complete", &LabelResult::search_complete)
+      .def_readonly("used_prior", &LabelResult::used_prior)
+      .def_readonly("time_us", &LabelResult::time_us);
+
+  py::class_<label::Labeler>(m, "Labeler")
+      .def(py::init<BodyModel, label::LabelerOptions>(), py::arg("model"), py::arg("options"))
+      .def_property_readonly("options", &label::Labeler::options)
+      .def(
+          "label",
+          [](label::Labeler& lab, const py::array_t<double, py::array::c_style | py::array::forcecast>& points,
+             const LabelResult* prior) {
+            if (points.ndim() != 2 || points.shape(1) != 3)
+              throw std::invalid_argument("points must have shape (n, 3), got ndim " + std::to_string(points.ndim()));
+            const double* data = points.data();
+            const int n = static_cast<int>(points.shape(0));
+            py::gil_scoped_release release;
+            return lab.Label(data, n, prior);
+          },
+          py::arg("points"), py::arg("prior") = nullptr)
+      .def(
+          "label_batch",
+          [](label::Labeler& lab, const py::array_t<double, py::array::c_style | py::array::forcecast>& frames) {
+            if (frames.ndim() != 3 || frames.shape(2) != 3)
+              throw std::invalid_argument("frames must have shape (F, N, 3), got ndim " + std::to_string(frames.ndim()));
+            const double* data = frames.data();
+            const int f = static_cast<int>(frames.shape(0)), n = static_cast<int>(frames.shape(1));
+            py::gil_scoped_release release;
+            return lab.LabelBatch(data, f, n);
+          },
+          py::arg("frames"));
+
+  // Synthetic scenes (tests and benchmarks): (model, points (n, 3), truth (n,) marker or -1).
+  m.def(
+      "make_table1_case",
+      [](int markers_per_part, int num_points, uint64_t seed) {
+        label::Table1Case tc = label::MakeTable1Case(markers_per_part, num_points, seed);
+        py::tuple s = SceneTuple(tc.scene);
+        return py::make_tuple(tc.model, s[0], s[1]);
+      },
+      py::arg("markers_per_part"), py::arg("num_points"), py::arg("seed"));
+  py::class_<label::ArticulatedBody>(m, "ArticulatedBody")
+      .def_static("full_body_48", &label::ArticulatedBody::FullBody48, py::arg("seed"))
+      .def_static("table3", &label::ArticulatedBody::Table3, py::arg("seed"))
+      .def_property_readonly("model", &label::ArticulatedBody::model)
+      .def(
+          "sample",
+          [](const label::ArticulatedBody& b, uint64_t seed, double dropout, int ghosts, double noise_mm) {
+            std::mt19937_64 rng(seed);
+            return SceneTuple(b.Sample(rng, dropout, ghosts, noise_mm));
+          },
+          py::arg("seed"), py::arg("dropout") = 0.0, py::arg("ghosts") = 0, py::arg("noise_mm") = 0.0)
+      .def(
+          "motion",
+          [](const label::ArticulatedBody& b, double t, uint64_t seed, double dropout, int ghosts, double noise_mm) {
+            std::mt19937_64 rng(seed);
+            return SceneTuple(label::MakeScene(b.Motion(t), rng, dropout, ghosts, noise_mm));
+          },
+          py::arg("t"), py::arg("seed"), py::arg("dropout") = 0.0, py::arg("ghosts") = 0, py::arg("noise_mm") = 0.0);
+}
+
+}  // namespace ptm::bindings
