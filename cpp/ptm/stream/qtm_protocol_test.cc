@@ -1,0 +1,266 @@
+#include "ptm/stream/qtm_protocol.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+namespace ptm::stream {
+namespace {
+
+// Independent little-endian readers (the test must not reuse the encoder's helpers).
+uint32_t U32(const std::string& b, size_t at) {
+  return static_cast<uint32_t>(static_cast<uint8_t>(b[at])) | static_cast<uint32_t>(static_cast<uint8_t>(b[at + 1])) << 8 |
+         static_cast<uint32_t>(static_cast<uint8_t>(b[at + 2])) << 16 |
+         static_cast<uint32_t>(static_cast<uint8_t>(b[at + 3])) << 24;
+}
+float F32(const std::string& b, size_t at) {
+  const uint32_t u = U32(b, at);
+  float f;
+  std::memcpy(&f, &u, 4);
+  return f;
+}
+
+std::array<double, 9> RotXyz(double a, double b, double c) {
+  const double ca = std::cos(a), sa = std::sin(a), cb = std::cos(b), sb = std::sin(b), cc = std::cos(c),
+               sc = std::sin(c);
+  // Rx(a) * Ry(b) * Rz(c), row-major
+  return {cb * cc,
+          -cb * sc,
+          sb,
+          ca * sc + sa * sb * cc,
+          ca * cc - sa * sb * sc,
+          -sa * cb,
+          sa * sc - ca * sb * cc,
+          sa * cc + ca * sb * sc,
+          ca * cb};
+}
+
+TEST(QtmProtocol, StringPacketIsSizeTypeTextNul) {
+  const std::string p = MakeStringPacket(PacketType::kCommand, "Version set to 1.25");
+  ASSERT_EQ(p.size(), 8u + 19u + 1u);
+  EXPECT_EQ(U32(p, 0), p.size());
+  EXPECT_EQ(U32(p, 4), 1u);
+  EXPECT_EQ(p.substr(8, 19), "Version set to 1.25");
+  EXPECT_EQ(p.back(), '\0');
+}
+
+TEST(QtmProtocol, EventPacketIsNineBytes) {
+  const std::string p = MakeEventPacket(Event::kCaptureStarted);
+  ASSERT_EQ(p.size(), 9u);
+  EXPECT_EQ(U32(p, 0), 9u);
+  EXPECT_EQ(U32(p, 4), 6u);
+  EXPECT_EQ(p[8], 3);
+}
+
+TEST(QtmProtocol, DataPacket3dCarriesPositionsResidualsAndNaNForMissing) {
+  Frame f;
+  f.frame_number = 4711;
+  f.timestamp_us = 1234567890123LL;
+  f.points_mm = {{1.5, -2.0, 3.25}, {NAN, 0, 0}, {10, 20, 30}};
+  f.residuals_mm = {0.5, 0.7, 0.9};
+  const std::string p = MakeDataPacket(f, {ComponentType::k3d, ComponentType::k3dRes});
+  EXPECT_EQ(U32(p, 0), p.size());
+  EXPECT_EQ(U32(p, 4), 3u);
+  int64_t ts;
+  std::memcpy(&ts, p.data() + 8, 8);
+  EXPECT_EQ(ts, 1234567890123LL);
+  EXPECT_EQ(U32(p, 16), 4711u);
+  EXPECT_EQ(U32(p, 20), 2u);  // components
+  size_t at = 24;
+  // 3D
+  EXPECT_EQ(U32(p, at + 4), 1u);
+  EXPECT_EQ(U32(p, at), 8u + 8u + 3u * 12u);
+  EXPECT_EQ(U32(p, at + 8), 3u);
+  EXPECT_FLOAT_EQ(F32(p, at + 16), 1.5f);
+  EXPECT_FLOAT_EQ(F32(p, at + 20), -2.0f);
+  EXPECT_FLOAT_EQ(F32(p, at + 24), 3.25f);
+  EXPECT_TRUE(std::isnan(F32(p, at + 28)));
+  EXPECT_TRUE(std::isnan(F32(p, at + 32)));
+  EXPECT_TRUE(std::isnan(F32(p, at + 36)));
+  EXPECT_FLOAT_EQ(F32(p, at + 48), 30.0f);
+  at += U32(p, at);
+  // 3DRes
+  EXPECT_EQ(U32(p, at + 4), 9u);
+  EXPECT_EQ(U32(p, at), 8u + 8u + 3u * 16u);
+  EXPECT_FLOAT_EQ(F32(p, at + 16 + 12), 0.5f);
+  EXPECT_TRUE(std::isnan(F32(p, at + 16 + 16 + 12)));  // missing marker: residual NaN too
+  EXPECT_FLOAT_EQ(F32(p, at + 16 + 32 + 12), 0.9f);
+  at += U32(p, at);
+  EXPECT_EQ(at, p.size());
+}
+
+TEST(QtmProtocol, DataPacket3dNoLabelsHasIds) {
+  Frame f;
+  f.unlabeled_mm = {{1, 2, 3}, {4, 5, 6}};
+  f.unlabeled_ids = {17, 99};
+  const std::string p = MakeDataPacket(f, {ComponentType::k3dNoLabels});
+  const size_t at = 24;
+  EXPECT_EQ(U32(p, at + 4), 2u);
+  EXPECT_EQ(U32(p, at + 8), 2u);
+  EXPECT_FLOAT_EQ(F32(p, at + 16), 1.0f);
+  EXPECT_EQ(U32(p, at + 16 + 12), 17u);
+  EXPECT_FLOAT_EQ(F32(p, at + 32 + 8), 6.0f);
+  EXPECT_EQ(U32(p, at + 32 + 12), 99u);
+}
+
+TEST(QtmProtocol, DataPacket6dIsColumnMajorAndUntrackedIsNaN) {
+  Frame f;
+  BodyPose b;
+  b.position_mm = {100, 200, 300};
+  b.rotation = RotXyz(0.3, -0.2, 1.1);
+  b.residual_mm = 0.25;
+  BodyPose lost;
+  lost.position_mm = {NAN, NAN, NAN};
+  f.bodies = {b, lost};
+  const std::string p = MakeDataPacket(f, {ComponentType::k6dRes});
+  size_t at = 24;
+  EXPECT_EQ(U32(p, at + 4), 11u);
+  EXPECT_EQ(U32(p, at + 8), 2u);
+  at += 16;
+  EXPECT_FLOAT_EQ(F32(p, at), 100.0f);
+  for (int col = 0; col < 3; ++col)
+    for (int row = 0; row < 3; ++row)
+      EXPECT_FLOAT_EQ(F32(p, at + 12 + 4 * (3 * col + row)), static_cast<float>(b.rotation[3 * row + col]));
+  EXPECT_FLOAT_EQ(F32(p, at + 48), 0.25f);
+  at += 52;
+  for (int k = 0; k < 13; ++k) EXPECT_TRUE(std::isnan(F32(p, at + 4 * k))) << k;
+}
+
+TEST(QtmProtocol, EulerXyzRoundTrips) {
+  for (double a : {-2.5, -0.4, 0.0, 0.7, 3.0})
+    for (double b : {-1.2, 0.0, 0.3, 1.4})
+      for (double c : {-3.0, -0.1, 0.0, 2.2}) {
+        const auto e = EulerXyzDeg(RotXyz(a, b, c));
+        const auto r = RotXyz(e[0] * M_PI / 180, e[1] * M_PI / 180, e[2] * M_PI / 180);
+        const auto r0 = RotXyz(a, b, c);
+        for (int k = 0; k < 9; ++k) EXPECT_NEAR(r[k], r0[k], 1e-9);
+        EXPECT_NEAR(e[1], b * 180 / M_PI, 1e-9);
+      }
+  // Gimbal lock still reproduces the matrix.
+  const auto r0 = RotXyz(0.4, M_PI / 2, 0.3);
+  const auto e = EulerXyzDeg(r0);
+  const auto r = RotXyz(e[0] * M_PI / 180, e[1] * M_PI / 180, e[2] * M_PI / 180);
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(r[k], r0[k], 1e-6);
+}
+
+TEST(QtmProtocol, DataPacket6dEulerMatchesEulerXyzDeg) {
+  Frame f;
+  BodyPose b;
+  b.position_mm = {1, 2, 3};
+  b.rotation = RotXyz(0.1, 0.2, 0.3);
+  f.bodies = {b};
+  const std::string p = MakeDataPacket(f, {ComponentType::k6dEuler});
+  EXPECT_EQ(U32(p, 24 + 4), 6u);
+  EXPECT_NEAR(F32(p, 24 + 16 + 12), 0.1 * 180 / M_PI, 1e-4);
+  EXPECT_NEAR(F32(p, 24 + 16 + 16), 0.2 * 180 / M_PI, 1e-4);
+  EXPECT_NEAR(F32(p, 24 + 16 + 20), 0.3 * 180 / M_PI, 1e-4);
+}
+
+TEST(QtmProtocol, ParseStreamFrames) {
+  StreamRequest r;
+  std::string err;
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("AllFrames 3D 6D"), &r, &err)) << err;
+  EXPECT_EQ(r.rate.kind, StreamRate::Kind::kAllFrames);
+  ASSERT_EQ(r.components.size(), 2u);
+  EXPECT_EQ(r.components[1], ComponentType::k6d);
+  EXPECT_FALSE(r.udp);
+
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("frequency:100 UDP:4545 3dres 6deulerres"), &r, &err)) << err;
+  EXPECT_EQ(r.rate.kind, StreamRate::Kind::kFrequency);
+  EXPECT_EQ(r.rate.value, 100.0);
+  EXPECT_TRUE(r.udp);
+  EXPECT_EQ(r.udp_port, 4545);
+  EXPECT_TRUE(r.udp_address.empty());
+
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("FrequencyDivisor:4 UDP:127.0.0.1:6734 3DNoLabels"), &r, &err)) << err;
+  EXPECT_EQ(r.rate.kind, StreamRate::Kind::kFrequencyDivisor);
+  EXPECT_EQ(r.rate.value, 4.0);
+  EXPECT_EQ(r.udp_address, "127.0.0.1");
+  EXPECT_EQ(r.udp_port, 6734);
+
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("Stop"), &r, &err));
+  EXPECT_TRUE(r.stop);
+
+  for (const char* bad : {"", "Sometimes 3D", "Frequency:0 3D", "Frequency:abc 3D", "FrequencyDivisor:1.5 3D",
+                          "AllFrames", "AllFrames UDP:0 3D", "AllFrames UDP:70000 3D", "AllFrames 3D bogus"}) {
+    EXPECT_FALSE(ParseStreamFrames(SplitWords(bad), &r, &err)) << bad;
+    EXPECT_FALSE(err.empty());
+  }
+  EXPECT_FALSE(ParseStreamFrames(SplitWords("AllFrames 2D"), &r, &err));
+  EXPECT_NE(err.find("2D"), std::string::npos);
+  EXPECT_NE(err.find("not provided"), std::string::npos);
+}
+
+TEST(QtmProtocol, VersionParsingAndRange) {
+  ProtocolVersion v;
+  ASSERT_TRUE(ParseVersion("1.25", &v));
+  EXPECT_EQ(v.minor, 25);
+  EXPECT_TRUE(IsSupportedVersion(v));
+  EXPECT_TRUE(IsSupportedVersion({1, 19}));
+  EXPECT_FALSE(IsSupportedVersion({1, 7}));
+  EXPECT_FALSE(IsSupportedVersion({2, 0}));
+  EXPECT_FALSE(ParseVersion("1.25x", &v));
+  EXPECT_FALSE(ParseVersion("banana", &v));
+}
+
+TEST(QtmProtocol, ParametersXmlHasLabelsBonesAndVersionedBodies) {
+  Parameters p;
+  p.frequency_hz = 262;
+  p.labels = {"LASI", "RASI", "A&B"};
+  p.bones = {{"LASI", "RASI"}};
+  BodyDefinition body;
+  body.name = "pelvis";
+  body.point_names = {"LASI", "RASI", "SACR"};
+  body.points_mm = {{0, 100, 0}, {0, -100, 0}, {-150, 0, 0}};
+  p.bodies = {body};
+  std::string xml, err;
+  ASSERT_TRUE(ParametersXml(p, {"general", "3d", "6d"}, {1, 25}, &xml, &err)) << err;
+  EXPECT_EQ(xml.rfind("<QTM_Parameters_Ver_1.25>", 0), 0u);
+  EXPECT_NE(xml.find("<Frequency>262</Frequency>"), std::string::npos);
+  EXPECT_NE(xml.find("<Labels>3</Labels>"), std::string::npos);
+  EXPECT_NE(xml.find("<Name>LASI</Name>"), std::string::npos);
+  EXPECT_NE(xml.find("<Name>A&amp;B</Name>"), std::string::npos);
+  EXPECT_NE(xml.find("<Bone From=\"LASI\" To=\"RASI\"/>"), std::string::npos);
+  EXPECT_NE(xml.find("<Points><Point X=\"0\" Y=\"100\" Z=\"0\" Virtual=\"0\" PhysicalId=\"0\" Name=\"LASI\"/>"),
+            std::string::npos);
+  EXPECT_NE(xml.find("<Enabled>true</Enabled>"), std::string::npos);
+  EXPECT_EQ(xml.find("<Bodies>"), std::string::npos);
+
+  ASSERT_TRUE(ParametersXml(p, {"6d"}, {1, 19}, &xml, &err));
+  EXPECT_NE(xml.find("<Bodies>1</Bodies>"), std::string::npos);
+  EXPECT_NE(xml.find("<Point><X>0</X><Y>100</Y><Z>0</Z></Point>"), std::string::npos);
+  EXPECT_EQ(xml.find("<General>"), std::string::npos);
+
+  ASSERT_TRUE(ParametersXml(p, {"6d"}, {1, 22}, &xml, &err));
+  EXPECT_EQ(xml.find("<Enabled>"), std::string::npos);  // only from 1.24
+
+  EXPECT_FALSE(ParametersXml(p, {"bogus"}, {1, 25}, &xml, &err));
+  EXPECT_NE(err.find("bogus"), std::string::npos);
+  ASSERT_TRUE(ParametersXml(p, {"all"}, {1, 25}, &xml, &err));
+  EXPECT_NE(xml.find("<The_6D>"), std::string::npos);
+}
+
+TEST(QtmProtocol, DiscoveryRequestAndResponse) {
+  char req[10];
+  const uint32_t len = 10, type = 7;
+  std::memcpy(req, &len, 4);
+  std::memcpy(req + 4, &type, 4);
+  req[8] = static_cast<char>(0x12);
+  req[9] = static_cast<char>(0x34);
+  uint16_t port = 0;
+  ASSERT_TRUE(ParseDiscoveryRequest(req, 10, &port));
+  EXPECT_EQ(port, 0x1234);
+  EXPECT_FALSE(ParseDiscoveryRequest(req, 9, &port));
+  req[4] = 1;
+  EXPECT_FALSE(ParseDiscoveryRequest(req, 10, &port));
+
+  const std::string r = MakeDiscoveryResponse("studio", 22222);
+  EXPECT_EQ(U32(r, 0), r.size());
+  EXPECT_EQ(U32(r, 4), 1u);
+  EXPECT_EQ(r.substr(8, 6), "studio");
+  EXPECT_EQ(static_cast<uint8_t>(r[r.size() - 2]) << 8 | static_cast<uint8_t>(r.back()), 22222);
+}
+
+}  // namespace
+}  // namespace ptm::stream

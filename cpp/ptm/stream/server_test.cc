@@ -1,0 +1,479 @@
+#include "ptm/stream/server.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <thread>
+
+namespace ptm::stream {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Packet {
+  uint32_t type = 99;
+  std::string body;  // after the 8-byte header
+};
+
+// A minimal blocking test client speaking the QTM framing.
+class TestClient {
+ public:
+  explicit TestClient(int port) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<uint16_t>(port));
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    connected_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~TestClient() {
+    if (fd_ >= 0) close(fd_);
+  }
+  bool connected() const { return connected_; }
+  void SendRaw(const std::string& bytes) { (void)!send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL); }
+  void Command(const std::string& text) {
+    std::string p(8, '\0');
+    const uint32_t size = static_cast<uint32_t>(8 + text.size() + 1), type = 1;
+    std::memcpy(&p[0], &size, 4);
+    std::memcpy(&p[4], &type, 4);
+    p += text;
+    p += '\0';
+    SendRaw(p);
+  }
+  // Next packet, or type 99 on timeout, 98 on close.
+  Packet Read(std::chrono::milliseconds timeout = 2000ms) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (buf_.size() >= 8) {
+        uint32_t size, type;
+        std::memcpy(&size, buf_.data(), 4);
+        std::memcpy(&type, buf_.data() + 4, 4);
+        if (buf_.size() >= size) {
+          Packet p{type, buf_.substr(8, size - 8)};
+          buf_.erase(0, size);
+          return p;
+        }
+      }
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return {99, ""};
+      pollfd pfd{fd_, POLLIN, 0};
+      if (poll(&pfd, 1, static_cast<int>(left.count())) <= 0) continue;
+      char tmp[65536];
+      const ssize_t n = recv(fd_, tmp, sizeof tmp, 0);
+      if (n <= 0) return {98, ""};
+      buf_.append(tmp, static_cast<size_t>(n));
+    }
+  }
+  // Skips events; returns the next non-event packet.
+  Packet ReadReply(std::chrono::milliseconds timeout = 2000ms) {
+    for (;;) {
+      Packet p = Read(timeout);
+      if (p.type != 6) return p;
+    }
+  }
+  bool ClosedWithin(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (Read(100ms).type == 98) return true;
+    }
+    return false;
+  }
+
+ private:
+  int fd_ = -1;
+  bool connected_ = false;
+  std::string buf_;
+};
+
+std::string Text(const Packet& p) {
+  std::string s = p.body;
+  while (!s.empty() && s.back() == '\0') s.pop_back();
+  return s;
+}
+
+uint32_t FrameNumber(const Packet& p) {
+  uint32_t f;
+  std::memcpy(&f, p.body.data() + 8, 4);
+  return f;
+}
+
+ServerOptions TestOptions() {
+  ServerOptions o;
+  o.command_port = 0;
+  o.discovery_port = 0;
+  return o;
+}
+
+Parameters TwoMarkersOneBody() {
+  Parameters p;
+  p.frequency_hz = 100;
+  p.labels = {"A", "B"};
+  BodyDefinition b;
+  b.name = "body";
+  b.points_mm = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  p.bodies = {b};
+  return p;
+}
+
+Frame MakeFrame(uint32_t n, size_t extra_unlabeled = 0) {
+  Frame f;
+  f.frame_number = n;
+  f.timestamp_us = 10000LL * n;
+  f.points_mm = {{1.0 * n, 2, 3}, {NAN, NAN, NAN}};
+  f.bodies.resize(1);
+  f.bodies[0].position_mm = {5, 6, 7};
+  f.unlabeled_mm.assign(extra_unlabeled, {1, 2, 3});
+  return f;
+}
+
+void Handshake(TestClient& c, const char* version = "1.25") {
+  ASSERT_TRUE(c.connected());
+  Packet w = c.Read();
+  ASSERT_EQ(w.type, 1u);
+  ASSERT_EQ(Text(w), "QTM RT Interface connected");
+  c.Command(std::string("Version ") + version);
+  Packet v = c.ReadReply();
+  ASSERT_EQ(v.type, 1u) << Text(v);
+  ASSERT_EQ(Text(v), std::string("Version set to ") + version);
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = std::make_unique<Server>(TestOptions());
+    std::string err;
+    ASSERT_TRUE(server_->Start(&err)) << err;
+    server_->SetParameters(TwoMarkersOneBody());
+  }
+  std::unique_ptr<Server> server_;
+};
+
+TEST_F(ServerTest, HandshakeAndSimpleCommands) {
+  TestClient c(server_->command_port());
+  Handshake(c);
+  c.Command("ByteOrder");
+  EXPECT_EQ(Text(c.ReadReply()), "Byte order is little endian");
+  c.Command("QTMVersion");
+  EXPECT_NE(Text(c.ReadReply()).find("QTM Version is"), std::string::npos);
+  c.Command("Version");
+  EXPECT_EQ(Text(c.ReadReply()), "Version is 1.25");
+  c.Command("Version 1.3");
+  Packet e = c.ReadReply();
+  EXPECT_EQ(e.type, 0u);
+  EXPECT_NE(Text(e).find("NOT supported"), std::string::npos);
+  c.Command("GetState");
+  Packet st = c.Read();
+  ASSERT_EQ(st.type, 6u);
+  ASSERT_EQ(st.body.size(), 1u);
+  c.Command("TakeControl secret");
+  Packet tc = c.ReadReply();
+  EXPECT_EQ(tc.type, 0u);
+  EXPECT_NE(Text(tc).find("read-only"), std::string::npos);
+  c.Command("Bogus");
+  EXPECT_EQ(c.ReadReply().type, 0u);
+  c.Command("GetParameters 3D 6D");
+  Packet x = c.ReadReply();
+  ASSERT_EQ(x.type, 2u);
+  EXPECT_NE(Text(x).find("<Name>A</Name>"), std::string::npos);
+  EXPECT_NE(Text(x).find("<Name>body</Name>"), std::string::npos);
+  c.Command("Disconnect");
+  EXPECT_TRUE(c.ClosedWithin(1000ms));
+  EXPECT_EQ(server_->Stats().clients_dropped, 0u);  // a polite disconnect is not a violation
+}
+
+TEST_F(ServerTest, StreamsEveryFrameOverTcpWithThePublishersNumbers) {
+  TestClient c(server_->command_port());
+  Handshake(c);
+  c.Command("StreamFrames AllFrames 3D 6D");
+  std::this_thread::sleep_for(50ms);
+  for (uint32_t n = 100; n < 120; ++n) server_->Publish(MakeFrame(n));
+  for (uint32_t n = 100; n < 120; ++n) {
+    Packet p = c.ReadReply();
+    ASSERT_EQ(p.type, 3u);
+    EXPECT_EQ(FrameNumber(p), n);
+  }
+  c.Command("StreamFrames Stop");
+  std::this_thread::sleep_for(50ms);
+  server_->Publish(MakeFrame(200));
+  EXPECT_EQ(c.ReadReply(300ms).type, 99u);  // nothing after Stop
+}
+
+TEST_F(ServerTest, FrequencyDivisorAndFrequencyThinTheStream) {
+  TestClient a(server_->command_port()), b(server_->command_port());
+  Handshake(a);
+  Handshake(b);
+  a.Command("StreamFrames FrequencyDivisor:4 3D");
+  b.Command("StreamFrames Frequency:25 3D");  // frames are 10 ms apart -> every 4th
+  std::this_thread::sleep_for(50ms);
+  for (uint32_t n = 0; n < 40; ++n) server_->Publish(MakeFrame(n));
+  int got_a = 0, got_b = 0;
+  for (;;) {
+    Packet p = a.ReadReply(300ms);
+    if (p.type != 3) break;
+    EXPECT_EQ(FrameNumber(p) % 4, 0u);
+    ++got_a;
+  }
+  for (;;) {
+    Packet p = b.ReadReply(300ms);
+    if (p.type != 3) break;
+    ++got_b;
+  }
+  EXPECT_EQ(got_a, 10);
+  EXPECT_EQ(got_b, 10);
+}
+
+TEST_F(ServerTest, StreamsOverUdpToTheClientsAddress) {
+  const int udp = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  ASSERT_EQ(bind(udp, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  socklen_t len = sizeof a;
+  getsockname(udp, reinterpret_cast<sockaddr*>(&a), &len);
+  TestClient c(server_->command_port());
+  Handshake(c);
+  c.Command("StreamFrames AllFrames UDP:" + std::to_string(ntohs(a.sin_port)) + " 3DRes 6DEuler");
+  std::this_thread::sleep_for(50ms);
+  for (uint32_t n = 1; n <= 5; ++n) server_->Publish(MakeFrame(n));
+  for (uint32_t n = 1; n <= 5; ++n) {
+    pollfd pfd{udp, POLLIN, 0};
+    ASSERT_EQ(poll(&pfd, 1, 2000), 1);
+    char buf[2048];
+    const ssize_t got = recv(udp, buf, sizeof buf, 0);
+    ASSERT_GT(got, 24);
+    uint32_t size, type, frame;
+    std::memcpy(&size, buf, 4);
+    std::memcpy(&type, buf + 4, 4);
+    std::memcpy(&frame, buf + 16, 4);
+    EXPECT_EQ(size, static_cast<uint32_t>(got));
+    EXPECT_EQ(type, 3u);
+    EXPECT_EQ(frame, n);
+  }
+  close(udp);
+  // Redirecting UDP to another host is refused by default.
+  c.Command("StreamFrames AllFrames UDP:192.0.2.77:5000 3D");
+  Packet e = c.ReadReply();
+  EXPECT_EQ(e.type, 0u);
+  EXPECT_NE(Text(e).find("disabled"), std::string::npos);
+}
+
+TEST_F(ServerTest, GetCurrentFrameBeforeAndAfterData) {
+  TestClient c(server_->command_port());
+  Handshake(c);
+  c.Command("GetCurrentFrame 3D");
+  EXPECT_EQ(c.ReadReply().type, 4u);  // no more data
+  server_->Publish(MakeFrame(7));
+  std::this_thread::sleep_for(50ms);
+  c.Command("GetCurrentFrame 3D 6DRes");
+  Packet p = c.ReadReply();
+  ASSERT_EQ(p.type, 3u);
+  EXPECT_EQ(FrameNumber(p), 7u);
+  c.Command("GetCurrentFrame Analog");
+  Packet e = c.ReadReply();
+  EXPECT_EQ(e.type, 0u);
+  EXPECT_NE(Text(e).find("Analog"), std::string::npos);
+}
+
+TEST_F(ServerTest, EventsReachClientsAndSetTheState) {
+  TestClient c(server_->command_port());
+  Handshake(c);
+  server_->SendEvent(Event::kCaptureStarted);
+  Packet e = c.Read();
+  ASSERT_EQ(e.type, 6u);
+  EXPECT_EQ(e.body[0], 3);
+  c.Command("GetState");
+  Packet s = c.Read();
+  ASSERT_EQ(s.type, 6u);
+  EXPECT_EQ(s.body[0], 3);
+}
+
+TEST_F(ServerTest, MismatchedFramesAreRejectedAndCounted) {
+  Frame f = MakeFrame(1);
+  f.points_mm.pop_back();
+  server_->Publish(f);
+  EXPECT_EQ(server_->Stats().frames_rejected, 1u);
+  EXPECT_EQ(server_->Stats().frames_published, 0u);
+}
+
+TEST_F(ServerTest, SlowClientDropsOldestAndNeverSlowsThePublisherOrOthers) {
+  // A client that streams big frames but never reads.
+  TestClient slow(server_->command_port());
+  Handshake(slow);
+  slow.Command("StreamFrames AllFrames 3DNoLabels");
+  TestClient fast(server_->command_port());
+  Handshake(fast);
+  fast.Command("StreamFrames AllFrames 3D");
+  std::this_thread::sleep_for(50ms);
+  const int kFrames = 2000;
+  double worst_us = 0;
+  int fast_got = 0;
+  for (int n = 0; n < kFrames; ++n) {
+    const Frame f = MakeFrame(static_cast<uint32_t>(n), 4000);  // ~64 kB per packet for the slow client
+    const auto t0 = std::chrono::steady_clock::now();
+    server_->Publish(f);
+    worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    if (n % 4 == 0) std::this_thread::sleep_for(1ms);
+    while (true) {
+      Packet p = fast.Read(0ms);
+      if (p.type != 3) break;
+      ++fast_got;
+    }
+  }
+  for (;;) {
+    Packet p = fast.ReadReply(500ms);
+    if (p.type != 3) break;
+    ++fast_got;
+  }
+  EXPECT_EQ(fast_got, kFrames);
+  // Publish copies the frame (4000 unlabeled markers) and never waits for the network.
+  EXPECT_LT(worst_us, 20000.0);
+  const auto clients = server_->Clients();
+  ASSERT_EQ(clients.size(), 2u);
+  EXPECT_GT(clients[0].frames_dropped, 0u);
+  EXPECT_EQ(clients[1].frames_dropped, 0u);
+  EXPECT_EQ(server_->Stats().ingress_dropped, 0u);
+}
+
+TEST_F(ServerTest, GarbageHugeAndTruncatedPacketsDropOnlyThatClient) {
+  TestClient good(server_->command_port());
+  Handshake(good);
+  good.Command("StreamFrames AllFrames 3D");
+  std::mt19937 rng(1234);
+  int dropped = 0;
+  for (int k = 0; k < 20; ++k) {
+    TestClient bad(server_->command_port());
+    ASSERT_TRUE(bad.connected());
+    std::string junk(1 + rng() % 300, '\0');
+    for (char& ch : junk) ch = static_cast<char>(rng());
+    bad.SendRaw(junk);
+    if (bad.ClosedWithin(200ms)) ++dropped;
+  }
+  {  // a header claiming 2 GB
+    TestClient bad(server_->command_port());
+    bad.Read();
+    std::string h(8, '\0');
+    const uint32_t size = 0x7fffffff, type = 1;
+    std::memcpy(&h[0], &size, 4);
+    std::memcpy(&h[4], &type, 4);
+    bad.SendRaw(h);
+    Packet e = bad.Read();
+    EXPECT_EQ(e.type, 0u);
+    EXPECT_TRUE(bad.ClosedWithin(1000ms));
+  }
+  {  // truncated packet, then disconnect mid-packet
+    TestClient bad(server_->command_port());
+    bad.Read();
+    std::string h(8, '\0');
+    const uint32_t size = 100, type = 1;
+    std::memcpy(&h[0], &size, 4);
+    std::memcpy(&h[4], &type, 4);
+    bad.SendRaw(h + "StreamFr");
+  }
+  EXPECT_GE(dropped, 15);  // almost any random header is invalid; a few may wait for more bytes
+  for (uint32_t n = 0; n < 10; ++n) server_->Publish(MakeFrame(n));
+  for (uint32_t n = 0; n < 10; ++n) {
+    Packet p = good.ReadReply();
+    ASSERT_EQ(p.type, 3u);
+    EXPECT_EQ(FrameNumber(p), n);
+  }
+  EXPECT_TRUE(server_->running());
+}
+
+TEST(ServerStall, ClientStuckMidPacketIsDropped) {
+  ServerOptions o = TestOptions();
+  o.partial_packet_timeout_ms = 200;
+  Server server(o);
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  TestClient c(server.command_port());
+  c.Read();
+  std::string h(8, '\0');
+  const uint32_t size = 50, type = 1;
+  std::memcpy(&h[0], &size, 4);
+  std::memcpy(&h[4], &type, 4);
+  c.SendRaw(h + "Get");
+  EXPECT_TRUE(c.ClosedWithin(2000ms));
+  EXPECT_EQ(server.Stats().clients_dropped, 1u);
+}
+
+TEST(ServerLimits, TooManyClientsAreTurnedAway) {
+  ServerOptions o = TestOptions();
+  o.max_clients = 2;
+  Server server(o);
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  TestClient a(server.command_port()), b(server.command_port());
+  EXPECT_EQ(a.Read().type, 1u);
+  EXPECT_EQ(b.Read().type, 1u);
+  TestClient c(server.command_port());
+  Packet e = c.Read();
+  EXPECT_EQ(e.type, 0u);
+  EXPECT_NE(Text(e).find("Too many"), std::string::npos);
+}
+
+TEST(ServerOptionsTest, CheckNamesTheField) {
+  ServerOptions o;
+  o.bind_address = "localhost-ish";
+  try {
+    o.Check();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("bind_address"), std::string::npos);
+  }
+  o = ServerOptions{};
+  o.queue_frames = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
+TEST(ServerBind, PortInUseIsReportedWithTheAddress) {
+  Server a(TestOptions());
+  std::string err;
+  ASSERT_TRUE(a.Start(&err)) << err;
+  ServerOptions o = TestOptions();
+  o.command_port = a.command_port();
+  Server b(o);
+  EXPECT_FALSE(b.Start(&err));
+  EXPECT_NE(err.find("127.0.0.1:" + std::to_string(a.command_port())), std::string::npos) << err;
+}
+
+TEST_F(ServerTest, AnswersDiscoveryLikeQtm) {
+  const int udp = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in me{};
+  me.sin_family = AF_INET;
+  inet_pton(AF_INET, "127.0.0.1", &me.sin_addr);
+  ASSERT_EQ(bind(udp, reinterpret_cast<sockaddr*>(&me), sizeof me), 0);
+  socklen_t len = sizeof me;
+  getsockname(udp, reinterpret_cast<sockaddr*>(&me), &len);
+  char req[10];
+  const uint32_t size = 10, type = 7;
+  std::memcpy(req, &size, 4);
+  std::memcpy(req + 4, &type, 4);
+  const uint16_t port = ntohs(me.sin_port);
+  req[8] = static_cast<char>(port >> 8);
+  req[9] = static_cast<char>(port & 0xff);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<uint16_t>(server_->discovery_port()));
+  inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+  sendto(udp, req, 10, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
+  pollfd pfd{udp, POLLIN, 0};
+  ASSERT_EQ(poll(&pfd, 1, 2000), 1);
+  char buf[512];
+  const ssize_t n = recv(udp, buf, sizeof buf, 0);
+  ASSERT_GT(n, 11);
+  const int base = (static_cast<uint8_t>(buf[n - 2]) << 8) | static_cast<uint8_t>(buf[n - 1]);
+  EXPECT_EQ(base, server_->command_port() - 1);  // QTM announces the base port; LE is base + 1
+  EXPECT_NE(std::string(buf + 8).find("ptmocap"), std::string::npos);
+  close(udp);
+}
+
+}  // namespace
+}  // namespace ptm::stream
