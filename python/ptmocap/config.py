@@ -193,10 +193,124 @@ class SimTruthConfig:
     tangential_sigma: float = 2e-4
 
 
+def _one_of(*names: str) -> dict:
+    return check(lambda v: v in names, "must be one of " + ", ".join(names))
+
+
+_nonneg = check(lambda v: v >= 0, "must be >= 0")
+
+
+@dataclass
+class SimMotorConfig:
+    """One direct-drive axis of a simulated head (``ptmocap._core.MotorAxis``)."""
+
+    inertia_kgm2: float = field(default=0.004, metadata=_positive)  # rotor + camera about the axis
+    damping_nms: float = field(default=0.002, metadata=_nonneg)  # viscous friction, N m s / rad
+    load_torque_nm: float = 0.0  # constant load (tilt imbalance), N m
+    max_torque_nm: float = field(default=4.0, metadata=_positive)  # drive peak torque, N m
+    control_rate_hz: float = field(default=2000.0, metadata=check(lambda v: v >= 1000,
+                                                                  "must be >= 1000"))  # PID rate
+    rise_time_ms: float = field(default=15.0, metadata=_positive)  # closed-loop 10-90 % rise
+    overshoot_pct: float = field(default=5.0, metadata=check(lambda v: 0 < v < 100,
+                                                             "must be in (0, 100)"))
+    integral_time_ms: float = field(default=300.0, metadata=_nonneg)  # PID Ti (0 = no I)
+    max_velocity_deg_s: float = field(default=460.0, metadata=_nonneg)  # 0 = unlimited
+    max_acceleration_deg_s2: float = field(default=17000.0, metadata=_nonneg)  # 0 = unlimited
+    counts_per_rev: int = field(default=131072, metadata=check(lambda v: v >= 4, "must be >= 4"))
+
+    def to_core(self, min_angle_rad: float, max_angle_rad: float) -> Any:
+        o = _core.MotorAxisOptions()
+        o.inertia_kgm2 = self.inertia_kgm2
+        o.damping_nms = self.damping_nms
+        o.load_torque_nm = self.load_torque_nm
+        o.max_torque_nm = self.max_torque_nm
+        o.control_rate_hz = self.control_rate_hz
+        o.rise_time_s = self.rise_time_ms * 1e-3
+        o.overshoot = self.overshoot_pct * 1e-2
+        o.integral_time_s = self.integral_time_ms * 1e-3
+        o.max_velocity_rad_s = math.radians(self.max_velocity_deg_s)
+        o.max_acceleration_rad_s2 = math.radians(self.max_acceleration_deg_s2)
+        o.counts_per_rev = self.counts_per_rev
+        o.min_angle_rad = min_angle_rad
+        o.max_angle_rad = max_angle_rad
+        return o
+
+
+@dataclass
+class SimGhostConfig:
+    """A ghost reflection at a fixed image position."""
+
+    camera: str = ""  # camera id; "" = every camera
+    u: float = 0.0  # px
+    v: float = 0.0  # px
+    radius_px: float = field(default=2.0, metadata=_positive)
+    peak_dn: float = field(default=150.0, metadata=_nonneg)
+
+
+@dataclass
+class SimRenderConfig:
+    """Sensor and marker image model (``ptmocap._core.SimStudioOptions``)."""
+
+    background_dn: float = field(default=6.0, metadata=check(lambda v: 0 <= v <= 255,
+                                                             "must be in [0, 255]"))
+    read_noise_dn: float = field(default=2.0, metadata=_nonneg)  # Gaussian sigma, DN
+    marker_diameter_mm: float = field(default=14.0, metadata=_positive)
+    peak_dn_at_reference: float = field(default=200.0, metadata=_positive)  # falls as 1/d^2
+    reference_distance_mm: float = field(default=3000.0, metadata=_positive)
+    edge_width_px: float = field(default=0.5, metadata=_nonneg)  # soft-edge ramp width
+    edge_steps: int = field(default=3, metadata=check(lambda v: 1 <= v <= 16, "must be 1..16"))
+    exposure_us: float = field(default=1000.0, metadata=_positive)
+    motion_blur_samples: int = field(default=1, metadata=check(lambda v: 1 <= v <= 64,
+                                                               "must be 1..64"))  # 1 = off
+    marker_occlusion: bool = True  # hide markers behind nearer markers
+    hot_pixel_fraction: float = field(default=0.0, metadata=check(lambda v: 0 <= v <= 0.01,
+                                                                  "must be in [0, 0.01]"))
+    hot_pixel_dn: float = 200.0
+    random_ghosts_per_frame: float = field(default=0.0, metadata=_nonneg)  # per camera, Poisson
+    ghost_radius_px: float = field(default=1.5, metadata=_positive)
+    ghost_peak_dn: float = field(default=120.0, metadata=_nonneg)
+    fixed_ghosts: list[SimGhostConfig] = field(default_factory=list)
+
+
+@dataclass
+class SimCapsuleConfig:
+    """A body capsule for occlusion: ends are the means of the named markers."""
+
+    a: list[str] = field(metadata=check(lambda v: len(v) > 0, "needs at least one marker"))
+    b: list[str] = field(metadata=check(lambda v: len(v) > 0, "needs at least one marker"))
+    radius_mm: float = field(metadata=_positive)
+
+
+@dataclass
+class SimMotionConfig:
+    """The subject: a real take, resampled to the frame rate and placed on the floor."""
+
+    take: str = ""  # C3D/TRC path (relative to this file); "" = the shipped walking take
+    markers: Optional[list[str]] = None  # markers to render; absent = the take's physical set
+    up_axis: str = field(default="z", metadata=_one_of("z", "y"))  # the take's vertical axis
+    trim_empty: bool = True  # start at the first frame where any marker is present
+    start_s: float = field(default=0.0, metadata=_nonneg)  # then skip this much of the take
+    recentre: bool = True  # put the take's mean floor position at the floor centre
+    yaw_deg: float = 0.0  # turn the take about the vertical through that centre
+    offset_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0], metadata=length(3))
+    placement: str = field(default="in_place", metadata=_one_of("in_place", "path"))
+    path_mm: list[list[float]] = field(default_factory=list)  # [[x, y], ...] waypoints (path)
+    path_speed_mm_s: float = field(default=1000.0, metadata=_positive)
+    capsules: Optional[list[SimCapsuleConfig]] = None  # absent = default of the shipped take
+
+
 @dataclass
 class SimulationConfig:
     seed: int = 1  # renderer / noise / motion seed
     truth: SimTruthConfig = field(default_factory=SimTruthConfig)
+    # Who aims the heads: follow (the simulator aims the nominal heads at the true markers'
+    # centroid, an oracle tracker), home (heads stay at home), external (the caller commands).
+    tracking: str = field(default="follow", metadata=_one_of("follow", "home", "external"))
+    encoder_rate_hz: float = field(default=1000.0, metadata=_nonneg)  # encoder log, 0 = none
+    pan_motor: SimMotorConfig = field(default_factory=SimMotorConfig)
+    tilt_motor: SimMotorConfig = field(default_factory=lambda: SimMotorConfig(load_torque_nm=0.3))
+    render: SimRenderConfig = field(default_factory=SimRenderConfig)
+    motion: SimMotionConfig = field(default_factory=SimMotionConfig)
 
 
 @dataclass

@@ -104,7 +104,7 @@ void SimStudio::SetTarget(int c, double pan_rad, double tilt_rad) {
 }
 
 void SimStudio::AdvanceAll(int64_t t_ns, std::vector<EncoderSample>* log) {
-  if (t_ns <= now_ns_) return;
+  if (t_ns < now_ns_) return;
   if (encoder_period_ns_ > 0) {
     while (next_encoder_ns_ <= t_ns) {
       for (size_t c = 0; c < units_.size(); ++c) {
