@@ -1,0 +1,278 @@
+#include "ptm/hw/head_link.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+namespace ptm::hw {
+
+const char* HeadStateName(HeadState state) {
+  switch (state) {
+    case HeadState::kIdle: return "idle";
+    case HeadState::kOk: return "ok";
+    case HeadState::kUnknown: return "unknown";
+    case HeadState::kReconnecting: return "reconnecting";
+    case HeadState::kShutdown: return "shutdown";
+  }
+  return "?";
+}
+
+bool HeadLinkOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(backoff_initial_ms > 0)) return fail("backoff_initial_ms: must be > 0");
+  if (!(backoff_factor >= 1)) return fail("backoff_factor: must be >= 1");
+  if (!(backoff_max_ms >= backoff_initial_ms)) return fail("backoff_max_ms: must be >= backoff_initial_ms");
+  if (history_size < 2) return fail("history_size: must be >= 2");
+  if (!(min_pan_rad < max_pan_rad)) return fail("min_pan_rad: must be < max_pan_rad");
+  if (!(min_tilt_rad < max_tilt_rad)) return fail("min_tilt_rad: must be < max_tilt_rad");
+  return true;
+}
+
+HeadLink::HeadLink(std::string camera_id, DriverOptions driver, RegisterMap map,
+                   HeadLinkOptions options, LogSink log)
+    : camera_id_(std::move(camera_id)),
+      options_(options),
+      log_(std::move(log)),
+      client_([&] {
+        driver.name = camera_id_;  // every message names the camera
+        return driver;
+      }(), std::move(map)) {
+  std::string why;
+  if (!options_.Check(&why)) throw std::invalid_argument("HeadLink " + camera_id_ + ": " + why);
+  const RegisterMap& m = client_.map();
+  options_.min_pan_rad = std::max(options_.min_pan_rad, m.min_position_rad);
+  options_.max_pan_rad = std::min(options_.max_pan_rad, m.max_position_rad);
+  options_.min_tilt_rad = std::max(options_.min_tilt_rad, m.min_position_rad);
+  options_.max_tilt_rad = std::min(options_.max_tilt_rad, m.max_position_rad);
+}
+
+void HeadLink::Log(const std::string& line) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++num_log_lines_;
+  }
+  if (log_) {
+    log_(line);
+  } else {
+    std::fprintf(stderr, "ptm hw: %s\n", line.c_str());
+  }
+}
+
+Status HeadLink::ConnectAndEnable() {
+  if (Status s = client_.Connect(); !s.ok()) return s;
+  if (options_.enable_on_connect) {
+    for (Axis a : {Axis::kPan, Axis::kTilt}) {
+      if (Status s = client_.SetEnabled(a, true); !s.ok()) return s;
+    }
+  }
+  if (options_.home_on_connect && !homed_once_) {
+    for (Axis a : {Axis::kPan, Axis::kTilt}) {
+      if (Status s = client_.Home(a); !s.ok()) return s;
+    }
+    homed_once_ = true;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  command_sent_ = !has_command_;  // re-send the latched target after every (re)connection
+  return Status::Ok();
+}
+
+Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
+  bool send = false;
+  double pan = 0, tilt = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    send = has_command_ && !command_sent_;
+    pan = command_pan_;
+    tilt = command_tilt_;
+  }
+  if (send) {
+    if (Status s = client_.WriteTarget(Axis::kPan, pan); !s.ok()) return s;
+    if (Status s = client_.WriteTarget(Axis::kTilt, tilt); !s.ok()) return s;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (command_pan_ == pan && command_tilt_ == tilt) command_sent_ = true;
+  }
+  AxisReading rp, rt;
+  if (Status s = client_.ReadAxis(Axis::kPan, &rp); !s.ok()) return s;
+  if (Status s = client_.ReadAxis(Axis::kTilt, &rt); !s.ok()) return s;
+  auto outside = [&](const char* axis, double q, double lo, double hi) -> Status {
+    if (q >= lo && q <= hi) return Status::Ok();
+    std::ostringstream m;
+    m << camera_id_ << " (" << client_.options().Endpoint() << ", " << axis << "): actual position "
+      << q << " rad is outside the joint range [" << lo << ", " << hi << "]";
+    return {StatusCode::kOutOfRange, m.str()};
+  };
+  if (Status s = outside("pan", rp.position_rad, options_.min_pan_rad, options_.max_pan_rad); !s.ok()) return s;
+  if (Status s = outside("tilt", rt.position_rad, options_.min_tilt_rad, options_.max_tilt_rad); !s.ok()) return s;
+  HeadSample& h = *sample;
+  h.timestamp_ns = options_.stamp_with_poll_time
+                       ? now_ns
+                       : rp.host_timestamp_ns + (rt.host_timestamp_ns - rp.host_timestamp_ns) / 2;
+  h.has_driver_timestamp = rp.has_driver_timestamp;
+  h.driver_timestamp_ns = rp.driver_timestamp_ns;
+  h.pan_rad = rp.position_rad;
+  h.tilt_rad = rt.position_rad;
+  h.pan_velocity_rad_s = rp.has_velocity ? rp.velocity_rad_s : NAN;
+  h.tilt_velocity_rad_s = rt.has_velocity ? rt.velocity_rad_s : NAN;
+  h.pan_status = rp.status_word;
+  h.tilt_status = rt.status_word;
+  h.pan_alarm = rp.alarm_code;
+  h.tilt_alarm = rt.alarm_code;
+  return Status::Ok();
+}
+
+void HeadLink::Fail(const Status& s, int64_t now_ns) {
+  HeadState previous;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    previous = state_;
+    ++num_failed_attempts_;
+    last_error_ = s.message;
+    latest_.reset();
+    if (previous == HeadState::kOk) ++num_faults_;
+    state_ = client_.connected() ? HeadState::kUnknown : HeadState::kReconnecting;
+  }
+  ++attempts_in_fault_;
+  if (previous == HeadState::kOk || previous == HeadState::kIdle) {
+    backoff_ms_ = options_.backoff_initial_ms;
+    fault_start_ns_ = now_ns;
+    attempts_in_fault_ = 1;
+    Log(camera_id_ + ": head pose unknown (" + StatusCodeName(s.code) + "): " + s.message +
+        "; retrying with back-off");
+  } else {
+    backoff_ms_ = std::min(backoff_ms_ * options_.backoff_factor, options_.backoff_max_ms);
+  }
+  next_attempt_ns_ = now_ns + static_cast<int64_t>(backoff_ms_ * 1e6);
+}
+
+HeadState HeadLink::Poll(int64_t now_ns) {
+  HeadState state = State();
+  if (state == HeadState::kShutdown) return state;
+  if (state != HeadState::kOk && now_ns < next_attempt_ns_) return state;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++num_polls_;
+  }
+  if (!client_.connected()) {
+    if (Status s = ConnectAndEnable(); !s.ok()) {
+      Fail(s, now_ns);
+      return State();
+    }
+  }
+  HeadSample sample;
+  if (Status s = Cycle(now_ns, &sample); !s.ok()) {
+    Fail(s, now_ns);
+    return State();
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    latest_ = sample;
+    history_.push_back(sample);
+    while (static_cast<int>(history_.size()) > options_.history_size) history_.pop_front();
+    state_ = HeadState::kOk;
+  }
+  if (state == HeadState::kUnknown || state == HeadState::kReconnecting) {
+    std::ostringstream m;
+    m << camera_id_ << ": head pose known again after " << attempts_in_fault_
+      << " failed attempt(s) over " << (now_ns - fault_start_ns_) / 1e6 << " ms";
+    Log(m.str());
+    attempts_in_fault_ = 0;
+  }
+  backoff_ms_ = 0.0;
+  return HeadState::kOk;
+}
+
+void HeadLink::Command(double pan_rad, double tilt_rad) {
+  if (!std::isfinite(pan_rad) || !std::isfinite(tilt_rad)) return;
+  pan_rad = std::clamp(pan_rad, options_.min_pan_rad, options_.max_pan_rad);
+  tilt_rad = std::clamp(tilt_rad, options_.min_tilt_rad, options_.max_tilt_rad);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (has_command_ && pan_rad == command_pan_ && tilt_rad == command_tilt_) return;
+  has_command_ = true;
+  command_sent_ = false;
+  command_pan_ = pan_rad;
+  command_tilt_ = tilt_rad;
+}
+
+std::optional<HeadSample> HeadLink::LatestSample() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (state_ != HeadState::kOk) return std::nullopt;
+  return latest_;
+}
+
+HeadState HeadLink::State() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return state_;
+}
+
+InterpolatedAngles HeadLink::AnglesAt(int64_t t_ns, const InterpolationOptions& options) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return InterpolateHeadAngles(history_, t_ns, options);
+}
+
+std::vector<HeadSample> HeadLink::History() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return {history_.begin(), history_.end()};
+}
+
+Status HeadLink::Shutdown() {
+  if (State() == HeadState::kShutdown) return Status::Ok();
+  Status result;
+  std::ostringstream m;
+  if (!client_.connected()) result = client_.Connect();
+  if (result.ok()) {
+    // Hold: the target becomes the measured angle, so the servo stops where it is.
+    AxisReading r[2];
+    for (Axis a : {Axis::kPan, Axis::kTilt}) {
+      Status s = client_.ReadAxis(a, &r[static_cast<int>(a)]);
+      if (s.ok()) s = client_.WriteTarget(a, r[static_cast<int>(a)].position_rad);
+      if (!s.ok() && result.ok()) result = s;
+    }
+    // Then servo off, whatever the hold did.
+    for (Axis a : {Axis::kPan, Axis::kTilt}) {
+      if (!client_.connected()) client_.Connect();
+      Status s = client_.SetEnabled(a, false);
+      if (!s.ok() && result.ok()) result = s;
+    }
+    if (result.ok()) {
+      m << camera_id_ << ": shutdown: held at pan " << r[0].position_rad << " tilt "
+        << r[1].position_rad << " rad, servos disabled";
+    }
+  }
+  if (!result.ok()) m << camera_id_ << ": shutdown incomplete: " << result.message;
+  client_.Close();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    state_ = HeadState::kShutdown;
+    latest_.reset();
+  }
+  Log(m.str());
+  return result;
+}
+
+std::string HeadLink::last_error() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_error_;
+}
+int64_t HeadLink::num_polls() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_polls_;
+}
+int64_t HeadLink::num_faults() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_faults_;
+}
+int64_t HeadLink::num_failed_attempts() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_failed_attempts_;
+}
+int64_t HeadLink::num_log_lines() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_log_lines_;
+}
+
+}  // namespace ptm::hw

@@ -1,0 +1,98 @@
+// The register map of a pan-tilt motor driver: where each quantity lives in the driver's Modbus
+// register space, how wide it is, its word order and its scaling to SI units. It is
+// configuration (studio YAML `register_maps.<name>`, validated by ptmocap.hw), so a real driver
+// is wired by writing its manual's table into the YAML, without code changes.
+//
+// A field holds counts c (16- or 32-bit, signed or unsigned); its value in SI units is
+//   value = c * scale + offset          (rad, rad/s, or ns for the driver's clock)
+// and a written value is rounded to the nearest count: c = round((value - offset) / scale).
+// 32-bit fields span two consecutive registers [address, address + 1]; word_order says which
+// of them holds the high 16 bits (Modbus itself is big-endian within a register).
+//
+// The same map is implemented by the simulated driver server (sim_driver_server.h), so the
+// pipeline talks to the simulated studio exactly as to real drivers.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace ptm::hw {
+
+// Which Modbus table a field lives in. Holding registers are read with function 0x03 and
+// written with 0x06 / 0x10; input registers are read-only (function 0x04).
+enum class RegisterTable { kHolding, kInput };
+
+// Which register of a 32-bit pair holds the high word.
+enum class WordOrder { kHighFirst, kLowFirst };
+
+struct RegisterField {
+  // PDU address of the (first) register, 0-based; -1 = the driver has no such field.
+  int address = -1;
+  // 1 (16-bit) or 2 (32-bit).
+  int num_words = 1;
+  // Two's complement counts.
+  bool is_signed = true;
+  // Word order of a 32-bit field.
+  WordOrder word_order = WordOrder::kHighFirst;
+  // Table the field lives in.
+  RegisterTable table = RegisterTable::kHolding;
+  // SI units per count (rad/count, rad/s per count, ns per count), non-zero.
+  double scale = 1.0;
+  // SI value at zero counts.
+  double offset = 0.0;
+
+  bool present() const { return address >= 0; }
+  // Largest and smallest representable counts.
+  int64_t MinCounts() const;
+  int64_t MaxCounts() const;
+  // Counts of a value; false (counts untouched) if it does not fit the field.
+  bool ToCounts(double value, int64_t* counts) const;
+  double FromCounts(int64_t counts) const { return static_cast<double>(counts) * scale + offset; }
+  // Register words <-> counts (num_words words, in the field's word order).
+  void EncodeCounts(int64_t counts, uint16_t* words) const;
+  int64_t DecodeCounts(const uint16_t* words) const;
+
+  bool Check(const std::string& name, std::string* why) const;
+};
+
+struct RegisterMap {
+  // Target position (write), rad.
+  RegisterField target_position;
+  // Target (profile) velocity (write, optional), rad/s.
+  RegisterField target_velocity;
+  // Actual (encoder) position (read), rad.
+  RegisterField actual_position;
+  // Actual velocity (read, optional), rad/s.
+  RegisterField actual_velocity;
+  // Status word (read), bit flags below.
+  RegisterField status;
+  // Alarm code (read, optional); 0 = no alarm.
+  RegisterField alarm;
+  // Control word (write): one of the command values below.
+  RegisterField control;
+  // The driver's own clock latched with the position (read, optional), ns per count in scale.
+  RegisterField timestamp;
+
+  // Control word values.
+  int control_disable = 0;  // servo off
+  int control_enable = 1;   // servo on
+  int control_home = 2;     // start homing (servo on, move to the home position)
+
+  // Status word bits (0..15; -1 = not reported).
+  int status_enabled_bit = 0;  // servo on
+  int status_homed_bit = 1;    // homing done
+  int status_moving_bit = 2;   // in motion
+  int status_alarm_bit = 3;    // alarm active
+
+  // Plausible range of actual_position, rad: a reading outside is a fault (encoder glitch,
+  // wrong map), the pose is then unknown.
+  double min_position_rad = -3.3;
+  double max_position_rad = 3.3;
+
+  bool Check(std::string* why = nullptr) const;
+  // A documented default (the one in python/ptmocap/data/register_map.yaml): 32-bit signed
+  // positions of 2^17 counts per revolution, high word first, holding registers from 0.
+  static RegisterMap Default();
+};
+
+}  // namespace ptm::hw

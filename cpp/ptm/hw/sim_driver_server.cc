@@ -1,0 +1,382 @@
+#include "ptm/hw/sim_driver_server.h"
+
+#include <arpa/inet.h>
+#include <modbus.h>
+#include <netinet/in.h>
+#include <sys/select.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace ptm::hw {
+
+const char* ServerFaultName(ServerFault fault) {
+  switch (fault) {
+    case ServerFault::kNone: return "none";
+    case ServerFault::kSilent: return "silent";
+    case ServerFault::kException: return "exception";
+    case ServerFault::kDisconnect: return "disconnect";
+    case ServerFault::kOutOfRange: return "out_of_range";
+  }
+  return "?";
+}
+
+struct SimDriverServer::AxisState {
+  modbus_mapping_t* mapping = nullptr;
+  bool enabled = false;
+  bool homed = false;
+  bool homing = false;
+  double home_rad = 0.0;
+  double stored_target_rad = 0.0;  // last target written (executed only while enabled)
+  double target_velocity_rad_s = 0.0;  // stored; the motor model's profile limits are fixed
+  std::vector<int> clients;
+};
+
+bool SimDriverServerOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (port < 0 || port > 65535) return fail("port: must be 0..65535, got " + std::to_string(port));
+  if (host.rfind("127.", 0) != 0 && host != "localhost") {
+    return fail("host: the simulated driver serves loopback only, got '" + host + "'");
+  }
+  if (pan_unit == tilt_unit) return fail("pan_unit and tilt_unit must differ");
+  for (int u : {pan_unit, tilt_unit}) {
+    if (u < 0 || u > 255) return fail("unit ids must be 0..255, got " + std::to_string(u));
+  }
+  std::string w;
+  if (!pan_motor.Check(&w)) return fail("pan_motor: " + w);
+  if (!tilt_motor.Check(&w)) return fail("tilt_motor: " + w);
+  return true;
+}
+
+namespace {
+int MappingSize(const RegisterMap& m, RegisterTable table) {
+  int n = 1;
+  for (const RegisterField* f : {&m.target_position, &m.target_velocity, &m.actual_position,
+                                 &m.actual_velocity, &m.status, &m.alarm, &m.control, &m.timestamp}) {
+    if (f->present() && f->table == table) n = std::max(n, f->address + f->num_words);
+  }
+  return n;
+}
+
+uint16_t* Words(modbus_mapping_t* mp, const RegisterField& f) {
+  return f.table == RegisterTable::kHolding ? mp->tab_registers + f.address
+                                            : mp->tab_input_registers + f.address;
+}
+
+void Put(modbus_mapping_t* mp, const RegisterField& f, double value) {
+  if (!f.present()) return;
+  int64_t c;
+  if (!f.ToCounts(value, &c)) c = value > f.offset ? f.MaxCounts() : f.MinCounts();
+  f.EncodeCounts(c, Words(mp, f));
+}
+}  // namespace
+
+SimDriverServer::SimDriverServer(SimDriverServerOptions options, RegisterMap map)
+    : options_(std::move(options)),
+      map_(std::move(map)),
+      unit_(options_.pan_motor, options_.tilt_motor, options_.initial_pan_rad,
+            options_.initial_tilt_rad) {
+  std::string why;
+  if (!options_.Check(&why)) throw std::invalid_argument("SimDriverServer: " + why);
+  if (!map_.Check(&why)) throw std::invalid_argument("SimDriverServer: register map: " + why);
+  const int nh = MappingSize(map_, RegisterTable::kHolding);
+  const int ni = MappingSize(map_, RegisterTable::kInput);
+  for (int a = 0; a < 2; ++a) {
+    axes_[a] = new AxisState;
+    axes_[a]->mapping = modbus_mapping_new(0, 0, nh, ni);
+    axes_[a]->enabled = options_.start_enabled;
+    axes_[a]->home_rad = a == 0 ? options_.home_pan_rad : options_.home_tilt_rad;
+    axes_[a]->stored_target_rad = a == 0 ? options_.initial_pan_rad : options_.initial_tilt_rad;
+    if (axes_[a]->mapping == nullptr) throw std::runtime_error("SimDriverServer: out of memory");
+    UpdateInputs(a);
+    Put(axes_[a]->mapping, map_.control,
+        axes_[a]->enabled ? map_.control_enable : map_.control_disable);
+    Put(axes_[a]->mapping, map_.target_position, axes_[a]->stored_target_rad);
+  }
+  ctx_ = modbus_new_tcp(options_.host.c_str(), options_.port);
+  if (ctx_ == nullptr) throw std::runtime_error("SimDriverServer: modbus_new_tcp failed");
+}
+
+SimDriverServer::~SimDriverServer() {
+  Stop();
+  for (AxisState* a : axes_) {
+    if (a) modbus_mapping_free(a->mapping);
+    delete a;
+  }
+  if (ctx_) modbus_free(ctx_);
+}
+
+bool SimDriverServer::OpenListener(std::string* why) {
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) {
+    *why = std::string("socket: ") + strerror(errno);
+    return false;
+  }
+  const int yes = 1;
+  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port_));
+  const std::string host = options_.host == "localhost" ? "127.0.0.1" : options_.host;
+  if (inet_pton(AF_INET, host.c_str(), &addr.sin_addr) != 1) {
+    close(fd);
+    *why = "bad address '" + options_.host + "'";
+    return false;
+  }
+  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 || listen(fd, 8) != 0) {
+    *why = "bind/listen " + host + ":" + std::to_string(port_) + ": " + strerror(errno);
+    close(fd);
+    return false;
+  }
+  socklen_t len = sizeof(addr);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  port_ = ntohs(addr.sin_port);
+  listen_fd_ = fd;
+  return true;
+}
+
+Status SimDriverServer::Start() {
+  if (running_) return Status::Ok();
+  port_ = options_.port;
+  std::string why;
+  if (!OpenListener(&why)) return {StatusCode::kConnection, "SimDriverServer: " + why};
+  start_ns_ = SteadyNowNs();
+  stop_ = false;
+  running_ = true;
+  thread_ = std::thread([this] { Run(); });
+  return Status::Ok();
+}
+
+void SimDriverServer::Stop() {
+  if (!running_) return;
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+  CloseAll();
+  running_ = false;
+}
+
+void SimDriverServer::CloseAll() {
+  for (AxisState* a : axes_) {
+    for (int fd : a->clients) close(fd);
+    a->clients.clear();
+  }
+  if (listen_fd_ >= 0) close(listen_fd_);
+  listen_fd_ = -1;
+}
+
+void SimDriverServer::SetFault(ServerFault fault) { fault_ = fault; }
+
+void SimDriverServer::AdvanceTo(int64_t t_ns) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  unit_.AdvanceTo(t_ns);
+}
+
+void SimDriverServer::AdvanceWall() {
+  if (!options_.realtime) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  unit_.AdvanceTo(SteadyNowNs() - start_ns_);
+}
+
+int64_t SimDriverServer::now_ns() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return unit_.pan().timestamp_ns();
+}
+
+sim::PanTiltReading SimDriverServer::ReadEncoders() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return unit_.ReadEncoders();
+}
+
+double SimDriverServer::true_angle_rad(Axis axis) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return axis == Axis::kPan ? unit_.pan().angle_rad() : unit_.tilt().angle_rad();
+}
+
+double SimDriverServer::target_rad(Axis axis) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return axis == Axis::kPan ? unit_.pan().target_rad() : unit_.tilt().target_rad();
+}
+
+bool SimDriverServer::enabled(Axis axis) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return axes_[static_cast<int>(axis)]->enabled;
+}
+
+// Called with mutex_ held.
+void SimDriverServer::UpdateInputs(int a) {
+  AxisState& s = *axes_[a];
+  const sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
+  const sim::EncoderReading e = m.ReadEncoder();
+  double position = e.angle_rad;
+  if (fault_ == ServerFault::kOutOfRange) position = map_.max_position_rad + 1.0;
+  Put(s.mapping, map_.actual_position, position);
+  Put(s.mapping, map_.actual_velocity, m.velocity_rad_s());
+  if (map_.timestamp.present()) {
+    // The driver clock in its own counts, wrapping at the register width.
+    const int64_t counts = static_cast<int64_t>(
+        std::floor((static_cast<double>(e.timestamp_ns) - map_.timestamp.offset) / map_.timestamp.scale));
+    const int64_t span = map_.timestamp.num_words == 2 ? (int64_t{1} << 32) : (int64_t{1} << 16);
+    map_.timestamp.EncodeCounts(counts % span, Words(s.mapping, map_.timestamp));
+  }
+  if (s.homing && std::abs(m.angle_rad() - s.home_rad) < 1e-3 && std::abs(m.velocity_rad_s()) < 1e-2) {
+    s.homing = false;
+    s.homed = true;
+  }
+  const bool moving = std::abs(m.velocity_rad_s()) > 1e-3 || std::abs(m.target_rad() - m.angle_rad()) > 1e-4;
+  int word = 0;
+  auto set = [&word](int bit, bool v) {
+    if (bit >= 0 && v) word |= 1 << bit;
+  };
+  set(map_.status_enabled_bit, s.enabled);
+  set(map_.status_homed_bit, s.homed);
+  set(map_.status_moving_bit, moving);
+  set(map_.status_alarm_bit, false);
+  Put(s.mapping, map_.status, word);
+  Put(s.mapping, map_.alarm, 0);
+}
+
+// Called with mutex_ held, after a write request touched [first, first + count).
+void SimDriverServer::ApplyWrites(int a) {
+  AxisState& s = *axes_[a];
+  sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
+  if (map_.control.present()) {
+    const int64_t c = map_.control.DecodeCounts(Words(s.mapping, map_.control));
+    if (c == map_.control_enable && !s.enabled) {
+      s.enabled = true;
+      m.SetTarget(m.angle_rad());  // servo on: hold where it is
+    } else if (c == map_.control_disable && s.enabled) {
+      s.enabled = false;
+      s.homing = false;
+      m.SetTarget(m.angle_rad());
+    } else if (c == map_.control_home) {
+      s.enabled = true;
+      s.homing = true;
+      s.homed = false;
+      m.SetTarget(s.home_rad);
+    }
+    Put(s.mapping, map_.control, s.enabled ? map_.control_enable : map_.control_disable);
+  }
+  if (map_.target_velocity.present()) {
+    s.target_velocity_rad_s = map_.target_velocity.FromCounts(
+        map_.target_velocity.DecodeCounts(Words(s.mapping, map_.target_velocity)));
+  }
+}
+
+void SimDriverServer::Serve(int fd) {
+  uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
+  modbus_set_socket(ctx_, fd);
+  const int rc = modbus_receive(ctx_, query);
+  if (rc <= 0) {
+    if (rc == -1) {
+      close(fd);
+      for (AxisState* a : axes_) a->clients.erase(std::remove(a->clients.begin(), a->clients.end(), fd), a->clients.end());
+    }
+    return;
+  }
+  ++num_requests_;
+  const ServerFault fault = fault_.load();
+  if (fault == ServerFault::kSilent) return;
+  if (fault == ServerFault::kException) {
+    modbus_reply_exception(ctx_, query, MODBUS_EXCEPTION_SLAVE_OR_SERVER_FAILURE);
+    return;
+  }
+  const int header = modbus_get_header_length(ctx_);
+  const int unit = query[header - 1];
+  const int function = query[header];
+  int a = -1;
+  if (unit == options_.pan_unit) a = 0;
+  if (unit == options_.tilt_unit) a = 1;
+  if (a < 0) {
+    modbus_reply_exception(ctx_, query, MODBUS_EXCEPTION_GATEWAY_TARGET);
+    return;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (options_.realtime) unit_.AdvanceTo(SteadyNowNs() - start_ns_);
+  UpdateInputs(a);
+  AxisState& s = *axes_[a];
+  modbus_reply(ctx_, query, rc, s.mapping);
+  if (function != MODBUS_FC_WRITE_SINGLE_REGISTER && function != MODBUS_FC_WRITE_MULTIPLE_REGISTERS &&
+      function != MODBUS_FC_WRITE_AND_READ_REGISTERS) {
+    return;
+  }
+  const int first = (query[header + 1] << 8) | query[header + 2];
+  const int count = function == MODBUS_FC_WRITE_SINGLE_REGISTER
+                        ? 1
+                        : function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS
+                              ? ((query[header + 3] << 8) | query[header + 4])
+                              : ((query[header + 7] << 8) | query[header + 8]);
+  const int wfirst = function == MODBUS_FC_WRITE_AND_READ_REGISTERS
+                         ? ((query[header + 5] << 8) | query[header + 6])
+                         : first;
+  auto touched = [&](const RegisterField& f) {
+    return f.present() && f.table == RegisterTable::kHolding && f.address < wfirst + count &&
+           wfirst < f.address + f.num_words;
+  };
+  if (touched(map_.control) || touched(map_.target_velocity)) ApplyWrites(a);
+  if (touched(map_.target_position)) {
+    sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
+    s.stored_target_rad = map_.target_position.FromCounts(
+        map_.target_position.DecodeCounts(Words(s.mapping, map_.target_position)));
+    if (s.enabled) {
+      s.homing = false;
+      m.SetTarget(s.stored_target_rad);
+    }
+  }
+}
+
+void SimDriverServer::Run() {
+  bool listening = true;
+  while (!stop_) {
+    AdvanceWall();
+    const ServerFault fault = fault_.load();
+    if (fault == ServerFault::kDisconnect && listening) {
+      CloseAll();
+      listening = false;
+    } else if (fault != ServerFault::kDisconnect && !listening) {
+      std::string why;
+      listening = OpenListener(&why);
+      if (!listening) {
+        usleep(1000);
+        continue;
+      }
+    }
+    fd_set set;
+    FD_ZERO(&set);
+    int max_fd = -1;
+    if (listen_fd_ >= 0) {
+      FD_SET(listen_fd_, &set);
+      max_fd = listen_fd_;
+    }
+    std::vector<int>& clients = axes_[0]->clients;  // all connections are kept in axis 0's list
+    for (int fd : clients) {
+      FD_SET(fd, &set);
+      max_fd = std::max(max_fd, fd);
+    }
+    timeval tv{0, options_.realtime ? 500 : 2000};
+    const int n = select(max_fd + 1, &set, nullptr, nullptr, &tv);
+    if (n <= 0) continue;
+    if (listen_fd_ >= 0 && FD_ISSET(listen_fd_, &set)) {
+      const int fd = accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
+      if (fd >= 0) {
+        const int yes = 1;
+        setsockopt(fd, IPPROTO_TCP, 1 /* TCP_NODELAY */, &yes, sizeof(yes));
+        clients.push_back(fd);
+      }
+    }
+    const std::vector<int> ready = clients;
+    for (int fd : ready) {
+      if (FD_ISSET(fd, &set)) Serve(fd);
+    }
+  }
+}
+
+}  // namespace ptm::hw

@@ -1,0 +1,115 @@
+// A simulated pan-tilt motor driver: the simulated studio's motor model (ptm::sim::PanTiltUnit,
+// a PID-controlled direct-drive axis with a quantising encoder) behind a real libmodbus TCP
+// server on 127.0.0.1, one port per driver, one unit id per axis, implementing a RegisterMap.
+// The pipeline talks to it exactly as to a real driver (DriverClient / HeadLink).
+//
+// Its own thread serves requests and, in real-time mode, advances the motors to the wall clock
+// at least every 0.5 ms (>= 2 kHz; the motors' PID itself ticks at its control_rate_hz in exact
+// simulated time). In lock-step mode (realtime = false) the motors advance only through
+// AdvanceTo(t_ns), so a closed-loop simulation through Modbus is deterministic and runs as fast
+// as the link allows.
+//
+// Driver semantics (what a real servo driver does): writing control_enable turns the servo on
+// (it holds where it is), control_disable turns it off (the axis coasts: the model then keeps its
+// last target, i.e. holds, as a braked direct drive would), control_home turns it on and moves to
+// home_rad, then sets the homed bit. Targets written while the servo is off are stored, not
+// executed. The status word reports enabled / homed / moving / alarm.
+//
+// Fault injection (tests): stop answering (requests are read and dropped), answer every request
+// with exception 0x04 (server failure), drop every connection and refuse new ones, report an
+// actual position outside the map's plausible range.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "ptm/hw/driver_client.h"
+#include "ptm/hw/register_map.h"
+#include "ptm/sim/motor.h"
+
+namespace ptm::hw {
+
+enum class ServerFault { kNone, kSilent, kException, kDisconnect, kOutOfRange };
+const char* ServerFaultName(ServerFault fault);
+
+struct SimDriverServerOptions {
+  // Listen address (loopback only) and port; 0 picks a free port (see SimDriverServer::port()).
+  std::string host = "127.0.0.1";
+  int port = 0;
+  // Unit ids of the two axes.
+  int pan_unit = 1;
+  int tilt_unit = 2;
+  // Motor models of the two axes.
+  sim::MotorAxisOptions pan_motor;
+  sim::MotorAxisOptions tilt_motor;
+  // Initial angles and the homing position, rad.
+  double initial_pan_rad = 0.0;
+  double initial_tilt_rad = 0.0;
+  double home_pan_rad = 0.0;
+  double home_tilt_rad = 0.0;
+  // Servo on at start.
+  bool start_enabled = false;
+  // Advance the motors with the wall clock (true) or only through AdvanceTo (false).
+  bool realtime = true;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+class SimDriverServer {
+ public:
+  SimDriverServer(SimDriverServerOptions options, RegisterMap map);  // throws std::invalid_argument
+  ~SimDriverServer();
+  SimDriverServer(const SimDriverServer&) = delete;
+  SimDriverServer& operator=(const SimDriverServer&) = delete;
+
+  // Binds, listens and starts the server thread.
+  Status Start();
+  // Stops the thread and closes every socket (idempotent).
+  void Stop();
+  bool running() const { return running_; }
+  // The bound port (valid after Start).
+  int port() const { return port_; }
+
+  void SetFault(ServerFault fault);
+  ServerFault fault() const { return fault_.load(); }
+
+  // Lock-step mode: advances both motors to simulated time t_ns (no-op if already past).
+  void AdvanceTo(int64_t t_ns);
+  // Simulated time of the motors, ns since Start (real-time mode) or as advanced.
+  int64_t now_ns() const;
+  // True (unquantised) state of the motors, for tests and ground truth.
+  sim::PanTiltReading ReadEncoders() const;
+  double true_angle_rad(Axis axis) const;
+  double target_rad(Axis axis) const;
+  bool enabled(Axis axis) const;
+  int64_t num_requests() const { return num_requests_.load(); }
+
+ private:
+  struct AxisState;
+  void Run();
+  bool OpenListener(std::string* why);
+  void CloseAll();
+  void Serve(int fd);
+  void UpdateInputs(int axis);  // motor -> registers
+  void ApplyWrites(int axis);   // registers -> motor
+  void AdvanceWall();
+
+  SimDriverServerOptions options_;
+  RegisterMap map_;
+  mutable std::mutex mutex_;  // guards the unit, the register mappings, the axis states
+  sim::PanTiltUnit unit_;
+  AxisState* axes_[2] = {nullptr, nullptr};
+  modbus_t* ctx_ = nullptr;
+  int listen_fd_ = -1;
+  int port_ = 0;
+  std::thread thread_;
+  std::atomic<bool> running_{false}, stop_{false};
+  std::atomic<ServerFault> fault_{ServerFault::kNone};
+  std::atomic<int64_t> num_requests_{0};
+  int64_t start_ns_ = 0;
+};
+
+}  // namespace ptm::hw
