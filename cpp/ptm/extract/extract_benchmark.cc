@@ -1,0 +1,145 @@
+// Four-way extraction benchmark on the same 512x512 frames with 48 markers (3-10 px across,
+// background 6 DN, noise sigma 2 DN), one core, frames in cache:
+//   (a) ptm::MarkerExtractor (adaptive threshold, centroids, merged check)
+//   (b) OpenCV cv::threshold + cv::findContours + cv::moments per contour
+//   (c) cv::SimpleBlobDetector with its default parameters
+//   (d) cv::minMaxLoc: one read pass over the image (the memory floor)
+// After the Google Benchmark table it prints the ratios the issue asks for.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ptm/extract/extract.h"
+#include "ptm/extract/render_testing.h"
+
+namespace {
+
+constexpr int kSize = 512;
+constexpr int kFrames = 8;
+
+const std::vector<std::vector<uint8_t>>& Frames() {
+  static const std::vector<std::vector<uint8_t>> frames = [] {
+    std::vector<std::vector<uint8_t>> f;
+    for (int i = 0; i < kFrames; ++i) {
+      const auto disks = ptm::testing::RandomDisks(kSize, kSize, 48, 3.0, 10.0, 150.0, 10 + i);
+      f.push_back(ptm::testing::RenderDisks(kSize, kSize, kSize, disks, 6.0, 2.0, 100 + i, 4));
+    }
+    return f;
+  }();
+  return frames;
+}
+
+cv::Mat AsMat(const std::vector<uint8_t>& img) {
+  return cv::Mat(kSize, kSize, CV_8UC1, const_cast<uint8_t*>(img.data()));
+}
+
+void BM_a_Ours(benchmark::State& state) {
+  const auto& frames = Frames();
+  ptm::MarkerExtractor ex;
+  std::vector<ptm::Blob> blobs;
+  size_t i = 0, n = 0;
+  for (auto _ : state) {
+    const auto& f = frames[i++ % kFrames];
+    ex.Extract(ptm::ImageView{f.data(), kSize, kSize, kSize}, &blobs);
+    n += blobs.size();
+    benchmark::DoNotOptimize(blobs.data());
+  }
+  state.counters["blobs"] = double(n) / state.iterations();
+}
+
+void BM_b_OpenCvThresholdContoursMoments(benchmark::State& state) {
+  const auto& frames = Frames();
+  cv::Mat bin;
+  std::vector<std::vector<cv::Point>> contours;
+  size_t i = 0, n = 0;
+  for (auto _ : state) {
+    const cv::Mat img = AsMat(frames[i++ % kFrames]);
+    cv::threshold(img, bin, 18, 255, cv::THRESH_BINARY);
+    cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    double sx = 0;
+    for (const auto& c : contours) {
+      const cv::Moments m = cv::moments(c);
+      if (m.m00 > 0) sx += m.m10 / m.m00;
+    }
+    n += contours.size();
+    benchmark::DoNotOptimize(sx);
+  }
+  state.counters["blobs"] = double(n) / state.iterations();
+}
+
+void BM_c_OpenCvSimpleBlobDetectorDefault(benchmark::State& state) {
+  const auto& frames = Frames();
+  cv::Ptr<cv::SimpleBlobDetector> det = cv::SimpleBlobDetector::create();
+  std::vector<cv::KeyPoint> kps;
+  size_t i = 0, n = 0;
+  for (auto _ : state) {
+    det->detect(AsMat(frames[i++ % kFrames]), kps);
+    n += kps.size();
+    benchmark::DoNotOptimize(kps.data());
+  }
+  // Default parameters look for dark blobs (blobColor = 0), so few of the markers are returned;
+  // the issue asks for the defaults as the cost baseline.
+  state.counters["blobs"] = double(n) / state.iterations();
+}
+
+void BM_d_OpenCvMinMaxLoc(benchmark::State& state) {
+  const auto& frames = Frames();
+  size_t i = 0;
+  for (auto _ : state) {
+    double mn, mx;
+    cv::Point pmn, pmx;
+    cv::minMaxLoc(AsMat(frames[i++ % kFrames]), &mn, &mx, &pmn, &pmx);
+    benchmark::DoNotOptimize(mx);
+  }
+}
+
+BENCHMARK(BM_a_Ours);
+BENCHMARK(BM_b_OpenCvThresholdContoursMoments);
+BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault);
+BENCHMARK(BM_d_OpenCvMinMaxLoc);
+
+// Records the mean real time per iteration of each benchmark for the ratio table.
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  std::map<std::string, double> us;
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      if (r.run_type != Run::RT_Iteration || r.iterations == 0) continue;
+      us[r.benchmark_name()] = r.GetAdjustedRealTime() *
+                               (r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0);
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one core, as the issue asks
+  benchmark::Initialize(&argc, argv);
+  RatioReporter rep;
+  benchmark::RunSpecifiedBenchmarks(&rep);
+  auto get = [&](const char* name) {
+    auto it = rep.us.find(name);
+    return it == rep.us.end() ? 0.0 : it->second;
+  };
+  const double a = get("BM_a_Ours"), b = get("BM_b_OpenCvThresholdContoursMoments"),
+               c = get("BM_c_OpenCvSimpleBlobDetectorDefault"), d = get("BM_d_OpenCvMinMaxLoc");
+  std::printf("\nExtraction, 512x512 frame, 48 markers, one core (AVX2 path: %s)\n",
+              ptm::CpuHasAvx2() ? "yes" : "no");
+  std::printf("  (a) ours                         %9.2f us   goal <= 15 us\n", a);
+  if (a > 0) {
+    std::printf("  (b) threshold+findContours+moments %7.2f us   (b)/(a) = %6.1fx  goal >= 5x\n", b, b / a);
+    std::printf("  (c) SimpleBlobDetector defaults  %9.2f us   (c)/(a) = %6.1fx  goal >= 20x\n", c, c / a);
+    std::printf("  (d) minMaxLoc read pass          %9.2f us   (a)/(d) = %6.2fx  goal <= 5x\n", d, d > 0 ? a / d : 0.0);
+  }
+  benchmark::Shutdown();
+  return 0;
+}

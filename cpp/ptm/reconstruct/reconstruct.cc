@@ -1,0 +1,625 @@
+#include "ptm/reconstruct/reconstruct.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <queue>
+#include <sstream>
+#include <stdexcept>
+
+#ifdef __SSE2__
+#include <immintrin.h>
+#endif
+
+#include "ptm/reconstruct/triangulate.h"
+
+namespace ptm {
+
+namespace {
+constexpr int kMaxViews = Reconstructor::kMaxCamerasPerFrame;  // cameras per frame (slots)
+constexpr int kDistBuckets = 32;          // distance resolution of the best-first orders
+constexpr uint32_t kMergedBit = 1u << 2;  // ptm::kBlobMerged (extract/extract.h)
+
+// Newton inversion of the distortion (the same map as ptm::UndistortNormalized, with a tolerance
+// of 1e-12 in the normalised plane, ~1e-9 px, instead of iterating to machine precision).
+inline bool FastUndistort(const double* d, double xd, double yd, double* xo, double* yo) {
+  if (d[0] == 0 && d[1] == 0 && d[2] == 0 && d[3] == 0) {
+    *xo = xd;
+    *yo = yd;
+    return true;
+  }
+  double x = xd, y = yd;
+  for (int it = 0; it < 20; ++it) {
+    const double x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;
+    const double radial = 1 + d[0] * r2 + d[1] * r2 * r2;
+    const double ex = x * radial + 2 * d[2] * xy + d[3] * (r2 + 2 * x2) - xd;
+    const double ey = y * radial + d[2] * (r2 + 2 * y2) + 2 * d[3] * xy - yd;
+    if (ex * ex + ey * ey < 1e-24) {
+      *xo = x;
+      *yo = y;
+      return true;
+    }
+    const double dr = 2 * d[0] + 4 * d[1] * r2;
+    const double j00 = radial + x * dr * x + 2 * d[2] * y + 6 * d[3] * x;
+    const double j01 = x * dr * y + 2 * d[2] * x + 2 * d[3] * y;
+    const double j10 = y * dr * x + 2 * d[2] * x + 2 * d[3] * y;
+    const double j11 = radial + y * dr * y + 6 * d[2] * y + 2 * d[3] * x;
+    const double det = j00 * j11 - j01 * j10;
+    if (!(std::abs(det) > 1e-12)) return false;
+    x -= (j11 * ex - j01 * ey) / det;
+    y -= (-j10 * ex + j00 * ey) / det;
+  }
+  return false;
+}
+
+// Bit j set iff |d . n_j| < tol_j for j < n (n <= 64): the float epipolar pre-gate, four rays
+// per SSE instruction.
+inline uint64_t PreGate(float dx, float dy, float dz, const float* nx, const float* ny,
+                        const float* nz, const float* tol, int n) {
+  uint64_t mask = 0;
+  int j = 0;
+#ifdef __SSE2__
+  const __m128 vx = _mm_set1_ps(dx), vy = _mm_set1_ps(dy), vz = _mm_set1_ps(dz);
+  const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  for (; j + 4 <= n; j += 4) {
+    __m128 s = _mm_mul_ps(vx, _mm_loadu_ps(nx + j));
+    s = _mm_add_ps(s, _mm_mul_ps(vy, _mm_loadu_ps(ny + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(vz, _mm_loadu_ps(nz + j)));
+    const __m128 lt = _mm_cmplt_ps(_mm_and_ps(s, abs_mask), _mm_loadu_ps(tol + j));
+    mask |= static_cast<uint64_t>(_mm_movemask_ps(lt)) << j;
+  }
+#endif
+  for (; j < n; ++j) {
+    const float s = dx * nx[j] + dy * ny[j] + dz * nz[j];
+    mask |= static_cast<uint64_t>(std::fabs(s) < tol[j]) << j;
+  }
+  return mask;
+}
+
+std::string Fmt(double v) {
+  std::ostringstream os;
+  os.precision(4);
+  os << v;
+  return os.str();
+}
+}  // namespace
+
+bool ReconstructOptions::Check(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = "ReconstructOptions: " + m;
+    return false;
+  };
+  if (!(gate_mm > 0)) return fail("gate_mm = " + Fmt(gate_mm) + " must be > 0");
+  if (!(min_depth_mm >= 0 && max_depth_mm > min_depth_mm))
+    return fail("need 0 <= min_depth_mm < max_depth_mm");
+  if (!(min_ray_angle_rad >= 0 && min_ray_angle_rad < M_PI / 2))
+    return fail("min_ray_angle_rad must be in [0, pi/2)");
+  if (!(max_residual_px > 0)) return fail("max_residual_px must be > 0");
+  if (!(expected_residual_px > 0)) return fail("expected_residual_px must be > 0");
+  if (!(consistency_px > 0)) return fail("consistency_px must be > 0");
+  if (max_unexplained_views < 0) return fail("max_unexplained_views must be >= 0");
+  if (min_views < 2) return fail("min_views must be >= 2");
+  if (!(merged_weight > 0 && merged_weight <= 1)) return fail("merged_weight must be in (0, 1]");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  return true;
+}
+
+Reconstructor::Reconstructor(std::vector<Camera> cameras, ReconstructOptions options)
+    : cameras_(std::move(cameras)), options_(options) {
+  std::string why;
+  if (!options_.Check(&why)) throw std::invalid_argument(why);
+  for (const Camera& c : cameras_) {
+    std::string w;
+    bool ok = c.intrinsics().IsValid(&w);
+    if (ok) {
+      ok = c.head().IsValid(&w);
+      if (ok) {
+        for (double p : c.head().ToParams())
+          if (!std::isfinite(p)) {
+            ok = false;
+            w = "head parameters are not finite (pose unknown)";
+          }
+      } else {
+        w = "head: " + w;
+      }
+    } else {
+      w = "intrinsics: " + w;
+    }
+    camera_valid_.push_back(ok);
+    camera_invalid_why_.push_back(ok ? "" : w);
+  }
+}
+
+bool Reconstructor::PrepareRays(const FrameInput& frame, FrameResult* result) {
+  const int num_slots = static_cast<int>(frame.cameras.size());
+  cams_.assign(num_slots, CamState{});
+  rays_.clear();
+  result->cameras.assign(num_slots, CameraStatus{});
+  std::vector<char> seen(cameras_.size(), 0);
+  int num_ok = 0;
+  for (int s = 0; s < num_slots; ++s) {
+    const CameraFrame& cf = frame.cameras[s];
+    CameraStatus& st = result->cameras[s];
+    st.camera = cf.camera;
+    st.num_centroids = static_cast<int>(cf.centroids_px.rows());
+    const bool known = cf.camera >= 0 && cf.camera < num_cameras();
+    const std::string name =
+        known ? "'" + cameras_[cf.camera].id() + "' (#" + std::to_string(cf.camera) + ")"
+              : "#" + std::to_string(cf.camera);
+    auto report = [&](uint32_t flag, const std::string& m) {
+      st.flags |= flag;
+      result->flags |= flag;
+      result->messages.push_back("frame " + std::to_string(frame.frame_index) + ", camera " +
+                                 name + ": " + m);
+    };
+    if (!known) {
+      report(kFrameUnknownCamera, "not in the rig (" + std::to_string(num_cameras()) +
+                                      " cameras); skipped");
+      continue;
+    }
+    if (seen[cf.camera]) {
+      report(kFrameUnknownCamera, "listed twice in the frame; second entry skipped");
+      continue;
+    }
+    seen[cf.camera] = 1;
+    if (s >= kMaxViews) {
+      report(kFrameUnknownCamera, "more than " + std::to_string(kMaxViews) + " cameras; skipped");
+      continue;
+    }
+    const Camera& cam = cameras_[cf.camera];
+    if (!camera_valid_[cf.camera]) {
+      report(kFrameUnknownPose, "camera model invalid (" + camera_invalid_why_[cf.camera] +
+                                    "); skipped");
+      continue;
+    }
+    if (!std::isfinite(cf.pan_rad) || !std::isfinite(cf.tilt_rad)) {
+      report(kFrameUnknownPose, "head angles unknown at the exposure time; skipped");
+      continue;
+    }
+    const PanTiltHead& head = cam.head();
+    if (!head.pan_limits.Contains(cf.pan_rad) || !head.tilt_limits.Contains(cf.tilt_rad)) {
+      report(kFrameAnglesOutOfRange,
+             "head angles (pan " + Fmt(cf.pan_rad) + ", tilt " + Fmt(cf.tilt_rad) +
+                 ") rad outside the joint limits pan [" + Fmt(head.pan_limits.min) + ", " +
+                 Fmt(head.pan_limits.max) + "] tilt [" + Fmt(head.tilt_limits.min) + ", " +
+                 Fmt(head.tilt_limits.max) + "]; skipped");
+      continue;
+    }
+    const bool use_flags = !cf.centroid_flags.empty();
+    if (use_flags && static_cast<int>(cf.centroid_flags.size()) != st.num_centroids) {
+      report(kFrameBadFlagsSize, "centroid_flags has " + std::to_string(cf.centroid_flags.size()) +
+                                     " entries for " + std::to_string(st.num_centroids) +
+                                     " centroids; flags ignored");
+    }
+    const bool flags_ok = use_flags && !(st.flags & kFrameBadFlagsSize);
+    CamState& cs = cams_[s];
+    cs.cam_from_world = head.CamFromWorld(cf.pan_rad, cf.tilt_rad);
+    cs.center = -(cs.cam_from_world.R.transpose() * cs.cam_from_world.t);
+    cs.intr = cam.intrinsics().ToParams();
+    cs.first_ray = static_cast<int>(rays_.size());
+    const Intrinsics& in = cam.intrinsics();
+    const Eigen::Matrix3d world_from_cam_R = cs.cam_from_world.R.transpose();
+    for (int j = 0; j < st.num_centroids; ++j) {
+      const Eigen::Vector2d px(cf.centroids_px(j, 0), cf.centroids_px(j, 1));
+      double x, y;
+      if (!px.allFinite() || !in.InImage(px) ||
+          !FastUndistort(cs.intr.data() + 3, (px.x() - in.cx) / in.alpha,
+                         (px.y() - in.cy) / in.alpha, &x, &y)) {
+        ++st.num_invalid_centroids;
+        continue;
+      }
+      Ray r;
+      r.center = cs.center;
+      r.dir = (world_from_cam_R * Eigen::Vector3d(x, y, 1.0)).normalized();
+      r.pixel = px;
+      r.slot = s;
+      r.camera = cf.camera;
+      r.centroid = j;
+      r.merged = flags_ok && (cf.centroid_flags[j] & kMergedBit);
+      r.weight = r.merged ? options_.merged_weight : 1.0;
+      rays_.push_back(r);
+    }
+    cs.num_rays = static_cast<int>(rays_.size()) - cs.first_ray;
+    if (st.num_invalid_centroids > 0) {
+      report(kFrameInvalidCentroids,
+             std::to_string(st.num_invalid_centroids) + " of " + std::to_string(st.num_centroids) +
+                 " centroids are NaN or outside the " + std::to_string(in.width) + "x" +
+                 std::to_string(in.height) + " image; skipped");
+    }
+    cs.ok = true;
+    st.used = cs.num_rays > 0;
+    ++num_ok;
+  }
+  if (num_ok < 2) {
+    result->flags |= kFrameFewerThanTwoCameras;
+    result->messages.push_back("frame " + std::to_string(frame.frame_index) + ": " +
+                               std::to_string(num_ok) +
+                               " usable camera(s), at least 2 are needed; no points");
+    return false;
+  }
+  return true;
+}
+
+// Linear point of the hypothesis' rays; drops the member farthest from the point while it is
+// beyond the gate and more than two remain. False if the rays do not meet.
+bool Reconstructor::Evaluate(Hypothesis* h) const {
+  Eigen::Vector3d c[kMaxViews], d[kMaxViews];
+  double w[kMaxViews];
+  while (true) {
+    const int n = h->rays.size();
+    if (n < 2) return false;
+    for (int i = 0; i < n; ++i) {
+      const Ray& r = rays_[h->rays[i]];
+      c[i] = r.center;
+      d[i] = r.dir;
+      w[i] = r.weight;
+    }
+    if (!TriangulateRays(n, c, d, w, &h->point)) return false;
+    int worst = -1;
+    double worst_d = 0, sum = 0;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d v = h->point - c[i];
+      const double depth = v.dot(d[i]);
+      const double dist = (v - depth * d[i]).norm();
+      const double bad = depth < options_.min_depth_mm ? 1e30 : dist;
+      sum += dist;
+      if (bad > worst_d) {
+        worst_d = bad;
+        worst = i;
+      }
+    }
+    if (worst_d <= options_.gate_mm) {
+      h->mean_dist_mm = sum / n;
+      return true;
+    }
+    if (n <= 2) return false;
+    h->rays.erase(worst);
+  }
+}
+
+bool Reconstructor::Grow(int u, int v, Hypothesis* h) {
+  h->rays.n = 0;
+  h->rays.push_back(u);
+  h->rays.push_back(v);
+  uint64_t used = (1ull << rays_[u].slot) | (1ull << rays_[v].slot);
+  const Eigen::Vector3d X = h->point;
+  int best[kMaxViews];
+  double best_d[kMaxViews];
+  int touched[kMaxViews], num_touched = 0;
+  for (int k = adj_start_[u]; k < adj_start_[u + 1]; ++k) {
+    const int w = adj_[k];
+    const int s = rays_[w].slot;
+    if (used >> s & 1) continue;
+    bool with_v = false;
+    for (int q = adj_start_[v]; q < adj_start_[v + 1]; ++q)
+      if (adj_[q] == w) {
+        with_v = true;
+        break;
+      }
+    if (!with_v) continue;
+    const Eigen::Vector3d p = X - rays_[w].center;
+    const double depth = p.dot(rays_[w].dir);
+    if (depth < options_.min_depth_mm) continue;
+    const double dist = (p - depth * rays_[w].dir).norm();
+    if (dist > options_.gate_mm) continue;
+    bool found = false;
+    for (int t = 0; t < num_touched; ++t) {
+      if (touched[t] == s) {
+        found = true;
+        if (dist < best_d[s]) {
+          best_d[s] = dist;
+          best[s] = w;
+        }
+      }
+    }
+    if (!found) {
+      touched[num_touched++] = s;
+      best[s] = w;
+      best_d[s] = dist;
+    }
+  }
+  for (int t = 0; t < num_touched; ++t) h->rays.push_back(best[touched[t]]);
+  (void)used;
+  if (num_touched == 0) {
+    // Two rays: the edge's midpoint is already the linear point (equal weights).
+    if (rays_[u].weight == rays_[v].weight) {
+      h->mean_dist_mm = -1;  // computed by the caller from the edge
+      return true;
+    }
+  }
+  return Evaluate(h);
+}
+
+int Reconstructor::Unexplained(const Eigen::Vector3d& X, const RayList& rays) const {
+  uint64_t used = 0;
+  for (int r : rays) used |= 1ull << rays_[r].slot;
+  int count = 0;
+  const double m = options_.visibility_margin_px;
+  const double c2 = options_.consistency_px * options_.consistency_px;
+  for (int s = 0; s < static_cast<int>(cams_.size()); ++s) {
+    const CamState& cs = cams_[s];
+    if (!cs.ok || (used >> s & 1)) continue;
+    Eigen::Vector2d px;
+    double depth;
+    if (!ProjectWithJacobian(cs.cam_from_world, cs.intr.data(), X, &px, nullptr, &depth)) continue;
+    if (depth < options_.min_depth_mm || depth > options_.max_depth_mm) continue;
+    const int cam = result_camera_of_slot_[s];
+    const Intrinsics& ci = cameras_[cam].intrinsics();
+    if (px.x() < m - 0.5 || px.y() < m - 0.5 || px.x() > ci.width - 0.5 - m ||
+        px.y() > ci.height - 0.5 - m)
+      continue;
+    bool explained = false;
+    for (int k = cs.first_ray; k < cs.first_ray + cs.num_rays; ++k) {
+      if ((rays_[k].pixel - px).squaredNorm() <= c2) {
+        explained = true;
+        break;
+      }
+    }
+    if (!explained) ++count;
+  }
+  return count;
+}
+
+// Refines the point of `rays`, drops views beyond max_residual_px, runs the ghost check for
+// two-view points, and appends the point to the result. False if rejected.
+bool Reconstructor::Finish(RayList& rays, FrameResult* result) {
+  TriangulationView views[kMaxViews];
+  Eigen::Vector3d c[kMaxViews], d[kMaxViews];
+  double w[kMaxViews], res[kMaxViews];
+  Eigen::Vector3d X;
+  RefineResult rr;
+  while (true) {
+    const int n = rays.size();
+    if (n < options_.min_views) {
+      ++result->num_rejected_residual;
+      return false;
+    }
+    for (int i = 0; i < n; ++i) {
+      const Ray& r = rays_[rays[i]];
+      c[i] = r.center;
+      d[i] = r.dir;
+      w[i] = r.weight;
+      views[i].cam_from_world = &cams_[r.slot].cam_from_world;
+      views[i].intrinsics = cams_[r.slot].intr.data();
+      views[i].pixel = r.pixel;
+      views[i].weight = r.weight;
+    }
+    if (!TriangulateRays(n, c, d, w, &X)) {
+      ++result->num_rejected_residual;
+      return false;
+    }
+    rr = RefinePoint(n, views, &X, res, options_.max_iterations);
+    if (!rr.ok) {
+      ++result->num_rejected_residual;
+      return false;
+    }
+    const int worst = static_cast<int>(std::max_element(res, res + n) - res);
+    if (res[worst] <= options_.max_residual_px) break;
+    if (n <= 2) {
+      ++result->num_rejected_residual;
+      return false;
+    }
+    rays.erase(worst);
+  }
+  const int n = rays.size();
+  ReconstructedPoint p;
+  if (n == 2) {
+    p.flags |= kPointTwoViews;
+    if (Unexplained(X, rays) > options_.max_unexplained_views) {
+      ++result->num_rejected_ghosts;
+      return false;
+    }
+  }
+  p.position_mm = X;
+  p.rms_residual_px = rr.rms_residual_px;
+  p.rms_residual_mm = rr.rms_residual_mm;
+  p.first_observation = static_cast<int>(result->observations.size());
+  p.num_observations = n;
+  bool merged = false;
+  for (int i = 0; i < n; ++i) {
+    const Ray& r = rays_[rays[i]];
+    merged |= r.merged;
+    result->observations.push_back(Observation{r.camera, r.centroid, res[i]});
+    ray_used_[rays[i]] = 1;
+  }
+  if (merged) p.flags |= kPointFromMerged;
+  const double e = rr.rms_residual_px / options_.expected_residual_px;
+  p.quality = (1.0 - std::pow(0.5, n - 1)) * std::exp(-0.5 * e * e) * (merged ? 0.5 : 1.0);
+  result->points.push_back(p);
+  return true;
+}
+
+void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
+  *result = FrameResult{};
+  result->frame_index = frame.frame_index;
+  result_camera_of_slot_.resize(frame.cameras.size());
+  for (size_t s = 0; s < frame.cameras.size(); ++s) result_camera_of_slot_[s] = frame.cameras[s].camera;
+  if (!PrepareRays(frame, result)) return;
+  const int num_rays = static_cast<int>(rays_.size());
+  const int num_slots = static_cast<int>(cams_.size());
+
+  // 2. Pair candidates.
+  edge_u_.clear();
+  edge_v_.clear();
+  edge_dist_.clear();
+  edge_mid_.clear();
+  soa_.resize(4 * static_cast<size_t>(num_rays) + 64);
+  const double gate = options_.gate_mm;
+  const double min_sin2 = std::pow(std::sin(options_.min_ray_angle_rad), 2);
+  for (int a = 0; a < num_slots; ++a) {
+    if (!cams_[a].ok || cams_[a].num_rays == 0) continue;
+    for (int b = a + 1; b < num_slots; ++b) {
+      if (!cams_[b].ok || cams_[b].num_rays == 0) continue;
+      const Eigen::Vector3d B = cams_[b].center - cams_[a].center;
+      const int nb = cams_[b].num_rays, fb = cams_[b].first_ray;
+      float* nx = soa_.data();
+      float* ny = nx + nb;
+      float* nz = ny + nb;
+      float* tol = nz + nb;
+      for (int j = 0; j < nb; ++j) {
+        const Eigen::Vector3d n = rays_[fb + j].dir.cross(B);
+        const double len = n.norm();
+        const double inv = len > 1e-9 ? 1.0 / len : 0.0;
+        nx[j] = static_cast<float>(n.x() * inv);
+        ny[j] = static_cast<float>(n.y() * inv);
+        nz[j] = static_cast<float>(n.z() * inv);
+        // Float rounding of the unit normal is ~1e-7; widen the bound by that much.
+        tol[j] = len > 1e-9 ? static_cast<float>(gate * inv + 1e-6) : 2.f;
+      }
+      const Eigen::Vector3d w0 = cams_[a].center - cams_[b].center;
+      for (int i = cams_[a].first_ray; i < cams_[a].first_ray + cams_[a].num_rays; ++i) {
+        const Ray& ri = rays_[i];
+        const float dx = static_cast<float>(ri.dir.x()), dy = static_cast<float>(ri.dir.y()),
+                    dz = static_cast<float>(ri.dir.z());
+        const double d_ = ri.dir.dot(w0);
+        for (int j0 = 0; j0 < nb; j0 += 64) {
+          const uint64_t mask = PreGate(dx, dy, dz, nx + j0, ny + j0, nz + j0, tol + j0,
+                                        std::min(64, nb - j0));
+          for (uint64_t m = mask; m != 0; m &= m - 1) {
+          const int j = j0 + __builtin_ctzll(m);
+          const Ray& rj = rays_[fb + j];
+          const double bb = ri.dir.dot(rj.dir);
+          const double denom = 1.0 - bb * bb;
+          if (denom < min_sin2) continue;
+          const double e = rj.dir.dot(w0);
+          const double ti = (bb * e - d_) / denom;
+          const double tj = (e - bb * d_) / denom;
+          if (ti < options_.min_depth_mm || tj < options_.min_depth_mm ||
+              ti > options_.max_depth_mm || tj > options_.max_depth_mm)
+            continue;
+          const Eigen::Vector3d P = ri.center + ti * ri.dir;
+          const Eigen::Vector3d Q = rj.center + tj * rj.dir;
+          const double dist = (P - Q).norm();
+          if (dist > gate) continue;
+          edge_u_.push_back(i);
+          edge_v_.push_back(fb + j);
+          edge_dist_.push_back(static_cast<float>(dist));
+          edge_mid_.push_back(0.5 * (P + Q));
+          }
+        }
+      }
+    }
+  }
+  const int num_edges = static_cast<int>(edge_u_.size());
+  result->num_candidate_pairs = num_edges;
+
+  // Adjacency (CSR).
+  adj_start_.assign(num_rays + 1, 0);
+  for (int e = 0; e < num_edges; ++e) {
+    ++adj_start_[edge_u_[e] + 1];
+    ++adj_start_[edge_v_[e] + 1];
+  }
+  for (int r = 0; r < num_rays; ++r) adj_start_[r + 1] += adj_start_[r];
+  adj_.resize(2 * num_edges);
+  {
+    std::vector<int> fill(adj_start_.begin(), adj_start_.end() - 1);
+    for (int e = 0; e < num_edges; ++e) {
+      adj_[fill[edge_u_[e]]++] = edge_v_[e];
+      adj_[fill[edge_v_[e]]++] = edge_u_[e];
+    }
+  }
+
+  // 3. Growth, best edges first; an edge whose rays already share a hypothesis adds nothing.
+  // Bucket order by distance (kDistBuckets bins over [0, gate]): O(n), and the order within a
+  // bin (raster order of the cameras) does not matter at this resolution.
+  auto dist_bucket = [&](double d) {
+    return std::min(kDistBuckets - 1, static_cast<int>(d / gate * kDistBuckets));
+  };
+  std::vector<int>& order = order_;
+  order.resize(num_edges);
+  {
+    int count[kDistBuckets + 1] = {0};
+    for (int e = 0; e < num_edges; ++e) ++count[dist_bucket(edge_dist_[e]) + 1];
+    for (int b = 0; b < kDistBuckets; ++b) count[b + 1] += count[b];
+    for (int e = 0; e < num_edges; ++e) order[count[dist_bucket(edge_dist_[e])]++] = e;
+  }
+  ray_hyp_.assign(num_rays, -1);
+  std::vector<Hypothesis>& hyps = hyps_;
+  hyps.clear();
+  for (const int e : order) {
+    const int u = edge_u_[e], v = edge_v_[e];
+    if (ray_hyp_[u] >= 0 && ray_hyp_[u] == ray_hyp_[v]) continue;
+    Hypothesis h;
+    h.point = edge_mid_[e];
+    if (!Grow(u, v, &h)) continue;
+    if (h.mean_dist_mm < 0) h.mean_dist_mm = 0.5 * edge_dist_[e];
+    const int id = static_cast<int>(hyps.size());
+    for (int r : h.rays) {
+      if (ray_hyp_[r] < 0 || hyps[ray_hyp_[r]].rays.size() < h.rays.size()) ray_hyp_[r] = id;
+    }
+    hyps.push_back(std::move(h));
+  }
+
+  // 4-6. Global resolution: most support first, then smallest mean ray distance. A bucket queue:
+  // a hypothesis that lost rays has strictly less support, so it always lands in a bucket after
+  // the current one.
+  ray_used_.assign(num_rays, 0);
+  const int num_buckets = (kMaxViews + 1) * kDistBuckets;
+  buckets_.resize(num_buckets);
+  for (auto& b : buckets_) b.clear();
+  auto bucket_of = [&](const Hypothesis& h) {
+    return (kMaxViews - h.rays.size()) * kDistBuckets + dist_bucket(h.mean_dist_mm);
+  };
+  for (int id = 0; id < static_cast<int>(hyps.size()); ++id) buckets_[bucket_of(hyps[id])].push_back(id);
+  for (int b = 0; b < num_buckets; ++b) {
+    for (size_t k = 0; k < buckets_[b].size(); ++k) {
+      Hypothesis& h = hyps[buckets_[b][k]];
+      const int before = h.rays.size();
+      int kept = 0;
+      for (int i = 0; i < before; ++i)
+        if (!ray_used_[h.rays[i]]) h.rays[kept++] = h.rays[i];
+      h.rays.n = kept;
+      if (h.rays.size() < 2) continue;
+      if (h.rays.size() != before) {
+        if (!Evaluate(&h)) continue;
+        buckets_[std::max(b + 1, bucket_of(h))].push_back(buckets_[b][k]);
+        continue;
+      }
+      RayList rays = h.rays;
+      Finish(rays, result);
+    }
+  }
+}
+
+void Reconstructor::TriangulateKnown(const FrameInput& frame,
+                                     const std::vector<std::vector<std::pair<int, int>>>& tracks,
+                                     FrameResult* result) {
+  *result = FrameResult{};
+  result->frame_index = frame.frame_index;
+  result_camera_of_slot_.resize(frame.cameras.size());
+  for (size_t s = 0; s < frame.cameras.size(); ++s) result_camera_of_slot_[s] = frame.cameras[s].camera;
+  PrepareRays(frame, result);
+  // (slot, centroid) -> ray
+  std::vector<std::vector<int>> ray_of(frame.cameras.size());
+  for (size_t s = 0; s < frame.cameras.size(); ++s)
+    ray_of[s].assign(frame.cameras[s].centroids_px.rows(), -1);
+  for (int r = 0; r < static_cast<int>(rays_.size()); ++r) ray_of[rays_[r].slot][rays_[r].centroid] = r;
+  ray_used_.assign(rays_.size(), 0);
+  const ReconstructOptions saved = options_;
+  options_.max_unexplained_views = 1 << 30;   // the oracle keeps every track
+  options_.max_residual_px = 1e30;
+  for (const auto& track : tracks) {
+    RayList rays;
+    uint64_t used = 0;
+    for (auto [slot, centroid] : track) {
+      if (slot < 0 || slot >= static_cast<int>(ray_of.size()) || centroid < 0 ||
+          centroid >= static_cast<int>(ray_of[slot].size()))
+        continue;
+      const int r = ray_of[slot][centroid];
+      if (r < 0 || (used >> slot & 1)) continue;
+      used |= 1ull << slot;
+      rays.push_back(r);
+    }
+    const size_t before = result->points.size();
+    if (rays.size() < 2 || !Finish(rays, result) || result->points.size() == before) {
+      ReconstructedPoint p;
+      p.position_mm.setConstant(NAN);
+      p.rms_residual_px = p.rms_residual_mm = NAN;
+      p.first_observation = static_cast<int>(result->observations.size());
+      result->points.push_back(p);
+    }
+  }
+  options_ = saved;
+}
+
+}  // namespace ptm

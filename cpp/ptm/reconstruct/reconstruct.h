@@ -1,0 +1,231 @@
+// Multi-view reconstruction of unlabeled markers from moving pan-tilt cameras.
+//
+// For frame k each camera i contributes its centroids u_ij (distorted pixels) and its head
+// angles at the exposure time (from the encoder track, see encoder.h). Steps:
+//   1. Rays. cam_from_world_i = CamFromWorld(head_i, pan_i, tilt_i); each valid centroid is
+//      undistorted (Newton, ptm::UndistortNormalized) and turned into a world ray C_i + s d_ij.
+//   2. Pair candidates. For every camera pair (a, b) and ray pair (i, j), the distance between
+//      the two lines is dist = |B . (d_i x d_j)| / |d_i x d_j| with B = C_b - C_a. A cheap float
+//      pre-gate |d_i . n_j| < gate / |d_j x B| (n_j the unit normal of ray j's epipolar plane;
+//      exact upper bound since |d_i x d_j| <= 1) runs over all pairs; survivors get the exact
+//      closest points, which must lie within `gate_mm`, in front of both cameras and within
+//      [min_depth_mm, max_depth_mm], with rays at least `min_ray_angle_rad` apart.
+//   3. Growth. Each candidate pair (processed best first, skipped if both rays already sit in one
+//      hypothesis) is grown with the rays of the other cameras that are candidates with both of
+//      its rays and pass within gate of the current point (best per camera); the point is the
+//      linear least-squares one of its rays (triangulate.h), members beyond the gate dropped.
+//   4. Global resolution. Hypotheses are taken greedily by support (number of cameras), then by
+//      mean ray distance. Each 2D centroid belongs to at most one point: a hypothesis that lost
+//      rays to a better one is re-triangulated from the rest and queued again if >= 2 remain.
+//   5. Ghost rejection. Intersections of rays of different markers ("ghosts") almost always have
+//      support 2 and are removed by step 4 when either ray belongs to a >= 3-camera point. A
+//      surviving 2-camera point is checked for consistency: a camera whose image it projects into
+//      (in front, inside the image by `visibility_margin_px`) but which has no centroid within
+//      `consistency_px` of it is an unexplained view; points with more than
+//      `max_unexplained_views` of them are rejected as ghosts.
+//   6. Refinement. Gauss-Newton on the reprojection error (pixels, with distortion); views whose
+//      residual exceeds `max_residual_px` are dropped one at a time (worst first) while >= 2 stay.
+// Output per point: position (world, mm), RMS reprojection residual (px) and its size in mm at
+// the point's depth, the contributing (camera, centroid) pairs and a quality score in (0, 1]:
+//   quality = (1 - 2^-(n-1)) * exp(-rms_px^2 / (2 expected_residual_px^2)) * m,
+// n the number of views, m = 0.5 if any centroid was flagged merged by extraction, else 1.
+// Bad input (fewer than two usable cameras, unknown camera, unknown or out-of-range head angles,
+// NaN / out-of-image centroids, a camera without a valid model) is reported in FrameResult::flags
+// and ::messages, naming the frame and the camera; the frame loop never throws.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ptm/geometry/camera.h"
+
+namespace ptm {
+
+struct ReconstructOptions {
+  // Two rays are a candidate pair when their lines pass within this distance, mm.
+  double gate_mm = 6.0;
+  // Candidate points must lie at these distances in front of each camera, mm.
+  double min_depth_mm = 300.0;
+  double max_depth_mm = 20000.0;
+  // Rays closer in direction than this cannot triangulate a point, rad.
+  double min_ray_angle_rad = 0.05;
+  // Views whose reprojection residual after refinement exceeds this are dropped, px.
+  double max_residual_px = 2.0;
+  // Typical residual of a good point (sets the quality score scale), px.
+  double expected_residual_px = 0.3;
+  // Ghost check for 2-view points: a camera counts as an unexplained view if the point projects
+  // at least this far inside its image ...
+  double visibility_margin_px = 4.0;
+  // ... and none of its centroids lies within this distance of the projection, px.
+  double consistency_px = 3.0;
+  // 2-view points with more unexplained views than this are rejected as ghosts. Occlusion by
+  // the body also leaves views unexplained (a marker seen by only 2 of 6 cameras is, by
+  // definition, unseen by the 4 others), so the default only bites in rigs of more than six
+  // cameras; lower it where occlusion is rare.
+  int max_unexplained_views = 4;
+  // Minimum number of cameras for a point.
+  int min_views = 2;
+  // Weight of centroids flagged merged (BlobFlag kBlobMerged) in the triangulation.
+  double merged_weight = 0.25;
+  // Gauss-Newton iterations.
+  int max_iterations = 6;
+
+  bool Check(std::string* why = nullptr) const;
+};
+
+// One camera's data for one frame.
+struct CameraFrame {
+  int camera = -1;                    // index into the rig
+  double pan_rad = NAN;               // head angles at the exposure time; NaN = unknown
+  double tilt_rad = NAN;
+  PointsX2 centroids_px;              // (N, 2) distorted pixels
+  std::vector<uint32_t> centroid_flags;  // optional: extraction BlobFlag bits, size N or empty
+};
+
+struct FrameInput {
+  int64_t frame_index = 0;
+  int64_t timestamp_ns = 0;
+  std::vector<CameraFrame> cameras;
+};
+
+enum FrameFlag : uint32_t {
+  kFrameFewerThanTwoCameras = 1u << 0,  // fewer than two usable cameras: no points
+  kFrameUnknownCamera = 1u << 1,        // camera index not in the rig, or listed twice
+  kFrameUnknownPose = 1u << 2,          // head angles unknown or the camera model invalid
+  kFrameAnglesOutOfRange = 1u << 3,     // head angles outside the joint limits
+  kFrameInvalidCentroids = 1u << 4,     // NaN or out-of-image centroids were skipped
+  kFrameBadFlagsSize = 1u << 5,         // centroid_flags size mismatch (flags ignored)
+};
+
+enum PointFlag : uint32_t {
+  kPointTwoViews = 1u << 0,     // only two cameras: no redundancy, more likely a ghost
+  kPointFromMerged = 1u << 1,   // a contributing centroid was flagged merged
+};
+
+struct Observation {
+  int camera = -1;    // rig index
+  int centroid = -1;  // row in that camera's centroids_px
+  double residual_px = 0.0;
+};
+
+struct ReconstructedPoint {
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
+  double rms_residual_px = 0.0;
+  double rms_residual_mm = 0.0;
+  double quality = 0.0;
+  uint32_t flags = 0;
+  int first_observation = 0;  // slice of FrameResult::observations
+  int num_observations = 0;
+};
+
+struct CameraStatus {
+  int camera = -1;
+  bool used = false;          // contributed rays this frame
+  int num_centroids = 0;
+  int num_invalid_centroids = 0;
+  uint32_t flags = 0;         // FrameFlag bits that concern this camera
+};
+
+struct FrameResult {
+  int64_t frame_index = 0;
+  uint32_t flags = 0;                   // FrameFlag bits
+  std::vector<std::string> messages;    // one line per problem, naming frame and camera
+  std::vector<ReconstructedPoint> points;
+  std::vector<Observation> observations;
+  std::vector<CameraStatus> cameras;    // per CameraFrame of the input, same order
+  int num_candidate_pairs = 0;
+  int num_rejected_ghosts = 0;
+  int num_rejected_residual = 0;
+};
+
+class Reconstructor {
+ public:
+  // At most this many cameras per frame; more are flagged kFrameUnknownCamera and skipped.
+  static constexpr int kMaxCamerasPerFrame = 32;
+  // The rig: camera models (intrinsics + head); their current angles are ignored, each frame
+  // brings its own. Throws std::invalid_argument for bad options.
+  Reconstructor(std::vector<Camera> cameras, ReconstructOptions options = {});
+
+  const ReconstructOptions& options() const { return options_; }
+  const std::vector<Camera>& cameras() const { return cameras_; }
+  int num_cameras() const { return static_cast<int>(cameras_.size()); }
+
+  // Reconstructs one frame. Never throws; problems are in result->flags / messages.
+  void Reconstruct(const FrameInput& frame, FrameResult* result);
+
+  // Triangulates known correspondences (the oracle used by the accuracy script): each track is
+  // a list of (input camera slot, centroid) pairs; points with < 2 valid views get NaN.
+  void TriangulateKnown(const FrameInput& frame,
+                        const std::vector<std::vector<std::pair<int, int>>>& tracks,
+                        FrameResult* result);
+
+  struct Ray {
+    Eigen::Vector3d center, dir;  // world, mm / unit
+    Eigen::Vector2d pixel;        // observed centroid, px
+    int slot, camera, centroid;
+    double weight;
+    bool merged;
+  };
+
+ private:
+  struct CamState {
+    bool ok = false;
+    Rigidd cam_from_world;
+    Eigen::Vector3d center;
+    std::array<double, 7> intr;
+    int first_ray = 0, num_rays = 0;
+  };
+  // Up to kMaxViews ray indices, stored inline (no allocation in the frame loop).
+  static constexpr int kMaxViews = 32;
+  struct RayList {
+    int n = 0;
+    int r[kMaxViews];
+    int size() const { return n; }
+    const int* begin() const { return r; }
+    const int* end() const { return r + n; }
+    int& operator[](int i) { return r[i]; }
+    int operator[](int i) const { return r[i]; }
+    void push_back(int v) { r[n++] = v; }
+    void erase(int i) {
+      for (int k = i + 1; k < n; ++k) r[k - 1] = r[k];
+      --n;
+    }
+  };
+  struct Hypothesis {
+    RayList rays;  // one per camera
+    Eigen::Vector3d point;
+    double mean_dist_mm = 0;
+  };
+  bool PrepareRays(const FrameInput& frame, FrameResult* result);
+  bool Grow(int u, int v, Hypothesis* h);
+  bool Evaluate(Hypothesis* h) const;
+  bool Finish(RayList& rays, FrameResult* result);
+  int Unexplained(const Eigen::Vector3d& X, const RayList& rays) const;
+
+  std::vector<Camera> cameras_;
+  std::vector<bool> camera_valid_;
+  std::vector<std::string> camera_invalid_why_;
+  ReconstructOptions options_;
+
+  // Per-frame scratch.
+  std::vector<CamState> cams_;   // per input slot
+  std::vector<Ray> rays_;
+  std::vector<float> soa_;       // dir x, y, z per ray (float pre-gate)
+  std::vector<int> edge_u_, edge_v_;
+  std::vector<float> edge_dist_;
+  std::vector<Eigen::Vector3d> edge_mid_;
+  std::vector<int> adj_start_, adj_;
+  std::vector<int> ray_hyp_;
+  std::vector<Hypothesis> hyps_;
+  std::vector<int> order_;
+  std::vector<std::vector<int>> buckets_;
+  std::vector<char> ray_used_;
+  std::vector<int> result_camera_of_slot_;
+};
+
+}  // namespace ptm
