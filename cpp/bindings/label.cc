@@ -118,6 +118,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
       .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
       .def_readwrite("extra_min_bands", &label::LabelerOptions::extra_min_bands)
+      .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")
@@ -128,7 +129,8 @@ void BindLabel(py::module_& m) {
       .def_property_readonly("translation", [](const label::PartResult& p) { return p.world_from_part.translation; })
       .def_readonly("num_candidates", &label::PartResult::num_candidates)
       .def_readonly("triangle_hits", &label::PartResult::triangle_hits)
-      .def_readonly("tracked", &label::PartResult::tracked);
+      .def_readonly("tracked", &label::PartResult::tracked)
+      .def_readonly("num_ambiguous", &label::PartResult::num_ambiguous);
   py::class_<LabelResult>(m, "LabelResult")
       .def_property_readonly("assignment", [](const LabelResult& r) { return ToIntArray(r.assignment); })
       .def_property_readonly("estimated_markers", [](const LabelResult& r) { return ToIntArray(r.estimated_markers); })

@@ -74,8 +74,15 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
 
 namespace {
 
+// Weight of the link-band term in the score, per band (a candidate's own residual term is
+// rms / tol, at most about 1): enough to break ties between congruent or mirror candidates,
+// never enough to outweigh one observed marker (kSupportWeight).
+constexpr double kLinkWeight = 0.25;
+
 // Whether candidate c of part p fits the parts already chosen in ws->chosen.
-bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, const BodyWorkspace& ws) {
+bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, const BodyWorkspace& ws,
+                double* link_penalty = nullptr) {
+  double penalty = 0.0;
   const int* map = sets[p].mapping(c);
   const Eigen::Vector3d* pos = sets[p].position(c);
   const std::vector<int>& markers = body.part_markers[p];
@@ -100,7 +107,11 @@ bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets,
     if (cq < 0) continue;
     const double d = (pos[l.local] - sets[l.other_part].position(cq)[l.other_local]).norm();
     if (d < l.min_mm || d > l.max_mm) return false;
+    // Soft term: distance from the band centre, 0 at the centre, 1 at the edge.
+    const double half = 0.5 * (l.max_mm - l.min_mm) + 1e-6;
+    penalty += std::abs(d - 0.5 * (l.min_mm + l.max_mm)) / half;
   }
+  if (link_penalty) *link_penalty = kLinkWeight * penalty;
   return true;
 }
 
@@ -178,10 +189,11 @@ struct Dfs {
       if (score + set[c].score + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted by score
       const int key = symmetric ? Key(set, c) : 0;
       if (symmetric && !KeyOrdered(body, p, key, *ws)) continue;
-      if (!Compatible(body, sets, p, c, *ws)) continue;
+      double penalty = 0.0;
+      if (!Compatible(body, sets, p, c, *ws, &penalty)) continue;
       Apply(body, sets, p, c, +1, ws);
       ws->key[p] = key;
-      Run(depth + 1, score + set[c].score);
+      Run(depth + 1, score + set[c].score - penalty);
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
@@ -219,6 +231,55 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   return dfs.best;
 }
 
+void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                     const BodyChoice& choice, double margin, BodyWorkspace* ws,
+                     std::vector<std::vector<char>>* ambiguous) {
+  const int np = static_cast<int>(body.parts.size());
+  ambiguous->resize(np);
+  for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
+  if (margin < 0) return;
+  ResetWorkspace(body, num_points, ws);
+  for (int p = 0; p < np; ++p)
+    if (choice.chosen[p] >= 0) Apply(body, sets, p, choice.chosen[p], +1, ws);
+  for (int p = 0; p < np; ++p) {
+    const int c = choice.chosen[p];
+    if (c < 0) continue;
+    const int* map = sets[p].mapping(c);
+    Apply(body, sets, p, c, -1, ws);
+    double own_penalty = 0.0;
+    Compatible(body, sets, p, c, *ws, &own_penalty);
+    const double floor = sets[p][c].score - own_penalty - margin;
+    std::vector<char>& amb = (*ambiguous)[p];
+    // Same part, other mapping.
+    for (int c2 = 0; c2 < sets[p].size(); ++c2) {
+      if (c2 == c || sets[p][c2].score < floor || sets[p][c2].num_found < sets[p][c].num_found) continue;
+      double pen2 = 0.0;
+      if (!Compatible(body, sets, p, c2, *ws, &pen2) || sets[p][c2].score - pen2 < floor) continue;
+      const int* map2 = sets[p].mapping(c2);
+      for (int v = 0; v < body.parts[p].num_markers; ++v)
+        if (map[v] != map2[v]) amb[v] = 1;
+    }
+    // Another, unchosen part on the same points.
+    for (int q = 0; q < np; ++q) {
+      if (q == p || choice.chosen[q] >= 0) continue;
+      for (int c2 = 0; c2 < sets[q].size(); ++c2) {
+        if (sets[q][c2].score < floor || sets[q][c2].num_found < sets[p][c].num_found) continue;
+        const int* map2 = sets[q].mapping(c2);
+        bool overlap = false;
+        for (int w = 0; w < body.parts[q].num_markers && !overlap; ++w)
+          for (int v = 0; v < body.parts[p].num_markers && !overlap; ++v)
+            overlap = map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v];
+        double pen2 = 0.0;
+        if (!overlap || !Compatible(body, sets, q, c2, *ws, &pen2) || sets[q][c2].score - pen2 < floor) continue;
+        for (int w = 0; w < body.parts[q].num_markers; ++w)
+          for (int v = 0; v < body.parts[p].num_markers; ++v)
+            if (map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v]) amb[v] = 1;
+      }
+    }
+    Apply(body, sets, p, c, +1, ws);
+  }
+}
+
 BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                int64_t max_combinations, BodyWorkspace* ws) {
   const int np = static_cast<int>(body.parts.size());
@@ -238,12 +299,13 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
     double score = 0;
     for (int p = 0; p < np && ok; ++p) {
       if (combo[p] < 0) continue;
-      if (!Compatible(body, sets, p, combo[p], *ws)) {
+      double penalty = 0.0;
+      if (!Compatible(body, sets, p, combo[p], *ws, &penalty)) {
         ok = false;
         break;
       }
       Apply(body, sets, p, combo[p], +1, ws);
-      score += sets[p][combo[p]].score;
+      score += sets[p][combo[p]].score - penalty;
     }
     if (ok && score > best.score + kEps) {
       best.score = score;

@@ -63,6 +63,15 @@ struct BodyWorkspace {
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      int64_t max_nodes, BodyWorkspace* ws);
 
+// Marks, per chosen part, the vertices whose label is ambiguous: another candidate of the same
+// part, or a candidate of an unchosen part on the same points, with the same support and a
+// residual score within `margin` (units of rms / tolerance) fits the rest of the solution just
+// as well. Such vertices should be left unlabeled (a wrong label is worse than none).
+// ambiguous[p][v] = 1 for those vertices.
+void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                     const BodyChoice& choice, double margin, BodyWorkspace* ws,
+                     std::vector<std::vector<char>>* ambiguous);
+
 BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                int64_t max_combinations, BodyWorkspace* ws);
 

@@ -43,6 +43,7 @@ struct Labeler::Workspace {
   std::vector<Eigen::Vector3d> estimate_sum;
   std::vector<std::tuple<double, int, int>> extra_pairs;
   std::vector<char> point_used, extra_done;
+  std::vector<std::vector<char>> ambiguous;
 };
 
 Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(model)), options_(options) {
@@ -169,6 +170,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   result->search_complete = choice.complete;
   for (int p = 0; p < np; ++p)
     if (ws->pruned[p] && choice.chosen[p] < 0) return false;
+  FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, &ws->body_ws, &ws->ambiguous);
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});
@@ -191,6 +193,11 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     const Eigen::Vector3d* pos = set.position(c);
     for (int v = 0; v < set.num_markers(); ++v) {
       const int gm = body_.part_markers[p][v];
+      if (ws->ambiguous[p][v]) {
+        ++pr.num_ambiguous;
+        if (map[v] >= 0) ws->point_used[map[v]] = 1;  // a part's point, never an extra's
+        continue;
+      }
       if (map[v] >= 0) {
         result->assignment[map[v]] = gm;
         ws->marker_point[gm] = map[v];

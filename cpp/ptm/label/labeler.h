@@ -60,6 +60,9 @@ struct LabelerOptions {
   int prior_chunk = 64;
   // Extras need at least this many of their bands checkable (parts found).
   int extra_min_bands = 2;
+  // A chosen part's vertices stay unlabeled when a rival candidate (same support) scores within
+  // this margin, in units of rms / tolerance; < 0 disables the check.
+  double ambiguity_margin = 0.3;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value
@@ -73,6 +76,7 @@ struct PartResult {
   int num_candidates = 0;  // confirmed candidates of this part's search
   int triangle_hits = 0;  // matched triangles before confirmation
   bool tracked = false;  // found through the temporal prior
+  int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
 };
 
 struct LabelResult {

@@ -21,10 +21,12 @@ std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles
         const double longest = std::max({ab, ac, bc});
         // Height of the triangle over its longest edge: near-collinear triangles give an unstable frame.
         const double height = (B - A).cross(C - A).norm() / longest;
-        if (height < std::max(2.0 * tol, 0.05 * longest)) continue;
+        // Degenerate triangles give no frame at all; thin ones (height < 2 tol) an unstable one,
+        // so they come after every well-shaped triangle.
+        if (height < std::max(1.0, 0.02 * longest)) continue;
         const double gap = std::min({std::abs(ab - ac), std::abs(ab - bc), std::abs(ac - bc)});
         TriangleSpec t;
-        t.score = std::min(1.0, gap / (2.0 * tol)) * 1e6 + std::min(shortest, height) ;
+        t.score = (height >= 2.0 * tol ? 2e6 : 0.0) + std::min(1.0, gap / (2.0 * tol)) * 1e6 + std::min(shortest, height);
         // Orient so that a-b is the longest edge (the range query with the fewest random hits
         // in a body-sized cloud is the most selective one; any edge would be correct).
         int ia = a, ib = b, ic = c;

@@ -1,0 +1,449 @@
+"""Realtime marker labeling: body models and the per-frame labeler.
+
+The method is the polyhedra search of Kurihara et al. 2002 (section 3): every body part is a
+rigid polyhedron of >= 3 markers found through its most distinctive triangle in the sorted
+distance table, confirmed and completed in the triangle's frame (eqs. 1-2, then least squares),
+and the combination of part candidates is chosen against the labeling element model (links
+between adjacent parts). See ``cpp/ptm/label/labeler.h`` for the contract.
+
+Body model file (YAML, millimetres)
+-----------------------------------
+::
+
+    format: ptmocap-body-model
+    version: 1
+    parts:                        # name -> rigid polyhedron
+      pelvis:
+        tolerance_mm: 6.0         # accepted deviation of distances / fitted positions
+        markers:                  # marker -> [x, y, z] in the part frame (mm)
+          LASI: [120.5, 80.2, 0.0]
+          RASI: [120.1, -79.8, 0.3]
+          LPSI: [-40.0, 45.1, 20.2]
+    links:                        # labeling element model: adjacent parts
+      - parts: [pelvis, lthigh]
+        bands:                    # [marker of first part, marker of second, min mm, max mm]
+          - [LASI, LTH1, 140.0, 210.0]
+    extras:                       # markers in no part: [part, part marker, min mm, max mm]
+      LTHI:
+        - [lthigh, LTH1, 60.0, 75.0]
+        - [lthigh, LTH2, 90.0, 104.0]
+
+A marker may belong to several parts (a joint marker); those parts must then agree on it.
+``model.marker_names`` lists the markers in order of first appearance (parts, then extras);
+label results index into it.
+
+Labeling
+--------
+``Labeler(model, threads=1, method="fast").label(points)`` for one frame (``points`` : (n, 3)
+float64, mm, NaN rows ignored, any order), ``label_batch(frames)`` for (F, N, 3) in one C++ call
+with the GIL released. Each result has ``assignment`` ((n,) int32, index into
+``model.marker_names`` or -1), ``estimated`` ({marker index: (3,) position} for markers of found
+parts that were not observed), ``parts`` ({part name: :class:`PartPose`}), ``candidates``
+({part name: confirmed candidate count}) and ``time_us`` (C++ wall time).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from .errors import ConfigError
+
+__all__ = ["BodyModel", "Part", "Link", "Labeler", "LabelResult", "PartPose", "FORMAT"]
+
+FORMAT = "ptmocap-body-model"
+
+
+@dataclass
+class Part:
+    """A rigid polyhedron: marker names, (m, 3) local coordinates in mm, tolerance in mm."""
+
+    markers: list[str]
+    local_mm: np.ndarray
+    tolerance_mm: float = 5.0
+
+
+@dataclass
+class Link:
+    """Adjacent parts and their distance bands ``(marker_a, marker_b, min_mm, max_mm)``."""
+
+    part_a: str
+    part_b: str
+    bands: list[tuple[str, str, float, float]] = field(default_factory=list)
+
+
+def _collinear(local: np.ndarray) -> bool:
+    c = local - local.mean(axis=0)
+    s = np.linalg.svd(c, compute_uv=False)
+    size = max(np.linalg.norm(a - b) for a in local for b in local)
+    return bool(s[0] == 0 or s[1] / s[0] < 0.02 or s[1] / s[0] * size < 0.5)
+
+
+class BodyModel:
+    """Parts, links and extras of a subject (see the module docstring for the file format)."""
+
+    def __init__(
+        self,
+        parts: Mapping[str, Part],
+        links: Sequence[Link] = (),
+        extras: Optional[Mapping[str, Sequence[tuple[str, str, float, float]]]] = None,
+        source: Optional[str] = None,
+    ) -> None:
+        self.parts: dict[str, Part] = {}
+        for name, p in parts.items():
+            local = np.asarray(p.local_mm, dtype=np.float64)
+            self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm))
+        self.links = [Link(lk.part_a, lk.part_b, [tuple(b) for b in lk.bands]) for lk in links]  # type: ignore[misc]
+        self.extras = {str(k): [tuple(b) for b in v] for k, v in (extras or {}).items()}
+        self.source = source
+        self.validate()
+
+    # ----------------------------------------------------------------- names and checks
+    @property
+    def marker_names(self) -> list[str]:
+        names: list[str] = []
+        seen: set[str] = set()
+        for p in self.parts.values():
+            for m in p.markers:
+                if m not in seen:
+                    seen.add(m)
+                    names.append(m)
+        for m in self.extras:
+            if m not in seen:
+                seen.add(m)
+                names.append(m)
+        return names
+
+    @property
+    def part_names(self) -> list[str]:
+        return list(self.parts)
+
+    def _error(self, key: str, message: str) -> ConfigError:
+        return ConfigError(key, message, self.source)
+
+    def validate(self) -> None:
+        """Raises :class:`ptmocap.ConfigError` naming the part and marker at fault."""
+        if not self.parts:
+            raise self._error("parts", "a body model needs at least one part")
+        for name, p in self.parts.items():
+            key = f"parts.{name}"
+            if not name:
+                raise self._error("parts", "a part has an empty name")
+            if len(set(p.markers)) != len(p.markers):
+                dup = sorted({m for m in p.markers if p.markers.count(m) > 1})
+                raise self._error(key, f"marker '{dup[0]}' listed twice in part '{name}'")
+            if len(p.markers) < 3:
+                raise self._error(
+                    key,
+                    f"part '{name}' has {len(p.markers)} marker(s) ({', '.join(p.markers) or 'none'}); "
+                    "a rigid part needs at least 3",
+                )
+            if p.local_mm.shape != (len(p.markers), 3):
+                raise self._error(key, f"part '{name}': coordinates have shape {p.local_mm.shape}, "
+                                  f"expected ({len(p.markers)}, 3)")
+            for m, x in zip(p.markers, p.local_mm):
+                if not m:
+                    raise self._error(key, f"part '{name}' has a marker with an empty name")
+                if not np.all(np.isfinite(x)):
+                    raise self._error(f"{key}.markers.{m}", f"part '{name}', marker '{m}': non-finite coordinates")
+            if not (np.isfinite(p.tolerance_mm) and p.tolerance_mm > 0):
+                raise self._error(f"{key}.tolerance_mm", f"part '{name}': tolerance_mm must be > 0, got {p.tolerance_mm}")
+            if _collinear(p.local_mm):
+                raise self._error(key, f"part '{name}': markers {', '.join(p.markers)} are collinear")
+        in_parts = {m for p in self.parts.values() for m in p.markers}
+        for i, lk in enumerate(self.links):
+            key = f"links[{i}]"
+            for pn in (lk.part_a, lk.part_b):
+                if pn not in self.parts:
+                    raise self._error(key, f"link {lk.part_a}-{lk.part_b} refers to unknown part '{pn}'")
+            if lk.part_a == lk.part_b:
+                raise self._error(key, f"link joins part '{lk.part_a}' to itself")
+            for ma, mb, lo, hi in lk.bands:
+                if ma not in self.parts[lk.part_a].markers:
+                    raise self._error(key, f"link {lk.part_a}-{lk.part_b}: marker '{ma}' is not in part '{lk.part_a}'")
+                if mb not in self.parts[lk.part_b].markers:
+                    raise self._error(key, f"link {lk.part_a}-{lk.part_b}: marker '{mb}' is not in part '{lk.part_b}'")
+                if not (0 <= float(lo) <= float(hi)):
+                    raise self._error(key, f"link {lk.part_a}-{lk.part_b}: band {ma}-{mb} [{lo}, {hi}] is invalid")
+        for m, bands in self.extras.items():
+            key = f"extras.{m}"
+            if m in in_parts:
+                raise self._error(key, f"extra marker '{m}' is also in a rigid part")
+            if not bands:
+                raise self._error(key, f"extra marker '{m}' has no distance bands")
+            for pn, pm, lo, hi in bands:
+                if pn not in self.parts:
+                    raise self._error(key, f"extra marker '{m}' refers to unknown part '{pn}'")
+                if pm not in self.parts[pn].markers:
+                    raise self._error(key, f"extra marker '{m}': marker '{pm}' is not in part '{pn}'")
+                if not (0 <= float(lo) <= float(hi)):
+                    raise self._error(key, f"extra marker '{m}': band to {pn}.{pm} [{lo}, {hi}] is invalid")
+        ok, why = self.to_core().is_valid()
+        if not ok:
+            raise self._error("model", why)
+
+    # ----------------------------------------------------------------- conversion
+    def to_core(self) -> Any:
+        names = self.marker_names
+        index = {m: i for i, m in enumerate(names)}
+        pidx = {p: i for i, p in enumerate(self.parts)}
+        data = _core.BodyModelData()
+        data.marker_names = names
+        parts = []
+        for name, p in self.parts.items():
+            cp = _core.PartModel()
+            cp.name = name
+            cp.markers = [index[m] for m in p.markers]
+            cp.local_mm = np.ascontiguousarray(p.local_mm, dtype=np.float64)
+            cp.tolerance_mm = float(p.tolerance_mm)
+            parts.append(cp)
+        data.parts = parts
+        links = []
+        for lk in self.links:
+            cl = _core.LinkModel()
+            cl.part_a = pidx.get(lk.part_a, -1)
+            cl.part_b = pidx.get(lk.part_b, -1)
+            cl.bands = [_core.LinkBand(index.get(a, -1), index.get(b, -1), float(lo), float(hi))
+                        for a, b, lo, hi in lk.bands]
+            links.append(cl)
+        data.links = links
+        extras = []
+        for m, bands in self.extras.items():
+            ce = _core.ExtraModel()
+            ce.marker = index[m]
+            ce.bands = [_core.ExtraBand(pidx.get(pn, -1), index.get(pm, -1), float(lo), float(hi))
+                        for pn, pm, lo, hi in bands]
+            extras.append(ce)
+        data.extras = extras
+        return data
+
+    def to_dict(self) -> dict:
+        def r(x: float) -> float:
+            return round(float(x), 3)
+
+        return {
+            "format": FORMAT,
+            "version": 1,
+            "parts": {
+                name: {
+                    "tolerance_mm": r(p.tolerance_mm),
+                    "markers": {m: [r(v) for v in x] for m, x in zip(p.markers, p.local_mm)},
+                }
+                for name, p in self.parts.items()
+            },
+            "links": [
+                {"parts": [lk.part_a, lk.part_b], "bands": [[a, b, r(lo), r(hi)] for a, b, lo, hi in lk.bands]}
+                for lk in self.links
+            ],
+            "extras": {m: [[pn, pm, r(lo), r(hi)] for pn, pm, lo, hi in bands] for m, bands in self.extras.items()},
+        }
+
+    @classmethod
+    def from_dict(cls, d: Any, source: Optional[str] = None) -> "BodyModel":
+        def err(key: str, msg: str) -> ConfigError:
+            return ConfigError(key, msg, source)
+
+        if not isinstance(d, dict):
+            raise err("<root>", "expected a mapping")
+        if d.get("format", FORMAT) != FORMAT:
+            raise err("format", f"expected '{FORMAT}', got {d.get('format')!r}")
+        raw_parts = d.get("parts")
+        if not isinstance(raw_parts, dict) or not raw_parts:
+            raise err("parts", "expected a non-empty mapping of part name -> {markers, tolerance_mm}")
+        parts: dict[str, Part] = {}
+        for name, p in raw_parts.items():
+            key = f"parts.{name}"
+            if not isinstance(p, dict) or not isinstance(p.get("markers"), dict):
+                raise err(key, f"part '{name}' needs a 'markers' mapping of marker -> [x, y, z]")
+            names, coords = [], []
+            for m, x in p["markers"].items():
+                if not (isinstance(x, (list, tuple)) and len(x) == 3):
+                    raise err(f"{key}.markers.{m}", f"part '{name}', marker '{m}': expected [x, y, z]")
+                try:
+                    coords.append([float(v) for v in x])
+                except (TypeError, ValueError):
+                    raise err(f"{key}.markers.{m}", f"part '{name}', marker '{m}': coordinates must be numbers") from None
+                names.append(str(m))
+            try:
+                tol = float(p.get("tolerance_mm", 5.0))
+            except (TypeError, ValueError):
+                raise err(f"{key}.tolerance_mm", f"part '{name}': tolerance_mm must be a number") from None
+            parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol)
+        links = []
+        for i, lk in enumerate(d.get("links") or []):
+            if not isinstance(lk, dict) or not isinstance(lk.get("parts"), list) or len(lk["parts"]) != 2:
+                raise err(f"links[{i}]", "expected {parts: [a, b], bands: [[marker_a, marker_b, min, max], ...]}")
+            bands = []
+            for b in lk.get("bands") or []:
+                if not (isinstance(b, (list, tuple)) and len(b) == 4):
+                    raise err(f"links[{i}].bands", f"expected [marker_a, marker_b, min_mm, max_mm], got {b!r}")
+                bands.append((str(b[0]), str(b[1]), float(b[2]), float(b[3])))
+            links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands))
+        extras: dict[str, list] = {}
+        for m, bands in (d.get("extras") or {}).items():
+            out = []
+            for b in bands or []:
+                if not (isinstance(b, (list, tuple)) and len(b) == 4):
+                    raise err(f"extras.{m}", f"expected [part, marker, min_mm, max_mm], got {b!r}")
+                out.append((str(b[0]), str(b[1]), float(b[2]), float(b[3])))
+            extras[str(m)] = out
+        return cls(parts, links, extras, source=source)
+
+    @classmethod
+    def load(cls, path: "str | os.PathLike[str]") -> "BodyModel":
+        import yaml
+
+        from .errors import FileFormatError
+
+        try:
+            with open(path, encoding="utf-8") as f:
+                d = yaml.safe_load(f)
+        except OSError as e:
+            raise FileFormatError(path, f"cannot read body model: {e.strerror}") from None
+        except yaml.YAMLError as e:
+            raise FileFormatError(path, f"not valid YAML: {e}") from None
+        return cls.from_dict(d, source=str(path))
+
+    def save(self, path: "str | os.PathLike[str]") -> None:
+        import yaml
+
+        text = "# ptmocap body model (mm); see ptmocap.label for the format\n" + yaml.safe_dump(
+            self.to_dict(), sort_keys=False, default_flow_style=None, width=120)
+        tmp = f"{os.fspath(path)}.tmp"
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+
+    def __repr__(self) -> str:
+        return (f"BodyModel({len(self.parts)} parts, {len(self.marker_names)} markers, "
+                f"{len(self.links)} links, {len(self.extras)} extras)")
+
+
+@dataclass
+class PartPose:
+    """A found part: world_from_part as rotation (3, 3) and translation (3,) mm; rms in mm."""
+
+    found: bool
+    num_found: int
+    rms_mm: float
+    rotation: np.ndarray
+    translation: np.ndarray
+    tracked: bool = False
+
+
+class LabelResult:
+    """One labeled frame (see the module docstring)."""
+
+    __slots__ = ("_raw", "_parts", "assignment", "time_us")
+
+    def __init__(self, raw: Any, part_names: Sequence[str]) -> None:
+        self._raw = raw
+        self._parts = part_names
+        self.assignment: np.ndarray = raw.assignment
+        self.time_us: float = raw.time_us
+
+    @property
+    def estimated(self) -> dict[int, np.ndarray]:
+        pos = self._raw.estimated_positions
+        return {int(m): pos[k] for k, m in enumerate(self._raw.estimated_markers)}
+
+    @property
+    def parts(self) -> dict[str, PartPose]:
+        return {
+            n: PartPose(p.found, p.num_found, p.rms_mm, np.asarray(p.rotation), np.asarray(p.translation), p.tracked)
+            for n, p in zip(self._parts, self._raw.parts)
+        }
+
+    @property
+    def candidates(self) -> dict[str, int]:
+        return {n: p.num_candidates for n, p in zip(self._parts, self._raw.parts)}
+
+    @property
+    def triangle_hits(self) -> dict[str, int]:
+        return {n: p.triangle_hits for n, p in zip(self._parts, self._raw.parts)}
+
+    @property
+    def search_complete(self) -> bool:
+        return bool(self._raw.search_complete)
+
+    @property
+    def used_prior(self) -> bool:
+        return bool(self._raw.used_prior)
+
+    def __repr__(self) -> str:
+        n = int((self.assignment >= 0).sum())
+        return f"LabelResult({n}/{len(self.assignment)} points labeled, {len(self._raw.estimated_markers)} estimated, {self.time_us:.1f} us)"
+
+
+_METHODS = {"fast": "FAST", "reference": "REFERENCE"}
+
+
+class Labeler:
+    """Per-frame labeler for a :class:`BodyModel`.
+
+    Parameters
+    ----------
+    model : BodyModel
+    threads : int
+        Pool size (part searches in ``label``, frames in ``label_batch``); 0 = all cores.
+        Results are identical for any value.
+    method : {"fast", "reference"}
+        "reference" is the paper's algorithm as written (linear scans, exhaustive combination).
+    use_prior : bool
+        ``label_batch`` uses the previous frame as a temporal prior (pruning only).
+    **options
+        Any field of ``_core.LabelerOptions`` (``max_triangles``, ``max_candidates``, ...).
+    """
+
+    def __init__(self, model: BodyModel, threads: int = 1, method: str = "fast", use_prior: bool = False,
+                 **options: Any) -> None:
+        if method not in _METHODS:
+            raise ValueError(f"method must be 'fast' or 'reference', got {method!r}")
+        if not isinstance(threads, (int, np.integer)) or threads < 0:
+            raise ValueError(f"threads must be an int >= 0, got {threads!r}")
+        opt = _core.LabelerOptions()
+        opt.num_threads = int(threads)
+        opt.method = getattr(_core.LabelMethod, _METHODS[method])
+        opt.use_prior = bool(use_prior)
+        for k, v in options.items():
+            if not hasattr(opt, k):
+                raise ValueError(f"unknown labeler option {k!r}")
+            setattr(opt, k, v)
+        self.model = model
+        self.method = method
+        self._names = model.part_names
+        self._core = _core.Labeler(model.to_core(), opt)
+
+    def label(self, points: np.ndarray, prior: Optional[LabelResult] = None) -> LabelResult:
+        """Labels one frame. ``points`` : (n, 3) float64 mm; NaN rows are ignored."""
+        pts = np.ascontiguousarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
+        raw = self._core.label(pts, None if prior is None else prior._raw)
+        return LabelResult(raw, self._names)
+
+    def label_batch(self, frames: np.ndarray) -> list[LabelResult]:
+        """Labels (F, N, 3) frames in one C++ call (GIL released)."""
+        arr = np.ascontiguousarray(frames, dtype=np.float64)
+        if arr.ndim != 3 or arr.shape[2] != 3:
+            raise ValueError(f"frames must have shape (F, N, 3), got {arr.shape}")
+        return [LabelResult(r, self._names) for r in self._core.label_batch(arr)]
+
+
+def _from_core(data: Any, source: Optional[str] = None) -> BodyModel:
+    """A :class:`BodyModel` from ``_core.BodyModelData`` (e.g. the synthetic scenes)."""
+    names = list(data.marker_names)
+    parts = {p.name: Part([names[i] for i in p.markers], np.asarray(p.local_mm), p.tolerance_mm) for p in data.parts}
+    pn = [p.name for p in data.parts]
+    links = [Link(pn[lk.part_a], pn[lk.part_b], [(names[b.marker_a], names[b.marker_b], b.min_mm, b.max_mm)
+                                                  for b in lk.bands]) for lk in data.links]
+    extras = {names[e.marker]: [(pn[b.part], names[b.marker], b.min_mm, b.max_mm) for b in e.bands]
+              for e in data.extras}
+    return BodyModel(parts, links, extras, source=source)
+
+
+BodyModel.from_core = staticmethod(_from_core)  # type: ignore[attr-defined]

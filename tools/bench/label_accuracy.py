@@ -1,0 +1,202 @@
+#!/usr/bin/env python3
+"""Labeling accuracy on the real takes (issue 5, section 7).
+
+For each take in tests/data with a segments file in tests/data/segments/: fit a body model on
+alternate 1 s blocks of the frames that show any marker, then label frames of the other blocks with the
+labels stripped, the points shuffled, 10 % random dropout, 2 ghost points per frame (uniform in
+the frame's bounding box + 100 mm, >= 30 mm from every marker) and 0.5 mm Gaussian noise.
+
+Columns
+  findable  correct labels among visible markers of parts with >= 3 visible markers (goal >= 99.5 %)
+  overall   correct labels among all visible markers of the segments file (parts and extras)
+  wrong     wrong labels among labeled points (goal <= 0.2 %; a wrong label is worse than none)
+  ghosts    ghost points given a label (% of ghosts)
+  est_rms   RMS error of estimated markers that we dropped (mm)
+  us/frame  mean C++ time per frame
+
+  PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_accuracy.py [--frames 400]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "tests" / "data"
+TAKES = [
+    "opensim-core_walking2.c3d",
+    "pyCGM_Movement_trial.c3d",
+    "auto-marker-label_KneeltoProne01.c3d",
+    "opensim-core_constraintTest.trc",
+    "opensim-core_dataWithNaNsWithSpaces.trc",
+]
+
+
+@dataclass
+class Metrics:
+    take: str
+    frames: int
+    findable: float
+    overall: float
+    wrong: float
+    ghosts: float
+    est_rms: float
+    us_per_frame: float
+    counts: dict
+
+
+def load(take_name: str):
+    from ptmocap.io import read_take
+    from ptmocap.model_fit import load_segments
+
+    take = read_take(DATA / take_name)
+    seg = load_segments(DATA / "segments" / (Path(take_name).stem + ".yaml"))
+    idx = [take.labels.index(m) for m in seg.markers]
+    pts = take.points[:, idx].copy()
+    zero = np.all(pts == 0.0, axis=2)
+    pts[zero] = np.nan
+    return take, seg, pts
+
+
+def make_frames(pts: np.ndarray, rng: np.random.Generator, dropout: float = 0.1, ghosts: int = 2,
+                noise_mm: float = 0.5):
+    """Returns (frames (F, N, 3) padded with NaN, truth (F, N) marker or -1 ghost / -2 pad,
+    dropped (F, M) bool)."""
+    f, m, _ = pts.shape
+    n = m + ghosts
+    frames = np.full((f, n, 3), np.nan)
+    truth = np.full((f, n), -2, dtype=np.int64)
+    dropped = np.zeros((f, m), dtype=bool)
+    for k in range(f):
+        vis = np.flatnonzero(np.all(np.isfinite(pts[k]), axis=1))
+        drop = rng.random(len(vis)) < dropout
+        dropped[k, vis[drop]] = True
+        keep = vis[~drop]
+        x = pts[k, keep] + rng.normal(0.0, noise_mm, (len(keep), 3))
+        ids = list(keep)
+        rows = [x]
+        if len(vis):
+            lo = pts[k, vis].min(axis=0) - 100.0
+            hi = pts[k, vis].max(axis=0) + 100.0
+            for _ in range(ghosts):
+                for _try in range(1000):
+                    g = rng.uniform(lo, hi)
+                    if np.min(np.linalg.norm(pts[k, vis] - g, axis=1)) >= 30.0:
+                        break
+                rows.append(g[None])
+                ids.append(-1)
+        allx = np.concatenate(rows, axis=0)
+        perm = rng.permutation(len(ids))
+        frames[k, : len(ids)] = allx[perm]
+        truth[k, : len(ids)] = np.asarray(ids)[perm]
+    return frames, truth, dropped
+
+
+def score(model, seg, pts, frames, truth, dropped, results) -> dict:
+    names = model.marker_names
+    seg_names = seg.markers
+    # Model marker index -> segments (take column) index.
+    to_col = np.array([seg_names.index(n) for n in names])
+    part_cols = [[seg_names.index(m) for m in ms] for ms in seg.parts.values()]
+    c = dict(findable=0, findable_ok=0, visible=0, correct=0, labeled=0, wrong=0, ghosts=0, ghosts_labeled=0,
+             est_n=0, est_se=0.0)
+    for k, r in enumerate(results):
+        t = truth[k]
+        a = r.assignment
+        lab_col = np.where(a >= 0, to_col[np.clip(a, 0, None)], -1)
+        real = t >= 0
+        vis_cols = set(t[real].tolist())
+        findable = set()
+        for cols in part_cols:
+            if sum(col in vis_cols for col in cols) >= 3:
+                findable.update(cols)
+        ok = real & (lab_col == t)
+        c["visible"] += int(real.sum())
+        c["correct"] += int(ok.sum())
+        fmask = np.array([real[i] and int(t[i]) in findable for i in range(len(t))])
+        c["findable"] += int(fmask.sum())
+        c["findable_ok"] += int((fmask & ok).sum())
+        labeled = a >= 0
+        c["labeled"] += int(labeled.sum())
+        c["wrong"] += int((labeled & ~ok).sum())
+        ghost = t == -1
+        c["ghosts"] += int(ghost.sum())
+        c["ghosts_labeled"] += int((ghost & labeled).sum())
+        for mi, pos in r.estimated.items():
+            col = to_col[mi]
+            if dropped[k, col]:
+                c["est_n"] += 1
+                c["est_se"] += float(((pos - pts[k, col]) ** 2).sum())
+    return c
+
+
+def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
+    """Frames showing any marker, split into alternating blocks of block_s seconds: even
+    blocks fit the model, odd blocks are labeled (the subject covers the same range of poses and
+    of positions in the volume in both, without fitting on frames adjacent to tested ones)."""
+    any_vis = np.flatnonzero(np.any(np.all(np.isfinite(pts), axis=2), axis=1))
+    block = (any_vis / (block_s * rate)).astype(int)
+    return any_vis[block % 2 == 0], any_vis[block % 2 == 1]
+
+
+def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1):
+    from ptmocap.label import Labeler
+    from ptmocap.model_fit import fit_model
+
+    take, seg, pts = load(take_name)
+    fit_frames, test_frames = split_frames(pts, take.rate)
+    if len(test_frames) > max_frames:
+        test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames)
+    rng = np.random.default_rng(seed)
+    frames, truth, dropped = make_frames(pts[test_frames], rng)
+    lab = Labeler(model, threads=threads)
+    t0 = time.perf_counter()
+    results = lab.label_batch(frames)
+    wall = time.perf_counter() - t0
+    c = score(model, seg, pts[test_frames], frames, truth, dropped, results)
+    us = float(np.mean([r.time_us for r in results]))
+    pct = lambda a, b: 100.0 * a / b if b else float("nan")  # noqa: E731
+    return Metrics(
+        take=take_name,
+        frames=len(test_frames),
+        findable=pct(c["findable_ok"], c["findable"]),
+        overall=pct(c["correct"], c["visible"]),
+        wrong=pct(c["wrong"], c["labeled"]),
+        ghosts=pct(c["ghosts_labeled"], c["ghosts"]),
+        est_rms=float(np.sqrt(c["est_se"] / c["est_n"])) if c["est_n"] else float("nan"),
+        us_per_frame=us,
+        counts=dict(c, wall_s=wall),
+    )
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=400, help="test frames per take (default 400)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--take", action="append", help="only this take (repeatable)")
+    args = ap.parse_args(argv)
+    takes = args.take or TAKES
+    print(f"{'take':42s} {'frames':>6s} {'findable%':>9s} {'overall%':>9s} {'wrong%':>7s} {'ghosts%':>8s} "
+          f"{'est_rms':>8s} {'us/frame':>9s}")
+    ok = True
+    for name in takes:
+        m = evaluate(name, args.frames, args.seed, args.threads)
+        flag = "" if (m.findable >= 99.5 and m.wrong <= 0.2) else "  <- below goal"
+        ok = ok and not flag
+        print(f"{name:42s} {m.frames:6d} {m.findable:9.2f} {m.overall:9.2f} {m.wrong:7.3f} {m.ghosts:8.2f} "
+              f"{m.est_rms:8.2f} {m.us_per_frame:9.1f}{flag}")
+    print("goals: findable >= 99.5 %, wrong <= 0.2 %")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT / "python"))
+    sys.exit(main())
