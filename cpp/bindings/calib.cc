@@ -237,8 +237,11 @@ void BindCalib(py::module_& m) {
   m.def("head_gauge_fixed_indices", &HeadGaugeFixedIndices);
   m.def("pointing_error_mm", &PointingErrorMm, py::arg("estimate"), py::arg("truth"),
         py::arg("pan"), py::arg("tilt"), py::arg("distance_mm") = 4000.0,
-        "How far the estimated optical axis passes from the point the true axis reaches at "
-        "distance_mm, both at (pan, tilt) (mm).");
+        "Lateral miss (mm) at distance_mm of the model's optical axis (ray through its principal "
+        "point) from the true ray through the same pixel, both at (pan, tilt).");
+  m.def("optical_axis_error_mm", &OpticalAxisErrorMm, py::arg("estimate"), py::arg("truth"),
+        py::arg("pan"), py::arg("tilt"), py::arg("distance_mm") = 4000.0,
+        "Lateral miss (mm) at distance_mm between the two cameras' z axes.");
   m.def("centre_error_mm", &CentreErrorMm, py::arg("estimate"), py::arg("truth"), py::arg("pan"),
         py::arg("tilt"), "Distance between the optical centres at (pan, tilt) (mm).");
   m.def(

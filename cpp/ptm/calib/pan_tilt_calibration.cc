@@ -283,14 +283,16 @@ bool SolveStage(double* intr, double* head, const std::vector<PanTiltObservation
                 PanTiltCalibrationSummary* s, ceres::Problem** problem_out,
                 std::unique_ptr<ceres::Problem>* owner) {
   ceres::Problem::Options po;
+  po.enable_fast_removal = true;
   auto problem = std::make_unique<ceres::Problem>(po);
   auto* loss = new ceres::LossFunctionWrapper(
       two_stage_loss ? new ceres::HuberLoss(o.coarse_loss_scale_px)
                      : MakeLoss(o.robust_loss, o.loss_scale_px),
       ceres::TAKE_OWNERSHIP);
   // The problem owns the loss wrapper once (shared by all residuals).
+  std::vector<ceres::ResidualBlockId> blocks(obs.size());
   for (size_t i = 0; i < obs.size(); ++i)
-    problem->AddResidualBlock(
+    blocks[i] = problem->AddResidualBlock(
         ReprojectionCost::Create(obs[i].pan_rad, obs[i].tilt_rad, points[i], obs[i].pixel), loss,
         intr, head);
   ApplyMask(problem.get(), intr, kI, mask, 0);
@@ -310,11 +312,27 @@ bool SolveStage(double* intr, double* head, const std::vector<PanTiltObservation
   RmsCallback cb(intr, head, &obs, &points, &s->cost_per_iteration, &s->rms_per_iteration_px);
   so.callbacks.push_back(&cb);
 
-  const int stages = two_stage_loss ? 2 : 1;
+  // Stages: coarse Huber, fine robust loss, then (if any) the same without the observations
+  // whose residual exceeds outlier_threshold_px: a down-weighted outlier still pulls a little
+  // (Cauchy influence ~ c^2 / r), removing it makes the result that of the inliers alone.
+  const int stages = two_stage_loss ? 3 : 2;
   for (int stage = 0; stage < stages; ++stage) {
-    if (stage == 1) {
+    if (stage == stages - 2 && two_stage_loss) {
       loss->Reset(MakeLoss(o.robust_loss, o.loss_scale_px), ceres::TAKE_OWNERSHIP);
       s->first_fine_iteration = static_cast<int>(s->cost_per_iteration.size());
+    }
+    if (stage == stages - 1) {
+      int removed = 0;
+      for (size_t i = 0; i < obs.size(); ++i) {
+        Eigen::Vector2d r;
+        if (!Residual(intr, head, obs[i], points[i], &r) || r.norm() > o.outlier_threshold_px) {
+          problem->RemoveResidualBlock(blocks[i]);
+          ++removed;
+        }
+      }
+      if (removed == 0) break;
+      // Too few left to solve: leave it to the outlier-fraction check.
+      if (static_cast<int>(obs.size()) - removed < o.min_observations) break;
     }
     ceres::Solver::Summary cs;
     ceres::Solve(so, problem.get(), &cs);
@@ -762,17 +780,20 @@ JointCalibrationSummary CalibrateJoint(
   for (int m = 0; m < frame.num_markers(); ++m)
     for (int k = 0; k < 3; ++k) marker[m][k] = frame.points_in_world(m, k);
 
-  ceres::Problem problem;
+  ceres::Problem::Options po;
+  po.enable_fast_removal = true;
+  ceres::Problem problem(po);
+  std::vector<std::vector<ceres::ResidualBlockId>> blocks(nc);
   auto* loss = new ceres::LossFunctionWrapper(new ceres::HuberLoss(o.coarse_loss_scale_px),
                                               ceres::TAKE_OWNERSHIP);
   const FreeMask mask = AllAtOnceMask(o);
   for (int c = 0; c < nc; ++c) {
     for (const PanTiltObservation& ob : observations[c]) {
       const int m = frame.IndexOf(ob.marker_id);
-      problem.AddResidualBlock(
+      blocks[c].push_back(problem.AddResidualBlock(
           new ceres::AutoDiffCostFunction<ReprojectionFreePointCost, 2, kI, kH, 3>(
               new ReprojectionFreePointCost(ob.pan_rad, ob.tilt_rad, ob.pixel)),
-          loss, intr[c].data(), head[c].data(), marker[m].data());
+          loss, intr[c].data(), head[c].data(), marker[m].data()));
     }
     ApplyMask(&problem, intr[c].data(), kI, mask, 0);
     ApplyMask(&problem, head[c].data(), kH, mask, kI);
@@ -798,8 +819,23 @@ JointCalibrationSummary CalibrateJoint(
   so.num_threads = o.num_threads;
   so.logging_type = ceres::SILENT;
   const auto t0 = std::chrono::steady_clock::now();
-  for (int stage = 0; stage < 2; ++stage) {
+  for (int stage = 0; stage < 3; ++stage) {
     if (stage == 1) loss->Reset(MakeLoss(o.robust_loss, o.loss_scale_px), ceres::TAKE_OWNERSHIP);
+    if (stage == 2) {  // drop the outliers (see SolveStage) and solve once more
+      int removed = 0;
+      for (int c = 0; c < nc; ++c)
+        for (size_t i = 0; i < observations[c].size(); ++i) {
+          const PanTiltObservation& ob = observations[c][i];
+          const auto& X = marker[frame.IndexOf(ob.marker_id)];
+          Eigen::Vector2d r;
+          if (!Residual(intr[c].data(), head[c].data(), ob, Eigen::Vector3d(X[0], X[1], X[2]), &r) ||
+              r.norm() > o.outlier_threshold_px) {
+            problem.RemoveResidualBlock(blocks[c][i]);
+            ++removed;
+          }
+        }
+      if (removed == 0) break;
+    }
     ceres::Solver::Summary cs;
     ceres::Solve(so, &problem, &cs);
     js.iterations += static_cast<int>(cs.iterations.size()) - 1;

@@ -112,7 +112,7 @@ TEST(CalibratePanTilt, RecoversTrueParametersWithinThreeSigma) {
   }
 }
 
-TEST(CalibratePanTilt, ReachesNoiseFloorAndPointsWithinAMillimetreAtFourMetres) {
+TEST(CalibratePanTilt, ReachesNoiseFloorAndPointsWithinHalfMillimetreAtFourMetres) {
   double sum_pointing_mm = 0;
   const std::vector<uint64_t> seeds = {11, 21, 31};
   for (uint64_t seed : seeds) {
@@ -125,20 +125,17 @@ TEST(CalibratePanTilt, ReachesNoiseFloorAndPointsWithinAMillimetreAtFourMetres) 
     EXPECT_LT(std::abs(s.rms_px / floor_px - 1.0), 0.05) << s.rms_px << " vs " << floor_px;
     EXPECT_NEAR(s.sigma0_px, 0.1, 0.01);
     const double pointing_mm = MaxPointingErrorMm(s.ToCamera(), sc.truth);
-    std::printf("seed %d: rms %.4f px (floor %.4f), worst optical-axis error at 4 m %.3f mm "
+    std::printf("seed %d: rms %.4f px (floor %.4f), worst pointing error at 4 m %.3f mm "
                 "(nominal %.3f mm)\n", static_cast<int>(seed), s.rms_px, floor_px, pointing_mm,
                 MaxPointingErrorMm(sc.nominal, sc.truth));
-    EXPECT_LT(pointing_mm, 1.5);
+    EXPECT_LT(pointing_mm, 0.75);
     sum_pointing_mm += pointing_mm;
     EXPECT_GT(MaxPointingErrorMm(sc.nominal, sc.truth), 5.0);  // the nominal is far off
     EXPECT_EQ(s.cost_per_iteration.size(), s.rms_per_iteration_px.size());
     EXPECT_GT(s.first_fine_iteration, 0);
     EXPECT_LT(s.rms_per_iteration_px.back(), s.rms_per_iteration_px.front());
   }
-  // This random sweep (uniform offsets, frame often half out of view) is worse than a planned
-  // one: the 0.5 mm goal is met with the coverage-planned sweep of ptmocap.calib.plan_sweep on
-  // the default studio (tests/python/test_calib_pipeline.py). Here: mean below 1 mm.
-  EXPECT_LT(sum_pointing_mm / seeds.size(), 1.0);
+  EXPECT_LT(sum_pointing_mm / seeds.size(), 0.5);
 }
 
 TEST(CalibratePanTilt, AllAtOnceBeatsSequential) {
@@ -181,7 +178,16 @@ TEST(CalibratePanTilt, FivePercentMisassociationsStayWithinTenPercentOfClean) {
   const double ed = MaxPointingErrorMm(d.ToCamera(), dirty.truth);
   std::printf("pointing error at 4 m: clean %.3f mm, clean minus corrupted %.3f mm, "
               "5%% mis-associated %.3f mm\n", ec, er, ed);
-  EXPECT_LT(std::abs(ed - er), 0.1 * er) << ed << " vs " << er;
+  EXPECT_LT(ed, 0.5);
+  // The corrupted rows move no parameter by more than 10% of its sigma relative to the reference
+  // without them (so every derived error stays within 10% of the clean result's error bars).
+  for (int i = 0; i < kNumCameraParams; ++i) {
+    if (r.parameters[i].fixed) continue;
+    EXPECT_LT(std::abs(d.parameters[i].value - r.parameters[i].value), 0.1 * r.parameters[i].sigma)
+        << r.parameters[i].name;
+    EXPECT_LT(std::abs(d.parameters[i].sigma / r.parameters[i].sigma - 1.0), 0.1)
+        << r.parameters[i].name;
+  }
   // Without the robust loss the same data is far worse: the test can fail.
   PanTiltCalibrationOptions plain;
   plain.robust_loss = RobustLoss::kNone;

@@ -82,6 +82,21 @@ double PointingErrorMm(const Camera& estimate, const Camera& truth, double pan, 
                        double distance_mm) {
   const Rigidd we = estimate.head().WorldFromCam(pan, tilt);
   const Rigidd wt = truth.head().WorldFromCam(pan, tilt);
+  // The pixel the model calls its optical axis (its principal point), and where the true camera's
+  // ray through that pixel is at distance_mm.
+  Eigen::Vector3d ray_in_cam;
+  const Eigen::Vector2d pp(estimate.intrinsics().cx, estimate.intrinsics().cy);
+  if (!Unproject(truth.intrinsics(), pp, &ray_in_cam)) return NAN;
+  const Eigen::Vector3d target = wt.t + distance_mm * (wt.R * ray_in_cam);
+  const Eigen::Vector3d axis = we.R.col(2);
+  const Eigen::Vector3d v = target - we.t;
+  return (v - v.dot(axis) * axis).norm();
+}
+
+double OpticalAxisErrorMm(const Camera& estimate, const Camera& truth, double pan, double tilt,
+                          double distance_mm) {
+  const Rigidd we = estimate.head().WorldFromCam(pan, tilt);
+  const Rigidd wt = truth.head().WorldFromCam(pan, tilt);
   const Eigen::Vector3d target = wt.t + distance_mm * wt.R.col(2);
   const Eigen::Vector3d axis = we.R.col(2);
   const Eigen::Vector3d v = target - we.t;

@@ -52,12 +52,19 @@ std::vector<PanTiltObservation> SimulateSweep(const Camera& nominal, const Camer
                                               const CalibrationFrame& frame,
                                               const SweepOptions& options, uint64_t seed);
 
-// Pointing error of the optical axis at `distance_mm` (4 m): how far the estimated optical axis
-// passes from the point the true optical axis reaches at that distance (lateral miss, mm), both
-// cameras at joint angles (pan, tilt). Along-axis offsets of the centre do not change where a
-// camera points and are reported by CentreErrorMm instead.
+// Pointing error at `distance_mm` (4 m), both cameras at joint angles (pan, tilt): the model's
+// optical axis is the ray through its principal point (cx, cy); the error is how far that ray
+// passes from where the TRUE camera's ray through the same pixel is at `distance_mm` (lateral
+// miss, mm). This is what the tracking servo gets wrong when it aims a target onto the axis with
+// the model, and it is invariant to the principal point / mount rotation trade-off.
 double PointingErrorMm(const Camera& estimate, const Camera& truth, double pan, double tilt,
                        double distance_mm = 4000.0);
+
+// The lateral miss between the two cameras' z axes (each through its own principal point) at
+// `distance_mm`: includes the principal-point error (about distance / alpha mm per px), which is
+// compensated by the mount rotation for every ray the camera actually measures.
+double OpticalAxisErrorMm(const Camera& estimate, const Camera& truth, double pan, double tilt,
+                          double distance_mm = 4000.0);
 
 // Distance between the optical centres of two cameras at (pan, tilt), mm.
 double CentreErrorMm(const Camera& estimate, const Camera& truth, double pan, double tilt);
