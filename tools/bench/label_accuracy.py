@@ -145,7 +145,8 @@ def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
     return any_vis[block % 2 == 0], any_vis[block % 2 == 1]
 
 
-def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1):
+def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
+             fit_options: dict | None = None):
     from ptmocap.label import Labeler
     from ptmocap.model_fit import fit_model
 
@@ -153,10 +154,10 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     fit_frames, test_frames = split_frames(pts, take.rate)
     if len(test_frames) > max_frames:
         test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
-    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames)
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **(fit_options or {}))
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
-    lab = Labeler(model, threads=threads)
+    lab = Labeler(model, threads=threads, **(options or {}))
     t0 = time.perf_counter()
     results = lab.label_batch(frames)
     wall = time.perf_counter() - t0
@@ -176,19 +177,31 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     )
 
 
+def _kv(items) -> dict:
+    out = {}
+    for it in items:
+        k, v = it.split("=", 1)
+        out[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=400, help="test frames per take (default 400)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--take", action="append", help="only this take (repeatable)")
+    ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                    help="labeler option, e.g. ambiguity_margin=0.5 (repeatable)")
+    ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
+                    help="fit_model option, e.g. margin_mm=3 (repeatable)")
     args = ap.parse_args(argv)
     takes = args.take or TAKES
     print(f"{'take':42s} {'frames':>6s} {'findable%':>9s} {'overall%':>9s} {'wrong%':>7s} {'ghosts%':>8s} "
           f"{'est_rms':>8s} {'us/frame':>9s}")
     ok = True
     for name in takes:
-        m = evaluate(name, args.frames, args.seed, args.threads)
+        m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option))
         flag = "" if (m.findable >= 99.5 and m.wrong <= 0.2) else "  <- below goal"
         ok = ok and not flag
         print(f"{name:42s} {m.frames:6d} {m.findable:9.2f} {m.overall:9.2f} {m.wrong:7.3f} {m.ghosts:8.2f} "

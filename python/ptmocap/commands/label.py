@@ -1,0 +1,113 @@
+"""``ptmocap label``: label every frame of a take with a body model (offline).
+
+The input's point names and order are ignored: every frame is an unlabeled point cloud (points
+may be shuffled from frame to frame, NaN slots allowed). The output take has the model's marker
+names, in ``model.marker_names`` order. Estimated markers (missing in the frame, placed from the
+fitted pose of their part) are written with the estimated flag: in C3D their residual word is 0
+(the C3D convention for interpolated/filled data), in TRC they are written like observed values
+(TRC has no flag; use ``--assignments`` to tell them apart). Unlabeled frames/markers are NaN.
+
+``--assignments A.npz`` saves ``labels`` (marker names), ``assignment`` (int32, frames x input
+points: index into labels, -1 = unlabeled) and ``estimated`` (bool, frames x markers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("label", help="label a take (C3D/TRC) with a body model",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("input", help="input take (.c3d or .trc); names and order of its points are ignored")
+    p.add_argument("-o", "--output", required=True, help="output take (.c3d or .trc)")
+    p.add_argument("--model", required=True, help="body model YAML (ptmocap model fit)")
+    p.add_argument("--assignments", help="also write per-frame assignments to this .npz")
+    p.add_argument("--threads", type=int, default=0, help="worker threads (default: all cores)")
+    p.add_argument("--method", choices=["fast", "reference"], default="fast")
+    p.add_argument("--prior", action="store_true", help="use the previous frame as a temporal prior (pruning only)")
+    p.add_argument("--chunk", type=int, default=256, help="frames per C++ call (progress granularity)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def label_points(model, points: np.ndarray, threads: int = 0, method: str = "fast", prior: bool = False,
+                 chunk: int = 256, progress: bool = False):
+    """Labels (F, N, 3) points; returns (markers (F, M, 3) with NaN, estimated (F, M) bool,
+    assignment (F, N) int32, results)."""
+    from ..label import Labeler
+
+    lab = Labeler(model, threads=threads, method=method, use_prior=prior)
+    f, n, _ = points.shape
+    m = len(model.marker_names)
+    out = np.full((f, m, 3), np.nan)
+    est = np.zeros((f, m), dtype=bool)
+    assignment = np.full((f, n), -1, dtype=np.int32)
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=f, unit="frame", file=sys.stderr)
+        except ImportError:  # pragma: no cover
+            bar = None
+    results = []
+    for start in range(0, f, chunk):
+        stop = min(f, start + chunk)
+        rs = lab.label_batch(points[start:stop])
+        for k, r in enumerate(rs):
+            fi = start + k
+            a = r.assignment
+            assignment[fi] = a
+            sel = a >= 0
+            out[fi, a[sel]] = points[fi, sel]
+            for mi, pos in r.estimated.items():
+                out[fi, mi] = pos
+                est[fi, mi] = True
+        results.extend(rs)
+        if bar is not None:
+            bar.update(stop - start)
+    if bar is not None:
+        bar.close()
+    return out, est, assignment, results
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..io import Take, read_take, write_take
+    from ..io.take import FLAG_ESTIMATED
+    from ..label import BodyModel
+
+    model = BodyModel.load(args.model)
+    take = read_take(args.input)
+    pts = take.points.copy()
+    pts[np.all(pts == 0.0, axis=2)] = np.nan  # x = y = z = 0 is "missing" in many C3D writers
+    t0 = time.perf_counter()
+    out, est, assignment, results = label_points(
+        model, pts, args.threads, args.method, args.prior, max(1, args.chunk),
+        progress=not args.quiet and take.num_frames > 500)
+    wall = time.perf_counter() - t0
+    names = model.marker_names
+    residuals = np.where(np.isfinite(out[..., 0]), 1.0, np.nan)
+    residuals[est] = 0.0
+    flags = np.where(est, FLAG_ESTIMATED, 0).astype(np.uint8)
+    write_take(args.output, Take(points=out, labels=names, rate=take.rate, first_frame=take.first_frame,
+                                 residuals=residuals, flags=flags))
+    if args.assignments:
+        np.savez_compressed(args.assignments, labels=np.array(names), assignment=assignment, estimated=est)
+    f = take.num_frames
+    observed = np.isfinite(pts[..., 0])
+    full = int(np.sum(np.all(np.isfinite(out[..., 0]), axis=1)))
+    unlabeled = int(np.sum(observed & (assignment < 0)))
+    us = np.mean([r.time_us for r in results]) if results else 0.0
+    print(f"ptmocap label: {f} frames, {len(names)} markers -> {args.output}")
+    print(f"  frames fully labeled : {full} / {f} ({100.0 * full / max(1, f):.1f} %)")
+    print(f"  markers estimated    : {int(est.sum())} ({100.0 * est.sum() / max(1, est.size):.2f} % of marker-frames)")
+    print(f"  unlabeled points     : {unlabeled} of {int(observed.sum())} observed")
+    print(f"  time                 : {us:.1f} us/frame in C++, {wall:.2f} s wall")
+    return 0

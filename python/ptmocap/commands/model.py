@@ -1,0 +1,53 @@
+"""``ptmocap model fit``: fit a body model (parts, tolerances, links, extras) to a labeled take."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register", "run_fit"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("model", help="body models for labeling")
+    msub = p.add_subparsers(dest="model_command", metavar="SUBCOMMAND")
+    f = msub.add_parser("fit", help="fit a body model from a labeled take and a segments file",
+                        description=__import__("ptmocap.model_fit", fromlist=["x"]).__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    f.add_argument("--segments", required=True, help="segments YAML (parts, links, extras)")
+    f.add_argument("--take", required=True, help="labeled take (.c3d or .trc)")
+    f.add_argument("-o", "--output", required=True, help="body model YAML to write")
+    f.add_argument("--frames", help="frame range to fit on, 'start:stop' (0-based, default all)")
+    f.add_argument("--margin-mm", type=float, default=2.0, help="added to tolerances and bands (default 2)")
+    f.set_defaults(func=run_fit)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def run_fit(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..errors import ConfigError
+    from ..io import read_take
+    from ..model_fit import fit_model, load_segments
+
+    seg = load_segments(args.segments)
+    take = read_take(args.take)
+    pts = take.points.copy()
+    pts[np.all(pts == 0.0, axis=2)] = np.nan
+    frames = None
+    if args.frames:
+        try:
+            a, b = (s.strip() for s in args.frames.split(":"))
+            frames = np.arange(take.num_frames)[slice(int(a) if a else None, int(b) if b else None)]
+        except ValueError:
+            raise ConfigError("--frames", f"expected 'start:stop', got {args.frames!r}") from None
+    model, report = fit_model(seg, pts, take.labels, frames=frames, margin_mm=args.margin_mm)
+    model.save(args.output)
+    print(f"ptmocap model fit: {model} -> {args.output}")
+    for name, r in report["parts"].items():
+        print(f"  {name:14s} {len(model.parts[name].markers)} markers, tolerance {r['tolerance_mm']:5.1f} mm, "
+              f"{r['frames']} complete frames")
+    for lk in report["links"]:
+        print(f"  link {lk['parts'][0]}-{lk['parts'][1]}: {lk['bands']} bands")
+    for m, n in report["extras"].items():
+        print(f"  extra {m}: {n} bands")
+    return 0

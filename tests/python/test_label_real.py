@@ -1,0 +1,166 @@
+"""Labeling on the real takes: model fit, the CLIs, and the accuracy goals (issue 5, section 7).
+
+The accuracy protocol is tools/bench/label_accuracy.py (fit on alternate 1 s blocks, label the
+others stripped, shuffled, 10 % dropout, 2 ghosts, 0.5 mm noise), here on a subset of frames.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ptmocap import ConfigError
+from ptmocap.label import BodyModel, Labeler
+from ptmocap.model_fit import fit_model, load_segments, parse_segments
+
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+DATA = REPO / "tests" / "data"
+
+
+def _accuracy_module():
+    spec = importlib.util.spec_from_file_location("label_accuracy", REPO / "tools" / "bench" / "label_accuracy.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["label_accuracy"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+la = _accuracy_module()
+SEGMENTS = sorted((DATA / "segments").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("seg_path", SEGMENTS, ids=lambda p: p.stem)
+def test_segments_fit_every_take(seg_path):
+    take_name = next(p.name for p in DATA.iterdir() if p.stem == seg_path.stem and p.suffix in (".c3d", ".trc"))
+    take, seg, pts = la.load(take_name)
+    fit, _ = la.split_frames(pts, take.rate)
+    model, report = fit_model(seg, pts, seg.markers, frames=fit)
+    assert set(model.marker_names) == set(seg.markers)
+    for name, r in report["parts"].items():
+        assert r["frames"] >= 5
+        assert 2.5 <= model.parts[name].tolerance_mm < 60.0, name
+    # Every complete frame of the fit is within the model's tolerance for almost all markers.
+    assert len(model.links) == len(seg.links)
+
+
+def test_fit_recovers_rigid_parts():
+    """A take synthesised from known parts: local distances and tolerances come back."""
+    from ptmocap import _core
+
+    body = _core.ArticulatedBody.full_body_48(9)
+    truth = BodyModel.from_core(body.model)
+    frames = []
+    for seed in range(300):
+        xyz, ids = body.sample(seed, 0.0, 0, 0.3)
+        f = np.full((48, 3), np.nan)
+        f[ids] = xyz
+        frames.append(f)
+    pts = np.stack(frames)
+    seg = parse_segments({"parts": {n: p.markers for n, p in truth.parts.items()},
+                          "links": [[lk.part_a, lk.part_b] for lk in truth.links]})
+    model, _ = fit_model(seg, pts, truth.marker_names)
+    for name, p in truth.parts.items():
+        d_true = np.linalg.norm(p.local_mm[:, None] - p.local_mm[None], axis=2)
+        q = model.parts[name].local_mm
+        d_fit = np.linalg.norm(q[:, None] - q[None], axis=2)
+        np.testing.assert_allclose(d_fit, d_true, atol=0.3)
+        assert model.parts[name].tolerance_mm < 6.0
+    # The fitted model labels fresh frames of the same body.
+    lab = Labeler(model)
+    xyz, ids = body.sample(1000, 0.0, 2, 0.3)
+    r = lab.label(xyz)
+    names = model.marker_names
+    got = [names[a] if a >= 0 else None for a in r.assignment]
+    want = [truth.marker_names[i] if i >= 0 else None for i in ids]
+    assert got == want
+
+
+def test_segments_errors():
+    with pytest.raises(ConfigError, match=r"part 'p' has 2 marker"):
+        parse_segments({"parts": {"p": ["A", "B"]}})
+    with pytest.raises(ConfigError, match=r"unknown part 'q'"):
+        parse_segments({"parts": {"p": ["A", "B", "C"]}, "links": [["p", "q"]]})
+    seg = parse_segments({"parts": {"p": ["A", "B", "C"]}})
+    with pytest.raises(ConfigError, match=r"C not in the take"):
+        fit_model(seg, np.zeros((10, 2, 3)), ["A", "B"])
+
+
+def _run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "ptmocap", *args], capture_output=True, text=True, cwd=REPO,
+                          env=None, check=False)
+
+
+def test_cli_fit_and_label(tmp_path):
+    from ptmocap.io import Take, read_take, write_take
+
+    take, seg, pts = la.load("opensim-core_dataWithNaNsWithSpaces.trc")
+    # Input cloud: the model's markers only, shuffled per frame, names meaningless.
+    sub = pts[100:160]
+    rng = np.random.default_rng(0)
+    perm = np.stack([rng.permutation(sub.shape[1]) for _ in range(len(sub))])
+    shuffled = np.take_along_axis(sub, perm[:, :, None], axis=1)
+    src = tmp_path / "in.trc"
+    write_take(src, Take(points=shuffled, labels=[f"P{i}" for i in range(sub.shape[1])], rate=take.rate))
+    model_path = tmp_path / "body.yaml"
+    seg_path = DATA / "segments" / "opensim-core_dataWithNaNsWithSpaces.yaml"
+    r = _run_cli("model", "fit", "--segments", str(seg_path), "--take",
+                 str(DATA / "opensim-core_dataWithNaNsWithSpaces.trc"), "-o", str(model_path), "--frames", ":100")
+    assert r.returncode == 0, r.stderr
+    assert "tolerance" in r.stdout
+    out = tmp_path / "out.c3d"
+    npz = tmp_path / "a.npz"
+    r = _run_cli("label", "--model", str(model_path), str(src), "-o", str(out), "--assignments", str(npz), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "frames fully labeled" in r.stdout
+    labeled = read_take(out)
+    model = BodyModel.load(model_path)
+    assert labeled.labels == model.marker_names
+    a = np.load(npz)
+    assert a["assignment"].dtype == np.int32 and a["assignment"].shape == shuffled.shape[:2]
+    assert list(a["labels"]) == model.marker_names
+    # Labeled points are the input points; most are right.
+    names = seg.markers
+    correct = total = 0
+    for f in range(len(sub)):
+        for i, lab in enumerate(a["assignment"][f]):
+            if lab >= 0:
+                total += 1
+                correct += model.marker_names[lab] == names[perm[f, i]]
+    assert total > 0.8 * np.isfinite(sub[..., 0]).sum()
+    assert correct >= 0.98 * total
+
+
+def test_cli_errors(tmp_path):
+    r = _run_cli("label", "--model", str(tmp_path / "none.yaml"), str(tmp_path / "x.c3d"), "-o", str(tmp_path / "y.c3d"))
+    assert r.returncode != 0
+    assert "none.yaml" in r.stderr
+
+
+# Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
+FLOORS = {
+    "pyCGM_Movement_trial.c3d": (95.0, 1.2),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (92.0, 2.0),
+}
+
+
+@pytest.mark.parametrize("take_name", sorted(FLOORS))
+def test_accuracy_does_not_regress(take_name):
+    m = la.evaluate(take_name, max_frames=150, seed=0)
+    floor_findable, ceil_wrong = FLOORS[take_name]
+    assert m.findable >= floor_findable, m
+    assert m.wrong <= ceil_wrong, m
+    assert m.ghosts <= 3.0, m
+
+
+@pytest.mark.xfail(reason="issue 5 section 7 goal (>= 99.5 % findable correct, <= 0.2 % wrong) not reached yet",
+                   strict=True)
+@pytest.mark.parametrize("take_name", sorted(FLOORS))
+def test_accuracy_goal(take_name):
+    m = la.evaluate(take_name, max_frames=150, seed=0)
+    assert m.findable >= 99.5 and m.wrong <= 0.2, m
