@@ -63,6 +63,15 @@ bool ExtractOptions::Check(std::string* why) const {
 
 namespace {
 
+bool CpuHasAvx2Impl() {
+#ifdef PTM_X86
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+#else
+  return false;
+#endif
+}
+
 // Emits the runs of one 64-pixel word `m` starting at column `base`; *open is the start of a run
 // continuing from the previous word (-1 if none).
 inline void EmitRuns(uint64_t m, int base, int* open, std::vector<int>* runs) {
@@ -201,16 +210,48 @@ void ScanRowScalar(const uint8_t* row, const uint8_t* mask, int width, uint8_t t
   }
 }
 
-}  // namespace
+// Whole-image scans: one dispatch per frame, runs of all rows appended as [x0, x1) pairs,
+// row_start[y] = index (in pairs) of row y's first run.
+template <typename RowFn>
+inline void ScanImageWith(RowFn fn, const ImageView& img, const ImageView& roi, uint8_t thr,
+                          std::vector<int>* pairs, std::vector<int>* row_start) {
+  for (int y = 0; y < img.height; ++y) {
+    (*row_start)[y] = static_cast<int>(pairs->size() / 2);
+    fn(img.Row(y), roi.data ? roi.Row(y) : nullptr, img.width, thr, pairs);
+  }
+  (*row_start)[img.height] = static_cast<int>(pairs->size() / 2);
+}
 
-bool CpuHasAvx2() {
 #ifdef PTM_X86
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
+__attribute__((target("avx2"))) void ScanImageAvx2(const ImageView& img, const ImageView& roi,
+                                                   uint8_t thr, std::vector<int>* pairs,
+                                                   std::vector<int>* row_start) {
+  ScanImageWith(ScanRowAvx2, img, roi, thr, pairs, row_start);
+}
+void ScanImageSse2(const ImageView& img, const ImageView& roi, uint8_t thr,
+                   std::vector<int>* pairs, std::vector<int>* row_start) {
+  ScanImageWith(ScanRowSse2, img, roi, thr, pairs, row_start);
+}
+#endif
+
+void ScanImage(const ImageView& img, const ImageView& roi, uint8_t thr, std::vector<int>* pairs,
+               std::vector<int>* row_start) {
+  pairs->clear();
+  row_start->resize(img.height + 1);
+#ifdef PTM_X86
+  if (CpuHasAvx2Impl()) {
+    ScanImageAvx2(img, roi, thr, pairs, row_start);
+  } else {
+    ScanImageSse2(img, roi, thr, pairs, row_start);
+  }
 #else
-  return false;
+  ScanImageWith(ScanRowScalar, img, roi, thr, pairs, row_start);
 #endif
 }
+
+}  // namespace
+
+bool CpuHasAvx2() { return CpuHasAvx2Impl(); }
 
 void ScanRowRuns(const uint8_t* row, const uint8_t* mask_row, int width, uint8_t threshold,
                  std::vector<int>* runs, int use_avx2) {
@@ -313,9 +354,15 @@ Shape ShapeOf(const MarkerExtractor::Component& c) {
   s.elongation = 1.0 / s.roundness;
   // A uniform ellipse with these moments has area 4 pi sqrt(l1 l2).
   s.fill = n / (4.0 * M_PI * std::sqrt(l1 * l2));
-  const double ang = 0.5 * std::atan2(2 * vxy, vxx - vyy);
-  s.ex = std::cos(ang);
-  s.ey = std::sin(ang);
+  // Major-axis eigenvector of [[vxx vxy] [vxy vyy]].
+  double ex = vxy, ey = l1 - vxx;
+  if (std::abs(vxy) < 1e-12) {
+    ex = vxx >= vyy ? 1 : 0;
+    ey = vxx >= vyy ? 0 : 1;
+  }
+  const double en = std::hypot(ex, ey);
+  s.ex = ex / en;
+  s.ey = ey / en;
   return s;
 }
 }  // namespace
@@ -330,6 +377,52 @@ void MarkerExtractor::Centroid(const ImageView& image, const Component& c, doubl
   const int x0 = std::max(0, c.x_min - m), x1 = std::min(image.width - 1, c.x_max + m);
   const int y0 = std::max(0, c.y_min - m), y1 = std::min(image.height - 1, c.y_max + m);
   const uint8_t* roi = options_.roi_mask.data;
+  if (roi == nullptr && line == nullptr) {
+    // Fast path: integer row sums over the whole window (vectorised by the compiler), minus the
+    // pixels of other blobs' runs that enter the window (runs of a row are few).
+    const int this_comp = comp_of_run_[member_runs_[c.first_member]];
+    double sw = 0, swx = 0, swy = 0;
+    const int n = x1 - x0 + 1;
+    for (int y = y0; y <= y1; ++y) {
+      const uint8_t* r = image.Row(y) + x0;
+      // 32-bit sums over chunks of 1024 px (255 * 1024^2 / 2 < 2^31), vectorised.
+      int64_t s = 0, sx = 0;
+      for (int c0 = 0; c0 < n; c0 += 1024) {
+        const int c1 = std::min(n, c0 + 1024);
+        int32_t cs = 0, csx = 0;
+        for (int i = c0; i < c1; ++i) {
+          cs += r[i];
+          csx += r[i] * (i - c0);
+        }
+        s += cs;
+        sx += csx + static_cast<int64_t>(c0) * cs;
+      }
+      int64_t cnt = n, sum_i = static_cast<int64_t>(n) * (n - 1) / 2;
+      for (int k = row_start_[y]; k < row_start_[y + 1]; ++k) {
+        if (comp_of_run_[k] == this_comp) continue;
+        const int a = std::max(x0, runs_[k].x0), b = std::min(x1 + 1, runs_[k].x1);
+        for (int x = a; x < b; ++x) {
+          s -= r[x - x0];
+          sx -= r[x - x0] * (x - x0);
+          --cnt;
+          sum_i -= x - x0;
+        }
+      }
+      const double rw = s - background * cnt;
+      sw += rw;
+      swx += sx - background * sum_i;
+      swy += rw * (y - y0);
+    }
+    if (sw > 0) {
+      blob->x = x0 + swx / sw;
+      blob->y = y0 + swy / sw;
+    } else {
+      blob->x = c.sx / c.area;
+      blob->y = c.sy / c.area;
+    }
+    blob->sum_dn = sw;
+    return;
+  }
   const int* member = member_runs_.data() + c.first_member;
   const int* member_end = member + c.num_members;
   double sw = 0, swx = 0, swy = 0;
@@ -490,23 +583,18 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   sum.background_dn = background;
 
   // 2-3. Runs and union-find labelling.
-  runs_.clear();
-  row_start_.assign(image.height + 1, 0);
+  ScanImage(image, roi, static_cast<uint8_t>(threshold), &scan_, &row_start_);
+  const int total_runs = static_cast<int>(scan_.size() / 2);
+  runs_.resize(total_runs);
   for (int y = 0; y < image.height; ++y) {
-    row_start_[y] = static_cast<int>(runs_.size());
-    scan_.clear();
-    ScanRowRuns(image.Row(y), roi.data ? roi.Row(y) : nullptr, image.width,
-                static_cast<uint8_t>(threshold), &scan_);
-    if (scan_.empty()) continue;
-    const int cur_begin = static_cast<int>(runs_.size());
-    for (size_t k = 0; k < scan_.size(); k += 2) {
-      const int idx = static_cast<int>(runs_.size());
-      runs_.push_back(Run{y, scan_[k], scan_[k + 1], idx});
-    }
+    const int cur_begin = row_start_[y], cur_end = row_start_[y + 1];
+    if (cur_begin == cur_end) continue;
+    for (int i = cur_begin; i < cur_end; ++i) runs_[i] = Run{y, scan_[2 * i], scan_[2 * i + 1], i};
     if (y == 0) continue;
     const int prev_begin = row_start_[y - 1], prev_end = cur_begin;
+    if (prev_begin == prev_end) continue;
     int j = prev_begin;
-    for (int i = cur_begin; i < static_cast<int>(runs_.size()); ++i) {
+    for (int i = cur_begin; i < cur_end; ++i) {
       // 8-connectivity: prev [a, b) touches cur [c, d) iff a <= d and b >= c.
       while (j < prev_end && runs_[j].x1 < runs_[i].x0) ++j;
       for (int k = j; k < prev_end && runs_[k].x0 <= runs_[i].x1; ++k) {
@@ -518,14 +606,13 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       }
     }
   }
-  row_start_[image.height] = static_cast<int>(runs_.size());
   const int num_runs = static_cast<int>(runs_.size());
   sum.num_runs = num_runs;
 
   // Components in raster order of their first run, with closed-form binary moments.
   root_to_component_.assign(num_runs, -1);
   components_.clear();
-  std::vector<int>& comp_of_run = scan_;  // reuse as scratch
+  std::vector<int>& comp_of_run = comp_of_run_;
   comp_of_run.resize(num_runs);
   for (int i = 0; i < num_runs; ++i) {
     const int root = Find(i);

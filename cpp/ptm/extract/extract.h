@@ -81,8 +81,8 @@ struct ExtractOptions {
   // Adaptive mode: weight of the new frame in the running background estimate (1 = this frame).
   double background_smoothing = 1.0;
   // Histogram sampling steps for the background estimate (rows, columns), px.
-  int background_row_step = 8;
-  int background_col_step = 4;
+  int background_row_step = 16;
+  int background_col_step = 8;
   // Blobs with fewer / more pixels above the threshold are dropped.
   int min_area_px = 1;
   int max_area_px = 5000;
@@ -173,6 +173,7 @@ class MarkerExtractor {
   std::vector<Component> components_;
   std::vector<int> scan_;  // [x0, x1) pairs of one row
   std::vector<int> member_runs_;  // run indices grouped by component
+  std::vector<int> comp_of_run_;
   std::vector<float> profile_;
 };
 

@@ -4,7 +4,8 @@
 //   (b) OpenCV cv::threshold + cv::findContours + cv::moments per contour
 //   (c) cv::SimpleBlobDetector with its default parameters
 //   (d) cv::minMaxLoc: one read pass over the image (the memory floor)
-// After the Google Benchmark table it prints the ratios the issue asks for.
+// After the Google Benchmark table it prints the ratios the issue asks for (CPU time, so that
+// other load on a shared machine does not distort them).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -112,7 +113,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
       if (r.run_type != Run::RT_Iteration || r.iterations == 0) continue;
-      us[r.benchmark_name()] = r.GetAdjustedRealTime() *
+      us[r.benchmark_name()] = r.GetAdjustedCPUTime() *
                                (r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0);
     }
     ConsoleReporter::ReportRuns(runs);
