@@ -157,6 +157,14 @@ class DriverConfig:
     pan_unit: int = 1  # Modbus unit ids of the two axes
     tilt_unit: int = 2
     register_map: str = "default"  # name of a register map in the `register_maps` section
+    parity: str = field(default="N", metadata=check(lambda v: v in ("N", "E", "O"),
+                                                    "must be N, E or O"))  # Modbus RTU
+    data_bits: int = field(default=8, metadata=check(lambda v: 5 <= v <= 8, "must be 5..8"))
+    stop_bits: int = field(default=1, metadata=check(lambda v: v in (1, 2), "must be 1 or 2"))
+    response_timeout_ms: float = field(default=20.0, metadata=check(
+        lambda v: 0 < v <= 60000, "must be in (0, 60000]"))  # wait for an answer
+    retries: int = field(default=1, metadata=check(lambda v: 0 <= v <= 100,
+                                                   "must be 0..100"))  # re-sends after a timeout
 
 
 @dataclass
