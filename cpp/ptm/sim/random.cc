@@ -39,20 +39,30 @@ DarkNoiseTable::DarkNoiseTable(double mean_dn, double sigma_dn) {
 }
 
 void DarkNoiseTable::Fill(uint64_t seed, uint8_t* out, int64_t n) const {
-  Xorshift64Star rng(seed);
+  // Four interleaved generators: a xorshift64* step is a serial chain of ~9 cycles, so one
+  // stream would bound the fill at ~2 cycles per pixel; four hide that latency.
+  Xorshift64Star g0(StreamSeed(seed, 0)), g1(StreamSeed(seed, 1)), g2(StreamSeed(seed, 2)),
+      g3(StreamSeed(seed, 3));
   const uint8_t* t = table_.data();
   constexpr uint64_t kMask = kSize - 1;
+  auto put5 = [t](uint8_t* o, uint64_t r) {
+    o[0] = t[(r >> 4) & kMask];
+    o[1] = t[(r >> 16) & kMask];
+    o[2] = t[(r >> 28) & kMask];
+    o[3] = t[(r >> 40) & kMask];
+    o[4] = t[(r >> 52) & kMask];
+  };
   int64_t i = 0;
-  for (; i + 5 <= n; i += 5) {
-    const uint64_t r = rng.Next();
-    out[i + 0] = t[(r >> 4) & kMask];
-    out[i + 1] = t[(r >> 16) & kMask];
-    out[i + 2] = t[(r >> 28) & kMask];
-    out[i + 3] = t[(r >> 40) & kMask];
-    out[i + 4] = t[(r >> 52) & kMask];
+  for (; i + 20 <= n; i += 20) {
+    const uint64_t r0 = g0.Next(), r1 = g1.Next(), r2 = g2.Next(), r3 = g3.Next();
+    put5(out + i, r0);
+    put5(out + i + 5, r1);
+    put5(out + i + 10, r2);
+    put5(out + i + 15, r3);
   }
+  for (; i + 5 <= n; i += 5) put5(out + i, g0.Next());
   if (i < n) {
-    uint64_t r = rng.Next() >> 4;
+    uint64_t r = g0.Next() >> 4;
     for (; i < n; ++i, r >>= kBits) out[i] = t[r & kMask];
   }
 }

@@ -77,6 +77,84 @@ double CircleRectArea(double r, double x0, double x1, double y0, double y1) {
   return area;
 }
 
+void AccumulateDiskCoverage(double r, double cu, double cv, int x0, int y0, int bw, int bh,
+                            double weight, float* cov) {
+  if (r <= 0.0 || bw <= 0 || bh <= 0) return;
+  const double r2 = r * r;
+  thread_local std::vector<double> xs, hx, ys, sy, hy;
+  xs.resize(bw + 1);
+  hx.resize(bw + 1);
+  ys.resize(bh + 1);
+  sy.resize(bh + 1);
+  hy.resize(bh + 1);
+  for (int i = 0; i <= bw; ++i) {
+    xs[i] = x0 + i - 0.5 - cu;
+    hx[i] = HalfChordIntegral(r, std::clamp(xs[i], -r, r));
+  }
+  for (int j = 0; j <= bh; ++j) {
+    ys[j] = y0 + j - 0.5 - cv;
+    const double a = std::abs(ys[j]);
+    sy[j] = a < r ? std::sqrt(r2 - ys[j] * ys[j]) : -1.0;
+    hy[j] = a < r ? HalfChordIntegral(r, sy[j]) : 0.0;
+  }
+  for (int j = 0; j < bh; ++j) {
+    const double ya = ys[j], yb = ys[j + 1];
+    if (ya >= r || yb <= -r) continue;
+    const double ny = ya > 0.0 ? ya : (yb < 0.0 ? yb : 0.0);
+    if (ny * ny >= r2) continue;
+    const double fy = std::max(ya * ya, yb * yb);
+    float* row = cov + static_cast<size_t>(j) * bw;
+    for (int i = 0; i < bw; ++i) {
+      const double xa_raw = xs[i], xb_raw = xs[i + 1];
+      const double nx = xa_raw > 0.0 ? xa_raw : (xb_raw < 0.0 ? xb_raw : 0.0);
+      if (nx * nx + ny * ny >= r2) continue;
+      if (std::max(xa_raw * xa_raw, xb_raw * xb_raw) + fy <= r2) {
+        row[i] += static_cast<float>(weight);
+        continue;
+      }
+      const double xa = std::max(xa_raw, -r), xb = std::min(xb_raw, r);
+      // Breakpoints (x, H(x)) in [xa, xb]: the ends and where the circle crosses y = ya, yb.
+      double bx[6], bh_[6];
+      int n = 0;
+      bx[n] = xa;
+      bh_[n++] = hx[i];
+      for (int k = 0; k < 2; ++k) {
+        const double s = sy[j + k];
+        if (s <= 0.0) continue;
+        if (-s > xa && -s < xb) {
+          bx[n] = -s;
+          bh_[n++] = -hy[j + k];
+        }
+        if (s > xa && s < xb) {
+          bx[n] = s;
+          bh_[n++] = hy[j + k];
+        }
+      }
+      bx[n] = xb;
+      bh_[n++] = hx[i + 1];
+      for (int p = 1; p < n; ++p)
+        for (int q = p; q > 0 && bx[q - 1] > bx[q]; --q) {
+          std::swap(bx[q - 1], bx[q]);
+          std::swap(bh_[q - 1], bh_[q]);
+        }
+      double area = 0.0;
+      for (int p = 0; p + 1 < n; ++p) {
+        const double a = bx[p], b = bx[p + 1];
+        if (b <= a) continue;
+        const double m = 0.5 * (a + b);
+        const double h2 = r2 - m * m;  // h(m)^2
+        const bool top_line = yb < 0.0 || yb * yb < h2;   // yb < h(m)
+        const bool bot_line = ya > 0.0 || ya * ya < h2;   // ya > -h(m)
+        if (top_line && !bot_line && !(yb >= 0.0 || yb * yb < h2)) continue;  // yb <= -h
+        if (!top_line && bot_line && !(ya <= 0.0 || ya * ya < h2)) continue;  // ya >= h
+        const double chord = bh_[p + 1] - bh_[p];
+        area += (top_line ? yb * (b - a) : chord) - (bot_line ? ya * (b - a) : -chord);
+      }
+      row[i] += static_cast<float>(weight * area);
+    }
+  }
+}
+
 ImageRenderer::ImageRenderer(int width, int height, const RenderOptions& options,
                              uint64_t camera_seed)
     : width_(width),
@@ -126,22 +204,7 @@ void ImageRenderer::Accumulate(const Disk& disk) {
     for (int k = 0; k < steps; ++k) {
       const double r = disk.radius_px + w * ((k + 0.5) / steps - 0.5);
       if (r <= 0.0) continue;
-      const double r2 = r * r;
-      for (int y = box.y0; y <= box.y1; ++y) {
-        const double y0 = y - 0.5 - cv, y1 = y + 0.5 - cv;
-        const double ny = y0 > 0.0 ? y0 : (y1 < 0.0 ? y1 : 0.0);  // nearest y of the square
-        const double fy = std::max(y0 * y0, y1 * y1);               // farthest
-        if (ny * ny >= r2) continue;
-        float* row = &coverage_[static_cast<size_t>(y - box.y0) * bw];
-        for (int x = box.x0; x <= box.x1; ++x) {
-          const double x0 = x - 0.5 - cu, x1 = x + 0.5 - cu;
-          const double nx = x0 > 0.0 ? x0 : (x1 < 0.0 ? x1 : 0.0);
-          if (nx * nx + ny * ny >= r2) continue;
-          const double fx = std::max(x0 * x0, x1 * x1);
-          const double a = (fx + fy <= r2) ? 1.0 : CircleRectArea(r, x0, x1, y0, y1);
-          row[x - box.x0] += static_cast<float>(weight * a);
-        }
-      }
+      AccumulateDiskCoverage(r, cu, cv, box.x0, box.y0, bw, bh, weight, coverage_.data());
     }
   }
   const float peak = static_cast<float>(disk.peak_dn);

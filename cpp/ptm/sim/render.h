@@ -59,6 +59,13 @@ struct Disk {
 // rectangle [x0, x1] x [y0, y1].
 double CircleRectArea(double r, double x0, double x1, double y0, double y1);
 
+// Adds weight x the exact area coverage of the disk (centre cu, cv; radius r) of every pixel of
+// the box [x0, x0 + bw) x [y0, y0 + bh) into cov (row-major bw x bh). Same result as
+// CircleRectArea per pixel, but the chord integrals are evaluated once per pixel column and row
+// boundary instead of per pixel (no transcendental function in the pixel loop).
+void AccumulateDiskCoverage(double r, double cu, double cv, int x0, int y0, int bw, int bh,
+                            double weight, float* cov);
+
 // Renders 8-bit images of one camera. Holds the camera's noise table, hot-pixel map and a float
 // scratch image; not thread-safe (use one per camera and thread).
 class ImageRenderer {

@@ -52,6 +52,32 @@ TEST(CircleRectArea, PixelGridPartitionsTheDisk) {
   EXPECT_NEAR(sum, M_PI * r * r, 1e-12);
 }
 
+TEST(AccumulateDiskCoverage, EqualsCircleRectAreaPerPixel) {
+  Xorshift64Star rng(21);
+  for (int t = 0; t < 200; ++t) {
+    const double r = 0.1 + 4.0 * rng.Uniform();
+    const double cu = 10 * rng.Uniform(), cv = 10 * rng.Uniform();
+    const int x0 = static_cast<int>(cu - r) - 1 - static_cast<int>(2 * rng.Uniform());
+    const int y0 = static_cast<int>(cv - r) - 1;
+    const int bw = static_cast<int>(2 * r) + 3, bh = static_cast<int>(2 * r) + 2;
+    std::vector<float> cov(bw * bh, 0.0f);
+    AccumulateDiskCoverage(r, cu, cv, x0, y0, bw, bh, 1.0, cov.data());
+    double sum = 0.0;
+    for (int j = 0; j < bh; ++j)
+      for (int i = 0; i < bw; ++i) {
+        const double x = x0 + i - cu, y = y0 + j - cv;
+        const double ref = CircleRectArea(r, x - 0.5, x + 0.5, y - 0.5, y + 0.5);
+        ASSERT_NEAR(cov[j * bw + i], ref, 2e-6) << "r=" << r << " pixel " << i << "," << j;
+        sum += cov[j * bw + i];
+      }
+    // The box may clip the disk; where it holds it whole, the areas sum to pi r^2.
+    if (x0 <= cu - r - 0.5 && y0 <= cv - r - 0.5 && x0 + bw >= cu + r + 0.5 &&
+        y0 + bh >= cv + r + 0.5) {
+      EXPECT_NEAR(sum, M_PI * r * r, 1e-5);
+    }
+  }
+}
+
 RenderOptions NoiseFree() {
   RenderOptions o;
   o.background_dn = 6.0;
