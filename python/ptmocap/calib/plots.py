@@ -53,7 +53,7 @@ def plot_convergence(cals: list[CameraCalibration], path: str | os.PathLike) -> 
 
 
 def plot_residual_map(cal: CameraCalibration, path: str | os.PathLike,
-                      scale: float = 200.0) -> Path:
+                      scale: float = 100.0) -> Path:
     """Residual vectors (observed -> predicted, magnified ``scale`` x) at the observed pixels;
     outliers in red; image frame drawn."""
     plt = _plt()
