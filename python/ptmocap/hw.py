@@ -19,9 +19,10 @@ Typical use (the simulated studio)::
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
+from typing import Any, Callable
 
 import yaml
 
@@ -84,8 +85,9 @@ def _mapping(v: Any, path: str, source: Any, allowed: Iterable[str]) -> dict:
     allowed = set(allowed)
     for k in v:
         if k not in allowed:
-            raise ConfigError(f"{path}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})",
-                              source)
+            raise ConfigError(
+                f"{path}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})", source
+            )
     return v
 
 
@@ -99,18 +101,23 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
         raise ConfigError(f"{path}.type", f"required ({' | '.join(_TYPES)})", source)
     address = _integer(d["address"], f"{path}.address", source)
     if d["type"] not in _TYPES:
-        raise ConfigError(f"{path}.type", f"must be one of {', '.join(_TYPES)}, got {d['type']!r}",
-                          source)
+        raise ConfigError(
+            f"{path}.type", f"must be one of {', '.join(_TYPES)}, got {d['type']!r}", source
+        )
     f.num_words, f.is_signed = _TYPES[d["type"]]
     if not 0 <= address <= 65536 - f.num_words:
-        raise ConfigError(f"{path}.address", f"must be 0..{65536 - f.num_words}, got {address}",
-                          source)
+        raise ConfigError(
+            f"{path}.address", f"must be 0..{65536 - f.num_words}, got {address}", source
+        )
     f.address = address
     order = d.get("word_order", "high_first")
     if order not in ("high_first", "low_first"):
-        raise ConfigError(f"{path}.word_order", f"must be high_first or low_first, got {order!r}",
-                          source)
-    f.word_order = _core.WordOrder.HIGH_FIRST if order == "high_first" else _core.WordOrder.LOW_FIRST
+        raise ConfigError(
+            f"{path}.word_order", f"must be high_first or low_first, got {order!r}", source
+        )
+    f.word_order = (
+        _core.WordOrder.HIGH_FIRST if order == "high_first" else _core.WordOrder.LOW_FIRST
+    )
     table = d.get("table", "holding")
     if table not in ("holding", "input"):
         raise ConfigError(f"{path}.table", f"must be holding or input, got {table!r}", source)
@@ -125,8 +132,11 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
     if kind == "position":
         if ("counts_per_rev" in d) == ("deg_per_count" in d):
             raise ConfigError(path, "give exactly one of counts_per_rev, deg_per_count", source)
-        f.scale = (2 * math.pi / positive("counts_per_rev") if "counts_per_rev" in d
-                   else math.radians(positive("deg_per_count")))
+        f.scale = (
+            2 * math.pi / positive("counts_per_rev")
+            if "counts_per_rev" in d
+            else math.radians(positive("deg_per_count"))
+        )
         f.offset = math.radians(_number(d.get("offset_deg", 0.0), f"{path}.offset_deg", source))
     elif kind == "velocity":
         if "deg_s_per_count" not in d:
@@ -140,8 +150,9 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
     return f
 
 
-def register_map_from_dict(data: Any, path: str = "register_maps.default",
-                           source: Any = None) -> _core.RegisterMap:
+def register_map_from_dict(
+    data: Any, path: str = "register_maps.default", source: Any = None
+) -> _core.RegisterMap:
     """Validates one register map (the layout of ``register_map.yaml``) and returns the C++ map.
 
     Raises :class:`ConfigError` naming the key path of the first problem."""
@@ -155,8 +166,9 @@ def register_map_from_dict(data: Any, path: str = "register_maps.default",
         else:
             setattr(m, name, _core.RegisterField())  # absent
     if "control_values" in d:
-        cv = _mapping(d["control_values"], f"{path}.control_values", source,
-                      ("disable", "enable", "home"))
+        cv = _mapping(
+            d["control_values"], f"{path}.control_values", source, ("disable", "enable", "home")
+        )
         for k in ("disable", "enable", "home"):
             if k in cv:
                 setattr(m, f"control_{k}", _integer(cv[k], f"{path}.control_values.{k}", source))
@@ -195,25 +207,29 @@ def _packaged_maps() -> dict:
     return yaml.safe_load(p.read_text(encoding="utf-8"))["register_maps"]
 
 
-def load_register_map(cfg: StudioConfig, name: str,
-                      key_path: str = "register_map") -> _core.RegisterMap:
+def load_register_map(
+    cfg: StudioConfig, name: str, key_path: str = "register_map"
+) -> _core.RegisterMap:
     """The register map `name` from ``cfg.register_maps``; ``default`` falls back to the packaged
     example. `key_path` names the reference in errors (e.g. ``cameras[2].driver.register_map``)."""
     maps = cfg.register_maps or {}
     if not isinstance(maps, Mapping):
-        raise ConfigError("register_maps", f"expected a mapping of names to maps, got {maps!r}",
-                          cfg.source)
+        raise ConfigError(
+            "register_maps", f"expected a mapping of names to maps, got {maps!r}", cfg.source
+        )
     if name in maps:
         return register_map_from_dict(maps[name], f"register_maps.{name}", cfg.source)
     if name == "default":
-        return register_map_from_dict(_packaged_maps()["default"], "register_maps.default",
-                                      default_register_map_path())
+        return register_map_from_dict(
+            _packaged_maps()["default"], "register_maps.default", default_register_map_path()
+        )
     have = sorted(maps) or ["default (packaged)"]
-    raise ConfigError(key_path, f"no register map '{name}' (register_maps has: {', '.join(have)})",
-                      cfg.source)
+    raise ConfigError(
+        key_path, f"no register map '{name}' (register_maps has: {', '.join(have)})", cfg.source
+    )
 
 
-def driver_options(cam: CameraConfig, port: Optional[int] = None) -> _core.DriverOptions:
+def driver_options(cam: CameraConfig, port: int | None = None) -> _core.DriverOptions:
     """The C++ driver options of a camera's ``driver`` section. `port` overrides the TCP port
     (the simulated drivers' ports are picked at start). Protocol ``sim`` is Modbus TCP to a
     simulated driver on 127.0.0.1."""
@@ -264,18 +280,24 @@ class SimDrivers:
     :meth:`advance_to`, so a closed loop through Modbus is deterministic and faster than real
     time. Use as a context manager (servers stop on exit)."""
 
-    def __init__(self, cfg: StudioConfig, realtime: bool = True,
-                 motor: Optional[Any] = None, start_enabled: bool = False) -> None:
+    def __init__(
+        self,
+        cfg: StudioConfig,
+        realtime: bool = True,
+        motor: Any | None = None,
+        start_enabled: bool = False,
+    ) -> None:
         self.cfg = cfg
         self.servers: dict[str, _core.SimDriverServer] = {}
         self._realtime = realtime
         self._motor = motor
         self._start_enabled = start_enabled
 
-    def start(self) -> "SimDrivers":
+    def start(self) -> SimDrivers:
         for i, cam in enumerate(self.cfg.cameras):
-            m = load_register_map(self.cfg, cam.driver.register_map,
-                                  f"cameras[{i}].driver.register_map")
+            m = load_register_map(
+                self.cfg, cam.driver.register_map, f"cameras[{i}].driver.register_map"
+            )
             o = _core.SimDriverServerOptions()
             o.port = 0
             o.pan_unit, o.tilt_unit = cam.driver.pan_unit, cam.driver.tilt_unit
@@ -290,8 +312,9 @@ class SimDrivers:
             status = server.start()
             if not status.ok:
                 self.stop()
-                raise RuntimeError(f"cameras[{i}] ({cam.id}): cannot start the simulated driver: "
-                                   f"{status.message}")
+                raise RuntimeError(
+                    f"cameras[{i}] ({cam.id}): cannot start the simulated driver: {status.message}"
+                )
             self.servers[cam.id] = server
         return self
 
@@ -306,16 +329,19 @@ class SimDrivers:
         for s in self.servers.values():
             s.stop()
 
-    def __enter__(self) -> "SimDrivers":
+    def __enter__(self) -> SimDrivers:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
 
-def open_head_links(cfg: StudioConfig, sims: Optional[SimDrivers] = None,
-                    log: Optional[Callable[[str], None]] = None,
-                    **options: Any) -> list[_core.HeadLink]:
+def open_head_links(
+    cfg: StudioConfig,
+    sims: SimDrivers | None = None,
+    log: Callable[[str], None] | None = None,
+    **options: Any,
+) -> list[_core.HeadLink]:
     """One :class:`_core.HeadLink` per camera, to the real drivers of the configuration or, with
     `sims`, to the simulated ones (same code path: Modbus TCP). Nothing is sent until ``poll``."""
     links = []

@@ -1,0 +1,234 @@
+"""ptmocap.hw: register maps from YAML (strict, key-path errors), driver options, and head links
+against the simulated drivers (real Modbus TCP servers on loopback, free ports)."""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import numpy as np
+import pytest
+import yaml
+from ptmocap import _core, hw
+from ptmocap.config import load_studio_config
+from ptmocap.errors import ConfigError
+
+
+def _default_dict() -> dict:
+    return yaml.safe_load(hw.default_register_map_path().read_text())["register_maps"]["default"]
+
+
+def test_packaged_map_matches_the_cpp_default():
+    m = hw.register_map_from_dict(_default_dict())
+    d = _core.RegisterMap.default()
+    for name in (
+        "target_position",
+        "target_velocity",
+        "actual_position",
+        "actual_velocity",
+        "status",
+        "alarm",
+        "control",
+        "timestamp",
+    ):
+        a, b = getattr(m, name), getattr(d, name)
+        assert (a.address, a.num_words, a.is_signed, a.word_order, a.table) == (
+            b.address,
+            b.num_words,
+            b.is_signed,
+            b.word_order,
+            b.table,
+        ), name
+        if name not in ("target_velocity", "actual_velocity"):  # default YAML: 0.01 deg/s
+            assert a.scale == pytest.approx(b.scale), name
+    assert m.actual_velocity.scale == pytest.approx(math.radians(0.01))
+    assert (m.control_enable, m.control_disable, m.control_home) == (1, 0, 2)
+    assert m.min_position_rad == pytest.approx(math.radians(-189))
+
+
+@pytest.mark.parametrize(
+    "edit, key_path, words",
+    [
+        (
+            lambda d: d["actual_position"].update(address="x"),
+            "register_maps.default.actual_position.address",
+            "integer",
+        ),
+        (
+            lambda d: d["actual_position"].pop("address"),
+            "register_maps.default.actual_position.address",
+            "required",
+        ),
+        (
+            lambda d: d["actual_position"].update(type="int24"),
+            "register_maps.default.actual_position.type",
+            "int16",
+        ),
+        (
+            lambda d: d["actual_position"].update(word_order="middle"),
+            "register_maps.default.actual_position.word_order",
+            "high_first",
+        ),
+        (
+            lambda d: d["actual_position"].update(deg_per_count=0.1),
+            "register_maps.default.actual_position",
+            "exactly one",
+        ),
+        (
+            lambda d: d["actual_position"].update(counts_per_rev=-5),
+            "register_maps.default.actual_position.counts_per_rev",
+            "> 0",
+        ),
+        (
+            lambda d: d["actual_position"].update(colour="red"),
+            "register_maps.default.actual_position.colour",
+            "unknown key",
+        ),
+        (lambda d: d.pop("target_position"), "register_maps.default.target_position", "required"),
+        (
+            lambda d: d["status_bits"].update(homed=16),
+            "register_maps.default.status_bits.homed",
+            "0..15",
+        ),
+        (
+            lambda d: d.update(position_range_deg=[10, -10]),
+            "register_maps.default.position_range_deg",
+            "min < max",
+        ),
+        (
+            lambda d: d["actual_velocity"].update(address=9),
+            "register_maps.default.actual_velocity.address",
+            "overlaps",
+        ),
+        (lambda d: d["control"].update(table="input"), "register_maps.default", "holding"),
+        (
+            lambda d: d["timestamp"].pop("ns_per_count"),
+            "register_maps.default.timestamp.ns_per_count",
+            "required",
+        ),
+    ],
+)
+def test_bad_maps_name_the_key(edit, key_path, words):
+    d = copy.deepcopy(_default_dict())
+    edit(d)
+    with pytest.raises(ConfigError) as e:
+        hw.register_map_from_dict(d, "register_maps.default", "studio.yaml")
+    assert e.value.key_path == key_path, str(e.value)
+    assert words in str(e.value)
+
+
+def test_studio_maps_override_and_missing_names_are_reported():
+    cfg = load_studio_config()
+    custom = copy.deepcopy(_default_dict())
+    custom["actual_position"]["counts_per_rev"] = 10000
+    cfg.register_maps = {"coarse": custom}
+    m = hw.load_register_map(cfg, "coarse")
+    assert m.actual_position.scale == pytest.approx(2 * math.pi / 10000)
+    # 'default' still falls back to the packaged map.
+    assert hw.load_register_map(cfg, "default").actual_position.scale == pytest.approx(
+        2 * math.pi / 131072
+    )
+    with pytest.raises(ConfigError, match="no register map 'nope'.*coarse") as e:
+        hw.load_register_map(cfg, "nope", "cameras[1].driver.register_map")
+    assert e.value.key_path == "cameras[1].driver.register_map"
+
+
+def test_driver_options_from_config():
+    cfg = load_studio_config()
+    cam = cfg.cameras[2]
+    o = hw.driver_options(cam)
+    assert (o.protocol, o.host, o.port) == (_core.ModbusProtocol.TCP, "127.0.0.1", 5022)
+    assert (o.pan_unit, o.tilt_unit, o.name) == (1, 2, "cam2")
+    cam.driver.protocol = "rtu"
+    cam.driver.serial_device = "/dev/ttyUSB3"
+    cam.driver.parity = "E"
+    o = hw.driver_options(cam)
+    assert o.protocol == _core.ModbusProtocol.RTU
+    assert o.endpoint() == "rtu /dev/ttyUSB3 115200 8E1"
+    cam.driver.serial_device = ""
+    with pytest.raises(ConfigError, match="serial_device"):
+        hw.driver_options(cam)
+
+
+def _poll_until(links, want, timeout_s=2.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        states = [link.poll(_core.steady_now_ns()) for link in links]
+        if all(s == want for s in states):
+            return True
+        time.sleep(0.001)
+    return False
+
+
+def test_head_links_to_the_simulated_drivers_track_commands_and_survive_faults():
+    cfg = load_studio_config()
+    cfg.cameras = cfg.cameras[:2]
+    lines: list[str] = []
+    with hw.SimDrivers(cfg) as sims:
+        assert all(sims.port(c.id) >= 15020 for c in cfg.cameras)
+        links = hw.open_head_links(
+            cfg, sims, log=lines.append, backoff_initial_ms=5.0, backoff_max_ms=40.0
+        )
+        assert _poll_until(links, _core.HeadState.OK)
+        s = links[0].latest_sample()
+        assert s.tilt_rad == pytest.approx(cfg.cameras[0].home[1], abs=1e-4)
+        links[0].command(0.3, 0.7)
+        end = time.monotonic() + 3
+        while time.monotonic() < end:
+            links[0].poll(_core.steady_now_ns())
+            s = links[0].latest_sample()
+            if s and abs(s.pan_rad - 0.3) < 1e-3 and abs(s.tilt_rad - 0.7) < 1e-3:
+                break
+        assert abs(s.pan_rad - 0.3) < 1e-3
+
+        server = sims.servers["cam1"]
+        for fault in (
+            _core.ServerFault.SILENT,
+            _core.ServerFault.EXCEPTION,
+            _core.ServerFault.DISCONNECT,
+            _core.ServerFault.OUT_OF_RANGE,
+        ):
+            lines.clear()
+            server.fault = fault
+            end = time.monotonic() + 0.3
+            while time.monotonic() < end:
+                for link in links:
+                    link.poll(_core.steady_now_ns())
+                time.sleep(0.001)
+            assert links[1].state in (_core.HeadState.UNKNOWN, _core.HeadState.RECONNECTING), fault
+            assert links[1].latest_sample() is None
+            assert links[0].state == _core.HeadState.OK  # the other camera keeps running
+            assert len(lines) == 1 and "cam1" in lines[0] and "pose unknown" in lines[0], lines
+            server.fault = _core.ServerFault.NONE
+            assert _poll_until(links, _core.HeadState.OK), links[1].last_error
+            assert len(lines) == 2 and "known again" in lines[1]
+        statuses = hw.shutdown_all(links)
+        assert all(s.ok for s in statuses)
+        for cid in ("cam0", "cam1"):
+            srv = sims.servers[cid]
+            assert not srv.enabled(_core.Axis.PAN) and not srv.enabled(_core.Axis.TILT)
+        assert links[0].state == _core.HeadState.SHUTDOWN
+
+
+def test_interpolation_binding_flags():
+    samples = []
+    for i in range(5):
+        s = _core.HeadSample()
+        s.timestamp_ns = i * 1_000_000
+        s.pan_rad = 0.001 * i
+        s.tilt_rad = -0.002 * i
+        samples.append(s)
+    a = _core.interpolate_head_angles(samples, 2_500_000)
+    assert a.flag == _core.InterpolationFlag.OK and a.usable
+    assert a.pan_rad == pytest.approx(0.0025)
+    assert a.tilt_rad == pytest.approx(-0.005)
+    o = _core.InterpolationOptions()
+    o.max_extrapolation_ns = 1_000_000
+    assert (
+        _core.interpolate_head_angles(samples, 4_500_000, o).flag
+        == _core.InterpolationFlag.EXTRAPOLATED
+    )
+    far = _core.interpolate_head_angles(samples, 9_000_000, o)
+    assert far.flag == _core.InterpolationFlag.OUT_OF_RANGE and not far.usable
+    assert np.isnan(far.pan_rad)

@@ -1,0 +1,73 @@
+"""The C++ tracking controller from Python, in closed loop through Modbus with lock-step
+simulated drivers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from ptmocap import _core
+from ptmocap.config import load_studio_config
+from ptmocap.hw import SimDrivers, open_head_links, shutdown_all
+
+
+def _body(c: np.ndarray) -> np.ndarray:
+    t = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    return np.stack(
+        [c[0] + 200 * np.cos(t), c[1] + 200 * np.sin(t), c[2] + np.linspace(-800, 800, 16)], axis=1
+    )
+
+
+def _axis_error(cam: _core.Camera, p: np.ndarray) -> float:
+    v = p - np.asarray(cam.center)
+    return math.acos(float(np.dot(v, cam.optical_axis) / np.linalg.norm(v)))
+
+
+def test_update_checks_shapes():
+    cfg = load_studio_config()
+    cams = cfg.nominal_cameras()
+    ctl = _core.TrackingController([c.head for c in cams], np.array([c.home for c in cfg.cameras]))
+    with pytest.raises(ValueError, match=r"measured must be \(6, 2\)"):
+        ctl.update(_body(np.zeros(3)), 0, np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="start angles"):
+        _core.TrackingController([c.head for c in cams], np.zeros((2, 2)))
+
+
+def test_closed_loop_through_modbus_keeps_every_camera_on_the_subject():
+    cfg = load_studio_config()
+    cams = cfg.nominal_cameras()
+    home = np.array([c.home for c in cfg.cameras])
+    rate = cfg.frame_rate_hz
+    opts = _core.TrackingOptions()
+    opts.latency_s = 1.0 / rate
+    ctl = _core.TrackingController([c.head for c in cams], home, opts)
+    with SimDrivers(cfg, realtime=False) as sims:
+        links = open_head_links(cfg, sims, stamp_with_poll_time=True)
+        worst = 0.0
+        for k in range(int(2.5 * rate)):
+            t_ns = round(k * 1e9 / rate)
+            sims.advance_to(t_ns)
+            measured = np.full((len(links), 2), np.nan)
+            for i, link in enumerate(links):
+                assert link.poll(t_ns) == _core.HeadState.OK, link.last_error
+                s = link.latest_sample()
+                measured[i] = (s.pan_rad, s.tilt_rad)
+            # Walk at 1.2 m/s from (-1.5, -1.5) towards +x.
+            c = np.array([-1500 + 1200 * k / rate, -1500.0, 1000.0])
+            if k > rate:
+                for cam, cid in zip(cams, (c.id for c in cfg.cameras)):
+                    srv = sims.servers[cid]
+                    cam.set_angles(
+                        srv.true_angle_rad(_core.Axis.PAN), srv.true_angle_rad(_core.Axis.TILT)
+                    )
+                    worst = max(worst, _axis_error(cam, c))
+            cmds = ctl.update(_body(c), t_ns, measured)
+            for link, cmd in zip(links, cmds):
+                link.command(cmd.pan_rad, cmd.tilt_rad)
+        assert all(s.ok for s in shutdown_all(links))
+    assert worst < 0.05  # rad; half the field of view is 0.40
+    log = ctl.log()
+    assert log["commanded_rad"].shape == (6 * int(2.5 * rate), 2)
+    assert np.isfinite(log["measured_rad"]).all()
+    assert set(np.unique(log["mode"])) == {int(_core.TrackMode.TRACKING)}
