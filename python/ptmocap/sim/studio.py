@@ -252,6 +252,7 @@ class SimulatedStudio:
                                      _studio_options(cfg), core_caps)
         self._aim = home.copy()
         self._next = 0
+        self._block: tuple[int, np.ndarray] = (-1, np.zeros((0, 3, 0, 3)))
         blur = cfg.simulation.render.motion_blur_samples > 1
         self._half_exposure_s = 0.5e-6 * cfg.simulation.render.exposure_us if blur else 0.0
 
@@ -296,17 +297,29 @@ class SimulatedStudio:
                 self._core.set_target(c, aim.pan, aim.tilt)
 
     # -- frames -------------------------------------------------------------------------------
+    _BLOCK = 256
+
+    def _points(self, k: int) -> np.ndarray:
+        """(3, M, 3) positions at t_k, t_k - e/2, t_k + e/2, evaluated in blocks of frames."""
+        k0, pts = self._block
+        if not (0 <= k - k0 < pts.shape[0]):
+            k0 = k
+            t = (k0 + np.arange(self._BLOCK)) / self.frame_rate_hz
+            h = self._half_exposure_s
+            times = np.concatenate([t, t - h, t + h]) if h > 0.0 else t
+            p = self.motion.positions(times).reshape(-1, self._BLOCK, len(self.labels), 3)
+            pts = np.ascontiguousarray(np.swapaxes(p, 0, 1))  # (B, 1 or 3, M, 3)
+            self._block = (k0, pts)
+        return pts[k - k0]
+
     def render(self, k: int) -> SimFrame:
         """Renders frame k (k must increase from call to call: the motors run forward)."""
-        t = k / self.frame_rate_hz
-        points = np.ascontiguousarray(self.motion.positions(np.array([t]))[0])
+        p = self._points(k)
+        points = p[0]
         if self.tracking == "follow":
             self._follow(points)
         if self._half_exposure_s > 0.0:
-            h = self._half_exposure_s
-            pe = self.motion.positions(np.array([t - h, t + h]))
-            d = self._core.render_frame(k, points, np.ascontiguousarray(pe[0]),
-                                        np.ascontiguousarray(pe[1]))
+            d = self._core.render_frame(k, points, p[1], p[2])
         else:
             d = self._core.render_frame(k, points)
         self._next = k + 1
