@@ -3,7 +3,8 @@
 current estimate (a studio YAML: the nominal one, or a previous calibration) and matching
 one-to-one with a gate and an ambiguity test; writes the observation CSV for the solver.
 
-    python calib/associate_blobs.py --config studio.yaml --blobs blobs.csv --frame frame.csv -o obs.csv
+    python calib/associate_blobs.py --config studio.yaml --blobs blobs.csv --frame frame.csv \
+        -o obs.csv
     # second round with the calibrated cameras and a tight gate:
     python calib/associate_blobs.py --config calibrated.yaml --gate-px 3 --no-shift ... -o obs2.csv
 """

@@ -5,7 +5,8 @@ Until the hardware (Modbus) layer lands this drives the *simulated* studio: the 
 frame is projected through cfg.true_cameras() with _core.Camera (0.1 px centroid noise, optional
 extra blobs); ptmocap.sim is not used.
 
-    python calib/drive_sweep.py --config studio.yaml --sweep sweep.csv --frame frame.csv -o blobs.csv
+    python calib/drive_sweep.py --config studio.yaml --sweep sweep.csv --frame frame.csv \
+        -o blobs.csv
 """
 
 from __future__ import annotations

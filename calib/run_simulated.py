@@ -22,7 +22,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from ptmocap import load_studio_config
 from ptmocap.calib import (
     Observations,

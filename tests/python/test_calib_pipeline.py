@@ -8,7 +8,6 @@ import copy
 
 import numpy as np
 import pytest
-
 from ptmocap import _core, load_studio_config
 from ptmocap.calib import (
     CalibrationError,
@@ -24,7 +23,6 @@ from ptmocap.calib import (
     pointing_errors,
     read_observations,
     sanity_checks,
-    simulate_blobs,
     tracking_3d_error,
     write_calibrated_config,
     write_observations,

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from ptmocap import _core, load_studio_config
 from ptmocap.calib import (
     associate,
@@ -110,3 +109,23 @@ def test_options_are_checked():
         make_options(loss_scale_px=-1.0)
     with pytest.raises(ValueError, match="unknown calibration option 'nope'"):
         make_options(nope=1)
+
+
+def test_all_markers_at_one_depth_is_unobservable(studio):
+    """Markers on a sphere around the head: focal length and camera distance trade off."""
+    cfg, frame, nominal, truth, plan, obs = studio
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(40, 3))
+    d[:, 2] = -np.abs(d[:, 2]) - 0.8
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    pts = nominal.center + 3500.0 * d
+    pts = pts[pts[:, 2] > 0]
+    from ptmocap.calib import CalibrationFrameData
+
+    sphere = CalibrationFrameData(np.arange(len(pts)), pts)
+    p = plan_sweep(nominal, sphere, 50)
+    o = associate(nominal, simulate_blobs(truth, p, sphere, 0.1, seed=1), sphere)
+    s = calibrate_camera(nominal, o, sphere).summary
+    assert s.status == S.UNOBSERVABLE
+    assert "intrinsics.alpha" in s.message
+    assert any("alpha" in u for u in s.unobservable)

@@ -20,7 +20,6 @@ import sys
 import time
 
 import numpy as np
-
 from ptmocap import _core, load_studio_config
 from ptmocap.calib import (
     calibrate_camera,
@@ -94,7 +93,8 @@ def accuracy_tables(cfg, frame, ids, seed: int) -> None:
                "sequential": [c.camera for c in seq.cameras],
                "all-at-once": [c.camera for c in run.cameras],
                "joint": [c for _, c in calibrated_cameras(run)]}
-    print(f"\n   3D error (mm) of {len(pts)} markers tracked and triangulated by {len(ids)} cameras")
+    print(f"\n   3D error (mm) of {len(pts)} markers tracked and triangulated by "
+          f"{len(ids)} cameras")
     print(f"   {'method':12s} {'median':>8s} {'rms':>8s} {'max':>8s}  ratio_to_nominal")
     ref = None
     for name, cams in methods.items():
@@ -112,7 +112,8 @@ def accuracy_tables(cfg, frame, ids, seed: int) -> None:
     pan = np.array([x.pan for x in v])
     tilt = np.array([x.tilt for x in v])
     clean_pe = pointing_errors(base.camera, truth[cid], pan, tilt).max()
-    print(f"   {'fraction':>8s} {'flagged':>7s} {'rms_px':>7s} {'rms/clean':>9s} {'point4m_max':>11s} "
+    print(f"   {'fraction':>8s} {'flagged':>7s} {'rms_px':>7s} {'rms/clean':>9s} "
+          f"{'point4m_max':>11s} "
           f"{'vs_clean':>8s} {'max|dp|/sigma':>13s}")
     for frac in (0.0, 0.05, 0.10):
         dirty, bad = inject_mis_associations(base.observations, frame, frac, seed=11)

@@ -458,7 +458,18 @@ void Uncertainty(ceres::Problem* problem, double* intr, double* head, const Free
       for (int i = 0; i < kNumCameraParams; ++i)
         s->parameters[i].sigma = mask.free[i] ? std::sqrt(std::max(0.0, s->covariance(i, i))) : 0.0;
     } else {
-      s->warnings.push_back("ceres::Covariance failed (rank-deficient Jacobian); no sigmas");
+      // Rank-deficient in the unscaled metric: name the weakest direction of the scaled SVD.
+      const int k = p - 1;
+      std::string involved;
+      const Eigen::VectorXd v = svd.matrixV().col(k);
+      for (int c = 0; c < p; ++c) {
+        if (std::abs(v[c]) < 0.2) continue;
+        unobservable[free_index[c]] = true;
+        involved += (involved.empty() ? "" : ", ") + names[free_index[c]];
+      }
+      s->unobservable.push_back("the covariance is rank-deficient (ceres::Covariance failed); "
+                                "weakest direction (relative singular value " +
+                                Fmt(sv[k] / sv[0], 2) + ") mixes {" + involved + "}");
     }
   }
   // Practically unobservable: sigma beyond the physically useful range.

@@ -250,7 +250,7 @@ TEST(CalibratePanTilt, RejectsHeavyOutliers) {
   EXPECT_FALSE(s.IsValid());
 }
 
-TEST(CalibratePanTilt, AllMarkersAtOneDepthLeavesMountTranslationUnobservable) {
+TEST(CalibratePanTilt, SingleMarkerFrameIsUnobservable) {
   // A single marker seen at every orientation: the frame has no depth at all.
   Scenario sc = MakeScenario(2);
   CalibrationFrame single;

@@ -6,7 +6,8 @@ gated at ``gate_px``; a match is also dropped when another blob or marker lies a
 (ambiguity ratio), so extra blobs near a marker do not steal it. With a rough estimate (the
 nominal camera can be tens of pixels off at the image edge, where the unmodelled distortion is
 largest) each view's median displacement is removed first. Calibrate, re-associate with the
-calibrated camera and a tight gate, calibrate again: :func:`ptmocap.calib.pipeline.calibrate_from_blobs`.
+calibrated camera and a tight gate, calibrate again:
+:func:`ptmocap.calib.pipeline.calibrate_from_blobs`.
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
@@ -94,7 +93,7 @@ class Observations:
     marker_id: np.ndarray
     points: np.ndarray
     pixels: np.ndarray
-    source: Optional[str] = field(default=None, compare=False)
+    source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         self.camera = np.asarray(self.camera, dtype=object).reshape(-1)
@@ -121,23 +120,23 @@ class Observations:
             seen.setdefault(str(c), None)
         return list(seen)
 
-    def select(self, mask: np.ndarray) -> "Observations":
+    def select(self, mask: np.ndarray) -> Observations:
         return Observations(self.camera[mask], self.pan[mask], self.tilt[mask],
                             self.timestamp_ns[mask], self.marker_id[mask], self.points[mask],
                             self.pixels[mask], self.source)
 
-    def for_camera(self, camera_id: str) -> "Observations":
+    def for_camera(self, camera_id: str) -> Observations:
         return self.select(self.camera == camera_id)
 
     @staticmethod
-    def concatenate(parts: list["Observations"]) -> "Observations":
+    def concatenate(parts: list[Observations]) -> Observations:
         if not parts:
             return Observations([], [], [], [], [], np.zeros((0, 3)), np.zeros((0, 2)))
         return Observations(*(np.concatenate([getattr(p, k) for p in parts]) for k in
                               ("camera", "pan", "tilt", "timestamp_ns", "marker_id", "points",
                                "pixels")))
 
-    def frame(self, frame: Optional[CalibrationFrameData] = None) -> CalibrationFrameData:
+    def frame(self, frame: CalibrationFrameData | None = None) -> CalibrationFrameData:
         """The calibration frame these observations refer to: ``frame`` if given (every id must be
         in it; positions in the rows, if any, must agree with it to 1e-3 mm), else the positions
         carried by the rows (every row of one id must agree)."""
@@ -221,7 +220,9 @@ def read_observations(path: str | os.PathLike) -> Observations:
             if len(rec) < len(header):
                 raise FileFormatError(p, f"row {lineno}: {len(rec)} fields, header has "
                                       f"{len(header)}")
-            g = lambda c: rec[col[c]]  # noqa: E731
+            def g(c: str, rec: list = rec) -> str:
+                return rec[col[c]]
+
             cam = g("camera").strip()
             if not cam:
                 raise FileFormatError(p, f"row {lineno}: column camera is empty")

@@ -7,7 +7,6 @@ from __future__ import annotations
 import copy
 import os
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -60,8 +59,8 @@ class CameraCalibration:
 class CalibrationRun:
     cameras: list[CameraCalibration]
     frame: CalibrationFrameData
-    joint: Optional[_core.JointCalibrationSummary] = None
-    refined_frame: Optional[CalibrationFrameData] = None
+    joint: _core.JointCalibrationSummary | None = None
+    refined_frame: CalibrationFrameData | None = None
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -79,7 +78,8 @@ class CalibrationRun:
 
 
 def make_options(loss: str = "cauchy", loss_scale_px: float = 1.0,
-                 outlier_threshold_px: float = 2.0, **kw: object) -> _core.PanTiltCalibrationOptions:
+                 outlier_threshold_px: float = 2.0,
+                 **kw: object) -> _core.PanTiltCalibrationOptions:
     """PanTiltCalibrationOptions from keyword arguments (names as in the C++ Options)."""
     o = _core.PanTiltCalibrationOptions()
     o.robust_loss = {"none": _core.RobustLoss.NONE, "huber": _core.RobustLoss.HUBER,
@@ -97,7 +97,7 @@ def make_options(loss: str = "cauchy", loss_scale_px: float = 1.0,
 
 
 def calibrate_camera(initial: _core.Camera, obs: Observations, frame: CalibrationFrameData,
-                     options: Optional[_core.PanTiltCalibrationOptions] = None,
+                     options: _core.PanTiltCalibrationOptions | None = None,
                      sequential: bool = False) -> CameraCalibration:
     """Calibrates one camera from its observations (rows of other cameras are ignored)."""
     mine = obs.for_camera(initial.id)
@@ -109,8 +109,8 @@ def calibrate_camera(initial: _core.Camera, obs: Observations, frame: Calibratio
 
 
 def calibrate_studio(cfg: StudioConfig, obs: Observations, frame: CalibrationFrameData,
-                     camera_ids: Optional[list[str]] = None,
-                     options: Optional[_core.PanTiltCalibrationOptions] = None,
+                     camera_ids: list[str] | None = None,
+                     options: _core.PanTiltCalibrationOptions | None = None,
                      joint: bool = True, marker_prior_sigma_mm: float = 1.0,
                      sequential: bool = False) -> CalibrationRun:
     """Calibrates the cameras ``camera_ids`` (default: every camera with observations) from
@@ -143,13 +143,13 @@ def calibrate_studio(cfg: StudioConfig, obs: Observations, frame: CalibrationFra
 
 
 def calibrate_from_blobs(initial: _core.Camera, views: list[Blobs], frame: CalibrationFrameData,
-                         options: Optional[_core.PanTiltCalibrationOptions] = None,
+                         options: _core.PanTiltCalibrationOptions | None = None,
                          coarse_gate_px: float = 25.0, fine_gate_px: float = 3.0,
                          rounds: int = 2) -> CameraCalibration:
     """Associate with the current estimate, calibrate, re-associate with the result (tight gate),
     calibrate again. Returns the last calibration (its observations are the last association)."""
     cam = initial
-    result: Optional[CameraCalibration] = None
+    result: CameraCalibration | None = None
     for r in range(rounds):
         gate = coarse_gate_px if r == 0 else fine_gate_px
         obs = associate(cam, views, frame, gate_px=gate, remove_median_shift=(r == 0))
@@ -163,7 +163,7 @@ def calibrate_from_blobs(initial: _core.Camera, views: list[Blobs], frame: Calib
 
 def calibrate_studio_from_blobs(cfg: StudioConfig, views: dict[str, list[Blobs]],
                                 frame: CalibrationFrameData,
-                                options: Optional[_core.PanTiltCalibrationOptions] = None,
+                                options: _core.PanTiltCalibrationOptions | None = None,
                                 joint: bool = True,
                                 marker_prior_sigma_mm: float = 1.0) -> CalibrationRun:
     """Associates and calibrates every camera in ``views`` (camera id -> its views) from the

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -24,7 +23,7 @@ class SanityIssue:
 
 
 def sanity_checks(cal: CameraCalibration, floor_z_mm: float = 0.0,
-                  ceiling_z_mm: Optional[float] = None, max_alpha_change: float = 0.10,
+                  ceiling_z_mm: float | None = None, max_alpha_change: float = 0.10,
                   max_centre_shift_mm: float = 250.0,
                   max_axis_turn_deg: float = 10.0) -> list[SanityIssue]:
     """Checks against the initial (nominal) camera and the studio's floor/ceiling."""
@@ -36,9 +35,9 @@ def sanity_checks(cal: CameraCalibration, floor_z_mm: float = 0.0,
     R_e, c_e = est.head.world_from_cam(0.0, 0.0)
     R_i, c_i = ini.head.world_from_cam(0.0, 0.0)
     if c_e[2] < floor_z_mm:
-        out.append(SanityIssue(cid, "below floor", f"optical centre at z = {c_e[2]:.0f} mm is below "
-                               f"the floor (z = {floor_z_mm:.0f} mm): the world is upside down or "
-                               "the frame's z is flipped"))
+        out.append(SanityIssue(cid, "below floor", f"optical centre at z = {c_e[2]:.0f} mm is "
+                               f"below the floor (z = {floor_z_mm:.0f} mm): the world is upside "
+                               "down or the frame's z is flipped"))
     if ceiling_z_mm is not None and c_e[2] > ceiling_z_mm + 500.0:
         out.append(SanityIssue(cid, "above ceiling", f"optical centre at z = {c_e[2]:.0f} mm is "
                                f"above the ceiling ({ceiling_z_mm:.0f} mm)"))
@@ -48,8 +47,9 @@ def sanity_checks(cal: CameraCalibration, floor_z_mm: float = 0.0,
     pan_axis_i = _pan_axis(ini.head)
     turn = math.degrees(math.acos(float(np.clip(pan_axis_e @ pan_axis_i, -1, 1))))
     if turn > max_axis_turn_deg:
-        out.append(SanityIssue(cid, "mirrored world", f"the pan axis turned {turn:.1f} deg from the "
-                               "nominal configuration: mirrored or upside-down frame coordinates?"))
+        out.append(SanityIssue(cid, "mirrored world", f"the pan axis turned {turn:.1f} deg from "
+                               "the nominal configuration: mirrored or upside-down frame "
+                               "coordinates?"))
     shift = float(np.linalg.norm(c_e - c_i))
     if shift > max_centre_shift_mm:
         out.append(SanityIssue(cid, "moved", f"optical centre moved {shift:.0f} mm from the "
@@ -85,7 +85,7 @@ def _fmt_param(p: _core.ParameterEstimate) -> tuple[str, str, str]:
 
 
 def format_camera_report(cal: CameraCalibration, worst: int = 5,
-                         sanity: Optional[list[SanityIssue]] = None) -> str:
+                         sanity: list[SanityIssue] | None = None) -> str:
     s = cal.summary
     lines = [f"camera {cal.camera_id} ({cal.method}): {s.status.name} - {s.message}"]
     lines.append(f"  observations {s.num_observations} at {s.num_orientations} orientations of "
@@ -126,7 +126,7 @@ def format_camera_report(cal: CameraCalibration, worst: int = 5,
 
 
 def format_report(run: CalibrationRun, floor_z_mm: float = 0.0,
-                  ceiling_z_mm: Optional[float] = None) -> str:
+                  ceiling_z_mm: float | None = None) -> str:
     parts = ["ptmocap pan-tilt calibration report", "=" * 36]
     parts.append("gauge: head.pan.* and head.tilt.{theta_offset,d} are fixed (absorbed exactly by "
                  "the base O_0 and the mount; see docs/calibration.md)")

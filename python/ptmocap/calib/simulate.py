@@ -5,8 +5,6 @@ return the labelled observations, optionally with injected mis-associations."""
 
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 from ..config import StudioConfig
@@ -14,7 +12,8 @@ from .associate import associate
 from .observations import CalibrationFrameData, Observations
 from .sweep import Blobs, plan_sweep, simulate_blobs
 
-__all__ = ["simulate_session", "inject_mis_associations", "volume_points", "run_simulated_calibration"]
+__all__ = ["simulate_session", "inject_mis_associations", "volume_points",
+           "run_simulated_calibration"]
 
 
 def inject_mis_associations(obs: Observations, frame: CalibrationFrameData, fraction: float,
@@ -33,10 +32,10 @@ def inject_mis_associations(obs: Observations, frame: CalibrationFrameData, frac
 
 
 def simulate_session(cfg: StudioConfig, frame: CalibrationFrameData,
-                     camera_ids: Optional[list[str]] = None, num_orientations: int = 50,
+                     camera_ids: list[str] | None = None, num_orientations: int = 50,
                      noise_px: float = 0.1, extra_blobs_per_view: float = 0.0,
                      mis_association_fraction: float = 0.0, seed: int = 0,
-                     views_out: Optional[dict[str, list[Blobs]]] = None) -> Observations:
+                     views_out: dict[str, list[Blobs]] | None = None) -> Observations:
     """Observations of ``frame`` by every camera in ``camera_ids`` (default all)."""
     nominal = {c.id: c for c in cfg.nominal_cameras()}
     truth = {c.id: c.to_core() for c in cfg.true_cameras()}
@@ -67,12 +66,17 @@ def volume_points(cfg: StudioConfig, num: int = 200, seed: int = 5) -> np.ndarra
 def run_simulated_calibration(cfg: StudioConfig, frame: CalibrationFrameData,
                               num_orientations: int = 50, noise_px: float = 0.1,
                               extra_blobs_per_view: float = 1.0, seed: int = 0,
-                              camera_ids: Optional[list[str]] = None,
+                              camera_ids: list[str] | None = None,
                               marker_prior_sigma_mm: float = 1.0):
     """The whole simulated session: plan, drive the true heads, associate (iteratively),
     calibrate all-at-once + joint refinement, and the sequential baseline on the same
     observations. Returns (run, sequential_run, views, truths)."""
-    from .pipeline import CalibrationRun, calibrate_camera, calibrate_studio_from_blobs, make_options
+    from .pipeline import (
+        CalibrationRun,
+        calibrate_camera,
+        calibrate_studio_from_blobs,
+        make_options,
+    )
 
     nominal = {c.id: c for c in cfg.nominal_cameras()}
     truth = {c.id: c.to_core() for c in cfg.true_cameras()}

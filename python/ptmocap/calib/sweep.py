@@ -210,7 +210,8 @@ def read_plans(path: str) -> list[SweepPlan]:
                     (float(rec["pan_rad"]), float(rec["tilt_rad"]),
                      int(rec.get("expected_visible") or 0)))
             except (TypeError, ValueError):
-                raise FileFormatError(path, f"row {i}: expected numbers in pan_rad, tilt_rad") from None
+                raise FileFormatError(path, f"row {i}: expected numbers in pan_rad, "
+                                      "tilt_rad") from None
     return [SweepPlan(c, np.array([v[0] for v in vs]), np.array([v[1] for v in vs]),
                       np.array([v[2] for v in vs])) for c, vs in rows.items()]
 

@@ -1,6 +1,7 @@
 """``ptmocap calibrate pantilt``: calibrate pan-tilt cameras from an observation CSV.
 
-    ptmocap calibrate pantilt --observations obs.csv --init studio.yaml --camera cam0 -o calibrated.yaml
+    ptmocap calibrate pantilt --observations obs.csv --init studio.yaml --camera cam0 \
+        -o calibrated.yaml
     ptmocap calibrate pantilt --observations obs.csv --init studio.yaml --all -o calibrated.yaml
 
 The observation format is documented in :mod:`ptmocap.calib.observations` and
@@ -21,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="calibrate cameras")
     csub = p.add_subparsers(dest="calibrate_command", metavar="KIND")
     q = csub.add_parser("pantilt", help="all-at-once pan-tilt calibration (Ceres)")
-    q.add_argument("--observations", required=True, help="observation CSV (see docs/calibration.md)")
+    q.add_argument("--observations", required=True,
+                   help="observation CSV (see docs/calibration.md)")
     q.add_argument("--init", help="studio YAML with the initial (nominal) cameras "
                    "(default: the packaged studio)")
     who = q.add_mutually_exclusive_group(required=True)
