@@ -302,6 +302,19 @@ void BindSim(py::module_& m) {
       .def("unit", &SimStudio::unit, py::arg("index"), py::return_value_policy::reference_internal)
       .def("frame_timestamp_ns", &SimStudio::FrameTimestampNs, py::arg("frame_index"))
       .def_property_readonly("now_ns", &SimStudio::now_ns)
+      .def("hot_pixels",
+           [](const SimStudio& s, int c) {
+             const auto& hp = s.hot_pixels(c);
+             const int w = s.camera(c).intrinsics().width;
+             auto a = py::array_t<int32_t>({static_cast<py::ssize_t>(hp.size()), py::ssize_t{2}});
+             auto r = a.mutable_unchecked<2>();
+             for (size_t i = 0; i < hp.size(); ++i) {
+               r(i, 0) = hp[i] % w;
+               r(i, 1) = hp[i] / w;
+             }
+             return a;
+           },
+           py::arg("camera"), "(K, 2) int32 [u, v] of the camera's hot pixels")
       .def("set_target", &SimStudio::SetTarget, py::arg("camera"), py::arg("pan_rad"), py::arg("tilt_rad"))
       .def("render_frame",
            [](SimStudio& s, int64_t k, const PointsX3& points, std::optional<PointsX3> open,

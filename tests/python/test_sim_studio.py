@@ -168,6 +168,9 @@ def test_ghosts_hot_pixels_and_motion_blur_are_drawn() -> None:
     assert len(f.truth.ghosts[2]) >= 1 and tuple(f.truth.ghosts[2][0][:2]) == (40.0, 50.0)
     assert f.images[2][50, 40] == 156
     assert (f.image_stack == 222).sum() >= 6 * 200  # ~262 hot pixels per camera
+    hp = st.hot_pixels(1)
+    assert 240 <= len(hp) <= 262
+    assert (f.images[1][hp[:, 1], hp[:, 0]] >= 222).all()
 
 
 def test_encoder_log_and_latched_encoders(walk_frames: list[sim.SimFrame]) -> None:

@@ -188,11 +188,17 @@ void ImageRenderer::Accumulate(const Disk& disk) {
   const double umin = std::min(disk.u0, disk.u1) - r_out, umax = std::max(disk.u0, disk.u1) + r_out;
   const double vmin = std::min(disk.v0, disk.v1) - r_out, vmax = std::max(disk.v0, disk.v1) + r_out;
   if (!(umax >= -0.5 && vmax >= -0.5 && umin <= width_ - 0.5 && vmin <= height_ - 0.5)) return;
+  // Clamp before converting: a far-off (or NaN) extent must not overflow the int cast.
+  auto to_int = [](double v, int lo, int hi) {
+    return static_cast<int>(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
+  };
   Box box;
-  box.x0 = std::max(0, static_cast<int>(std::floor(umin + 0.5)));
-  box.y0 = std::max(0, static_cast<int>(std::floor(vmin + 0.5)));
-  box.x1 = std::min(width_ - 1, static_cast<int>(std::ceil(umax - 0.5)));
-  box.y1 = std::min(height_ - 1, static_cast<int>(std::ceil(vmax - 0.5)));
+  box.x0 = to_int(std::floor(umin + 0.5), 0, width_ - 1);
+  box.y0 = to_int(std::floor(vmin + 0.5), 0, height_ - 1);
+  box.x1 = to_int(std::ceil(umax - 0.5), 0, width_ - 1);
+  box.y1 = to_int(std::ceil(vmax - 0.5), 0, height_ - 1);
+  if (!(std::isfinite(umin) && std::isfinite(umax) && std::isfinite(vmin) && std::isfinite(vmax)))
+    return;
   if (box.x1 < box.x0 || box.y1 < box.y0) return;
   const int bw = box.x1 - box.x0 + 1, bh = box.y1 - box.y0 + 1;
   coverage_.assign(static_cast<size_t>(bw) * bh, 0.0f);

@@ -137,6 +137,9 @@ class SimStudio {
                    const PointsX3* points_close, std::vector<uint8_t>* images,
                    FrameTruth* truth, std::vector<EncoderSample>* encoder_log);
 
+  // Hot pixels of camera c (row-major indices, fixed by the seed).
+  const std::vector<int32_t>& hot_pixels(int c) const { return renderers_.at(c).hot_pixels(); }
+
   // Size in bytes of one frame's images.
   size_t FrameBytes() const;
 

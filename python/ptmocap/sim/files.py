@@ -24,7 +24,8 @@ A recording directory holds::
 ``flag_missing``, ``flag_in_front``, ``flag_in_view``, ``flag_occluded_by_body``,
 ``flag_occluded_by_marker``, ``flag_drawn``, stored as scalars); ``pan_tilt`` (F, C, 2) rad, true;
 ``cam_from_world`` (F, C, 4, 4); ``encoder_counts`` / ``encoder_angles`` (F, C, 2) latched at t_k;
-``ghosts`` (G, 6) [frame_index, camera, u, v, radius_px, peak_dn];
+``ghosts`` (G, 6) [frame_index, camera, u, v, radius_px, peak_dn]; ``hot_pixels`` (K, 3) int32
+[camera, u, v];
 ``true_intrinsics`` / ``nominal_intrinsics`` (C, 7) [alpha cx cy k1 k2 p1 p2];
 ``true_head_params`` / ``nominal_head_params`` (C, 20) (ptm/geometry/pan_tilt_head.h layout).
 """
@@ -143,6 +144,9 @@ class RecordingWriter:
             self.dir / "truth.npz", **arrays,
             labels=np.asarray(st.labels), camera_ids=np.asarray(st.camera_ids),
             ghosts=(np.concatenate(self._ghosts) if self._ghosts else np.zeros((0, 6))),
+            hot_pixels=np.concatenate(
+                [np.column_stack([np.full(len(h), c), h]) for c in range(st.num_cameras)
+                 for h in [st.hot_pixels(c)]]).astype(np.int32).reshape(-1, 3),
             true_intrinsics=np.array([c.intrinsics.to_core().to_params() for c in true]),
             nominal_intrinsics=np.array([c.intrinsics.to_core().to_params() for c in nominal]),
             true_head_params=np.array([c.head.to_core().to_params() for c in true]),

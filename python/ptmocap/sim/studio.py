@@ -270,6 +270,11 @@ class SimulatedStudio:
     def next_frame(self) -> int:
         return self._next
 
+    def hot_pixels(self, camera: int) -> np.ndarray:
+        """(K, 2) int32 [u, v] of the hot pixels of camera index ``camera`` (fixed by the
+        seed; empty unless ``simulation.render.hot_pixel_fraction`` > 0)."""
+        return self._core.hot_pixels(camera)
+
     def timestamp_ns(self, k: int) -> int:
         return int(self._core.frame_timestamp_ns(k))
 
