@@ -1,0 +1,20 @@
+# Executables. ptmocap-studio embeds the Python interpreter for its set-up only (configuration,
+# motion, body model: one validator for the whole project); the realtime loop is C++.
+if(TARGET ptm_studio AND PTM_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Embed)
+  find_package(pybind11 2.10 CONFIG REQUIRED)
+  add_executable(ptmocap-studio studio/main.cc)
+  target_link_libraries(ptmocap-studio PRIVATE ptm_studio pybind11::embed)
+  ptm_target_defaults(ptmocap-studio)
+  # Find libpython where it was at build time (venvs, pyenv and Debian's /usr/lib alike).
+  get_filename_component(_py_libdir "${Python_LIBRARIES}" DIRECTORY)
+  set_target_properties(ptmocap-studio PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+    INSTALL_RPATH "${_py_libdir}"
+    BUILD_RPATH "${_py_libdir}")
+  if(DEFINED SKBUILD_SCRIPTS_DIR)
+    install(TARGETS ptmocap-studio RUNTIME DESTINATION ${SKBUILD_SCRIPTS_DIR})
+  else()
+    install(TARGETS ptmocap-studio RUNTIME DESTINATION bin)
+  endif()
+endif()

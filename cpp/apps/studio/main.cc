@@ -1,0 +1,422 @@
+// ptmocap-studio: the realtime studio.
+//
+//   ptmocap-studio                      the simulated studio on its embedded default, 20 s
+//   ptmocap-studio --seconds 60 --every-frame --take-dir takes/session1
+//   ptmocap-studio --help
+//
+// Set-up happens first and entirely in Python (ptmocap.studio_app.prepare: the command line, the
+// studio YAML, the motion, the body model), so a configuration error is reported before any
+// hardware is touched. Then the interpreter's lock is released and the C++ pipeline runs:
+// capture -> extraction -> reconstruction -> labeling -> poses -> tracking -> take + stream.
+// SIGINT / SIGTERM stop capture, drain, flush the take, hold then disable the heads, exit 0.
+#include <pybind11/embed.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "ptm/studio/pipeline.h"
+
+namespace py = pybind11;
+using namespace ptm;
+
+namespace {
+
+std::atomic<int> g_signal{0};
+void OnSignal(int sig) { g_signal = sig; }
+
+std::string ExeDir() {
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return ".";
+  std::string p(buf, static_cast<size_t>(n));
+  return p.substr(0, p.find_last_of('/'));
+}
+
+Camera CameraFrom(const py::handle& d) {
+  Intrinsics in = Intrinsics::FromParams(d["intrinsics"].cast<std::vector<double>>().data(),
+                                         d["width"].cast<int>(), d["height"].cast<int>());
+  PanTiltHead head;
+  head.SetParams(d["head"].cast<std::vector<double>>().data());
+  const auto pl = d["pan_limits"].cast<std::vector<double>>();
+  const auto tl = d["tilt_limits"].cast<std::vector<double>>();
+  head.pan_limits = {pl[0], pl[1]};
+  head.tilt_limits = {tl[0], tl[1]};
+  return Camera(d["id"].cast<std::string>(), in, head);
+}
+
+template <typename T>
+T Attr(const py::handle& o, const char* name) {
+  return o.attr(name).cast<T>();
+}
+
+sim::MotorAxisOptions MotorFrom(const py::handle& o) {
+  sim::MotorAxisOptions m;
+  m.inertia_kgm2 = Attr<double>(o, "inertia_kgm2");
+  m.damping_nms = Attr<double>(o, "damping_nms");
+  m.load_torque_nm = Attr<double>(o, "load_torque_nm");
+  m.max_torque_nm = Attr<double>(o, "max_torque_nm");
+  m.control_rate_hz = Attr<double>(o, "control_rate_hz");
+  m.rise_time_s = Attr<double>(o, "rise_time_s");
+  m.overshoot = Attr<double>(o, "overshoot");
+  m.integral_time_s = Attr<double>(o, "integral_time_s");
+  m.max_velocity_rad_s = Attr<double>(o, "max_velocity_rad_s");
+  m.max_acceleration_rad_s2 = Attr<double>(o, "max_acceleration_rad_s2");
+  m.counts_per_rev = Attr<int64_t>(o, "counts_per_rev");
+  m.min_angle_rad = Attr<double>(o, "min_angle_rad");
+  m.max_angle_rad = Attr<double>(o, "max_angle_rad");
+  return m;
+}
+
+sim::SimStudioOptions SimOptionsFrom(const py::handle& o) {
+  sim::SimStudioOptions s;
+  s.frame_rate_hz = Attr<double>(o, "frame_rate_hz");
+  s.exposure_us = Attr<double>(o, "exposure_us");
+  s.marker_diameter_mm = Attr<double>(o, "marker_diameter_mm");
+  s.peak_dn_at_reference = Attr<double>(o, "peak_dn_at_reference");
+  s.reference_distance_mm = Attr<double>(o, "reference_distance_mm");
+  s.near_mm = Attr<double>(o, "near_mm");
+  s.marker_occlusion = Attr<bool>(o, "marker_occlusion");
+  s.encoder_rate_hz = Attr<double>(o, "encoder_rate_hz");
+  s.random_ghosts_per_frame = Attr<double>(o, "random_ghosts_per_frame");
+  s.ghost_radius_px = Attr<double>(o, "ghost_radius_px");
+  s.ghost_peak_dn = Attr<double>(o, "ghost_peak_dn");
+  for (const auto& g : o.attr("fixed_ghosts"))
+    s.fixed_ghosts.push_back({Attr<int>(g, "camera"), Attr<double>(g, "u"), Attr<double>(g, "v"),
+                              Attr<double>(g, "radius_px"), Attr<double>(g, "peak_dn")});
+  const py::object r = o.attr("render");
+  s.render.background_dn = Attr<double>(r, "background_dn");
+  s.render.read_noise_dn = Attr<double>(r, "read_noise_dn");
+  s.render.edge_width_px = Attr<double>(r, "edge_width_px");
+  s.render.edge_steps = Attr<int>(r, "edge_steps");
+  s.render.motion_blur_samples = Attr<int>(r, "motion_blur_samples");
+  s.render.hot_pixel_fraction = Attr<double>(r, "hot_pixel_fraction");
+  s.render.hot_pixel_dn = Attr<double>(r, "hot_pixel_dn");
+  s.seed = Attr<uint64_t>(o, "seed");
+  return s;
+}
+
+label::BodyModel ModelFrom(const py::handle& o) {
+  label::BodyModel m;
+  m.marker_names = Attr<std::vector<std::string>>(o, "marker_names");
+  for (const auto& p : o.attr("parts")) {
+    label::PartModel pm;
+    pm.name = Attr<std::string>(p, "name");
+    pm.markers = Attr<std::vector<int>>(p, "markers");
+    const auto local = py::array_t<double, py::array::c_style | py::array::forcecast>(p.attr("local_mm"));
+    for (py::ssize_t i = 0; i < local.shape(0); ++i)
+      pm.local_mm.emplace_back(local.at(i, 0), local.at(i, 1), local.at(i, 2));
+    pm.tolerance_mm = Attr<double>(p, "tolerance_mm");
+    m.parts.push_back(std::move(pm));
+  }
+  for (const auto& l : o.attr("links")) {
+    label::LinkModel lm;
+    lm.part_a = Attr<int>(l, "part_a");
+    lm.part_b = Attr<int>(l, "part_b");
+    for (const auto& b : l.attr("bands"))
+      lm.bands.push_back({Attr<int>(b, "marker_a"), Attr<int>(b, "marker_b"), Attr<double>(b, "min_mm"),
+                          Attr<double>(b, "max_mm")});
+    m.links.push_back(std::move(lm));
+  }
+  for (const auto& e : o.attr("extras")) {
+    label::ExtraModel em;
+    em.marker = Attr<int>(e, "marker");
+    for (const auto& b : e.attr("bands"))
+      em.bands.push_back({Attr<int>(b, "part"), Attr<int>(b, "marker"), Attr<double>(b, "min_mm"),
+                          Attr<double>(b, "max_mm")});
+    m.extras.push_back(std::move(em));
+  }
+  return m;
+}
+
+// Aims every head at the predicted centroid of the reconstructed markers (constant velocity over
+// the pipeline latency), through the DH chain (inverse pointing), with a dead-band so the heads
+// hold still when the subject does, and holds the last aim when the subject is lost.
+class CentroidTracker : public studio::Tracker {
+ public:
+  CentroidTracker(std::vector<Camera> cameras, std::vector<Eigen::Vector2d> home)
+      : cameras_(std::move(cameras)), aim_(std::move(home)), state_(cameras_.size(), "home") {}
+
+  void Update(int64_t t_ns, const std::vector<Eigen::Vector3d>& points,
+              const std::vector<Eigen::Vector2d>&, studio::HeadSystem* heads) override {
+    if (points.size() < 3) {
+      for (auto& s : state_) s = "hold";
+      return;
+    }
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : points) c += p;
+    c /= static_cast<double>(points.size());
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    if (have_last_ && t_ns > last_t_) v = (c - last_c_) / ((t_ns - last_t_) * 1e-9);
+    if (v.norm() > 5000) v.setZero();  // a jump (subject re-acquired): no prediction
+    last_c_ = c;
+    last_t_ = t_ns;
+    have_last_ = true;
+    const Eigen::Vector3d target = c + v * kLookaheadS;
+    for (size_t i = 0; i < cameras_.size(); ++i) {
+      const AimResult a = AimAt(cameras_[i].head(), target, aim_[i].x(), aim_[i].y(), 1e-9);
+      if (!a.ok) {
+        state_[i] = "limit";
+        continue;
+      }
+      if (std::hypot(a.pan - aim_[i].x(), a.tilt - aim_[i].y()) < kDeadbandRad) {
+        state_[i] = "track";
+        continue;
+      }
+      aim_[i] = {a.pan, a.tilt};
+      heads->Command(static_cast<int>(i), a.pan, a.tilt);
+      state_[i] = "track";
+    }
+  }
+  std::string State(int c) const override { return state_.at(c); }
+
+ private:
+  static constexpr double kLookaheadS = 0.03;
+  static constexpr double kDeadbandRad = 0.003;
+  std::vector<Camera> cameras_;
+  std::vector<Eigen::Vector2d> aim_;
+  std::vector<std::string> state_;
+  Eigen::Vector3d last_c_ = Eigen::Vector3d::Zero();
+  int64_t last_t_ = 0;
+  bool have_last_ = false;
+};
+
+void PrintStatus(const studio::StatusSnapshot& s, bool tty) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "[%6.1f s] %6.1f fps | frames %lld dropped %lld | compute p50 %.0f us p99 %.0f us "
+                "(extract %.0f, recon %.0f, label %.0f) | points %.1f labeled %.1f | cams left out: "
+                "late %lld, no image %lld, pose unknown %lld | heads",
+                s.elapsed_s, s.fps, (long long)s.processed, (long long)s.dropped_input,
+                s.compute_p50_ns / 1e3, s.compute_p99_ns / 1e3, s.extract_p50_ns / 1e3,
+                s.reconstruct_p50_ns / 1e3, s.label_p50_ns / 1e3, s.mean_points, s.mean_labeled,
+                (long long)s.late_camera_frames, (long long)s.missing_camera_frames,
+                (long long)s.pose_unknown_camera_frames);
+  std::string line = buf;
+  for (const auto& h : s.head_states) line += " " + h;
+  if (s.head_faults) line += " | driver faults " + std::to_string(s.head_faults);
+  std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
+  std::fflush(stderr);
+}
+
+int Run(const py::dict& spec) {
+  const py::dict opt = spec["options"];
+  const double rate = spec["frame_rate_hz"].cast<double>();
+  const double seconds = opt["seconds"].cast<double>();
+  const bool paced = opt["paced"].cast<bool>();
+  const int64_t max_frames = seconds > 0 ? static_cast<int64_t>(seconds * rate + 0.5) : 0;
+  const std::string source_kind = spec["args"]["source"].cast<std::string>();
+
+  std::vector<Camera> cameras;
+  for (const auto& c : spec["cameras"]) cameras.push_back(CameraFrom(c));
+  std::vector<Eigen::Vector2d> home;
+  for (const auto& h : spec["home"]) {
+    const auto v = h.cast<std::vector<double>>();
+    home.emplace_back(v[0], v[1]);
+  }
+  for (size_t i = 0; i < cameras.size(); ++i) cameras[i].SetAngles(home[i].x(), home[i].y());
+  label::BodyModel model = ModelFrom(spec["model"]);
+  const auto truth_to_model = spec["truth_to_model"].cast<std::vector<int>>();
+
+  studio::SourceFaults faults;
+  const py::dict f = spec["faults"];
+  faults.stop_camera = f["stop_camera"].cast<int>();
+  faults.stop_after_frames = f["stop_after_frames"].cast<int64_t>();
+  faults.late_camera = f["late_camera"].cast<int>();
+  faults.late_ms = f["late_ms"].cast<double>();
+  faults.late_every = f["late_every"].cast<int>();
+
+  std::unique_ptr<studio::FrameSource> source;
+  studio::HeadSystem* heads = nullptr;
+  std::unique_ptr<sim::SimStudio> sim_studio;
+  std::vector<double> motion;
+  int num_markers = 0;
+  if (source_kind == "sim" || source_kind == "replay") {
+    std::vector<Camera> truth;
+    for (const auto& c : spec["true_cameras"]) truth.push_back(CameraFrom(c));
+    std::vector<sim::MotorPair> motors;
+    for (const auto& m : spec["motors"]) {
+      const py::tuple t = m.cast<py::tuple>();
+      motors.push_back({MotorFrom(t[0]), MotorFrom(t[1])});
+    }
+    std::vector<sim::Capsule> caps;
+    for (const auto& c : spec["capsules"]) {
+      const py::tuple t = c.cast<py::tuple>();
+      caps.push_back({t[0].cast<std::vector<int>>(), t[1].cast<std::vector<int>>(), t[2].cast<double>()});
+    }
+    sim_studio = std::make_unique<sim::SimStudio>(truth, motors, home, SimOptionsFrom(spec["sim_options"]),
+                                                  caps);
+    const auto arr = py::array_t<double, py::array::c_style | py::array::forcecast>(spec["motion"]);
+    num_markers = static_cast<int>(arr.shape(1));
+    motion.assign(arr.data(), arr.data() + arr.size());
+  }
+  std::unique_ptr<CentroidTracker> tracker;
+  if (source_kind == "sim") {
+    auto s = std::make_unique<studio::SimStudioSource>(std::move(sim_studio), std::move(motion),
+                                                       num_markers, paced, max_frames, faults);
+    heads = s.get();
+    source = std::move(s);
+    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<CentroidTracker>(cameras, home);
+  } else if (source_kind == "replay") {
+    // Pre-render into memory (the heads hold their home pose), then replay.
+    const int n = opt["replay_frames"].cast<int>();
+    std::fprintf(stderr, "pre-rendering %d frames into memory...\n", n);
+    studio::SimStudioSource render(std::move(sim_studio), std::move(motion), num_markers, false, n);
+    std::vector<studio::MemoryReplaySource::Frame> frames;
+    int w = 0, h = 0;
+    studio::SourceFrame sf;
+    while (render.Next(&sf)) {
+      studio::MemoryReplaySource::Frame fr;
+      fr.timestamp_ns = sf.timestamp_ns;
+      fr.truth = sf.truth;
+      fr.encoder.resize(sf.images.size());
+      for (size_t c = 0; c < sf.images.size(); ++c) {
+        const auto& im = sf.images[c];
+        w = im.width;
+        h = im.height;
+        fr.images.push_back(std::make_shared<std::vector<uint8_t>>(im.data, im.data + size_t(w) * h));
+        std::vector<studio::EncoderSampleRecord> e;
+        render.DrainSamples(static_cast<int>(c), &e);
+        fr.encoder[c] = e;
+      }
+      frames.push_back(std::move(fr));
+    }
+    auto s = std::make_unique<studio::MemoryReplaySource>(std::move(frames), w, h, rate, paced,
+                                                          max_frames, opt["late_frame_ms"].cast<double>(),
+                                                          faults);
+    heads = s.get();
+    source = std::move(s);
+  } else {
+    std::string why;
+    source = studio::MakeV4l2Source(spec["args"]["devices"].cast<std::vector<std::string>>(), rate, &why);
+    if (!source) {
+      std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
+      return 1;
+    }
+    std::fprintf(stderr, "ptmocap-studio: live cameras have no head system wired yet; heads are fixed\n");
+    return 1;
+  }
+
+  studio::StudioOptions so;
+  so.extract_threads = opt["extract_threads"].cast<int>();
+  so.queue_depth = opt["queue_depth"].cast<int>();
+  so.every_frame = opt["every_frame"].cast<bool>();
+  so.use_prior = opt["use_prior"].cast<bool>();
+  so.slow_stage_us = opt["slow_stage_us"].cast<int64_t>();
+  so.flush_every_frames = opt["flush_every_frames"].cast<int>();
+  so.label.num_threads = opt["label_threads"].cast<int>();
+  if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
+  so.take_metadata_json = spec["metadata_json"].cast<std::string>();
+  const std::string take_dir = spec["take_dir"].cast<std::string>();
+  const std::string report_json = opt["report_json"].cast<std::string>();
+  const double status_s = opt["status_interval_s"].cast<double>();
+  const bool quiet = opt["quiet"].cast<bool>();
+
+  studio::Studio st(source.get(), heads, cameras, std::move(model), truth_to_model, so);
+  if (tracker) st.SetTracker(tracker.get());
+  std::string why;
+  {
+    py::gil_scoped_release release;  // the realtime part holds no Python lock
+    if (!st.Start(&why)) {
+      std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
+      return 1;
+    }
+    std::fprintf(stderr, "ptmocap-studio: %s, %s%s\n", source->Describe().c_str(),
+                 seconds > 0 ? (std::to_string(seconds) + " s").c_str() : "until Ctrl-C",
+                 so.take_path.empty() ? "" : (", recording " + so.take_path).c_str());
+    const bool tty = ::isatty(2);
+    auto next_status = std::chrono::steady_clock::now() + std::chrono::duration<double>(status_s);
+    while (true) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      for (const auto& m : source->TakeMessages()) std::fprintf(stderr, "%sptmocap-studio: %s\n", tty ? "\n" : "", m.c_str());
+      if (g_signal) {
+        std::fprintf(stderr, "%sptmocap-studio: signal %d: stopping capture, draining, flushing the take\n",
+                     tty ? "\n" : "", g_signal.load());
+        st.RequestStop();
+        break;
+      }
+      if (st.finished()) break;
+      if (std::chrono::steady_clock::now() >= next_status) {
+        next_status += std::chrono::duration<double>(status_s);
+        const auto snap = st.Status();
+        if (!quiet) PrintStatus(snap, tty);
+      }
+    }
+    st.Wait();
+    if (heads) heads->Shutdown();
+    if (!quiet && ::isatty(2)) std::fprintf(stderr, "\n");
+  }
+  const std::string report = st.Report();
+  std::fputs(report.c_str(), stdout);
+  std::fflush(stdout);
+  if (!take_dir.empty()) {
+    std::ofstream(take_dir + "/report.txt") << report;
+    std::printf("take: %s (%lld frames)\n", take_dir.c_str(), (long long)st.recorded());
+  }
+  if (!report_json.empty()) {
+    const auto& a = st.accuracy();
+    const auto& l = st.latency();
+    std::ofstream js(report_json);
+    js << "{\"processed\":" << st.processed() << ",\"dropped_input\":" << st.dropped_input()
+       << ",\"recorded\":" << st.recorded() << ",\"compute_p50_us\":" << l.compute.PercentileNs(0.5) / 1e3
+       << ",\"compute_p99_us\":" << l.compute.PercentileNs(0.99) / 1e3
+       << ",\"marker_frames\":" << a.marker_frames << ",\"reconstructed\":" << a.reconstructed
+       << ",\"marker_frames_2views\":" << a.marker_frames_2views
+       << ",\"reconstructed_2views\":" << a.reconstructed_2views
+       << ",\"marker_frames_3views\":" << a.marker_frames_3views
+       << ",\"reconstructed_3views\":" << a.reconstructed_3views
+       << ",\"rms_error_mm\":" << (a.reconstructed ? std::sqrt(a.sum_sq_error_mm2 / a.reconstructed) : 0)
+       << ",\"points\":" << a.points << ",\"ghost_points\":" << a.ghost_points
+       << ",\"labeled_correct\":" << a.labeled_correct << ",\"labeled_wrong\":" << a.labeled_wrong
+       << ",\"unlabeled_matched\":" << a.unlabeled_matched << "}\n";
+  }
+  return st.errors().empty() ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  // Run the interpreter of the environment this binary was installed into (its bin/python), so
+  // that the ptmocap package and its dependencies are found.
+  PyConfig config;
+  PyConfig_InitPythonConfig(&config);
+  config.install_signal_handlers = 0;
+  const std::string python = ExeDir() + "/python";
+  if (::access(python.c_str(), X_OK) == 0) PyConfig_SetBytesString(&config, &config.program_name, python.c_str());
+  config.parse_argv = 0;
+  int code = 0;
+  try {
+    py::scoped_interpreter guard(&config, argc, const_cast<const char* const*>(argv), false);
+    py::dict spec;
+    try {
+      py::list args;
+      for (int i = 1; i < argc; ++i) args.append(argv[i]);
+      spec = py::module_::import("ptmocap.studio_app").attr("prepare")(args);
+    } catch (py::error_already_set& e) {
+      if (e.matches(PyExc_SystemExit)) {
+        const py::object c = e.value().attr("code");
+        return c.is_none() ? 0 : (py::isinstance<py::int_>(c) ? c.cast<int>() : 2);
+      }
+      const std::string msg = py::module_::import("ptmocap.studio_app").attr("format_error")(e.value()).cast<std::string>();
+      std::fprintf(stderr, "ptmocap-studio: error: %s\n", msg.c_str());
+      return 2;
+    }
+    code = Run(spec);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "ptmocap-studio: error: %s\n", e.what());
+    return 1;
+  }
+  return code;
+}

@@ -1,0 +1,68 @@
+// What the studio knows about one frame once it is processed: the raw inputs (centroids and
+// encoder samples, so the take can be re-processed offline with a better calibration or body
+// model), the reconstructed points, the labels, the estimated markers and the part poses.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace ptm::studio {
+
+// Why a camera's data is or is not in a frame.
+enum class CameraState : uint8_t {
+  kUsed = 0,         // centroids and pose used
+  kLate = 1,         // its image came after the late-frame bound: left out
+  kNoImage = 2,      // the source delivered no image (camera stopped or errored)
+  kPoseUnknown = 3,  // head angles unknown (driver fault, encoder gap): centroids not used
+};
+
+struct EncoderSampleRecord {
+  int64_t timestamp_ns = 0;
+  double pan_rad = 0.0, tilt_rad = 0.0;
+};
+
+struct CentroidRecord {
+  double x_px = 0.0, y_px = 0.0;
+  uint32_t flags = 0;  // extraction BlobFlag bits
+};
+
+struct CameraRecord {
+  uint16_t camera = 0;
+  CameraState state = CameraState::kUsed;
+  double pan_rad = 0.0, tilt_rad = 0.0;  // at the exposure time (NaN if unknown)
+  std::vector<EncoderSampleRecord> encoder;  // samples received since the previous frame
+  std::vector<CentroidRecord> centroids;
+};
+
+struct PointRecord {
+  double x_mm = 0.0, y_mm = 0.0, z_mm = 0.0;
+  float rms_px = 0.0f;
+  float quality = 0.0f;
+  int32_t label = -1;  // marker index in the body model, -1 = unlabeled
+  uint16_t num_views = 0;
+};
+
+struct EstimatedRecord {
+  int32_t marker = -1;
+  double x_mm = 0.0, y_mm = 0.0, z_mm = 0.0;
+};
+
+struct PartRecord {
+  bool found = false;
+  float rms_mm = 0.0f;
+  std::array<double, 9> rotation{};  // world_from_part, row-major
+  std::array<double, 3> translation_mm{};
+};
+
+struct FrameRecord {
+  int64_t frame_index = 0;
+  int64_t timestamp_ns = 0;  // mid-exposure
+  uint32_t flags = 0;        // reconstruction FrameFlag bits
+  std::vector<CameraRecord> cameras;
+  std::vector<PointRecord> points;
+  std::vector<EstimatedRecord> estimated;
+  std::vector<PartRecord> parts;
+};
+
+}  // namespace ptm::studio

@@ -1,0 +1,486 @@
+#include "ptm/studio/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "ptm/label/thread_pool.h"
+
+namespace ptm::studio {
+
+namespace {
+void BusyWaitUs(int64_t us) {
+  const int64_t until = NowNs() + us * 1000;
+  while (NowNs() < until) {
+  }
+}
+constexpr size_t kEncoderHistory = 4096;  // samples kept per camera (~4 s at 1 kHz)
+}  // namespace
+
+Studio::Studio(FrameSource* source, HeadSystem* heads, std::vector<Camera> cameras,
+               label::BodyModel model, std::vector<int> truth_to_model, StudioOptions options)
+    : source_(source),
+      heads_(heads),
+      cameras_(std::move(cameras)),
+      model_(std::move(model)),
+      truth_to_model_(std::move(truth_to_model)),
+      options_(std::move(options)),
+      input_(static_cast<size_t>(std::max(1, options_.queue_depth))),
+      output_(4096) {
+  if (source_->num_cameras() != static_cast<int>(cameras_.size()))
+    throw std::invalid_argument("studio: the source has " + std::to_string(source_->num_cameras()) +
+                                " cameras but the configuration " + std::to_string(cameras_.size()));
+  extract_pool_ = std::make_unique<label::ThreadPool>(std::max(1, options_.extract_threads));
+  for (size_t c = 0; c < cameras_.size(); ++c) extractors_.emplace_back(options_.extract);
+  blobs_.resize(cameras_.size());
+  reconstructor_ = std::make_unique<Reconstructor>(cameras_, options_.reconstruct);
+  model_.Check();
+  labeler_ = std::make_unique<label::Labeler>(model_, options_.label);
+  encoder_.resize(cameras_.size());
+  last_angles_.assign(cameras_.size(), Eigen::Vector2d(NAN, NAN));
+}
+
+Studio::~Studio() {
+  RequestStop();
+  Wait();
+}
+
+bool Studio::Start(std::string* why) {
+  if (!options_.take_path.empty()) {
+    TakeHeader h;
+    h.frame_rate_hz = source_->frame_rate_hz();
+    for (const auto& c : cameras_) h.camera_ids.push_back(c.id());
+    h.marker_names = model_.marker_names;
+    for (const auto& p : model_.parts) h.part_names.push_back(p.name);
+    h.metadata_json = options_.take_metadata_json;
+    if (!writer_.Open(options_.take_path, h, options_.flush_every_frames, why)) return false;
+  }
+  running_ = true;
+  start_ns_ = window_start_ns_ = NowNs();
+  output_thread_ = std::thread([this] { OutputLoop(); });
+  process_thread_ = std::thread([this] { ProcessLoop(); });
+  source_thread_ = std::thread([this] { SourceLoop(); });
+  return true;
+}
+
+void Studio::RequestStop() { source_->RequestStop(); }
+
+void Studio::Wait() {
+  if (source_thread_.joinable()) source_thread_.join();
+  if (process_thread_.joinable()) process_thread_.join();
+  if (output_thread_.joinable()) output_thread_.join();
+  running_ = false;
+}
+
+void Studio::Error(const std::string& e) {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  if (errors_.size() < 100) errors_.push_back(e);
+}
+
+std::vector<std::string> Studio::errors() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return errors_;
+}
+
+void Studio::SourceLoop() {
+  for (;;) {
+    Work w;
+    const int64_t t0 = NowNs();
+    if (!source_->Next(&w.frame)) break;
+    const int64_t t1 = NowNs();
+    busy_source_ns_ += t1 - t0;
+    ++frames_in_;
+    w.queued_ns = t1;
+    if (options_.every_frame) {
+      if (!input_.Push(std::move(w))) break;
+    } else if (!input_.TryPush(w)) {
+      ++dropped_input_;  // behind: drop at the input, keep latency low
+    }
+  }
+  input_.Close();
+}
+
+void Studio::ProcessLoop() {
+  Work w;
+  while (input_.Pop(&w)) {
+    Output out;
+    const int64_t t0 = NowNs();
+    Process(w, &out);
+    busy_process_ns_ += NowNs() - t0;
+    output_.Push(std::move(out));
+  }
+  output_.Close();
+}
+
+void Studio::Process(Work& w, Output* out) {
+  const SourceFrame& f = w.frame;
+  const int num_cams = static_cast<int>(cameras_.size());
+  const int64_t t_start = NowNs();
+  // 1. Extraction, cameras in parallel (each camera's extractor is used by one task only).
+  extract_pool_->ParallelFor(num_cams, [&](int c, int) {
+    blobs_[c].clear();
+    const CameraImage& im = f.images[c];
+    if (!im.ok) return;
+    ImageView view{im.data, im.width, im.height, im.stride};
+    extractors_[c].Extract(view, &blobs_[c]);
+  });
+  const int64_t t_extract = NowNs();
+
+  // 2. Head angles at the exposure time, from the encoder samples received so far.
+  FrameRecord& rec = out->record;
+  rec.frame_index = f.frame_index;
+  rec.timestamp_ns = f.timestamp_ns;
+  rec.cameras.resize(num_cams);
+  FrameInput input;
+  input.frame_index = f.frame_index;
+  input.timestamp_ns = f.timestamp_ns;
+  std::vector<EncoderSampleRecord> fresh;
+  for (int c = 0; c < num_cams; ++c) {
+    CameraRecord& cr = rec.cameras[c];
+    cr.camera = static_cast<uint16_t>(c);
+    fresh.clear();
+    heads_->DrainSamples(c, &fresh);
+    cr.encoder = fresh;
+    auto& hist = encoder_[c];
+    for (const auto& e : fresh) {
+      if (!hist.empty() && e.timestamp_ns <= hist.back().timestamp_ns) continue;
+      hist.push_back({e.timestamp_ns, e.pan_rad, e.tilt_rad});
+    }
+    if (hist.size() > kEncoderHistory) hist.erase(hist.begin(), hist.end() - kEncoderHistory);
+    // The few samples around the exposure time (binary search), interpolated by EncoderTrack.
+    auto it = std::lower_bound(hist.begin(), hist.end(), f.timestamp_ns,
+                               [](const EncoderSample& e, int64_t t) { return e.timestamp_ns < t; });
+    const auto lo = it - std::min<std::ptrdiff_t>(2, it - hist.begin());
+    const auto hi = it + std::min<std::ptrdiff_t>(2, hist.end() - it);
+    HeadAngles a;
+    try {
+      a = EncoderTrack(std::vector<EncoderSample>(lo, hi)).At(f.timestamp_ns,
+                                static_cast<int64_t>(options_.max_encoder_gap_ms * 1e6),
+                                static_cast<int64_t>(options_.max_encoder_extrapolation_ms * 1e6));
+    } catch (const std::exception&) {
+      a.status = AngleStatus::kNotFinite;
+    }
+    cr.pan_rad = a.ok() ? a.pan_rad : NAN;
+    cr.tilt_rad = a.ok() ? a.tilt_rad : NAN;
+    if (a.ok()) last_angles_[c] = {a.pan_rad, a.tilt_rad};
+    for (const Blob& b : blobs_[c]) cr.centroids.push_back({b.x, b.y, b.flags});
+    const CameraImage& im = f.images[c];
+    if (!im.ok) {
+      cr.state = im.late ? CameraState::kLate : CameraState::kNoImage;
+      ++(im.late ? late_cams_ : missing_cams_);
+      continue;
+    }
+    if (!a.ok()) {
+      cr.state = CameraState::kPoseUnknown;
+      ++pose_unknown_cams_;
+      continue;  // centroids recorded but not used while the angle is unknown
+    }
+    cr.state = CameraState::kUsed;
+    CameraFrame cf;
+    cf.camera = c;
+    cf.pan_rad = a.pan_rad;
+    cf.tilt_rad = a.tilt_rad;
+    cf.centroids_px.resize(static_cast<Eigen::Index>(blobs_[c].size()), 2);
+    cf.centroid_flags.resize(blobs_[c].size());
+    for (size_t i = 0; i < blobs_[c].size(); ++i) {
+      cf.centroids_px(static_cast<Eigen::Index>(i), 0) = blobs_[c][i].x;
+      cf.centroids_px(static_cast<Eigen::Index>(i), 1) = blobs_[c][i].y;
+      cf.centroid_flags[i] = blobs_[c][i].flags;
+    }
+    input.cameras.push_back(std::move(cf));
+  }
+
+  // 3. Reconstruction.
+  FrameResult recon;
+  reconstructor_->Reconstruct(input, &recon);
+  rec.flags = recon.flags;
+  const int64_t t_recon = NowNs();
+
+  // 4. Labeling (part searches on the labeler's pool), with the previous frame as a prior that
+  //    is re-confirmed from this frame's points only.
+  const int n = static_cast<int>(recon.points.size());
+  std::vector<double> xyz(3 * static_cast<size_t>(n));
+  std::vector<Eigen::Vector3d> pts(n);
+  for (int i = 0; i < n; ++i) {
+    pts[i] = recon.points[i].position_mm;
+    for (int k = 0; k < 3; ++k) xyz[3 * i + k] = pts[i][k];
+  }
+  label::LabelResult lab = labeler_->Label(xyz.data(), n,
+                                           options_.use_prior && have_prior_ ? &prior_ : nullptr);
+  if (options_.slow_stage_us > 0) BusyWaitUs(options_.slow_stage_us);
+  const int64_t t_label = NowNs();
+  rec.points.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const ReconstructedPoint& p = recon.points[i];
+    PointRecord& pr = rec.points[i];
+    pr.x_mm = p.position_mm.x();
+    pr.y_mm = p.position_mm.y();
+    pr.z_mm = p.position_mm.z();
+    pr.rms_px = static_cast<float>(p.rms_residual_px);
+    pr.quality = static_cast<float>(p.quality);
+    pr.label = lab.assignment.empty() ? -1 : lab.assignment[i];
+    pr.num_views = static_cast<uint16_t>(p.num_observations);
+  }
+  for (size_t i = 0; i < lab.estimated_markers.size(); ++i) {
+    const Eigen::Vector3d& e = lab.estimated_positions[i];
+    rec.estimated.push_back({lab.estimated_markers[i], e.x(), e.y(), e.z()});
+  }
+  rec.parts.resize(lab.parts.size());
+  for (size_t i = 0; i < lab.parts.size(); ++i) {
+    const auto& p = lab.parts[i];
+    PartRecord& pr = rec.parts[i];
+    pr.found = p.found;
+    pr.rms_mm = static_cast<float>(p.rms_mm);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) pr.rotation[3 * r + c] = p.world_from_part.rotation(r, c);
+    for (int k = 0; k < 3; ++k) pr.translation_mm[k] = p.world_from_part.translation[k];
+  }
+  prior_ = std::move(lab);
+  have_prior_ = true;
+
+  // 5. Tracking.
+  if (tracker_) tracker_->Update(f.timestamp_ns, pts, last_angles_, heads_);
+  const int64_t t_track = NowNs();
+
+  out->truth = f.truth;
+  out->labeled_ns = t_label;
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    latency_.queue_wait.Add(t_start - w.queued_ns);
+    latency_.extract.Add(t_extract - t_start);
+    latency_.reconstruct.Add(t_recon - t_extract);
+    latency_.label.Add(t_label - t_recon);
+    latency_.track.Add(t_track - t_label);
+    latency_.compute.Add(t_label - f.available_ns);
+    ++window_frames_;
+    window_points_ += n;
+    for (const auto& p : rec.points) window_labeled_ += p.label >= 0;
+  }
+  ++processed_;
+}
+
+void Studio::OutputLoop() {
+  Output out;
+  std::string why;
+  bool writer_ok = true;
+  while (output_.Pop(&out)) {
+    const int64_t t0 = NowNs();
+    if (!options_.take_path.empty() && writer_ok) {
+      if (writer_.Append(out.record, &why)) {
+        ++recorded_;
+      } else {
+        writer_ok = false;  // keep running (the stream and the status stay useful), say it once
+        Error("recording stopped: " + why);
+      }
+    }
+    if (on_frame_) on_frame_(out.record);
+    if (out.truth) Evaluate(out);
+    const int64_t t1 = NowNs();
+    busy_output_ns_ += t1 - t0;
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    latency_.output.Add(t1 - out.labeled_ns);
+  }
+  if (!options_.take_path.empty() && !writer_.Close(&why)) Error("closing the take: " + why);
+  end_ns_ = NowNs();
+  finished_ = true;
+}
+
+void Studio::Evaluate(const Output& out) {
+  const sim::FrameTruth& t = *out.truth;
+  const FrameRecord& r = out.record;
+  const int M = static_cast<int>(t.points.rows());
+  std::vector<int> views(M, 0);
+  for (const auto& ct : t.cameras)
+    for (int j = 0; j < M && j < static_cast<int>(ct.flags.size()); ++j)
+      views[j] += (ct.flags[j] & sim::kDrawn) ? 1 : 0;
+  // Greedy nearest matching of reconstructed points to present true markers.
+  std::vector<int> match_of_point(r.points.size(), -1);
+  std::vector<double> match_d(M, std::numeric_limits<double>::infinity());
+  std::vector<int> point_of_marker(M, -1);
+  const double gate2 = options_.truth_match_mm * options_.truth_match_mm;
+  for (size_t i = 0; i < r.points.size(); ++i) {
+    const Eigen::Vector3d p(r.points[i].x_mm, r.points[i].y_mm, r.points[i].z_mm);
+    int best = -1;
+    double bd = gate2;
+    for (int j = 0; j < M; ++j) {
+      if (!std::isfinite(t.points(j, 0))) continue;
+      const double d2 = (Eigen::Vector3d(t.points.row(j).transpose()) - p).squaredNorm();
+      if (d2 < bd) {
+        bd = d2;
+        best = j;
+      }
+    }
+    if (best >= 0 && bd < match_d[best]) {
+      if (point_of_marker[best] >= 0) match_of_point[point_of_marker[best]] = -1;
+      match_d[best] = bd;
+      point_of_marker[best] = static_cast<int>(i);
+      match_of_point[i] = best;
+    }
+  }
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  Accuracy& a = accuracy_;
+  ++a.frames;
+  for (int j = 0; j < M; ++j) {
+    if (!std::isfinite(t.points(j, 0))) continue;
+    const bool in_model = j < static_cast<int>(truth_to_model_.size()) && truth_to_model_[j] >= 0;
+    if (!in_model) continue;
+    ++a.marker_frames;
+    const bool rec_ok = point_of_marker[j] >= 0;
+    a.marker_frames_2views += views[j] >= 2;
+    a.marker_frames_3views += views[j] >= 3;
+    a.reconstructed += rec_ok;
+    a.reconstructed_2views += rec_ok && views[j] >= 2;
+    a.reconstructed_3views += rec_ok && views[j] >= 3;
+    if (rec_ok) a.sum_sq_error_mm2 += match_d[j];
+  }
+  for (size_t i = 0; i < r.points.size(); ++i) {
+    ++a.points;
+    const int j = match_of_point[i];
+    const int label = r.points[i].label;
+    if (j < 0) {
+      ++a.ghost_points;
+      a.labeled_wrong += label >= 0;
+      continue;
+    }
+    const int truth_label = j < static_cast<int>(truth_to_model_.size()) ? truth_to_model_[j] : -1;
+    if (label < 0) {
+      a.unlabeled_matched += truth_label >= 0;
+    } else if (label == truth_label) {
+      ++a.labeled_correct;
+    } else {
+      ++a.labeled_wrong;
+    }
+  }
+  // Estimated markers against the truth of the marker they stand for.
+  for (const auto& e : r.estimated) {
+    ++a.estimated;
+    for (int j = 0; j < M; ++j) {
+      if (j < static_cast<int>(truth_to_model_.size()) && truth_to_model_[j] == e.marker &&
+          std::isfinite(t.points(j, 0))) {
+        a.sum_sq_estimate_error_mm2 +=
+            (Eigen::Vector3d(t.points.row(j).transpose()) - Eigen::Vector3d(e.x_mm, e.y_mm, e.z_mm))
+                .squaredNorm();
+        ++a.estimated_with_truth;
+        break;
+      }
+    }
+  }
+}
+
+StatusSnapshot Studio::Status() {
+  StatusSnapshot s;
+  const int64_t now = NowNs();
+  s.elapsed_s = (now - start_ns_) * 1e-9;
+  s.frames_in = frames_in_;
+  s.processed = processed_;
+  s.dropped_input = dropped_input_;
+  s.recorded = recorded_;
+  s.late_camera_frames = late_cams_;
+  s.missing_camera_frames = missing_cams_;
+  s.pose_unknown_camera_frames = pose_unknown_cams_;
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    const double dt = (now - window_start_ns_) * 1e-9;
+    s.fps = dt > 0 ? window_frames_ / dt : 0;
+    s.compute_p50_ns = latency_.compute.WindowPercentileNs(0.5);
+    s.compute_p99_ns = latency_.compute.WindowPercentileNs(0.99);
+    s.extract_p50_ns = latency_.extract.WindowPercentileNs(0.5);
+    s.reconstruct_p50_ns = latency_.reconstruct.WindowPercentileNs(0.5);
+    s.label_p50_ns = latency_.label.WindowPercentileNs(0.5);
+    s.mean_points = window_frames_ ? double(window_points_) / window_frames_ : 0;
+    s.mean_labeled = window_frames_ ? double(window_labeled_) / window_frames_ : 0;
+    for (LatencyStats* l : {&latency_.compute, &latency_.extract, &latency_.reconstruct,
+                            &latency_.label, &latency_.track, &latency_.queue_wait,
+                            &latency_.output})
+      l->ResetWindow();
+    window_frames_ = window_points_ = window_labeled_ = 0;
+    window_start_ns_ = now;
+  }
+  for (int c = 0; c < heads_->num_heads(); ++c) {
+    std::string st = heads_->State(c);
+    if (tracker_) st = tracker_->State(c) + (st == "ok" ? "" : "/" + st);
+    s.head_states.push_back(cameras_[c].id() + ":" + st);
+  }
+  s.head_faults = heads_->fault_count();
+  return s;
+}
+
+std::string Studio::Report() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  std::ostringstream o;
+  char buf[256];
+  const double run_s = ((end_ns_ ? end_ns_ : NowNs()) - start_ns_) * 1e-9;
+  o << "== ptmocap studio report ==\n";
+  o << "source: " << source_->Describe() << "\n";
+  std::snprintf(buf, sizeof buf,
+                "frames: %lld captured, %lld processed (%.1f fps over %.2f s), %lld dropped at the input, "
+                "%lld recorded\n",
+                (long long)frames_in_.load(), (long long)processed_.load(),
+                run_s > 0 ? processed_ / run_s : 0.0, run_s, (long long)dropped_input_.load(),
+                (long long)recorded_.load());
+  o << buf;
+  std::snprintf(buf, sizeof buf,
+                "camera-frames left out: %lld late, %lld without image, %lld with unknown pose\n",
+                (long long)late_cams_.load(), (long long)missing_cams_.load(),
+                (long long)pose_unknown_cams_.load());
+  o << buf;
+  o << "latency (p50 / p99 / max):\n";
+  auto line = [&](const char* name, const LatencyStats& l) {
+    std::snprintf(buf, sizeof buf, "  %-34s %9.1f us %9.1f us %9.1f us\n", name,
+                  l.PercentileNs(0.5) / 1e3, l.PercentileNs(0.99) / 1e3, l.max_ns() / 1e3);
+    o << buf;
+  };
+  line("compute (image available->labeled)", latency_.compute);
+  line("  queue wait", latency_.queue_wait);
+  line("  extraction (all cameras)", latency_.extract);
+  line("  reconstruction", latency_.reconstruct);
+  line("  labeling", latency_.label);
+  line("tracking", latency_.track);
+  line("output (labeled->recorded)", latency_.output);
+  if (run_s > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "thread busy time / run time: source %.0f%%, processing %.0f%%, output %.0f%%\n",
+                  100.0 * busy_source_ns_ * 1e-9 / run_s, 100.0 * busy_process_ns_ * 1e-9 / run_s,
+                  100.0 * busy_output_ns_ * 1e-9 / run_s);
+    o << buf;
+  }
+  const Accuracy& a = accuracy_;
+  if (a.frames > 0) {
+    auto pct = [](int64_t num, int64_t den) { return den > 0 ? 100.0 * num / den : 0.0; };
+    o << "accuracy against the simulator's ground truth (" << a.frames << " frames):\n";
+    std::snprintf(buf, sizeof buf,
+                  "  marker-frames reconstructed: %.2f%% of all present, %.2f%% of those seen by >=2 "
+                  "cameras, %.2f%% of those seen by >=3\n",
+                  pct(a.reconstructed, a.marker_frames), pct(a.reconstructed_2views, a.marker_frames_2views),
+                  pct(a.reconstructed_3views, a.marker_frames_3views));
+    o << buf;
+    std::snprintf(buf, sizeof buf,
+                  "  marker-frames seen by >=2 cameras: %.2f%%, by >=3: %.2f%%\n",
+                  pct(a.marker_frames_2views, a.marker_frames), pct(a.marker_frames_3views, a.marker_frames));
+    o << buf;
+    std::snprintf(buf, sizeof buf, "  3D RMS error: %.3f mm; ghost points: %.3f%% of %lld points\n",
+                  a.reconstructed ? std::sqrt(a.sum_sq_error_mm2 / a.reconstructed) : 0.0,
+                  pct(a.ghost_points, a.points), (long long)a.points);
+    o << buf;
+    const int64_t labeled = a.labeled_correct + a.labeled_wrong;
+    std::snprintf(buf, sizeof buf,
+                  "  labeling: %.2f%% of matched points correctly labeled, %.3f%% of labeled points "
+                  "wrong, %lld matched points unlabeled\n",
+                  pct(a.labeled_correct, a.labeled_correct + a.unlabeled_matched + a.labeled_wrong),
+                  pct(a.labeled_wrong, labeled), (long long)a.unlabeled_matched);
+    o << buf;
+    if (a.estimated_with_truth > 0) {
+      std::snprintf(buf, sizeof buf, "  estimated missing markers: %lld, RMS error %.2f mm\n",
+                    (long long)a.estimated,
+                    std::sqrt(a.sum_sq_estimate_error_mm2 / a.estimated_with_truth));
+      o << buf;
+    }
+  }
+  for (const auto& e : errors_) o << "error: " << e << "\n";
+  return o.str();
+}
+
+}  // namespace ptm::studio

@@ -1,0 +1,201 @@
+// The realtime studio pipeline: capture -> per-camera extraction (in parallel) -> head angles at
+// the exposure time -> reconstruction -> threaded labeling -> part poses -> tracking -> outputs
+// (crash-safe take recording, stream publishing, accuracy against the simulator's truth).
+//
+// Threads: the source thread (rendering or capture) hands complete frames to the processing
+// thread through a bounded queue. When processing falls behind, a frame that finds the queue full
+// is dropped at the input and counted (the default: latency stays low), or, with every_frame,
+// the source waits (every frame is processed, late; a recording session). The processing thread
+// extracts every camera of a frame on a small pool, then runs the rest serially (each stage is
+// tens of microseconds) and hands the frame's record to the output thread, which writes the take
+// (flushed every N frames) and publishes it. Every queue is bounded: memory never grows.
+//
+// Latency accounting: each frame carries its mid-exposure time, the steady-clock time its last
+// camera image became available, and the time each stage finished. "Compute latency" is from
+// available to labeled output (what the vendors quote); queue wait is reported separately.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ptm/extract/extract.h"
+#include "ptm/geometry/camera.h"
+#include "ptm/label/labeler.h"
+#include "ptm/reconstruct/encoder.h"
+#include "ptm/reconstruct/reconstruct.h"
+#include "ptm/studio/bounded_queue.h"
+#include "ptm/studio/frame_record.h"
+#include "ptm/studio/latency.h"
+#include "ptm/studio/sources.h"
+#include "ptm/studio/take_writer.h"
+
+namespace ptm::studio {
+
+// Aims the heads from the reconstructed markers; called once per processed frame.
+class Tracker {
+ public:
+  virtual ~Tracker() = default;
+  virtual void Update(int64_t timestamp_ns, const std::vector<Eigen::Vector3d>& points,
+                      const std::vector<Eigen::Vector2d>& measured_angles, HeadSystem* heads) = 0;
+  // Short state of head c for the status line ("track", "hold", "search", ...).
+  virtual std::string State(int c) const = 0;
+};
+
+struct StudioOptions {
+  // Threads extracting the cameras of a frame (including the processing thread).
+  int extract_threads = 2;
+  // Capacity of the input queue, frames.
+  int queue_depth = 8;
+  // Process every frame (late) instead of dropping at the input when behind.
+  bool every_frame = false;
+  // Use the previous frame's labels as a temporal prior (re-confirmed every frame).
+  bool use_prior = true;
+  // Encoder interpolation: a sample gap wider than this makes the pose unknown, ms.
+  double max_encoder_gap_ms = 25.0;
+  // ... and so does a frame time further than this outside the samples, ms.
+  double max_encoder_extrapolation_ms = 6.0;
+  // Testing: extra busy time spent in the processing stage per frame, us.
+  int64_t slow_stage_us = 0;
+  // Take file to record into; empty = no recording.
+  std::string take_path;
+  // Flush the take every this many frames.
+  int flush_every_frames = 262;
+  // Free JSON object stored in the take's header.
+  std::string take_metadata_json = "{}";
+  // A reconstructed point within this distance of a true marker matches it (accuracy), mm.
+  double truth_match_mm = 15.0;
+  ExtractOptions extract;
+  ReconstructOptions reconstruct;
+  label::LabelerOptions label;
+};
+
+struct StageLatency {
+  LatencyStats extract, reconstruct, label, track, compute, queue_wait, output;
+};
+
+// Accuracy against the simulator's ground truth (simulated sources only).
+struct Accuracy {
+  int64_t frames = 0;
+  int64_t marker_frames = 0;         // present markers (of the body model)
+  int64_t marker_frames_2views = 0;  // ... drawn in >= 2 cameras
+  int64_t marker_frames_3views = 0;  // ... drawn in >= 3 cameras
+  int64_t reconstructed = 0;         // present markers with a reconstructed point
+  int64_t reconstructed_2views = 0;  // ... among those drawn in >= 2 cameras
+  int64_t reconstructed_3views = 0;
+  double sum_sq_error_mm2 = 0.0;
+  int64_t points = 0;                // reconstructed points
+  int64_t ghost_points = 0;          // points matching no true marker
+  int64_t labeled_correct = 0;       // matched points with the right label
+  int64_t labeled_wrong = 0;         // labeled points with a wrong label (incl. ghosts)
+  int64_t unlabeled_matched = 0;     // matched points left unlabeled
+  int64_t estimated = 0;             // estimated missing markers
+  double sum_sq_estimate_error_mm2 = 0.0;
+  int64_t estimated_with_truth = 0;
+};
+
+struct StatusSnapshot {
+  double elapsed_s = 0;
+  int64_t frames_in = 0, processed = 0, dropped_input = 0, recorded = 0;
+  int64_t late_camera_frames = 0, missing_camera_frames = 0, pose_unknown_camera_frames = 0;
+  double fps = 0;  // processed frames per second over the last window
+  int64_t compute_p50_ns = 0, compute_p99_ns = 0;  // last window
+  int64_t extract_p50_ns = 0, reconstruct_p50_ns = 0, label_p50_ns = 0;
+  double mean_points = 0, mean_labeled = 0;  // per frame, last window
+  std::vector<std::string> head_states;
+  int64_t head_faults = 0;
+};
+
+class Studio {
+ public:
+  // `cameras`: the models reconstruction uses (nominal or calibrated; their angles are ignored).
+  // `truth_to_model`: for simulated sources, the body-model marker index of each simulated
+  // marker (-1 if not in the model); empty otherwise.
+  Studio(FrameSource* source, HeadSystem* heads, std::vector<Camera> cameras,
+         label::BodyModel model, std::vector<int> truth_to_model, StudioOptions options);
+  ~Studio();
+
+  void SetTracker(Tracker* tracker) { tracker_ = tracker; }
+  // Called on the output thread with every processed frame (stream publishing).
+  void SetFrameCallback(std::function<void(const FrameRecord&)> fn) { on_frame_ = std::move(fn); }
+
+  // Opens the take (if any) and starts the threads. False with *why if the take cannot be created.
+  bool Start(std::string* why);
+  // Stops capture; the pipeline drains what is queued, flushes the take and the threads end.
+  void RequestStop();
+  // Waits for the threads; true if the source ended by itself (not an error).
+  void Wait();
+  bool running() const { return running_; }
+  // True once the output thread has finished (the source ended or was stopped, all drained).
+  bool finished() const { return finished_; }
+
+  StatusSnapshot Status();
+  std::string Report() const;
+  const Accuracy& accuracy() const { return accuracy_; }
+  const StageLatency& latency() const { return latency_; }
+  int64_t processed() const { return processed_; }
+  int64_t dropped_input() const { return dropped_input_; }
+  int64_t recorded() const { return recorded_; }
+  std::vector<std::string> errors() const;
+
+ private:
+  struct Work {
+    SourceFrame frame;
+    int64_t queued_ns = 0;
+  };
+  struct Output {
+    FrameRecord record;
+    std::shared_ptr<const sim::FrameTruth> truth;
+    std::vector<int> estimated_markers;
+    int64_t labeled_ns = 0;
+  };
+  void SourceLoop();
+  void ProcessLoop();
+  void OutputLoop();
+  void Process(Work& work, Output* out);
+  void Evaluate(const Output& out);
+  void Error(const std::string& e);
+
+  FrameSource* source_;
+  HeadSystem* heads_;
+  std::vector<Camera> cameras_;
+  label::BodyModel model_;
+  std::vector<int> truth_to_model_;
+  StudioOptions options_;
+  Tracker* tracker_ = nullptr;
+  std::function<void(const FrameRecord&)> on_frame_;
+
+  std::unique_ptr<label::ThreadPool> extract_pool_;
+  std::vector<MarkerExtractor> extractors_;
+  std::vector<std::vector<Blob>> blobs_;
+  std::unique_ptr<Reconstructor> reconstructor_;
+  std::unique_ptr<label::Labeler> labeler_;
+  label::LabelResult prior_;
+  bool have_prior_ = false;
+  std::vector<std::vector<EncoderSample>> encoder_;  // recent samples per camera
+  std::vector<Eigen::Vector2d> last_angles_;
+
+  BoundedQueue<Work> input_;
+  BoundedQueue<Output> output_;
+  TakeWriter writer_;
+  std::thread source_thread_, process_thread_, output_thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> finished_{false};
+  int64_t start_ns_ = 0, end_ns_ = 0;
+
+  std::atomic<int64_t> frames_in_{0}, dropped_input_{0}, processed_{0}, recorded_{0};
+  std::atomic<int64_t> late_cams_{0}, missing_cams_{0}, pose_unknown_cams_{0};
+  mutable std::mutex stats_mu_;  // latency_, window stats, accuracy_, errors_
+  StageLatency latency_;
+  Accuracy accuracy_;
+  int64_t window_frames_ = 0, window_points_ = 0, window_labeled_ = 0;
+  int64_t window_start_ns_ = 0;
+  std::vector<std::string> errors_;
+  int64_t busy_source_ns_ = 0, busy_process_ns_ = 0, busy_output_ns_ = 0;
+};
+
+}  // namespace ptm::studio

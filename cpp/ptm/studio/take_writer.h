@@ -1,0 +1,71 @@
+// The take recording: one append-only file that survives a crash.
+//
+// File layout (little-endian):
+//   "PTMTAKE1"  u32 header_bytes  header (UTF-8 JSON: format version, frame rate, camera ids,
+//                                          marker names, part names, free metadata)
+//   then one record per frame:
+//   "FRM1"  u32 payload_bytes  u32 crc32(payload)  payload
+// payload:
+//   i64 frame_index  i64 timestamp_ns  u32 flags
+//   u16 num_cameras, per camera: u16 camera  u8 state  f64 pan  f64 tilt
+//                                u32 n_enc  n_enc x (i64 t_ns  f64 pan  f64 tilt)
+//                                u32 n_cen  n_cen x (f64 x  f64 y  u32 flags)
+//   u32 n_points,    per point:  f64 x y z  f32 rms_px  f32 quality  i32 label  u16 views
+//   u32 n_estimated, per marker: i32 marker  f64 x y z
+//   u32 n_parts,     per part:   u8 found  f32 rms_mm  f64 R[9] (row-major)  f64 t[3]
+// Frames are buffered and written (fflush) every `flush_every_frames` frames, then fdatasync'd.
+// After a kill -9 everything up to the last flush reads back; a reader stops at the first
+// record that is incomplete or fails its CRC (python/ptmocap/studio_take.py).
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "ptm/studio/frame_record.h"
+
+namespace ptm::studio {
+
+struct TakeHeader {
+  double frame_rate_hz = 262.0;
+  std::vector<std::string> camera_ids;
+  std::vector<std::string> marker_names;
+  std::vector<std::string> part_names;
+  std::string metadata_json = "{}";  // a JSON object, stored verbatim
+};
+
+uint32_t Crc32(const uint8_t* data, size_t n, uint32_t crc = 0);
+void SerializeFrame(const FrameRecord& frame, std::vector<uint8_t>* out);
+
+class TakeWriter {
+ public:
+  TakeWriter() = default;
+  ~TakeWriter();
+  TakeWriter(const TakeWriter&) = delete;
+  TakeWriter& operator=(const TakeWriter&) = delete;
+
+  // Creates `path` (refuses to overwrite an existing file); false with *why on error.
+  bool Open(const std::string& path, const TakeHeader& header, int flush_every_frames,
+            std::string* why);
+  // Appends one frame; flushes every flush_every_frames frames. False on an I/O error (*why).
+  bool Append(const FrameRecord& frame, std::string* why);
+  // Writes everything buffered to disk (fflush + fdatasync).
+  bool Flush(std::string* why);
+  bool Close(std::string* why);
+
+  int64_t frames_written() const { return frames_; }
+  int64_t frames_flushed() const { return flushed_; }
+  int64_t bytes_written() const { return bytes_; }
+
+ private:
+  FILE* file_ = nullptr;
+  std::string path_;
+  int flush_every_ = 1;
+  int64_t frames_ = 0, flushed_ = 0, bytes_ = 0;
+  std::vector<uint8_t> scratch_;
+};
+
+std::string JsonQuote(const std::string& s);
+
+}  // namespace ptm::studio

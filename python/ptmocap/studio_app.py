@@ -1,0 +1,238 @@
+"""Set-up of the realtime studio (``ptmocap-studio``), done in Python before any hardware is
+touched: parse the command line, load and validate the studio YAML, the motion and the body
+model, and hand the C++ binary plain data and engine objects. The realtime pipeline itself is
+C++ (``cpp/ptm/studio``, ``cpp/apps/studio/main.cc``); nothing here runs per frame.
+
+The default (no arguments) is the simulated studio: the packaged six-camera configuration, the
+bundled real walking take (the subject walks across the floor), for 20 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+from .config import StudioConfig, load_studio_config
+from .errors import ConfigError, PtmocapError
+
+__all__ = ["build_parser", "prepare", "DEFAULT_SECONDS"]
+
+DEFAULT_SECONDS = 20.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="ptmocap-studio",
+        description="The realtime motion-capture studio. With no arguments: the simulated studio "
+        "(six pan-tilt cameras, the bundled real walking take) for 20 s, then a report.")
+    p.add_argument("--config", help="studio YAML (default: the packaged six-camera studio)")
+    p.add_argument("--calibration", help="studio YAML whose camera blocks reconstruction uses "
+                   "(e.g. written by `ptmocap calibrate`); default: the --config cameras")
+    p.add_argument("--motion", help="C3D/TRC take the simulated subject performs "
+                   "(default: simulation.motion in the config, i.e. the bundled walking take)")
+    p.add_argument("--model", help="body model YAML for labeling (default: fitted from the "
+                   "bundled take with its segments file)")
+    p.add_argument("--source", choices=["sim", "replay", "v4l2"], default="sim",
+                   help="sim: render live (default); replay: pre-render --replay-frames frames "
+                   "into memory, then replay them; v4l2: live cameras (--devices)")
+    p.add_argument("--devices", nargs="*", default=[], help="V4L2 devices for --source v4l2")
+    p.add_argument("--replay-frames", type=int, default=262,
+                   help="frames held in memory for --source replay (looped)")
+    p.add_argument("--seconds", type=float, default=DEFAULT_SECONDS,
+                   help=f"run time (default {DEFAULT_SECONDS:g} s; 0 = until Ctrl-C)")
+    p.add_argument("--unpaced", action="store_true",
+                   help="run as fast as possible instead of at the frame rate")
+    p.add_argument("--every-frame", action="store_true",
+                   help="process every frame, late if need be (recording sessions) instead of "
+                   "dropping frames at the input when behind")
+    p.add_argument("--take-dir", help="where to record (default: outputs.take_dir/<timestamp>)")
+    p.add_argument("--no-record", action="store_true", help="do not record a take")
+    p.add_argument("--force", action="store_true", help="overwrite an existing take directory")
+    p.add_argument("--no-tracking", action="store_true", help="fixed cameras at their home pose")
+    p.add_argument("--no-prior", action="store_true", help="label without the temporal prior")
+    p.add_argument("--label-threads", type=int, help="labeler threads (default: pipeline."
+                   "label_threads, 0 = cores)")
+    p.add_argument("--extract-threads", type=int, default=2)
+    p.add_argument("--queue-depth", type=int, help="input queue capacity (default: pipeline."
+                   "queue_depth)")
+    p.add_argument("--flush-every", type=int, help="flush the take every N frames")
+    p.add_argument("--stream", action="store_true", help="serve the QTM RT protocol")
+    p.add_argument("--status-interval", type=float, default=1.0, help="status line period, s")
+    p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument("--report-json", help="also write the end-of-run figures as JSON here")
+    # Fault injection (tests, demos).
+    p.add_argument("--fault-stop-camera", help="camera id that stops delivering images")
+    p.add_argument("--fault-stop-after", type=int, default=0, help="... after this many frames")
+    p.add_argument("--fault-late-camera", help="camera id whose images come late (replay)")
+    p.add_argument("--fault-late-ms", type=float, default=0.0)
+    p.add_argument("--fault-late-every", type=int, default=0)
+    p.add_argument("--slow-stage-us", type=int, default=0,
+                   help="testing: extra busy time in the processing stage per frame")
+    return p
+
+
+def _camera_dict(cam: _core.Camera) -> dict:
+    h = cam.head
+    return {
+        "id": cam.id,
+        "intrinsics": [float(v) for v in cam.intrinsics.to_params()],
+        "width": int(cam.intrinsics.width),
+        "height": int(cam.intrinsics.height),
+        "head": [float(v) for v in h.to_params()],
+        "pan_limits": [h.pan_limits.min, h.pan_limits.max],
+        "tilt_limits": [h.tilt_limits.min, h.tilt_limits.max],
+    }
+
+
+def _model_for(args: argparse.Namespace, cfg: StudioConfig, take, labels: Sequence[str]):
+    from .label import BodyModel
+    from .model_fit import fit_model, load_segments
+
+    if args.model:
+        return BodyModel.load(args.model)
+    seg = load_segments(Path(__file__).parent / "data" / "walking2_segments.yaml")
+    missing = [m for m in seg.markers if m not in take.labels]
+    if missing:
+        raise ConfigError("--model", f"the motion's take has no markers {missing[:5]}: give a "
+                          "body model for it with --model (see `ptmocap model fit`)")
+    model, _ = fit_model(seg, take.points, take.labels)
+    return model
+
+
+def _take_dir(args: argparse.Namespace, cfg: StudioConfig) -> Optional[Path]:
+    if args.no_record:
+        return None
+    if args.take_dir:
+        d = Path(args.take_dir)
+    else:
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        d = Path(cfg.outputs.take_dir) / f"take-{stamp}"
+    if d.exists():
+        if not args.force:
+            raise ConfigError("--take-dir", f"{d} exists; refusing to overwrite a take "
+                              "(use --force, or another --take-dir)")
+        shutil.rmtree(d)
+    return d
+
+
+def prepare(argv: Sequence[str]) -> dict[str, Any]:
+    """Everything the binary needs, validated. Raises PtmocapError (config, files) or SystemExit
+    (usage). Creates the take directory last, so a bad configuration touches nothing."""
+    args = build_parser().parse_args(list(argv))
+    if args.seconds < 0 or not math.isfinite(args.seconds):
+        raise ConfigError("--seconds", f"must be >= 0, got {args.seconds}")
+    cfg = load_studio_config(args.config)
+    from .sim import studio as simstudio
+
+    out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz}
+    rate = cfg.frame_rate_hz
+    ids = [c.id for c in cfg.cameras]
+
+    def cam_index(name: Optional[str], key: str) -> int:
+        if name is None:
+            return -1
+        if name not in ids:
+            raise ConfigError(key, f"no camera '{name}' (cameras: {ids})")
+        return ids.index(name)
+
+    out["faults"] = {
+        "stop_camera": cam_index(args.fault_stop_camera, "--fault-stop-camera"),
+        "stop_after_frames": int(args.fault_stop_after),
+        "late_camera": cam_index(args.fault_late_camera, "--fault-late-camera"),
+        "late_ms": float(args.fault_late_ms),
+        "late_every": int(args.fault_late_every),
+    }
+    recon_cfg = load_studio_config(args.calibration) if args.calibration else cfg
+    if [c.id for c in recon_cfg.cameras] != ids:
+        raise ConfigError("--calibration", f"cameras {[c.id for c in recon_cfg.cameras]} differ "
+                          f"from the studio's {ids}")
+    out["cameras"] = [_camera_dict(c) for c in recon_cfg.nominal_cameras()]
+    out["home"] = [list(c.home) for c in cfg.cameras]
+
+    motion, caps = simstudio.load_motion(cfg, args.motion)
+    labels = list(motion.labels)
+    n = max(2, int(math.floor(motion.duration_s * rate + 1e-9)) + 1)
+    times = np.arange(n) / rate
+    pos = np.ascontiguousarray(motion.positions(times), dtype=np.float64)
+    out["motion"] = pos
+    out["marker_names"] = labels
+
+    from .io import read_take
+
+    take_path = args.motion or (simstudio._resolve(cfg.simulation.motion.take, cfg)
+                                if cfg.simulation.motion.take else
+                                simstudio.default_take_path())
+    take = read_take(take_path)
+    model = _model_for(args, cfg, take, labels)
+    model_names = list(model.marker_names)
+    out["model"] = model.to_core()
+    out["model_dict"] = model.to_dict()
+    out["truth_to_model"] = [model_names.index(m) if m in model_names else -1 for m in labels]
+
+    if args.source in ("sim", "replay"):
+        true_cams = cfg.true_cameras()
+        out["true_cameras"] = [_camera_dict(c.to_core()) for c in true_cams]
+        out["sim_options"] = simstudio._studio_options(cfg)
+        motors = []
+        for c in cfg.cameras:
+            h = c.head
+            motors.append((cfg.simulation.pan_motor.to_core(*np.radians(h.pan_limits_deg)),
+                           cfg.simulation.tilt_motor.to_core(*np.radians(h.tilt_limits_deg))))
+        out["motors"] = motors
+        out["capsules"] = [([labels.index(x) for x in a], [labels.index(x) for x in b], float(r))
+                           for a, b, r in caps]
+    elif not args.devices:
+        raise ConfigError("--devices", "--source v4l2 needs the camera devices, e.g. "
+                          "--devices /dev/video0 /dev/video1")
+    elif len(args.devices) != len(ids):
+        raise ConfigError("--devices", f"{len(args.devices)} devices for {len(ids)} cameras")
+
+    p = cfg.pipeline
+    out["options"] = {
+        "seconds": float(args.seconds),
+        "paced": not args.unpaced,
+        "every_frame": bool(args.every_frame or p.every_frame),
+        "queue_depth": int(args.queue_depth or p.queue_depth),
+        "late_frame_ms": float(p.late_frame_ms),
+        "extract_threads": int(args.extract_threads),
+        "label_threads": int(args.label_threads if args.label_threads is not None
+                             else p.label_threads),
+        "use_prior": not args.no_prior,
+        "tracking": not args.no_tracking and args.source == "sim",
+        "flush_every_frames": int(args.flush_every or cfg.outputs.flush_every_frames),
+        "slow_stage_us": int(args.slow_stage_us),
+        "status_interval_s": float(args.status_interval),
+        "quiet": bool(args.quiet),
+        "stream": bool(args.stream),
+        "replay_frames": int(args.replay_frames),
+        "report_json": args.report_json or "",
+    }
+    d = _take_dir(args, cfg)
+    out["take_dir"] = ""
+    if d is not None:
+        d.mkdir(parents=True)
+        from .config import save_studio_config
+
+        save_studio_config(cfg, d / "studio.yaml")
+        model.save(d / "body.yaml")
+        (d / "command.json").write_text(json.dumps({"argv": list(argv)}, indent=1))
+        out["take_dir"] = str(d)
+        out["take_path"] = str(d / "take.ptmt")
+    out["metadata_json"] = json.dumps({
+        "config": cfg.source, "motion": str(take_path), "created": _dt.datetime.now().isoformat(),
+        "source": args.source})
+    return out
+
+
+def format_error(e: BaseException) -> str:
+    if isinstance(e, PtmocapError):
+        return str(e)
+    return f"{type(e).__name__}: {e}"
