@@ -98,7 +98,7 @@ struct ExtractOptions {
   // Pixels at or above this value are saturated.
   int saturation_dn = 255;
   // The centroid window is the bounding box grown by this many pixels.
-  int centroid_margin_px = 2;
+  int centroid_margin_px = 1;
   // Optional region of interest, same size as the image: nonzero = inside. data == nullptr: all.
   ImageView roi_mask;
   // At most this many blobs per frame (the brightest-area ones are not chosen: the first found

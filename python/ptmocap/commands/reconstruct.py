@@ -1,0 +1,76 @@
+"""``ptmocap reconstruct``: centroid file -> C3D of unlabeled 3D points.
+
+    ptmocap reconstruct --config studio.yaml --centroids take.centroids.jsonl -o take.c3d
+
+The centroid file format is documented in :mod:`ptmocap.reconstruct` and
+``docs/reconstruction.md``. The cameras are the config's (calibrated) cameras; each frame's head
+angles come from the file (directly or interpolated from its encoder samples). Per-frame
+problems (a camera without a pose, angles out of range, bad centroids, fewer than two cameras)
+are counted and the first few printed; they never stop the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reconstruct", help="reconstruct unlabeled 3D points from a centroid file")
+    p.add_argument("--config", help="studio YAML (default: the packaged six-camera studio)")
+    p.add_argument("--centroids", required=True, help="centroid file (JSON lines, see docs/reconstruction.md)")
+    p.add_argument("-o", "--output", required=True, help="output take (.c3d or .trc)")
+    p.add_argument("--gate-mm", type=float, default=None, help="ray pair gate, mm (default 6)")
+    p.add_argument("--max-residual-px", type=float, default=None,
+                   help="drop views beyond this reprojection residual, px (default 2)")
+    p.add_argument("--max-unexplained-views", type=int, default=None,
+                   help="ghost check for 2-view points (default 4)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..config import load_studio_config
+    from ..errors import ConfigError
+    from ..io import write_take
+    from ..reconstruct import make_options, read_centroids, reconstruct_take
+
+    cfg = load_studio_config(args.config)
+    header, frames = read_centroids(args.centroids)
+    known = {c.id for c in cfg.cameras}
+    unknown = sorted({ob.camera for fr in frames for ob in fr.cameras} - known)
+    if unknown:
+        raise ConfigError("cameras", f"the centroid file {args.centroids} names cameras {unknown} "
+                                     f"that the studio config does not have (it has {sorted(known)})")
+    fields = {}
+    if args.gate_mm is not None:
+        fields["gate_mm"] = args.gate_mm
+    if args.max_residual_px is not None:
+        fields["max_residual_px"] = args.max_residual_px
+    if args.max_unexplained_views is not None:
+        fields["max_unexplained_views"] = args.max_unexplained_views
+    try:
+        options = make_options(**fields)
+    except ValueError as e:
+        raise ConfigError("reconstruct options", str(e)) from None
+    rate = float(header.get("rate_hz", cfg.frame_rate_hz))
+    take, results = reconstruct_take(cfg.nominal_cameras(), frames, rate, options,
+                                     progress=not args.quiet and sys.stderr.isatty())
+    write_take(args.output, take)
+    n_points = sum(len(r) for r in results)
+    flagged = [r for r in results if r.flags]
+    print(f"{len(results)} frames, {n_points} points ({n_points / max(1, len(results)):.1f} per frame), "
+          f"up to {take.num_markers} per frame -> {args.output}")
+    if flagged:
+        kinds = Counter(m.split(": ", 1)[-1].split(";")[0] for r in flagged for m in r.messages)
+        print(f"{len(flagged)} frames with problems:", file=sys.stderr)
+        for r in flagged[:5]:
+            for m in r.messages:
+                print(f"  {m}", file=sys.stderr)
+        if len(flagged) > 5:
+            print(f"  ... and {len(flagged) - 5} more frames; most common: "
+                  f"{kinds.most_common(3)}", file=sys.stderr)
+    return 0
