@@ -262,3 +262,24 @@ def test_scene_can_be_filmed() -> None:
     frames = list(st.frames(5))
     assert len(frames) == 5
     assert frames[-1].truth.drawn.sum() > 0.6 * 6 * len(scene.labels)
+
+
+def test_y_up_treadmill_take_carried_along_a_path(data_dir) -> None:
+    # A Y-up TRC run on a treadmill (in place), carried diagonally across the floor.
+    take = ptmocap.read_take(data_dir / "opensim-core_constraintTest.trc")
+    cfg = _cfg()
+    m = cfg.simulation.motion
+    m.up_axis = "y"
+    m.markers = [n for n in take.labels if not n.endswith("_HJC")]  # the 2 virtual joint centres
+    m.placement = "path"
+    m.path_mm = [[-2000.0, -2000.0], [2000.0, 2000.0]]
+    m.path_speed_mm_s = 1500.0
+    st = sim.SimulatedStudio(cfg, take)
+    assert st.num_frames > 2000  # 10.5 s at 262 fps
+    frames = [st.render(k) for k in range(0, 262 * 4 + 1, 131)]  # to t = 4 s, past the end
+    centre = np.array([np.nanmean(f.truth.points, axis=0) for f in frames])
+    assert np.all(np.nanmin([f.truth.points[:, 2] for f in frames]) > -50)  # feet on the floor
+    assert centre[0, 0] < -1700 and centre[-1, 0] > 1700  # carried across
+    assert np.diff(centre[:-1, 0]).min() > 0
+    seen = np.mean([f.truth.in_view.mean() for f in frames])
+    assert seen > 0.9  # followed
