@@ -145,6 +145,22 @@ Status DriverClient::ErrorStatus(Axis axis, const char* what, int err) {
   return {code, s.str()};
 }
 
+bool DriverClient::Resync() {
+  // A late answer to the timed-out request may still arrive; over TCP a fresh connection is
+  // the only way to be sure it is not taken for the answer to the retry (libmodbus would report
+  // a transaction-id mismatch). Over RTU, wait one timeout for it and drop it.
+  if (options_.protocol == Protocol::kTcp) {
+    modbus_close(ctx_);
+    if (modbus_connect(ctx_) == -1) {
+      connected_ = false;
+      return false;
+    }
+    return true;
+  }
+  modbus_flush(ctx_);
+  return true;
+}
+
 Status DriverClient::Prepare(Axis axis) {
   if (!connected_) {
     ++num_failures_;
@@ -168,8 +184,7 @@ Status DriverClient::WriteField(Axis axis, const RegisterField& f, int64_t count
                                     : modbus_write_registers(ctx_, f.address, 2, words);
     if (rc != -1) return Status::Ok();
     err = errno;
-    if (err != ETIMEDOUT) break;
-    modbus_flush(ctx_);
+    if (err != ETIMEDOUT || !Resync()) break;
   }
   return ErrorStatus(axis, what, err);
 }
@@ -220,8 +235,7 @@ Status DriverClient::ReadBlock(Axis axis, RegisterTable table, int first, int co
                        : modbus_read_input_registers(ctx_, first, count, dest);
     if (rc == count) return Status::Ok();
     err = rc == -1 ? errno : EMBBADDATA;
-    if (err != ETIMEDOUT) break;
-    modbus_flush(ctx_);
+    if (err != ETIMEDOUT || !Resync()) break;
   }
   return ErrorStatus(axis, table == RegisterTable::kHolding ? "read holding registers"
                                                               : "read input registers",

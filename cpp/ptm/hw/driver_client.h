@@ -4,8 +4,9 @@
 //
 // Every call returns a Status built from modbus_strerror(errno) naming the driver, the axis and
 // the operation; nothing throws after construction. A request that times out is retried
-// `retries` times after flushing the link (a late answer must not be taken for the next one);
-// reconnection with back-off is the caller's policy (HeadLink).
+// `retries` times, over TCP on a fresh connection (a late answer must not be taken for the
+// answer to the retry), over RTU after flushing the line; reconnection with back-off after a
+// failure is the caller's policy (HeadLink).
 //
 // Reads take one request per axis and table: the fields of a table (status, alarm, position,
 // velocity, driver clock) are read as the one contiguous block that spans them, so the position
@@ -117,6 +118,7 @@ class DriverClient {
   Status WriteField(Axis axis, const RegisterField& field, int64_t counts, const char* what);
   Status ErrorStatus(Axis axis, const char* what, int err);
   Status Prepare(Axis axis);
+  bool Resync();  // after a timeout, before a retry
   Status ReadBlock(Axis axis, RegisterTable table, int first, int count, uint16_t* dest);
 
   DriverOptions options_;

@@ -182,6 +182,31 @@ TEST(DriverClient, DetectsAConnectionDroppedMidRun) {
   ASSERT_TRUE(WaitFor([&] { return c.Connect().ok() && c.ReadAxis(Axis::kPan, &r).ok(); }, 2.0));
 }
 
+TEST(DriverClient, RetriesALateAnswerOnAFreshConnection) {
+  auto server = StartServer();
+  DriverOptions o = ClientOptions(*server, 20.0);
+  AxisReading r;
+  {
+    o.retries = 0;
+    DriverClient c(o, RegisterMap::Default());
+    ASSERT_TRUE(c.Connect().ok());
+    server->DelayReplies(1, 60.0);
+    EXPECT_EQ(c.ReadAxis(Axis::kPan, &r).code, StatusCode::kTimeout);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(80));
+  o.retries = 1;
+  DriverClient c(o, RegisterMap::Default());
+  ASSERT_TRUE(c.Connect().ok());
+  for (int i = 0; i < 5; ++i) {  // the late answer to the first try is never taken for the retry's
+    server->DelayReplies(1, 30.0);  // after the first try's 20 ms, before the retry's
+    const Status s = c.ReadAxis(Axis::kPan, &r);
+    EXPECT_TRUE(s.ok()) << s.message;
+    EXPECT_TRUE(c.connected());
+    ASSERT_TRUE(c.WriteTarget(Axis::kPan, 0.01 * i).ok());
+  }
+  EXPECT_GE(c.num_requests(), 15);
+}
+
 TEST(DriverClient, UnknownUnitIdIsAnException) {
   auto server = StartServer();
   DriverOptions o = ClientOptions(*server);

@@ -175,6 +175,11 @@ void SimDriverServer::CloseAll() {
 
 void SimDriverServer::SetFault(ServerFault fault) { fault_ = fault; }
 
+void SimDriverServer::DelayReplies(int count, double delay_ms) {
+  reply_delay_us_ = static_cast<int64_t>(delay_ms * 1e3);
+  delayed_replies_ = count;
+}
+
 void SimDriverServer::AdvanceTo(int64_t t_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   unit_.AdvanceTo(t_ns);
@@ -283,6 +288,10 @@ void SimDriverServer::Serve(int fd) {
     return;
   }
   ++num_requests_;
+  if (delayed_replies_.load() > 0) {
+    --delayed_replies_;
+    usleep(static_cast<useconds_t>(reply_delay_us_.load()));
+  }
   const ServerFault fault = fault_.load();
   if (fault == ServerFault::kSilent) return;
   if (fault == ServerFault::kException) {

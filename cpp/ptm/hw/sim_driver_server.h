@@ -17,7 +17,7 @@
 //
 // Fault injection (tests): stop answering (requests are read and dropped), answer every request
 // with exception 0x04 (server failure), drop every connection and refuse new ones, report an
-// actual position outside the map's plausible range.
+// actual position outside the map's plausible range; and answer late (DelayReplies).
 #pragma once
 
 #include <atomic>
@@ -74,6 +74,9 @@ class SimDriverServer {
   int port() const { return port_; }
 
   void SetFault(ServerFault fault);
+  // Answers the next `count` requests `delay_ms` late (a slow or congested driver; the server
+  // thread sleeps, so nothing else is served meanwhile).
+  void DelayReplies(int count, double delay_ms);
   ServerFault fault() const { return fault_.load(); }
 
   // Lock-step mode: advances both motors to simulated time t_ns (no-op if already past).
@@ -109,6 +112,8 @@ class SimDriverServer {
   std::atomic<bool> running_{false}, stop_{false};
   std::atomic<ServerFault> fault_{ServerFault::kNone};
   std::atomic<int64_t> num_requests_{0};
+  std::atomic<int> delayed_replies_{0};
+  std::atomic<int64_t> reply_delay_us_{0};
   int64_t start_ns_ = 0;
 };
 
