@@ -3,6 +3,8 @@ ptm_add_library(label
   SRCS body_model.cc distance_table.cc rigid_fit.cc part_search.cc body_search.cc labeler.cc
        thread_pool.cc scenes.cc
   DEPS Eigen3::Eigen Threads::Threads)
+# sqrt without errno lets the distance table loop vectorise; no other fast-math flag.
+target_compile_options(ptm_label PRIVATE -fno-math-errno)
 
 ptm_add_test(label_test
   SRCS body_model_test.cc distance_table_test.cc rigid_fit_test.cc part_search_test.cc

@@ -25,16 +25,21 @@ void DistanceTable::Build(const double* xyz, int n) {
   float max_d = 0.0f;
   int k = 0;
   for (int i = 0; i < n; ++i) {
-    float* row = matrix_.data() + static_cast<size_t>(i) * n;
-    const float xi = x[i], yi = y[i], zi = z[i];
+    float* __restrict row = matrix_.data() + static_cast<size_t>(i) * n;
+    const float* __restrict xs = x;
+    const float* __restrict ys = y;
+    const float* __restrict zs = z;
+    const float xi = xs[i], yi = ys[i], zi = zs[i];
     for (int j = 0; j < n; ++j) {
-      const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
-      row[j] = std::sqrt(dx * dx + dy * dy + dz * dz);
+      const float dx = xs[j] - xi, dy = ys[j] - yi, dz = zs[j] - zi;
+      row[j] = __builtin_sqrtf(dx * dx + dy * dy + dz * dz);
     }
+    Pair* __restrict out = scratch_.data() + k;
     for (int j = i + 1; j < n; ++j) {
-      scratch_[k++] = Pair{row[j], static_cast<uint16_t>(i), static_cast<uint16_t>(j)};
+      out[j - i - 1] = Pair{row[j], static_cast<uint16_t>(i), static_cast<uint16_t>(j)};
       max_d = std::max(max_d, row[j]);
     }
+    k += n - i - 1;
   }
   pairs_.resize(num_pairs);
   sorted_d_.resize(num_pairs);

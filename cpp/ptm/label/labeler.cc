@@ -19,6 +19,7 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (max_triangles < 0) return fail("max_triangles must be >= 0, got " + std::to_string(max_triangles));
   if (max_candidates < 1) return fail("max_candidates must be >= 1, got " + std::to_string(max_candidates));
   if (min_found < 3) return fail("min_found must be >= 3, got " + std::to_string(min_found));
+  if (!(track_radius_mm > 0.0)) return fail("track_radius_mm must be > 0, got " + std::to_string(track_radius_mm));
   if (!(confirm_factor >= 1.0)) return fail("confirm_factor must be >= 1, got " + std::to_string(confirm_factor));
   if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
   if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
@@ -112,7 +113,9 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   pso.confirm_factor = options_.confirm_factor;
   pso.all_triangles = options_.all_triangles;
 
-  // Temporal prior: prune a part to its re-confirmed, complete tracked candidate.
+  // Temporal prior: prune a part to its re-confirmed tracked candidate.
+  PartSearchOptions track = pso;
+  track.confirm_factor = 1.0;
   ws->pruned.assign(np, 0);
   int num_pruned = 0;
   if (prior != nullptr && static_cast<int>(prior->parts.size()) == np) {
@@ -120,8 +123,9 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
       CandidateSet& set = ws->sets[p];
       set.Reset(body_.parts[p].num_markers);
       if (!prior->parts[p].found) continue;
-      if (TrackPart(body_.parts[p], prior->parts[p].world_from_part, pts, m, pso, &ws->part_ws[0], &set) &&
-          set.HasFull()) {
+      const int need = std::max(3, body_.parts[p].num_markers - 1);
+      if (TrackPart(body_.parts[p], prior->parts[p].world_from_part, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
+          set[0].num_found >= need) {
         ws->pruned[p] = 1;
         ++num_pruned;
       } else {

@@ -10,7 +10,8 @@
 //     candidate counts.
 //   - Rigid-motion invariant: only distances and rigid fits are used.
 //   - No blind inheritance: a temporal prior (the previous result) can only prune a part's search
-//     to one candidate that is re-confirmed from this frame's points with every marker observed;
+//     to one candidate that is re-confirmed from this frame's points (rigid fit within tolerance,
+//     at most one vertex missing);
 //     if the pruned parts do not all survive the whole-body check the frame is labeled again
 //     without the prior. A clean frame is labeled the same after any garbage frame.
 //   - Threads: part searches (Label) or frames (LabelBatch) run on a pool; every result is
@@ -55,6 +56,9 @@ struct LabelerOptions {
   int64_t max_nodes = 1000000;
   // LabelBatch: use the previous frame's result as a temporal prior.
   bool use_prior = false;
+  // Temporal prior: vertices are first looked up within this radius of their position in the
+  // previous pose, mm (then confirmed by the rigid fit within the part tolerance).
+  double track_radius_mm = 25.0;
   // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
   // parallel with results independent of the pool size.
   int prior_chunk = 64;

@@ -264,13 +264,13 @@ void SearchPartReference(const CompiledPart& part, const double* xyz, int n, con
   }
 }
 
-bool TrackPart(const CompiledPart& part, const RigidTransform& prior, const double* xyz, int n,
+bool TrackPart(const CompiledPart& part, const RigidTransform& prior, double radius_mm, const double* xyz, int n,
                const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   const int m = part.num_markers;
   ws->mapping.assign(m, -1);
   MarkUsed(ws, n, m);
   for (int v = 0; v < m; ++v) {
-    const int x = Nearest(xyz, n, prior * part.local[v], options.confirm_factor * part.tolerance, *ws);
+    const int x = Nearest(xyz, n, prior * part.local[v], radius_mm, *ws);
     if (x >= 0) {
       ws->mapping[v] = x;
       ws->stamp[x] = ws->current;

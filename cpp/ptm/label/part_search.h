@@ -106,9 +106,9 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
 void SearchPartReference(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
                          const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out);
 
-// Temporal-prior search: vertices are looked up near prior * local (within tol); returns true
-// and adds one candidate when at least min_found vertices pass the same confirmation.
-bool TrackPart(const CompiledPart& part, const RigidTransform& prior, const double* xyz, int n,
+// Temporal-prior search: vertices are looked up near prior * local (within radius_mm); returns
+// true and adds one candidate when at least min_found vertices pass the same confirmation.
+bool TrackPart(const CompiledPart& part, const RigidTransform& prior, double radius_mm, const double* xyz, int n,
                const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out);
 
 }  // namespace ptm::label

@@ -149,12 +149,12 @@ TEST(TrackPart, ConfirmsFromPrior) {
   set.Reset(cp.num_markers);
   RigidTransform prior = pose;
   prior.translation += Eigen::Vector3d(1.0, -1.0, 0.5);
-  ASSERT_TRUE(TrackPart(cp, prior, s.xyz.data(), static_cast<int>(s.truth.size()), {}, &ws, &set));
+  ASSERT_TRUE(TrackPart(cp, prior, 6.0, s.xyz.data(), static_cast<int>(s.truth.size()), {}, &ws, &set));
   EXPECT_EQ(set[0].num_found, 4);
   RigidTransform wrong = pose;
   wrong.translation += Eigen::Vector3d(300, 0, 0);
   set.Reset(cp.num_markers);
-  EXPECT_FALSE(TrackPart(cp, wrong, s.xyz.data(), static_cast<int>(s.truth.size()), {}, &ws, &set));
+  EXPECT_FALSE(TrackPart(cp, wrong, 6.0, s.xyz.data(), static_cast<int>(s.truth.size()), {}, &ws, &set));
 }
 
 }  // namespace
