@@ -113,6 +113,27 @@ def main(argv=None) -> int:
         ok = np.isfinite(e)
         print(f"{name:14s} {np.median(e[ok]):8.3f} {np.sqrt(np.mean(e[ok] ** 2)):8.3f} "
               f"{e[ok].max():8.3f} {int(ok.sum()):6d}")
+    # Issue 4's reconstruction (correspondence + triangulation) with the nominal vs the written
+    # calibration, when it is available in this build.
+    try:
+        from ptmocap.calib.evaluate import reconstruction_3d_error, volume_clusters
+
+        clusters = volume_clusters(40, tuple(cfg.studio.floor_size_mm))
+        print(f"\nptmocap.reconstruct on {len(clusters)} frames x {len(clusters[0])} markers, "
+              "cameras aimed by their model (mm):")
+        print(f"{'cameras':14s} {'median':>8s} {'rms':>8s} {'max':>8s} {'found':>6s} {'missed':>6s}")
+        for name in ("nominal", "yaml (joint)"):
+            cams = methods[name]
+            e, missed = reconstruction_3d_error([cams[i] for i in ids], [truth[i] for i in ids],
+                                                clusters, args.noise_px, seed=4)
+            if len(e):
+                print(f"{name:14s} {np.median(e):8.3f} {np.sqrt(np.mean(e ** 2)):8.3f} "
+                      f"{e.max():8.3f} {len(e):6d} {missed:6d}")
+            else:
+                print(f"{name:14s} nothing reconstructed ({missed} missed)")
+    except (ImportError, AttributeError) as e:
+        print(f"\n(ptmocap.reconstruct not available in this build: {e}; linear triangulation "
+              "above only)")
     print(f"\nwrote {yaml_path}, {out / 'report.txt'}, plots in {out}")
     return 0
 

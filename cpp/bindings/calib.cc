@@ -106,7 +106,7 @@ void BindCalib(py::module_& m) {
       PTM_RW(max_num_iterations) PTM_RW(function_tolerance) PTM_RW(parameter_tolerance)
       PTM_RW(gradient_tolerance) PTM_RW(compute_covariance) PTM_RW(min_relative_singular_value)
       PTM_RW(max_sigma_rad) PTM_RW(max_sigma_mm) PTM_RW(max_sigma_alpha_px)
-      PTM_RW(max_alpha_change_fraction) PTM_RW(num_threads)
+      PTM_RW(max_alpha_change_fraction) PTM_RW(num_threads) PTM_RW(share_orientation_poses)
       .def("check", [](const PanTiltCalibrationOptions& o) {
         std::string why;
         const bool ok = o.Check(&why);

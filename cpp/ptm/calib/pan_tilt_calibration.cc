@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 
@@ -42,6 +44,93 @@ struct ReprojectionCost {
   }
 
   double pan_, tilt_;
+  Eigen::Vector3d point_;
+  Eigen::Vector2d observed_;
+};
+
+// The same residual with the head chain shared per orientation. The chain (two angle-axis
+// rotations, two DH links, an inverse) is most of the cost of a residual, and all markers seen at
+// one (pan, tilt) share it: PoseCache keeps cam_from_world as Jets over the 20 head parameters per
+// orientation, recomputed when the head values change (once per Jacobian evaluation), and each
+// residual only transforms its point and projects it (projection differentiated by a 10-wide Jet:
+// 7 intrinsics + the 3 camera-frame coordinates, chained with the cached pose derivatives).
+// Gives the same values and derivatives as ReprojectionCost (tested).
+using HeadJet = ceres::Jet<double, kH>;
+
+class PoseCache {
+ public:
+  explicit PoseCache(std::vector<std::pair<double, double>> angles)
+      : angles_(std::move(angles)), keys_(angles_.size()), poses_(angles_.size()),
+        valid_(angles_.size(), false), locks_(new std::mutex[angles_.size()]) {}
+
+  // cam_from_world at orientation k as Jets of the head parameters (thread-safe per entry).
+  const Rigid<HeadJet>& Get(int k, const double* head) {
+    std::lock_guard<std::mutex> lock(locks_[k]);
+    if (!valid_[k] || !std::equal(head, head + kH, keys_[k].begin())) {
+      HeadJet h[kH];
+      for (int i = 0; i < kH; ++i) h[i] = HeadJet(head[i], i);
+      poses_[k] = CamFromWorld<HeadJet>(h, HeadJet(angles_[k].first), HeadJet(angles_[k].second));
+      std::copy(head, head + kH, keys_[k].begin());
+      valid_[k] = true;
+    }
+    return poses_[k];
+  }
+  double pan(int k) const { return angles_[k].first; }
+  double tilt(int k) const { return angles_[k].second; }
+
+ private:
+  std::vector<std::pair<double, double>> angles_;
+  std::vector<std::array<double, kH>> keys_;
+  std::vector<Rigid<HeadJet>> poses_;
+  std::vector<bool> valid_;
+  std::unique_ptr<std::mutex[]> locks_;
+};
+
+class CachedReprojectionCost : public ceres::SizedCostFunction<2, kI, kH> {
+ public:
+  CachedReprojectionCost(PoseCache* cache, int orientation, const Eigen::Vector3d& point,
+                         const Eigen::Vector2d& px)
+      : cache_(cache), k_(orientation), point_(point), observed_(px) {}
+
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
+    const double* intr = params[0];
+    const double* head = params[1];
+    if (jacobians == nullptr || (jacobians[0] == nullptr && jacobians[1] == nullptr)) {
+      const Rigidd cam_from_world = CamFromWorld<double>(head, cache_->pan(k_), cache_->tilt(k_));
+      const Eigen::Vector3d pc = cam_from_world * point_;
+      double px[2];
+      if (!ProjectCamPoint(intr, pc.data(), px)) return false;
+      residuals[0] = px[0] - observed_.x();
+      residuals[1] = px[1] - observed_.y();
+      return true;
+    }
+    const Rigid<HeadJet>& pose = cache_->Get(k_, head);
+    Vec3<HeadJet> pc;
+    for (int r = 0; r < 3; ++r)
+      pc[r] = pose.R(r, 0) * point_.x() + pose.R(r, 1) * point_.y() + pose.R(r, 2) * point_.z() +
+              pose.t[r];
+    using J10 = ceres::Jet<double, kI + 3>;
+    J10 in[kI], p[3], px[2];
+    for (int i = 0; i < kI; ++i) in[i] = J10(intr[i], i);
+    for (int j = 0; j < 3; ++j) p[j] = J10(pc[j].a, kI + j);
+    if (!ProjectCamPoint(in, p, px)) return false;
+    residuals[0] = px[0].a - observed_.x();
+    residuals[1] = px[1].a - observed_.y();
+    for (int r = 0; r < 2; ++r) {
+      if (jacobians[0])
+        for (int i = 0; i < kI; ++i) jacobians[0][r * kI + i] = px[r].v[i];
+      if (jacobians[1]) {
+        for (int i = 0; i < kH; ++i)
+          jacobians[1][r * kH + i] = px[r].v[kI] * pc[0].v[i] + px[r].v[kI + 1] * pc[1].v[i] +
+                                     px[r].v[kI + 2] * pc[2].v[i];
+      }
+    }
+    return true;
+  }
+
+ private:
+  PoseCache* cache_;
+  int k_;
   Eigen::Vector3d point_;
   Eigen::Vector2d observed_;
 };
@@ -281,7 +370,7 @@ bool SolveStage(double* intr, double* head, const std::vector<PanTiltObservation
                 const std::vector<Eigen::Vector3d>& points, const FreeMask& mask,
                 const PanTiltCalibrationOptions& o, bool two_stage_loss,
                 PanTiltCalibrationSummary* s, ceres::Problem** problem_out,
-                std::unique_ptr<ceres::Problem>* owner) {
+                std::unique_ptr<ceres::Problem>* owner, std::unique_ptr<PoseCache>* cache) {
   ceres::Problem::Options po;
   po.enable_fast_removal = true;
   auto problem = std::make_unique<ceres::Problem>(po);
@@ -291,10 +380,23 @@ bool SolveStage(double* intr, double* head, const std::vector<PanTiltObservation
       ceres::TAKE_OWNERSHIP);
   // The problem owns the loss wrapper once (shared by all residuals).
   std::vector<ceres::ResidualBlockId> blocks(obs.size());
+  std::map<std::pair<double, double>, int> orientation_index;
+  std::vector<std::pair<double, double>> angles;
+  std::vector<int> orientation(obs.size());
+  for (size_t i = 0; i < obs.size(); ++i) {
+    const auto key = std::make_pair(obs[i].pan_rad, obs[i].tilt_rad);
+    const auto it = orientation_index.emplace(key, static_cast<int>(angles.size())).first;
+    if (it->second == static_cast<int>(angles.size())) angles.push_back(key);
+    orientation[i] = it->second;
+  }
+  cache->reset(new PoseCache(angles));
   for (size_t i = 0; i < obs.size(); ++i)
     blocks[i] = problem->AddResidualBlock(
-        ReprojectionCost::Create(obs[i].pan_rad, obs[i].tilt_rad, points[i], obs[i].pixel), loss,
-        intr, head);
+        o.share_orientation_poses
+            ? static_cast<ceres::CostFunction*>(new CachedReprojectionCost(
+                  cache->get(), orientation[i], points[i], obs[i].pixel))
+            : ReprojectionCost::Create(obs[i].pan_rad, obs[i].tilt_rad, points[i], obs[i].pixel),
+        loss, intr, head);
   ApplyMask(problem.get(), intr, kI, mask, 0);
   ApplyMask(problem.get(), head, kH, mask, kI);
 
@@ -552,11 +654,13 @@ PanTiltCalibrationSummary Calibrate(const Camera& initial, const CalibrationFram
     stages = {pan_axis, tilt_axis, camera};
   }
   const auto t0 = std::chrono::steady_clock::now();
+  // The cache outlives the problem that points into it (declared first, destroyed last).
+  std::unique_ptr<PoseCache> cache;
   std::unique_ptr<ceres::Problem> owner;
   ceres::Problem* problem = nullptr;
   for (const FreeMask& m : stages)
     if (!SolveStage(intr.data(), head.data(), observations, points, m, options,
-                    /*two_stage_loss=*/true, &s, &problem, &owner))
+                    /*two_stage_loss=*/true, &s, &problem, &owner, &cache))
       return s;
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

@@ -119,6 +119,8 @@ struct PanTiltCalibrationOptions {
   double max_alpha_change_fraction = 0.3;
   // Threads for residual evaluation.
   int num_threads = 1;
+  // Compute the head chain once per orientation for all its markers (same result, faster).
+  bool share_orientation_poses = true;
 
   bool Check(std::string* why = nullptr) const;
 };

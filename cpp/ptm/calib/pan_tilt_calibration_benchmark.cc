@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <ctime>
 
 #include "ptm/calib/pan_tilt_calibration.h"
 #include "ptm/calib/sweep_simulator.h"
@@ -27,11 +28,12 @@ struct Setup {
   }
 };
 
-double MaxPointingErrorMm(const Camera& est, const Camera& truth) {
+// Worst pointing error at 4 m over the sweep's own orientations.
+double MaxPointingErrorMm(const Camera& est, const Camera& truth,
+                          const std::vector<PanTiltObservation>& obs) {
   double worst = 0;
-  for (double pan : {-0.3, 0.0, 0.3})
-    for (double tilt : {0.3, 0.6, 0.9})
-      worst = std::max(worst, PointingErrorMm(est, truth, pan, tilt));
+  for (const auto& o : obs)
+    worst = std::max(worst, PointingErrorMm(est, truth, o.pan_rad, o.tilt_rad));
   return worst;
 }
 
@@ -40,16 +42,19 @@ void BM_AllAtOnce50x20(benchmark::State& state) {
   PanTiltCalibrationOptions o;
   o.compute_covariance = state.range(0) != 0;
   int iterations = 0;
+  double cpu_s = 0;
   for (auto _ : state) {
+    const std::clock_t c0 = std::clock();
     const auto r = CalibratePanTilt(s.nominal, s.frame, s.obs, o);
+    cpu_s += static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     if (!r.IsValid()) state.SkipWithError(r.message.c_str());
     iterations = r.iterations;
     benchmark::DoNotOptimize(r.rms_px);
   }
   state.counters["observations"] = static_cast<double>(s.obs.size());
   state.counters["lm_iterations"] = iterations;
-  state.counters["speedup_vs_paper_955s"] =
-      benchmark::Counter(955.0, benchmark::Counter::kIsIterationInvariantRate);
+  // The paper: 955 s for 120,000 gradient iterations (Pentium III 800 MHz); ratio on CPU time.
+  state.counters["paper_955s_over_cpu"] = 955.0 / (cpu_s / state.iterations());
 }
 BENCHMARK(BM_AllAtOnce50x20)->Arg(0)->Arg(1)->ArgName("covariance")->Unit(benchmark::kMillisecond);
 
@@ -75,12 +80,12 @@ void PrintComparison() {
     const auto q = CalibratePanTiltSequential(s.nominal, s.frame, s.obs, o);
     std::printf("%-5d %-12s %8zu %8d %8.3f %10.4f %10.4f\n", static_cast<int>(seed), "all-at-once",
                 s.obs.size(), a.iterations, a.solve_time_s, a.rms_px,
-                MaxPointingErrorMm(a.ToCamera(), s.truth));
+                MaxPointingErrorMm(a.ToCamera(), s.truth, s.obs));
     std::printf("%-5d %-12s %8zu %8d %8.3f %10.4f %10.4f\n", static_cast<int>(seed), "sequential",
                 s.obs.size(), q.iterations, q.solve_time_s, q.rms_px,
-                MaxPointingErrorMm(q.ToCamera(), s.truth));
+                MaxPointingErrorMm(q.ToCamera(), s.truth, s.obs));
     std::printf("%-5d %-12s %8s %8s %8s %10.4f %10.4f\n", static_cast<int>(seed), "nominal", "",
-                "", "", a.initial_rms_px, MaxPointingErrorMm(s.nominal, s.truth));
+                "", "", a.initial_rms_px, MaxPointingErrorMm(s.nominal, s.truth, s.obs));
     if (seed == 1)
       std::printf("      paper: 955 s / %.3f s = %.0fx faster, %d LM iterations vs 120000\n",
                   a.solve_time_s, 955.0 / a.solve_time_s, a.iterations);

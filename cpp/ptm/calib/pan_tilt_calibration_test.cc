@@ -138,6 +138,25 @@ TEST(CalibratePanTilt, ReachesNoiseFloorAndPointsWithinHalfMillimetreAtFourMetre
   EXPECT_LT(sum_pointing_mm / seeds.size(), 0.5);
 }
 
+TEST(CalibratePanTilt, SharedOrientationPosesGiveTheSameSolution) {
+  const Scenario sc = MakeScenario(8);
+  PanTiltCalibrationOptions shared, plain;
+  shared.share_orientation_poses = true;
+  plain.share_orientation_poses = false;
+  const auto a = CalibratePanTilt(sc.nominal, sc.frame, sc.obs, shared);
+  const auto b = CalibratePanTilt(sc.nominal, sc.frame, sc.obs, plain);
+  ASSERT_TRUE(a.IsValid());
+  ASSERT_TRUE(b.IsValid());
+  EXPECT_EQ(a.iterations, b.iterations);
+  for (int i = 0; i < kNumCameraParams; ++i) {
+    EXPECT_NEAR(a.parameters[i].value, b.parameters[i].value,
+                1e-6 * std::max(1.0, std::abs(b.parameters[i].value)))
+        << a.parameters[i].name;
+    EXPECT_NEAR(a.parameters[i].sigma, b.parameters[i].sigma, 1e-6 * b.parameters[i].sigma + 1e-15)
+        << a.parameters[i].name;
+  }
+}
+
 TEST(CalibratePanTilt, AllAtOnceBeatsSequential) {
   const Scenario sc = MakeScenario(5);
   const auto all = CalibratePanTilt(sc.nominal, sc.frame, sc.obs, PanTiltCalibrationOptions());
