@@ -121,7 +121,8 @@ def main(argv=None) -> int:
         clusters = volume_clusters(40, tuple(cfg.studio.floor_size_mm))
         print(f"\nptmocap.reconstruct on {len(clusters)} frames x {len(clusters[0])} markers, "
               "cameras aimed by their model (mm):")
-        print(f"{'cameras':14s} {'median':>8s} {'rms':>8s} {'max':>8s} {'found':>6s} {'missed':>6s}")
+        print(f"{'cameras':14s} {'median':>8s} {'rms':>8s} {'max':>8s} {'found':>6s} "
+              f"{'missed':>6s}")
         for name in ("nominal", "yaml (joint)"):
             cams = methods[name]
             e, missed = reconstruction_3d_error([cams[i] for i in ids], [truth[i] for i in ids],
