@@ -37,14 +37,16 @@ py::array_t<uint8_t> Images(std::shared_ptr<PyFrame> f) {
   // The array keeps the frame alive; no copy of the pixels.
   auto* keep = new std::shared_ptr<PyFrame>(f);
   py::capsule owner(keep, [](void* p) { delete static_cast<std::shared_ptr<PyFrame>*>(p); });
-  return py::array_t<uint8_t>({nc, static_cast<py::ssize_t>(f->height), static_cast<py::ssize_t>(f->width)},
-                              f->images.data(), owner);
+  return py::array_t<uint8_t>(
+      {nc, static_cast<py::ssize_t>(f->height), static_cast<py::ssize_t>(f->width)},
+      f->images.data(), owner);
 }
 
 }  // namespace
 
 void BindSim(py::module_& m) {
-  py::class_<MotorAxisOptions>(m, "MotorAxisOptions", "One direct-drive axis: plant, PID spec, limits, encoder")
+  py::class_<MotorAxisOptions>(m, "MotorAxisOptions",
+                               "One direct-drive axis: plant, PID spec, limits, encoder")
       .def(py::init<>())
       .def_readwrite("inertia_kgm2", &MotorAxisOptions::inertia_kgm2)
       .def_readwrite("damping_nms", &MotorAxisOptions::damping_nms)
@@ -78,11 +80,14 @@ void BindSim(py::module_& m) {
       .def_readonly("angle_rad", &EncoderReading::angle_rad)
       .def("__repr__", [](const EncoderReading& r) {
         return "EncoderReading(timestamp_ns=" + std::to_string(r.timestamp_ns) +
-               ", counts=" + std::to_string(r.counts) + ", angle_rad=" + std::to_string(r.angle_rad) + ")";
+               ", counts=" + std::to_string(r.counts) +
+               ", angle_rad=" + std::to_string(r.angle_rad) + ")";
       });
 
-  py::class_<MotorAxis>(m, "MotorAxis", "Direct-drive axis with a PID position loop (transport-free)")
-      .def(py::init<const MotorAxisOptions&, double>(), py::arg("options"), py::arg("angle_rad") = 0.0)
+  py::class_<MotorAxis>(m, "MotorAxis",
+                        "Direct-drive axis with a PID position loop (transport-free)")
+      .def(py::init<const MotorAxisOptions&, double>(), py::arg("options"),
+           py::arg("angle_rad") = 0.0)
       .def("reset", &MotorAxis::Reset, py::arg("angle_rad"), py::arg("timestamp_ns") = 0)
       .def("set_target", &MotorAxis::SetTarget, py::arg("angle_rad"))
       .def("step", &MotorAxis::Step, py::arg("dt_s"))
@@ -100,16 +105,20 @@ void BindSim(py::module_& m) {
   py::class_<PanTiltUnit>(m, "PanTiltUnit", "The pan and tilt axes of one head")
       .def(py::init<const MotorAxisOptions&, const MotorAxisOptions&, double, double>(),
            py::arg("pan"), py::arg("tilt"), py::arg("pan_rad") = 0.0, py::arg("tilt_rad") = 0.0)
-      .def("reset", &PanTiltUnit::Reset, py::arg("pan_rad"), py::arg("tilt_rad"), py::arg("timestamp_ns") = 0)
+      .def("reset", &PanTiltUnit::Reset, py::arg("pan_rad"), py::arg("tilt_rad"),
+           py::arg("timestamp_ns") = 0)
       .def("set_target", &PanTiltUnit::SetTarget, py::arg("pan_rad"), py::arg("tilt_rad"))
       .def("step", &PanTiltUnit::Step, py::arg("dt_s"))
       .def("advance_to", &PanTiltUnit::AdvanceTo, py::arg("timestamp_ns"))
-      .def("read_encoders", [](const PanTiltUnit& u) {
-        const PanTiltReading r = u.ReadEncoders();
-        return py::make_tuple(r.pan, r.tilt);
-      })
-      .def_property_readonly("pan", py::overload_cast<>(&PanTiltUnit::pan, py::const_), py::return_value_policy::reference_internal)
-      .def_property_readonly("tilt", py::overload_cast<>(&PanTiltUnit::tilt, py::const_), py::return_value_policy::reference_internal);
+      .def("read_encoders",
+           [](const PanTiltUnit& u) {
+             const PanTiltReading r = u.ReadEncoders();
+             return py::make_tuple(r.pan, r.tilt);
+           })
+      .def_property_readonly("pan", py::overload_cast<>(&PanTiltUnit::pan, py::const_),
+                             py::return_value_policy::reference_internal)
+      .def_property_readonly("tilt", py::overload_cast<>(&PanTiltUnit::tilt, py::const_),
+                             py::return_value_policy::reference_internal);
 
   py::class_<RenderOptions>(m, "RenderOptions")
       .def(py::init<>())
@@ -125,8 +134,8 @@ void BindSim(py::module_& m) {
       .def(py::init([](int camera, double u, double v, double radius_px, double peak_dn) {
              return FixedGhost{camera, u, v, radius_px, peak_dn};
            }),
-           py::arg("camera") = -1, py::arg("u") = 0.0, py::arg("v") = 0.0, py::arg("radius_px") = 2.0,
-           py::arg("peak_dn") = 150.0)
+           py::arg("camera") = -1, py::arg("u") = 0.0, py::arg("v") = 0.0,
+           py::arg("radius_px") = 2.0, py::arg("peak_dn") = 150.0)
       .def_readwrite("camera", &FixedGhost::camera)
       .def_readwrite("u", &FixedGhost::u)
       .def_readwrite("v", &FixedGhost::v)
@@ -134,7 +143,9 @@ void BindSim(py::module_& m) {
       .def_readwrite("peak_dn", &FixedGhost::peak_dn);
 
   py::class_<Capsule>(m, "Capsule", "Body capsule whose ends are means of marker indices")
-      .def(py::init([](std::vector<int> a, std::vector<int> b, double r) { return Capsule{a, b, r}; }),
+      .def(py::init([](std::vector<int> a, std::vector<int> b, double r) {
+             return Capsule{a, b, r};
+           }),
            py::arg("end_a"), py::arg("end_b"), py::arg("radius_mm"))
       .def_readwrite("end_a", &Capsule::end_a)
       .def_readwrite("end_b", &Capsule::end_b)
@@ -169,132 +180,162 @@ void BindSim(py::module_& m) {
   m.attr("SIM_FLAG_OCCLUDED_BY_MARKER") = static_cast<int>(kOccludedByMarker);
   m.attr("SIM_FLAG_DRAWN") = static_cast<int>(kDrawn);
 
-  py::class_<PyFrame, std::shared_ptr<PyFrame>>(m, "SimFrameData", "Raw output of SimStudio.render_frame")
+  py::class_<PyFrame, std::shared_ptr<PyFrame>>(m, "SimFrameData",
+                                                "Raw output of SimStudio.render_frame")
       .def_property_readonly("frame_index", [](const PyFrame& f) { return f.truth.frame_index; })
       .def_property_readonly("timestamp_ns", [](const PyFrame& f) { return f.truth.timestamp_ns; })
-      .def_property_readonly("images", [](std::shared_ptr<PyFrame> f) { return Images(f); },
-                             "(C, H, W) uint8 images (a view kept alive by the array)")
+      .def_property_readonly(
+          "images", [](std::shared_ptr<PyFrame> f) { return Images(f); },
+          "(C, H, W) uint8 images (a view kept alive by the array)")
       .def_property_readonly("points", [](const PyFrame& f) { return f.truth.points; })
-      .def_property_readonly("pixels", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size(), nm = f.truth.points.rows();
-        auto a = Empty<double>({nc, nm, 2});
-        auto r = a.mutable_unchecked<3>();
-        for (py::ssize_t c = 0; c < nc; ++c)
-          for (py::ssize_t i = 0; i < nm; ++i)
-            for (int k = 0; k < 2; ++k) r(c, i, k) = f.truth.cameras[c].pixels(i, k);
-        return a;
-      })
-      .def_property_readonly("radius_px", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size(), nm = f.truth.points.rows();
-        auto a = Empty<double>({nc, nm});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c)
-          for (py::ssize_t i = 0; i < nm; ++i) r(c, i) = f.truth.cameras[c].radius_px[i];
-        return a;
-      })
-      .def_property_readonly("flags", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size(), nm = f.truth.points.rows();
-        auto a = Empty<uint8_t>({nc, nm});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c)
-          for (py::ssize_t i = 0; i < nm; ++i) r(c, i) = f.truth.cameras[c].flags[i];
-        return a;
-      })
-      .def_property_readonly("pan_tilt", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size();
-        auto a = Empty<double>({nc, 2});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c) {
-          r(c, 0) = f.truth.cameras[c].pan_rad;
-          r(c, 1) = f.truth.cameras[c].tilt_rad;
-        }
-        return a;
-      })
-      .def_property_readonly("encoder_counts", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size();
-        auto a = Empty<int64_t>({nc, 2});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c) {
-          r(c, 0) = f.truth.cameras[c].pan_encoder.counts;
-          r(c, 1) = f.truth.cameras[c].tilt_encoder.counts;
-        }
-        return a;
-      }, "(C, 2) int64 pan/tilt encoder counts latched at the frame time")
-      .def_property_readonly("encoder_angles", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size();
-        auto a = Empty<double>({nc, 2});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c) {
-          r(c, 0) = f.truth.cameras[c].pan_encoder.angle_rad;
-          r(c, 1) = f.truth.cameras[c].tilt_encoder.angle_rad;
-        }
-        return a;
-      })
-      .def_property_readonly("cam_from_world_rotation", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size();
-        auto a = Empty<double>({nc, 3, 3});
-        auto r = a.mutable_unchecked<3>();
-        for (py::ssize_t c = 0; c < nc; ++c)
-          for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) r(c, i, j) = f.truth.cameras[c].cam_from_world.R(i, j);
-        return a;
-      })
-      .def_property_readonly("cam_from_world_translation", [](const PyFrame& f) {
-        const py::ssize_t nc = f.truth.cameras.size();
-        auto a = Empty<double>({nc, 3});
-        auto r = a.mutable_unchecked<2>();
-        for (py::ssize_t c = 0; c < nc; ++c)
-          for (int i = 0; i < 3; ++i) r(c, i) = f.truth.cameras[c].cam_from_world.t(i);
-        return a;
-      })
-      .def_property_readonly("ghosts", [](const PyFrame& f) {
-        py::list out;
-        for (const CameraTruth& ct : f.truth.cameras) {
-          auto a = Empty<double>({static_cast<py::ssize_t>(ct.ghosts.size()), 4});
-          auto r = a.mutable_unchecked<2>();
-          for (size_t g = 0; g < ct.ghosts.size(); ++g) {
-            r(g, 0) = ct.ghosts[g].u0;
-            r(g, 1) = ct.ghosts[g].v0;
-            r(g, 2) = ct.ghosts[g].radius_px;
-            r(g, 3) = ct.ghosts[g].peak_dn;
-          }
-          out.append(a);
-        }
-        return out;
-      }, "per camera a (K, 4) array [u, v, radius_px, peak_dn] of the ghosts drawn")
-      .def_property_readonly("encoder_log", [](const PyFrame& f) {
-        const py::ssize_t n = f.encoder_log.size();
-        auto cam = Empty<int32_t>({n});
-        auto ts = Empty<int64_t>({n});
-        auto counts = Empty<int64_t>({n, 2});
-        auto angles = Empty<double>({n, 2});
-        auto c = cam.mutable_unchecked<1>();
-        auto t = ts.mutable_unchecked<1>();
-        auto k = counts.mutable_unchecked<2>();
-        auto a = angles.mutable_unchecked<2>();
-        for (py::ssize_t i = 0; i < n; ++i) {
-          const EncoderSample& s = f.encoder_log[i];
-          c(i) = s.camera;
-          t(i) = s.timestamp_ns;
-          k(i, 0) = s.pan_counts;
-          k(i, 1) = s.tilt_counts;
-          a(i, 0) = s.pan_rad;
-          a(i, 1) = s.tilt_rad;
-        }
-        return py::make_tuple(cam, ts, counts, angles);
-      }, "(camera (N,) int32, timestamp_ns (N,) int64, counts (N, 2) int64, angles (N, 2) rad)");
+      .def_property_readonly("pixels",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size(),
+                                                 nm = f.truth.points.rows();
+                               auto a = Empty<double>({nc, nm, 2});
+                               auto r = a.mutable_unchecked<3>();
+                               for (py::ssize_t c = 0; c < nc; ++c)
+                                 for (py::ssize_t i = 0; i < nm; ++i)
+                                   for (int k = 0; k < 2; ++k)
+                                     r(c, i, k) = f.truth.cameras[c].pixels(i, k);
+                               return a;
+                             })
+      .def_property_readonly("radius_px",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size(),
+                                                 nm = f.truth.points.rows();
+                               auto a = Empty<double>({nc, nm});
+                               auto r = a.mutable_unchecked<2>();
+                               for (py::ssize_t c = 0; c < nc; ++c)
+                                 for (py::ssize_t i = 0; i < nm; ++i)
+                                   r(c, i) = f.truth.cameras[c].radius_px[i];
+                               return a;
+                             })
+      .def_property_readonly("flags",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size(),
+                                                 nm = f.truth.points.rows();
+                               auto a = Empty<uint8_t>({nc, nm});
+                               auto r = a.mutable_unchecked<2>();
+                               for (py::ssize_t c = 0; c < nc; ++c)
+                                 for (py::ssize_t i = 0; i < nm; ++i)
+                                   r(c, i) = f.truth.cameras[c].flags[i];
+                               return a;
+                             })
+      .def_property_readonly("pan_tilt",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size();
+                               auto a = Empty<double>({nc, 2});
+                               auto r = a.mutable_unchecked<2>();
+                               for (py::ssize_t c = 0; c < nc; ++c) {
+                                 r(c, 0) = f.truth.cameras[c].pan_rad;
+                                 r(c, 1) = f.truth.cameras[c].tilt_rad;
+                               }
+                               return a;
+                             })
+      .def_property_readonly(
+          "encoder_counts",
+          [](const PyFrame& f) {
+            const py::ssize_t nc = f.truth.cameras.size();
+            auto a = Empty<int64_t>({nc, 2});
+            auto r = a.mutable_unchecked<2>();
+            for (py::ssize_t c = 0; c < nc; ++c) {
+              r(c, 0) = f.truth.cameras[c].pan_encoder.counts;
+              r(c, 1) = f.truth.cameras[c].tilt_encoder.counts;
+            }
+            return a;
+          },
+          "(C, 2) int64 pan/tilt encoder counts latched at the frame time")
+      .def_property_readonly("encoder_angles",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size();
+                               auto a = Empty<double>({nc, 2});
+                               auto r = a.mutable_unchecked<2>();
+                               for (py::ssize_t c = 0; c < nc; ++c) {
+                                 r(c, 0) = f.truth.cameras[c].pan_encoder.angle_rad;
+                                 r(c, 1) = f.truth.cameras[c].tilt_encoder.angle_rad;
+                               }
+                               return a;
+                             })
+      .def_property_readonly("cam_from_world_rotation",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size();
+                               auto a = Empty<double>({nc, 3, 3});
+                               auto r = a.mutable_unchecked<3>();
+                               for (py::ssize_t c = 0; c < nc; ++c)
+                                 for (int i = 0; i < 3; ++i)
+                                   for (int j = 0; j < 3; ++j)
+                                     r(c, i, j) = f.truth.cameras[c].cam_from_world.R(i, j);
+                               return a;
+                             })
+      .def_property_readonly("cam_from_world_translation",
+                             [](const PyFrame& f) {
+                               const py::ssize_t nc = f.truth.cameras.size();
+                               auto a = Empty<double>({nc, 3});
+                               auto r = a.mutable_unchecked<2>();
+                               for (py::ssize_t c = 0; c < nc; ++c)
+                                 for (int i = 0; i < 3; ++i)
+                                   r(c, i) = f.truth.cameras[c].cam_from_world.t(i);
+                               return a;
+                             })
+      .def_property_readonly(
+          "ghosts",
+          [](const PyFrame& f) {
+            py::list out;
+            for (const CameraTruth& ct : f.truth.cameras) {
+              auto a = Empty<double>({static_cast<py::ssize_t>(ct.ghosts.size()), 4});
+              auto r = a.mutable_unchecked<2>();
+              for (size_t g = 0; g < ct.ghosts.size(); ++g) {
+                r(g, 0) = ct.ghosts[g].u0;
+                r(g, 1) = ct.ghosts[g].v0;
+                r(g, 2) = ct.ghosts[g].radius_px;
+                r(g, 3) = ct.ghosts[g].peak_dn;
+              }
+              out.append(a);
+            }
+            return out;
+          },
+          "per camera a (K, 4) array [u, v, radius_px, peak_dn] of the ghosts drawn")
+      .def_property_readonly(
+          "encoder_log",
+          [](const PyFrame& f) {
+            const py::ssize_t n = f.encoder_log.size();
+            auto cam = Empty<int32_t>({n});
+            auto ts = Empty<int64_t>({n});
+            auto counts = Empty<int64_t>({n, 2});
+            auto angles = Empty<double>({n, 2});
+            auto c = cam.mutable_unchecked<1>();
+            auto t = ts.mutable_unchecked<1>();
+            auto k = counts.mutable_unchecked<2>();
+            auto a = angles.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < n; ++i) {
+              const EncoderSample& s = f.encoder_log[i];
+              c(i) = s.camera;
+              t(i) = s.timestamp_ns;
+              k(i, 0) = s.pan_counts;
+              k(i, 1) = s.tilt_counts;
+              a(i, 0) = s.pan_rad;
+              a(i, 1) = s.tilt_rad;
+            }
+            return py::make_tuple(cam, ts, counts, angles);
+          },
+          "(camera (N,) int32, timestamp_ns (N,) int64, counts (N, 2) int64, angles (N, 2) rad)");
 
   py::class_<SimStudio>(m, "SimStudio", "Genlocked pan-tilt cameras, motors and renderer")
-      .def(py::init([](std::vector<Camera> cameras,
-                       std::vector<std::pair<MotorAxisOptions, MotorAxisOptions>> motors,
-                       const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& home,
-                       const SimStudioOptions& options, std::vector<Capsule> capsules) {
-             std::vector<MotorPair> mp;
-             for (auto& p : motors) mp.push_back({p.first, p.second});
-             std::vector<Eigen::Vector2d> h;
-             for (Eigen::Index i = 0; i < home.rows(); ++i) h.emplace_back(home(i, 0), home(i, 1));
-             return SimStudio(std::move(cameras), std::move(mp), std::move(h), options, std::move(capsules));
-           }),
+      .def(py::init(
+               [](std::vector<Camera> cameras,
+                  std::vector<std::pair<MotorAxisOptions, MotorAxisOptions>> motors,
+                  const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>&
+                      home,
+                  const SimStudioOptions& options, std::vector<Capsule> capsules) {
+                 std::vector<MotorPair> mp;
+                 for (auto& p : motors) mp.push_back({p.first, p.second});
+                 std::vector<Eigen::Vector2d> h;
+                 for (Eigen::Index i = 0; i < home.rows(); ++i)
+                   h.emplace_back(home(i, 0), home(i, 1));
+                 return SimStudio(std::move(cameras), std::move(mp), std::move(h), options,
+                                  std::move(capsules));
+               }),
            py::arg("cameras"), py::arg("motors"), py::arg("home"), py::arg("options"),
            py::arg("capsules") = std::vector<Capsule>{})
       .def_property_readonly("num_cameras", &SimStudio::num_cameras)
@@ -302,59 +343,64 @@ void BindSim(py::module_& m) {
       .def("unit", &SimStudio::unit, py::arg("index"), py::return_value_policy::reference_internal)
       .def("frame_timestamp_ns", &SimStudio::FrameTimestampNs, py::arg("frame_index"))
       .def_property_readonly("now_ns", &SimStudio::now_ns)
-      .def("hot_pixels",
-           [](const SimStudio& s, int c) {
-             const auto& hp = s.hot_pixels(c);
-             const int w = s.camera(c).intrinsics().width;
-             auto a = py::array_t<int32_t>({static_cast<py::ssize_t>(hp.size()), py::ssize_t{2}});
-             auto r = a.mutable_unchecked<2>();
-             for (size_t i = 0; i < hp.size(); ++i) {
-               r(i, 0) = hp[i] % w;
-               r(i, 1) = hp[i] / w;
-             }
-             return a;
-           },
-           py::arg("camera"), "(K, 2) int32 [u, v] of the camera's hot pixels")
-      .def("set_target", &SimStudio::SetTarget, py::arg("camera"), py::arg("pan_rad"), py::arg("tilt_rad"))
-      .def("render_frame",
-           [](SimStudio& s, int64_t k, const PointsX3& points, std::optional<PointsX3> open,
-              std::optional<PointsX3> close) {
-             auto f = std::make_shared<PyFrame>();
-             const Intrinsics& in0 = s.camera(0).intrinsics();
-             for (int c = 1; c < s.num_cameras(); ++c) {
-               const Intrinsics& in = s.camera(c).intrinsics();
-               if (in.width != in0.width || in.height != in0.height)
-                 throw std::invalid_argument("SimStudio.render_frame: camera " + s.camera(c).id() +
-                                             " image size differs from camera " + s.camera(0).id());
-             }
-             f->width = in0.width;
-             f->height = in0.height;
-             {
-               py::gil_scoped_release release;
-               s.RenderFrame(k, points, open ? &*open : nullptr, close ? &*close : nullptr,
-                             &f->images, &f->truth, &f->encoder_log);
-             }
-             return f;
-           },
-           py::arg("frame_index"), py::arg("points"), py::arg("points_open") = py::none(),
-           py::arg("points_close") = py::none(),
-           "Advances the motors to t_k and renders frame k of (M, 3) world points (NaN = missing)");
+      .def(
+          "hot_pixels",
+          [](const SimStudio& s, int c) {
+            const auto& hp = s.hot_pixels(c);
+            const int w = s.camera(c).intrinsics().width;
+            auto a = py::array_t<int32_t>({static_cast<py::ssize_t>(hp.size()), py::ssize_t{2}});
+            auto r = a.mutable_unchecked<2>();
+            for (size_t i = 0; i < hp.size(); ++i) {
+              r(i, 0) = hp[i] % w;
+              r(i, 1) = hp[i] / w;
+            }
+            return a;
+          },
+          py::arg("camera"), "(K, 2) int32 [u, v] of the camera's hot pixels")
+      .def("set_target", &SimStudio::SetTarget, py::arg("camera"), py::arg("pan_rad"),
+           py::arg("tilt_rad"))
+      .def(
+          "render_frame",
+          [](SimStudio& s, int64_t k, const PointsX3& points, std::optional<PointsX3> open,
+             std::optional<PointsX3> close) {
+            auto f = std::make_shared<PyFrame>();
+            const Intrinsics& in0 = s.camera(0).intrinsics();
+            for (int c = 1; c < s.num_cameras(); ++c) {
+              const Intrinsics& in = s.camera(c).intrinsics();
+              if (in.width != in0.width || in.height != in0.height)
+                throw std::invalid_argument("SimStudio.render_frame: camera " + s.camera(c).id() +
+                                            " image size differs from camera " + s.camera(0).id());
+            }
+            f->width = in0.width;
+            f->height = in0.height;
+            {
+              py::gil_scoped_release release;
+              s.RenderFrame(k, points, open ? &*open : nullptr, close ? &*close : nullptr,
+                            &f->images, &f->truth, &f->encoder_log);
+            }
+            return f;
+          },
+          py::arg("frame_index"), py::arg("points"), py::arg("points_open") = py::none(),
+          py::arg("points_close") = py::none(),
+          "Advances the motors to t_k and renders frame k of (M, 3) world points (NaN = missing)");
 
-  m.def("render_disks",
-        [](int width, int height,
-           const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>>& disks,
-           const RenderOptions& options, uint64_t noise_seed, uint64_t camera_seed) {
-          std::vector<Disk> d(disks.rows());
-          for (Eigen::Index i = 0; i < disks.rows(); ++i)
-            d[i] = Disk{disks(i, 0), disks(i, 1), disks(i, 2), disks(i, 3), disks(i, 4), disks(i, 5), disks(i, 6)};
-          py::array_t<uint8_t> img({height, width});
-          ImageRenderer r(width, height, options, camera_seed);
-          r.Render(d, noise_seed, img.mutable_data());
-          return img;
-        },
-        py::arg("width"), py::arg("height"), py::arg("disks"), py::arg("options"),
-        py::arg("noise_seed") = 1, py::arg("camera_seed") = 1,
-        "Renders (N, 7) disks [u0 v0 u1 v1 radius_px peak_dn depth_mm] into an (H, W) uint8 image");
+  m.def(
+      "render_disks",
+      [](int width, int height,
+         const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>>& disks,
+         const RenderOptions& options, uint64_t noise_seed, uint64_t camera_seed) {
+        std::vector<Disk> d(disks.rows());
+        for (Eigen::Index i = 0; i < disks.rows(); ++i)
+          d[i] = Disk{disks(i, 0), disks(i, 1), disks(i, 2), disks(i, 3),
+                      disks(i, 4), disks(i, 5), disks(i, 6)};
+        py::array_t<uint8_t> img({height, width});
+        ImageRenderer r(width, height, options, camera_seed);
+        r.Render(d, noise_seed, img.mutable_data());
+        return img;
+      },
+      py::arg("width"), py::arg("height"), py::arg("disks"), py::arg("options"),
+      py::arg("noise_seed") = 1, py::arg("camera_seed") = 1,
+      "Renders (N, 7) disks [u0 v0 u1 v1 radius_px peak_dn depth_mm] into an (H, W) uint8 image");
   m.def("circle_rect_area", &CircleRectArea, py::arg("r"), py::arg("x0"), py::arg("x1"),
         py::arg("y0"), py::arg("y1"));
 }

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
-
 import ptmocap
+import pytest
+from conftest import DATA
 from ptmocap.config import SimCapsuleConfig
 from ptmocap.errors import ConfigError
 from ptmocap.sim import (
@@ -22,8 +22,6 @@ from ptmocap.sim import (
     resample_take,
     to_z_up,
 )
-
-from conftest import DATA
 
 WALKING2 = DATA / "opensim-core_walking2.c3d"
 

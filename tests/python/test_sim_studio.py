@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 import ptmocap
+import pytest
 from ptmocap import _core, sim
 from ptmocap.cli import main
 from ptmocap.sim.files import read_encoders, read_images, read_truth

@@ -12,9 +12,8 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
-
 import ptmocap
+from PIL import Image
 from ptmocap import sim
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -28,10 +27,10 @@ def main() -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     st = sim.SimulatedStudio(ptmocap.load_studio_config())
-    frame = None
-    for frame in st.frames(a.frame + 1):
-        pass
-    assert frame is not None
+    frames = st.frames(a.frame + 1)
+    for _ in range(a.frame):
+        next(frames)
+    frame = next(frames)
     tiles = []
     for c, (cid, img) in enumerate(zip(frame.camera_ids, frame.images)):
         Image.fromarray(img, mode="L").save(out / f"sim_cam{c}.png")

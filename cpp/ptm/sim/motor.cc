@@ -30,9 +30,11 @@ bool MotorAxisOptions::Check(std::string* why) const {
     return fail("max_velocity_rad_s must be >= 0, got " + s(max_velocity_rad_s));
   if (!(max_acceleration_rad_s2 >= 0.0))
     return fail("max_acceleration_rad_s2 must be >= 0, got " + s(max_acceleration_rad_s2));
-  if (counts_per_rev < 4) return fail("counts_per_rev must be >= 4, got " + std::to_string(counts_per_rev));
+  if (counts_per_rev < 4)
+    return fail("counts_per_rev must be >= 4, got " + std::to_string(counts_per_rev));
   if (!(min_angle_rad < max_angle_rad))
-    return fail("min_angle_rad " + s(min_angle_rad) + " must be < max_angle_rad " + s(max_angle_rad));
+    return fail("min_angle_rad " + s(min_angle_rad) + " must be < max_angle_rad " +
+                s(max_angle_rad));
   return true;
 }
 
@@ -97,7 +99,8 @@ PidGains DesignGains(const MotorAxisOptions& o) {
     const bool over_ok = std::abs(m.overshoot - o.overshoot) < 0.005 * std::max(o.overshoot, 0.02);
     if (rise_ok && over_ok) break;
     omega_n *= m.rise_time_s / o.rise_time_s;
-    const double zeta_meas = m.overshoot > 1e-6 ? ZetaOfOvershoot(std::min(m.overshoot, 0.99)) : 1.0;
+    const double zeta_meas =
+        m.overshoot > 1e-6 ? ZetaOfOvershoot(std::min(m.overshoot, 0.99)) : 1.0;
     zeta = std::clamp(zeta + 0.8 * (zeta_spec - zeta_meas), 0.05, 2.0);
     g = GainsOf(o, zeta, omega_n);
   }
@@ -245,8 +248,8 @@ void MotorAxis::Step(double dt_s) {
   AdvanceTo(time_ns_ + std::llround(dt_s * 1e9));
 }
 
-PanTiltUnit::PanTiltUnit(const MotorAxisOptions& pan, const MotorAxisOptions& tilt,
-                         double pan_rad, double tilt_rad)
+PanTiltUnit::PanTiltUnit(const MotorAxisOptions& pan, const MotorAxisOptions& tilt, double pan_rad,
+                         double tilt_rad)
     : pan_(pan, pan_rad), tilt_(tilt, tilt_rad) {}
 
 void PanTiltUnit::Reset(double pan_rad, double tilt_rad, int64_t timestamp_ns) {

@@ -1,10 +1,10 @@
 #include "ptm/sim/motor.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace ptm::sim {
 namespace {
@@ -40,7 +40,8 @@ TEST(MotorAxis, StepResponseMeetsConfiguredRiseTimeAndOvershoot) {
   struct Case {
     double rise_time_s, overshoot, control_rate_hz;
   };
-  for (const Case& c : {Case{0.015, 0.05, 2000}, Case{0.030, 0.10, 1000}, Case{0.008, 0.02, 4000}}) {
+  for (const Case& c :
+       {Case{0.015, 0.05, 2000}, Case{0.030, 0.10, 1000}, Case{0.008, 0.02, 4000}}) {
     MotorAxisOptions o;
     o.rise_time_s = c.rise_time_s;
     o.overshoot = c.overshoot;
@@ -76,7 +77,8 @@ TEST(MotorAxis, LargeMoveRespectsVelocityAndAccelerationLimits) {
     prev_ref = axis.reference_rad();
     prev_ref_v = ref_v;
   }
-  // The reference obeys the limits (to the discretisation of its velocity); the axis follows it within its tracking error.
+  // The reference obeys the limits (to the discretisation of its velocity); the axis follows it
+  // within its tracking error.
   EXPECT_LE(ref_vmax, 3.0 * (1 + 1e-9));
   EXPECT_LE(ref_amax, 60.0 * (1 + 1e-6));
   EXPECT_GE(ref_amax, 60.0 * 0.99);

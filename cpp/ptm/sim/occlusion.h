@@ -11,9 +11,8 @@
 // covers this marker's image centre.
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace ptm::sim {
 

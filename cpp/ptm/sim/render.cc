@@ -142,9 +142,9 @@ void AccumulateDiskCoverage(double r, double cu, double cv, int x0, int y0, int 
         const double a = bx[p], b = bx[p + 1];
         if (b <= a) continue;
         const double m = 0.5 * (a + b);
-        const double h2 = r2 - m * m;  // h(m)^2
-        const bool top_line = yb < 0.0 || yb * yb < h2;   // yb < h(m)
-        const bool bot_line = ya > 0.0 || ya * ya < h2;   // ya > -h(m)
+        const double h2 = r2 - m * m;                                         // h(m)^2
+        const bool top_line = yb < 0.0 || yb * yb < h2;                       // yb < h(m)
+        const bool bot_line = ya > 0.0 || ya * ya < h2;                       // ya > -h(m)
         if (top_line && !bot_line && !(yb >= 0.0 || yb * yb < h2)) continue;  // yb <= -h
         if (!top_line && bot_line && !(ya <= 0.0 || ya * ya < h2)) continue;  // ya >= h
         const double chord = bh_[p + 1] - bh_[p];

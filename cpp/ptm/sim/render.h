@@ -95,8 +95,8 @@ class ImageRenderer {
   int width_, height_;
   RenderOptions options_;
   DarkNoiseTable noise_;
-  std::vector<float> signal_;   // scratch: composited marker signal, DN, zero outside boxes
-  std::vector<float> coverage_; // scratch for one disk's coverage within its box
+  std::vector<float> signal_;    // scratch: composited marker signal, DN, zero outside boxes
+  std::vector<float> coverage_;  // scratch for one disk's coverage within its box
   std::vector<Box> boxes_;
   std::vector<int32_t> hot_pixels_;
   std::vector<const Disk*> order_;

@@ -1,12 +1,12 @@
 #include "ptm/sim/render.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <vector>
-
-#include <Eigen/Core>
-#include <gtest/gtest.h>
 
 namespace ptm::sim {
 namespace {
@@ -48,7 +48,8 @@ TEST(CircleRectArea, PixelGridPartitionsTheDisk) {
   const double r = 1.37, cu = 0.31, cv = -0.22;
   double sum = 0.0;
   for (int y = -3; y <= 3; ++y)
-    for (int x = -3; x <= 3; ++x) sum += CircleRectArea(r, x - 0.5 - cu, x + 0.5 - cu, y - 0.5 - cv, y + 0.5 - cv);
+    for (int x = -3; x <= 3; ++x)
+      sum += CircleRectArea(r, x - 0.5 - cu, x + 0.5 - cu, y - 0.5 - cv, y + 0.5 - cv);
   EXPECT_NEAR(sum, M_PI * r * r, 1e-12);
 }
 
@@ -156,7 +157,8 @@ TEST(ImageRenderer, SaturatesAt255) {
 }
 
 TEST(ImageRenderer, BackgroundNoiseHasConfiguredMeanAndSigma) {
-  for (const auto& [mean, sigma] : {std::pair{6.0, 2.0}, std::pair{10.5, 3.5}, std::pair{20.0, 1.0}}) {
+  for (const auto& [mean, sigma] :
+       {std::pair{6.0, 2.0}, std::pair{10.5, 3.5}, std::pair{20.0, 1.0}}) {
     RenderOptions o;
     o.background_dn = mean;
     o.read_noise_dn = sigma;

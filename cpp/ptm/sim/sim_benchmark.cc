@@ -45,14 +45,16 @@ PointsX3 Subject(int num_markers, double dx) {
   Xorshift64Star rng(17);
   PointsX3 p(num_markers, 3);
   for (int i = 0; i < num_markers; ++i)
-    p.row(i) << -300 + 600 * rng.Uniform() + dx, -300 + 600 * rng.Uniform(), 50 + 1650 * rng.Uniform();
+    p.row(i) << -300 + 600 * rng.Uniform() + dx, -300 + 600 * rng.Uniform(),
+        50 + 1650 * rng.Uniform();
   return p;
 }
 
 void ReportPeriod(benchmark::State& state) {
   // (1/262 per iteration as a rate, inverted: seconds per iteration x 262 Hz, CPU time.)
-  state.counters["x_frame_period"] = benchmark::Counter(
-      1.0 / kFrameRateHz, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["x_frame_period"] =
+      benchmark::Counter(1.0 / kFrameRateHz, benchmark::Counter::kIsIterationInvariantRate |
+                                                 benchmark::Counter::kInvert);
 }
 
 void BM_RenderFrame(benchmark::State& state) {
@@ -105,7 +107,11 @@ void BM_RenderFrameMotionBlur(benchmark::State& state) {
   }
   ReportPeriod(state);
 }
-BENCHMARK(BM_RenderFrameMotionBlur)->ArgName("blur_samples")->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderFrameMotionBlur)
+    ->ArgName("blur_samples")
+    ->Arg(4)
+    ->Arg(8)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_NoiseFill(benchmark::State& state) {
   DarkNoiseTable t(6.0, 2.0);

@@ -27,12 +27,14 @@ bool SimStudioOptions::Check(std::string* why) const {
     return fail("encoder_rate_hz must be in [0, 1e6], got " + s(encoder_rate_hz));
   if (!(random_ghosts_per_frame >= 0.0 && random_ghosts_per_frame <= 100.0))
     return fail("random_ghosts_per_frame must be in [0, 100], got " + s(random_ghosts_per_frame));
-  if (!(ghost_radius_px > 0.0)) return fail("ghost_radius_px must be > 0, got " + s(ghost_radius_px));
+  if (!(ghost_radius_px > 0.0))
+    return fail("ghost_radius_px must be > 0, got " + s(ghost_radius_px));
   if (!(ghost_peak_dn >= 0.0)) return fail("ghost_peak_dn must be >= 0, got " + s(ghost_peak_dn));
   for (size_t i = 0; i < fixed_ghosts.size(); ++i) {
     const FixedGhost& g = fixed_ghosts[i];
     if (!(g.radius_px > 0.0 && std::isfinite(g.u) && std::isfinite(g.v) && g.peak_dn >= 0.0))
-      return fail("fixed_ghosts[" + std::to_string(i) + "] needs finite u, v, radius_px > 0, peak_dn >= 0");
+      return fail("fixed_ghosts[" + std::to_string(i) +
+                  "] needs finite u, v, radius_px > 0, peak_dn >= 0");
   }
   std::string w;
   if (!render.Check(&w)) return fail("render: " + w);
@@ -72,7 +74,8 @@ SimStudio::SimStudio(std::vector<Camera> cameras, std::vector<MotorPair> motors,
     double r2 = 0.0;
     for (const Eigen::Vector2d& corner :
          {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(in.width - 0.5, -0.5),
-          Eigen::Vector2d(-0.5, in.height - 0.5), Eigen::Vector2d(in.width - 0.5, in.height - 0.5)}) {
+          Eigen::Vector2d(-0.5, in.height - 0.5),
+          Eigen::Vector2d(in.width - 0.5, in.height - 0.5)}) {
       Eigen::Vector3d ray;
       if (Unproject(in, corner, &ray) && ray.z() > 0.0)
         r2 = std::max(r2, (ray.x() * ray.x() + ray.y() * ray.y()) / (ray.z() * ray.z()));
@@ -81,8 +84,9 @@ SimStudio::SimStudio(std::vector<Camera> cameras, std::vector<MotorPair> motors,
     while (r > 1e-3 && 1.0 + 3.0 * in.k1 * r * r + 5.0 * in.k2 * r * r * r * r <= 0.05) r *= 0.97;
     max_normalized_r2_.push_back(r * r);
   }
-  encoder_period_ns_ =
-      options_.encoder_rate_hz > 0.0 ? std::max<int64_t>(1, std::llround(1e9 / options_.encoder_rate_hz)) : 0;
+  encoder_period_ns_ = options_.encoder_rate_hz > 0.0
+                           ? std::max<int64_t>(1, std::llround(1e9 / options_.encoder_rate_hz))
+                           : 0;
 }
 
 int64_t SimStudio::FrameTimestampNs(int64_t frame_index) const {
@@ -263,12 +267,12 @@ void SimStudio::RenderFrame(int64_t frame_index, const PointsX3& points,
       d.v0 = d.v1 = ct.pixels(i, 1);
       d.radius_px = ct.radius_px[i];
       d.depth_mm = depth[i];
-      d.peak_dn = options_.peak_dn_at_reference *
-                  (options_.reference_distance_mm / depth[i]) *
+      d.peak_dn = options_.peak_dn_at_reference * (options_.reference_distance_mm / depth[i]) *
                   (options_.reference_distance_mm / depth[i]);
       if (blur) {
         const Eigen::Vector3d po = (points_open ? points_open->row(i) : points.row(i)).transpose();
-        const Eigen::Vector3d pcl = (points_close ? points_close->row(i) : points.row(i)).transpose();
+        const Eigen::Vector3d pcl =
+            (points_close ? points_close->row(i) : points.row(i)).transpose();
         Eigen::Vector2d a, b;
         if (po.allFinite() && pcl.allFinite() && ProjectWith(ip, open_from_world * po, &a) &&
             ProjectWith(ip, close_from_world * pcl, &b)) {

@@ -14,11 +14,10 @@
 // inside the image) and neither occluded by the body (capsules) nor by a nearer marker.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ptm/geometry/camera.h"
 #include "ptm/sim/motor.h"
@@ -29,17 +28,17 @@ namespace ptm::sim {
 
 // Bits of the per-camera, per-marker truth flags.
 enum MarkerFlag : uint8_t {
-  kMissing = 1,             // no position in this frame (a gap in the take): never drawn
-  kInFront = 2,             // in front of the camera
-  kInView = 4,              // in front, in the lens's valid field, centre inside the image
-  kOccludedByBody = 8,      // in view but behind a capsule
-  kOccludedByMarker = 16,   // in view but behind a nearer marker
-  kDrawn = 32,              // rendered into the image
+  kMissing = 1,            // no position in this frame (a gap in the take): never drawn
+  kInFront = 2,            // in front of the camera
+  kInView = 4,             // in front, in the lens's valid field, centre inside the image
+  kOccludedByBody = 8,     // in view but behind a capsule
+  kOccludedByMarker = 16,  // in view but behind a nearer marker
+  kDrawn = 32,             // rendered into the image
 };
 
 // A ghost reflection at a fixed image position.
 struct FixedGhost {
-  int camera = -1;  // camera index, -1 = every camera
+  int camera = -1;          // camera index, -1 = every camera
   double u = 0.0, v = 0.0;  // px
   double radius_px = 2.0;
   double peak_dn = 150.0;
@@ -81,13 +80,13 @@ struct SimStudioOptions {
 
 // Ground truth of one camera in one frame.
 struct CameraTruth {
-  double pan_rad = 0.0, tilt_rad = 0.0;  // true joint angles at t_k
+  double pan_rad = 0.0, tilt_rad = 0.0;      // true joint angles at t_k
   EncoderReading pan_encoder, tilt_encoder;  // encoders latched at t_k (genlock)
-  Rigidd cam_from_world;                 // true camera pose at t_k
-  PointsX2 pixels;                       // (M, 2) true projections, NaN behind the camera
-  Eigen::VectorXd radius_px;             // (M) image radius of each marker, NaN if not in front
-  std::vector<uint8_t> flags;            // (M) MarkerFlag bits
-  std::vector<Disk> ghosts;              // ghost reflections drawn in this frame
+  Rigidd cam_from_world;                     // true camera pose at t_k
+  PointsX2 pixels;                           // (M, 2) true projections, NaN behind the camera
+  Eigen::VectorXd radius_px;                 // (M) image radius of each marker, NaN if not in front
+  std::vector<uint8_t> flags;                // (M) MarkerFlag bits
+  std::vector<Disk> ghosts;                  // ghost reflections drawn in this frame
 };
 
 struct FrameTruth {
@@ -134,8 +133,8 @@ class SimStudio {
   // render.motion_blur_samples > 1; nullptr = no marker motion). Frame indices must increase.
   // Encoder samples logged while advancing are appended to `encoder_log` (may be nullptr).
   void RenderFrame(int64_t frame_index, const PointsX3& points, const PointsX3* points_open,
-                   const PointsX3* points_close, std::vector<uint8_t>* images,
-                   FrameTruth* truth, std::vector<EncoderSample>* encoder_log);
+                   const PointsX3* points_close, std::vector<uint8_t>* images, FrameTruth* truth,
+                   std::vector<EncoderSample>* encoder_log);
 
   // Hot pixels of camera c (row-major indices, fixed by the seed).
   const std::vector<int32_t>& hot_pixels(int c) const { return renderers_.at(c).hot_pixels(); }

@@ -1,9 +1,9 @@
 #include "ptm/sim/studio.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace ptm::sim {
 namespace {
@@ -129,7 +129,8 @@ TEST(SimStudio, BodyOccludedMarkerIsNotDrawn) {
   probe.SetAngles(rig.home[0].x(), rig.home[0].y());
   const Eigen::Vector3d target(0, 0, 1000);
   const Eigen::Vector3d mid = 0.5 * (probe.Center() + target);
-  const Eigen::Vector3d across = (probe.Center() - target).cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d across =
+      (probe.Center() - target).cross(Eigen::Vector3d::UnitZ()).normalized();
   PointsX3 pts(3, 3);
   pts.row(0) = target.transpose();
   pts.row(1) = (mid - 300 * across).transpose();
@@ -172,9 +173,10 @@ TEST(SimStudio, MissingBehindAndOutsideAreNotDrawn) {
   SimStudio s = MakeStudio(1, NoiseFree());
   Camera probe = s.camera(0);
   PointsX3 pts(3, 3);
-  pts.row(0).setConstant(NAN);                                        // a gap
-  pts.row(1) = (2.0 * s.camera(0).head().base_translation - Eigen::Vector3d(0, 0, 1000)).transpose();  // behind
-  pts.row(2) << 0, 6000, 0;                                            // far outside the image
+  pts.row(0).setConstant(NAN);  // a gap
+  pts.row(1) = (2.0 * s.camera(0).head().base_translation - Eigen::Vector3d(0, 0, 1000))
+                   .transpose();  // behind
+  pts.row(2) << 0, 6000, 0;       // far outside the image
   std::vector<uint8_t> img;
   FrameTruth t;
   s.RenderFrame(0, pts, nullptr, nullptr, &img, &t, nullptr);

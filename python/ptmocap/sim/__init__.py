@@ -15,25 +15,26 @@ Streaming frames in memory::
     cfg = ptmocap.load_studio_config()          # packaged six-camera studio
     studio = sim.SimulatedStudio(cfg)           # default motion: the shipped walking take
     for frame in studio.frames(262):            # the next 262 frames (one second)
-        frame.index                             # k
-        frame.timestamp_ns                      # t_k = k / 262 s, mid-exposure, ns
-        frame.images                            # C (512, 512) uint8 arrays (frame.image_stack: (C, H, W))
-        frame.camera_ids                        # C camera ids, config order
-        frame.truth.points                      # (M, 3) float64 mm, world; NaN = gap (never drawn)
-        frame.truth.labels                      # M marker names
-        frame.truth.pixels                      # (C, M, 2) px: true projection of each marker centre
-        frame.truth.radius_px                   # (C, M) image radius
-        frame.truth.in_view                     # (C, M) bool: in front, in the lens field, centre in image
-        frame.truth.occluded                    # (C, M) bool: in view but hidden (body capsule or nearer marker)
-        frame.truth.drawn                       # (C, M) bool: rendered
-        frame.truth.flags                       # (C, M) uint8 bits FLAG_MISSING | FLAG_IN_VIEW | ...
-        frame.truth.pan_tilt                    # (C, 2) rad: true head angles at t_k
-        frame.truth.cam_from_world              # (C, 4, 4): true pose at t_k, mm
-        frame.truth.ghosts                      # C x (K, 4) [u, v, radius_px, peak_dn] ghost blobs drawn
-        frame.encoder_counts                    # (C, 2) int64 pan/tilt encoder counts latched at t_k
-        frame.encoder_angles                    # (C, 2) rad (quantised: what the pipeline reads)
-        frame.encoder_samples                   # EncoderSamples logged since the previous frame:
-                                                #   .camera (N,) .timestamp_ns (N,) .counts (N, 2) .angles (N, 2)
+        frame.index                 # k
+        frame.timestamp_ns          # t_k = k / 262 s, mid-exposure, ns
+        frame.images                # C (512, 512) uint8 arrays; frame.image_stack: (C, H, W)
+        frame.camera_ids            # C camera ids, config order
+        frame.truth.points          # (M, 3) float64 mm, world; NaN = gap (never drawn)
+        frame.truth.labels          # M marker names
+        frame.truth.pixels          # (C, M, 2) px: true projection of each marker centre
+        frame.truth.radius_px       # (C, M) image radius
+        frame.truth.in_view         # (C, M) bool: in front, in the lens field, centre in image
+        frame.truth.occluded        # (C, M) bool: in view, hidden (body capsule, nearer marker)
+        frame.truth.drawn           # (C, M) bool: rendered
+        frame.truth.flags           # (C, M) uint8 bits FLAG_MISSING | FLAG_IN_VIEW | ...
+        frame.truth.pan_tilt        # (C, 2) rad: true head angles at t_k
+        frame.truth.cam_from_world  # (C, 4, 4): true pose at t_k, mm
+        frame.truth.ghosts          # C x (K, 4) [u, v, radius_px, peak_dn] ghost blobs drawn
+        frame.encoder_counts        # (C, 2) int64 pan/tilt encoder counts latched at t_k
+        frame.encoder_angles        # (C, 2) rad (quantised: what the pipeline reads)
+        frame.encoder_samples       # EncoderSamples logged since the previous frame: .camera (N,)
+                                    #   .timestamp_ns (N,) .counts (N, 2) .angles (N, 2) rad
+    studio.hot_pixels(c)            # (K, 2) [u, v] hot pixels of camera c
 
 The heads are aimed by ``simulation.tracking``: ``follow`` (an oracle: the nominal heads are
 pointed at the true markers' centroid every frame), ``home``, or ``external`` (call

@@ -36,7 +36,7 @@ import csv
 import json
 import os
 from pathlib import Path
-from typing import Optional
+from typing import Any
 
 import numpy as np
 
@@ -83,7 +83,7 @@ class RecordingWriter:
             "frame_index", "timestamp_ns", "points", "pixels", "radius_px", "flags", "pan_tilt",
             "cam_from_world", "encoder_counts", "encoder_angles")}
         self._ghosts: list[np.ndarray] = []
-        self._shape: Optional[tuple[int, int]] = None
+        self._shape: tuple[int, int] | None = None
 
     def write(self, frame: SimFrame) -> None:
         stack = frame.image_stack
@@ -138,7 +138,7 @@ class RecordingWriter:
                          else f"images/{i}/"} for i in st.camera_ids],
         }
         (self.dir / "images.json").write_text(json.dumps(header, indent=1) + "\n")
-        arrays = {k: np.asarray(v) for k, v in self._rows.items()}
+        arrays: dict[str, Any] = {k: np.asarray(v) for k, v in self._rows.items()}
         true, nominal = st.true_cameras, st.cfg.cameras
         np.savez_compressed(
             self.dir / "truth.npz", **arrays,
@@ -173,7 +173,7 @@ def read_images(out_dir: str | os.PathLike) -> dict[str, np.ndarray]:
     if h.get("format") != FORMAT or h.get("version") != 1:
         raise FileFormatError(hp, f"not a {FORMAT} v1 header")
     n, hgt, w = int(h["num_frames"]), int(h["height"]), int(h["width"])
-    out = {}
+    out: dict[str, np.ndarray] = {}
     for cam in h["cameras"]:
         p = d / cam["path"]
         if h["encoding"] == "raw-u8":

@@ -14,8 +14,9 @@ Times are seconds from the first sample used (after ``trim_empty`` and ``start_s
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 from scipy.interpolate import CubicSpline, make_interp_spline
@@ -87,7 +88,7 @@ class ResampledTake:
         Seconds of the (trimmed) take to skip.
     """
 
-    def __init__(self, take: Take, markers: Optional[Sequence[str]] = None, up_axis: str = "z",
+    def __init__(self, take: Take, markers: Sequence[str] | None = None, up_axis: str = "z",
                  trim_empty: bool = True, start_s: float = 0.0) -> None:
         names = list(take.labels) if markers is None else list(markers)
         missing = [n for n in names if n not in take.labels]
@@ -181,7 +182,7 @@ class Placement:
     recentre: bool = True
     yaw_deg: float = 0.0
     offset_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    path_mm: Optional[np.ndarray] = None  # (K, 2)
+    path_mm: np.ndarray | None = None  # (K, 2)
     path_speed_mm_s: float = 1000.0
 
     def path_translation(self, times_s: np.ndarray) -> np.ndarray:
@@ -206,7 +207,7 @@ class PlacedMotion:
     """A motion source with a :class:`Placement` applied."""
 
     def __init__(self, source: MotionSource, placement: Placement,
-                 centre_mm: Optional[np.ndarray] = None) -> None:
+                 centre_mm: np.ndarray | None = None) -> None:
         self.source = source
         self.placement = placement
         self.labels = list(source.labels)

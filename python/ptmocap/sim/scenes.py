@@ -12,8 +12,8 @@ Labels are ``B<i>_M<j>`` for body markers and ``D<i>`` for distractors.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -93,7 +93,7 @@ class PolyhedraScene:
     """
 
     def __init__(self, num_bodies: int = 8, markers_per_body: int | tuple[int, int] = (4, 6),
-                 shapes: Optional[Sequence[np.ndarray]] = None, num_distractors: int = 4,
+                 shapes: Sequence[np.ndarray] | None = None, num_distractors: int = 4,
                  volume_mm: Sequence[Sequence[float]] = ((-1500, 1500), (-1500, 1500),
                                                          (200, 1800)),
                  size_mm: float = 220.0, frequency_hz: tuple[float, float] = (0.1, 0.6),
@@ -155,7 +155,7 @@ class PolyhedraScene:
         t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
         return [(_rotation(r(t)), c(t)) for c, r in zip(self._centre, self._rot)]
 
-    def to_take(self, rate_hz: float, num_frames: Optional[int] = None) -> Take:
+    def to_take(self, rate_hz: float, num_frames: int | None = None) -> Take:
         """The scene sampled at ``rate_hz`` as a :class:`Take`."""
         n = num_frames if num_frames is not None else int(self.duration_s * rate_hz) + 1
         return Take(points=self.positions(np.arange(n) / rate_hz), labels=list(self.labels),

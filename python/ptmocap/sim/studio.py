@@ -4,9 +4,9 @@ objects (images, ground truth, encoder log). See the package docstring for the n
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator, Optional, Sequence, Union
 
 import numpy as np
 
@@ -126,7 +126,7 @@ def _resolve(path: str, cfg: StudioConfig) -> Path:
     return p
 
 
-def load_motion(cfg: StudioConfig, take: Union[None, str, Path, Take] = None
+def load_motion(cfg: StudioConfig, take: None | str | Path | Take = None
                 ) -> tuple[PlacedMotion, list[tuple[list[str], list[str], float]]]:
     """The placed motion and the body capsules of ``cfg.simulation.motion``.
 
@@ -218,15 +218,16 @@ class SimulatedStudio:
     """
 
     def __init__(self, cfg: StudioConfig,
-                 motion: Union[None, str, Path, Take, MotionSource] = None,
-                 tracking: Optional[str] = None,
-                 capsules: Optional[Sequence[tuple[Sequence[str], Sequence[str], float]]] = None
+                 motion: None | str | Path | Take | MotionSource = None,
+                 tracking: str | None = None,
+                 capsules: Sequence[tuple[Sequence[str], Sequence[str], float]] | None = None
                  ) -> None:
         self.cfg = cfg
         self.frame_rate_hz = cfg.frame_rate_hz
         self.tracking = tracking or cfg.simulation.tracking
         if self.tracking not in ("follow", "home", "external"):
             raise ValueError(f"tracking must be follow, home or external, got {self.tracking!r}")
+        self.motion: MotionSource
         if motion is None or isinstance(motion, (str, Path, Take)):
             self.motion, caps = load_motion(cfg, motion)
         else:
@@ -342,7 +343,7 @@ class SimulatedStudio:
                         encoder_samples=EncoderSamples(cam, ts, counts, angles),
                         camera_ids=self.camera_ids)
 
-    def frames(self, n: Optional[int] = None) -> Iterator[SimFrame]:
+    def frames(self, n: int | None = None) -> Iterator[SimFrame]:
         """Yields the next ``n`` frames (default: to the end of the motion), stopping early at
         the end of the motion."""
         stop = self.num_frames if n is None else min(self.num_frames, self._next + int(n))
