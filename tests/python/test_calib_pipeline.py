@@ -249,3 +249,27 @@ def test_cli_unknown_camera(setup, session, tmp_path, capsys):
                    str(tmp_path / "o.yaml")])
     assert rc == 1
     assert "camX" in capsys.readouterr().err
+
+
+def test_reconstruction_uses_the_written_yaml_with_lower_3d_error(setup, session, tmp_path):
+    """Issue 4's reconstruction with the calibrated YAML vs the nominal configuration."""
+    rec = pytest.importorskip("ptmocap.reconstruct")
+    if not hasattr(_core, "Reconstructor"):
+        pytest.skip("this build has no reconstruct stage")
+    del rec
+    from ptmocap.calib.evaluate import reconstruction_3d_error, volume_clusters
+
+    cfg, frame, nominal, truth = setup
+    obs, _ = session
+    run = calibrate_studio(cfg, obs, frame, ["cam0", "cam3"], joint=True)
+    out = tmp_path / "cal.yaml"
+    write_calibrated_config(cfg, run, out)
+    back = {c.id: c for c in load_studio_config(out).nominal_cameras()}
+    ids = ["cam0", "cam3"]
+    clusters = volume_clusters(15, tuple(cfg.studio.floor_size_mm), markers=6)
+    e_nom, _ = reconstruction_3d_error([nominal[i] for i in ids], [truth[i] for i in ids],
+                                       clusters, seed=2)
+    e_cal, missed = reconstruction_3d_error([back[i] for i in ids], [truth[i] for i in ids],
+                                            clusters, seed=2)
+    assert len(e_cal) >= 0.8 * sum(len(c) for c in clusters)
+    assert np.median(e_cal) < 0.2 * np.median(e_nom)
