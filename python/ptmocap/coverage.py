@@ -56,8 +56,18 @@ class CoverageOptions:
     # Analysis rectangle (x_min, x_max, y_min, y_max), mm; None = the studio floor.
     extent_mm: tuple[float, float, float, float] | None = None
     # Fixed-aim search grid: aim heights and radial offsets (mm).
-    aim_heights_mm: Sequence[float] = (0.0, 300.0, 600.0, 900.0, 1200.0)
-    aim_offsets_mm: Sequence[float] = (-1500.0, -1000.0, -500.0, 0.0, 500.0, 1000.0)
+    aim_heights_mm: Sequence[float] = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0)
+    aim_offsets_mm: Sequence[float] = (
+        -2500.0,
+        -2000.0,
+        -1500.0,
+        -1000.0,
+        -500.0,
+        0.0,
+        500.0,
+        1000.0,
+        1500.0,
+    )
     ks: tuple[int, ...] = (2, 3)
 
     def check(self) -> None:
