@@ -90,6 +90,7 @@ void ServerOptions::Check() const {
   if (ingress_frames < 1) fail("ingress_frames must be >= 1, got " + std::to_string(ingress_frames));
   if (max_packet_bytes < 64) fail("max_packet_bytes must be >= 64, got " + std::to_string(max_packet_bytes));
   if (max_backlog_bytes < max_packet_bytes) fail("max_backlog_bytes must be >= max_packet_bytes");
+  if (send_buffer_bytes < 0) fail("send_buffer_bytes must be >= 0 (0 = system default)");
   if (partial_packet_timeout_ms < 1) fail("partial_packet_timeout_ms must be >= 1");
 }
 
@@ -687,6 +688,8 @@ void Server::Run() {
           if (cfd < 0) break;
           int one = 1;
           setsockopt(cfd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+          if (options_.send_buffer_bytes > 0)
+            setsockopt(cfd, SOL_SOCKET, SO_SNDBUF, &options_.send_buffer_bytes, sizeof options_.send_buffer_bytes);
           std::lock_guard<std::mutex> lk(s.clients_mu);
           if (static_cast<int>(s.clients.size()) >= options_.max_clients) {
             const std::string e = MakeStringPacket(PacketType::kError, "Too many clients connected (max " +

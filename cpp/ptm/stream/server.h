@@ -37,6 +37,10 @@ struct ServerOptions {
   int ingress_frames = 256;                 // bound on frames published but not yet dispatched
   int max_packet_bytes = 64 * 1024;         // larger inbound packets drop the client
   int max_backlog_bytes = 4 * 1024 * 1024;  // unread replies beyond this drop the client
+  int send_buffer_bytes = 128 * 1024;      // kernel send buffer per client (SO_SNDBUF); small keeps
+                                            // a slow client's backlog here, where it is dropped
+                                            // oldest-first, not seconds of stale frames in the kernel;
+                                            // 0 = system default
   int partial_packet_timeout_ms = 3000;     // a client stuck mid-packet this long is dropped
   bool allow_udp_redirect = false;          // allow StreamFrames UDP:address:port to another host
   std::string server_name = "ptmocap studio";  // discovery answer and QTMVersion text

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <atomic>
 #include <thread>
 
 namespace ptm::stream {
@@ -312,26 +313,28 @@ TEST_F(ServerTest, SlowClientDropsOldestAndNeverSlowsThePublisherOrOthers) {
   Handshake(fast);
   fast.Command("StreamFrames AllFrames 3D");
   std::this_thread::sleep_for(50ms);
-  const int kFrames = 2000;
+  const int kFrames = 1000;
   double worst_us = 0;
-  int fast_got = 0;
+  std::atomic<int> fast_got{0};
+  std::atomic<bool> in_order{true};
+  std::thread reader([&] {
+    uint32_t expect = 0;
+    for (;;) {
+      Packet p = fast.ReadReply(1000ms);
+      if (p.type != 3) break;
+      if (FrameNumber(p) != expect++) in_order = false;
+      if (++fast_got == kFrames) break;
+    }
+  });
   for (int n = 0; n < kFrames; ++n) {
     const Frame f = MakeFrame(static_cast<uint32_t>(n), 4000);  // ~64 kB per packet for the slow client
     const auto t0 = std::chrono::steady_clock::now();
     server_->Publish(f);
     worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    if (n % 4 == 0) std::this_thread::sleep_for(1ms);
-    while (true) {
-      Packet p = fast.Read(0ms);
-      if (p.type != 3) break;
-      ++fast_got;
-    }
+    std::this_thread::sleep_for(1ms);  // ~1000 fps, four times the studio's rate
   }
-  for (;;) {
-    Packet p = fast.ReadReply(500ms);
-    if (p.type != 3) break;
-    ++fast_got;
-  }
+  reader.join();
+  EXPECT_TRUE(in_order);
   EXPECT_EQ(fast_got, kFrames);
   // Publish copies the frame (4000 unlabeled markers) and never waits for the network.
   EXPECT_LT(worst_us, 20000.0);

@@ -1,0 +1,242 @@
+// Bindings of ptm/stream: the QTM real-time protocol server (StreamServer) and its value types.
+// Only type conversion; the server's own thread does the work, Publish() is cheap.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <optional>
+#include <stdexcept>
+
+#include "common.h"
+#include "ptm/stream/server.h"
+
+namespace py = pybind11;
+
+namespace ptm::bindings {
+
+namespace {
+
+using stream::BodyDefinition;
+using stream::BodyPose;
+using stream::CameraInfo;
+using stream::Frame;
+using stream::Parameters;
+using stream::Server;
+using stream::ServerOptions;
+
+using Rows3 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+std::vector<std::array<double, 3>> ToPoints(const Rows3& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw std::invalid_argument(std::string(what) + ": expected an (N, 3) array, got ndim " + std::to_string(a.ndim()));
+  std::vector<std::array<double, 3>> out(static_cast<size_t>(a.shape(0)));
+  auto r = a.unchecked<2>();
+  for (py::ssize_t i = 0; i < a.shape(0); ++i) out[i] = {r(i, 0), r(i, 1), r(i, 2)};
+  return out;
+}
+
+std::array<double, 9> ToRotation(const Rows3& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(0) != 3 || a.shape(1) != 3)
+    throw std::invalid_argument(std::string(what) + ": expected a (3, 3) rotation");
+  std::array<double, 9> R;
+  auto r = a.unchecked<2>();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R[3 * i + j] = r(i, j);
+  return R;
+}
+
+py::dict StatsDict(const stream::ServerStats& s) {
+  py::dict d;
+  d["frames_published"] = s.frames_published;
+  d["frames_rejected"] = s.frames_rejected;
+  d["ingress_dropped"] = s.ingress_dropped;
+  d["frames_sent"] = s.frames_sent;
+  d["frames_dropped"] = s.frames_dropped;
+  d["bytes_sent"] = s.bytes_sent;
+  d["clients_accepted"] = s.clients_accepted;
+  d["clients_dropped"] = s.clients_dropped;
+  d["commands"] = s.commands;
+  d["command_errors"] = s.command_errors;
+  d["clients_connected"] = s.clients_connected;
+  d["clients_streaming"] = s.clients_streaming;
+  return d;
+}
+
+}  // namespace
+
+void BindStream(py::module_& m) {
+  py::enum_<stream::Event>(m, "StreamEvent")
+      .value("CONNECTED", stream::Event::kConnected)
+      .value("CONNECTION_CLOSED", stream::Event::kConnectionClosed)
+      .value("CAPTURE_STARTED", stream::Event::kCaptureStarted)
+      .value("CAPTURE_STOPPED", stream::Event::kCaptureStopped)
+      .value("CALIBRATION_STARTED", stream::Event::kCalibrationStarted)
+      .value("CALIBRATION_STOPPED", stream::Event::kCalibrationStopped)
+      .value("RT_FROM_FILE_STARTED", stream::Event::kRtFromFileStarted)
+      .value("RT_FROM_FILE_STOPPED", stream::Event::kRtFromFileStopped)
+      .value("CAMERA_SETTINGS_CHANGED", stream::Event::kCameraSettingsChanged)
+      .value("QTM_SHUTTING_DOWN", stream::Event::kQtmShuttingDown);
+
+  py::class_<ServerOptions>(m, "StreamServerOptions")
+      .def(py::init<>())
+      .def_readwrite("bind_address", &ServerOptions::bind_address)
+      .def_readwrite("command_port", &ServerOptions::command_port)
+      .def_readwrite("legacy_port", &ServerOptions::legacy_port)
+      .def_readwrite("discovery_port", &ServerOptions::discovery_port)
+      .def_readwrite("max_clients", &ServerOptions::max_clients)
+      .def_readwrite("queue_frames", &ServerOptions::queue_frames)
+      .def_readwrite("ingress_frames", &ServerOptions::ingress_frames)
+      .def_readwrite("max_packet_bytes", &ServerOptions::max_packet_bytes)
+      .def_readwrite("max_backlog_bytes", &ServerOptions::max_backlog_bytes)
+      .def_readwrite("send_buffer_bytes", &ServerOptions::send_buffer_bytes)
+      .def_readwrite("partial_packet_timeout_ms", &ServerOptions::partial_packet_timeout_ms)
+      .def_readwrite("allow_udp_redirect", &ServerOptions::allow_udp_redirect)
+      .def_readwrite("server_name", &ServerOptions::server_name)
+      .def("check", &ServerOptions::Check);
+
+  py::class_<BodyDefinition>(m, "StreamBody")
+      .def(py::init([](std::string name, std::vector<std::string> point_names, const Rows3& points_mm,
+                       uint32_t rgb_color) {
+             BodyDefinition b;
+             b.name = std::move(name);
+             b.point_names = std::move(point_names);
+             b.points_mm = ToPoints(points_mm, "StreamBody points_mm");
+             b.rgb_color = rgb_color;
+             if (!b.point_names.empty() && b.point_names.size() != b.points_mm.size())
+               throw std::invalid_argument("StreamBody '" + b.name + "': " + std::to_string(b.point_names.size()) +
+                                           " point names for " + std::to_string(b.points_mm.size()) + " points");
+             return b;
+           }),
+           py::arg("name"), py::arg("point_names"), py::arg("points_mm"), py::arg("rgb_color") = 0x00ff00)
+      .def_readonly("name", &BodyDefinition::name)
+      .def_readonly("point_names", &BodyDefinition::point_names);
+
+  py::class_<CameraInfo>(m, "StreamCamera")
+      .def(py::init([](int id, std::array<double, 3> position_mm, const Rows3& world_from_cam_rotation, double pan_rad,
+                       double tilt_rad, int width, int height, double focal_px, std::string model) {
+             CameraInfo c;
+             c.id = id;
+             c.position_mm = position_mm;
+             c.rotation = ToRotation(world_from_cam_rotation, "StreamCamera world_from_cam_rotation");
+             c.pan_rad = pan_rad;
+             c.tilt_rad = tilt_rad;
+             c.width = width;
+             c.height = height;
+             c.focal_px = focal_px;
+             c.model = std::move(model);
+             return c;
+           }),
+           py::arg("id"), py::arg("position_mm"), py::arg("world_from_cam_rotation"), py::arg("pan_rad") = 0.0,
+           py::arg("tilt_rad") = 0.0, py::arg("width") = 0, py::arg("height") = 0, py::arg("focal_px") = 0.0,
+           py::arg("model") = "ptmocap pan-tilt")
+      .def_readonly("id", &CameraInfo::id);
+
+  py::class_<Server>(m, "StreamServer",
+                     "QTM real-time protocol server (qtm-rt, Qualisys SDK, motioncapture 'qualisys' clients)")
+      .def(py::init<ServerOptions>(), py::arg("options") = ServerOptions{})
+      .def("start",
+           [](Server& s) {
+             std::string err;
+             bool ok;
+             {
+               py::gil_scoped_release release;
+               ok = s.Start(&err);
+             }
+             if (!ok) throw std::runtime_error(err);
+           })
+      .def("stop", [](Server& s) {
+        py::gil_scoped_release release;
+        s.Stop();
+      })
+      .def_property_readonly("running", &Server::running)
+      .def_property_readonly("command_port", &Server::command_port)
+      .def_property_readonly("legacy_port", &Server::legacy_port)
+      .def_property_readonly("discovery_port", &Server::discovery_port)
+      .def(
+          "set_parameters",
+          [](Server& s, double frequency_hz, std::vector<std::string> labels,
+             std::vector<std::pair<std::string, std::string>> bones, std::vector<BodyDefinition> bodies,
+             std::vector<CameraInfo> cameras, std::string calibration_time) {
+            if (!(frequency_hz > 0)) throw std::invalid_argument("set_parameters: frequency_hz must be > 0");
+            Parameters p;
+            p.frequency_hz = frequency_hz;
+            p.labels = std::move(labels);
+            p.bones = std::move(bones);
+            p.bodies = std::move(bodies);
+            p.cameras = std::move(cameras);
+            p.calibration_time = std::move(calibration_time);
+            s.SetParameters(p);
+          },
+          py::arg("frequency_hz"), py::arg("labels"), py::arg("bones") = std::vector<std::pair<std::string, std::string>>{},
+          py::arg("bodies") = std::vector<BodyDefinition>{}, py::arg("cameras") = std::vector<CameraInfo>{},
+          py::arg("calibration_time") = "")
+      .def("set_cameras", &Server::SetCameras, py::arg("cameras"))
+      .def(
+          "publish",
+          [](Server& s, uint32_t frame_number, int64_t timestamp_us, const Rows3& points_mm,
+             std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> residuals_mm,
+             std::optional<Rows3> body_positions_mm, std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> body_rotations,
+             std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> body_residuals_mm,
+             std::optional<Rows3> unlabeled_mm, std::optional<std::vector<uint32_t>> unlabeled_ids) {
+            Frame f;
+            f.frame_number = frame_number;
+            f.timestamp_us = timestamp_us;
+            f.points_mm = ToPoints(points_mm, "publish points_mm");
+            if (residuals_mm) {
+              if (residuals_mm->ndim() != 1 || static_cast<size_t>(residuals_mm->shape(0)) != f.points_mm.size())
+                throw std::invalid_argument("publish residuals_mm: expected (" + std::to_string(f.points_mm.size()) + ",)");
+              f.residuals_mm.assign(residuals_mm->data(), residuals_mm->data() + residuals_mm->shape(0));
+            }
+            if (body_positions_mm) {
+              const auto pos = ToPoints(*body_positions_mm, "publish body_positions_mm");
+              f.bodies.resize(pos.size());
+              for (size_t i = 0; i < pos.size(); ++i) f.bodies[i].position_mm = pos[i];
+              if (body_rotations) {
+                const auto& r = *body_rotations;
+                if (r.ndim() != 3 || static_cast<size_t>(r.shape(0)) != pos.size() || r.shape(1) != 3 || r.shape(2) != 3)
+                  throw std::invalid_argument("publish body_rotations: expected (" + std::to_string(pos.size()) + ", 3, 3)");
+                for (size_t i = 0; i < pos.size(); ++i)
+                  std::copy(r.data() + 9 * i, r.data() + 9 * i + 9, f.bodies[i].rotation.begin());
+              }
+              if (body_residuals_mm) {
+                const auto& r = *body_residuals_mm;
+                if (r.ndim() != 1 || static_cast<size_t>(r.shape(0)) != pos.size())
+                  throw std::invalid_argument("publish body_residuals_mm: expected (" + std::to_string(pos.size()) + ",)");
+                for (size_t i = 0; i < pos.size(); ++i) f.bodies[i].residual_mm = r.data()[i];
+              }
+            }
+            if (unlabeled_mm) f.unlabeled_mm = ToPoints(*unlabeled_mm, "publish unlabeled_mm");
+            if (unlabeled_ids) {
+              if (unlabeled_ids->size() != f.unlabeled_mm.size())
+                throw std::invalid_argument("publish unlabeled_ids: one id per unlabeled marker expected");
+              f.unlabeled_ids = std::move(*unlabeled_ids);
+            }
+            s.Publish(f);
+          },
+          py::arg("frame_number"), py::arg("timestamp_us"), py::arg("points_mm"), py::arg("residuals_mm") = py::none(),
+          py::arg("body_positions_mm") = py::none(), py::arg("body_rotations") = py::none(),
+          py::arg("body_residuals_mm") = py::none(), py::arg("unlabeled_mm") = py::none(),
+          py::arg("unlabeled_ids") = py::none(),
+          "Queue one frame: (M, 3) labeled points (NaN missing), optional (M,) residuals, (B, 3) body "
+          "positions (NaN untracked), (B, 3, 3) world_from_body rotations, (B,) residuals, (U, 3) unlabeled.")
+      .def("send_event", &Server::SendEvent, py::arg("event"))
+      .def("stats", [](const Server& s) { return StatsDict(s.Stats()); })
+      .def("clients", [](const Server& s) {
+        py::list out;
+        for (const auto& c : s.Clients()) {
+          py::dict d;
+          d["id"] = c.id;
+          d["peer"] = c.peer;
+          d["streaming"] = c.streaming;
+          d["udp"] = c.udp;
+          d["components"] = c.components;
+          d["frames_sent"] = c.frames_sent;
+          d["frames_dropped"] = c.frames_dropped;
+          out.append(d);
+        }
+        return out;
+      });
+}
+
+}  // namespace ptm::bindings
