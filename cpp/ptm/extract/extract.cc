@@ -274,17 +274,29 @@ void ScanRowRuns(const uint8_t* row, const uint8_t* mask_row, int width, uint8_t
 
 void EstimateBackground(const ImageView& image, int row_step, int col_step, double* level_dn,
                         double* noise_dn) {
-  uint32_t hist[256] = {0};
+  // Four interleaved sub-histograms: dark pixels fall in a handful of bins, and increments of
+  // one bin back to back would serialise on store-to-load forwarding.
+  uint32_t sub[4][256] = {{0}};
   uint32_t n = 0;
   row_step = std::max(1, row_step);
   col_step = std::max(1, col_step);
   for (int y = row_step / 2; y < image.height; y += row_step) {
     const uint8_t* r = image.Row(y);
-    for (int x = (y / row_step) % col_step; x < image.width; x += col_step) {
-      ++hist[r[x]];
+    int x = (y / row_step) % col_step;
+    for (; x + 3 * col_step < image.width; x += 4 * col_step) {
+      ++sub[0][r[x]];
+      ++sub[1][r[x + col_step]];
+      ++sub[2][r[x + 2 * col_step]];
+      ++sub[3][r[x + 3 * col_step]];
+      n += 4;
+    }
+    for (; x < image.width; x += col_step) {
+      ++sub[0][r[x]];
       ++n;
     }
   }
+  uint32_t hist[256];
+  for (int v = 0; v < 256; ++v) hist[v] = sub[0][v] + sub[1][v] + sub[2][v] + sub[3][v];
   if (n == 0) {
     *level_dn = 0;
     *noise_dn = 0;
@@ -360,7 +372,7 @@ Shape ShapeOf(const MarkerExtractor::Component& c) {
     ex = vxx >= vyy ? 1 : 0;
     ey = vxx >= vyy ? 0 : 1;
   }
-  const double en = std::hypot(ex, ey);
+  const double en = std::sqrt(ex * ex + ey * ey);
   s.ex = ex / en;
   s.ey = ey / en;
   return s;
