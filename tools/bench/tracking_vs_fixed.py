@@ -207,9 +207,14 @@ def main(argv: list[str] | None = None) -> int:
         f"measured| {np.degrees(np.nanmedian(err)):.2f} deg, p99 "
         f"{np.degrees(np.nanpercentile(err, 99)):.2f} deg"
     )
-    for line in lines:
-        if "shutdown" not in line:
-            print(f"  hw: {line}")
+    faults = [line for line in lines if "pose unknown" in line]
+    recovered = sum("known again" in line for line in lines)
+    print(
+        f"  hw faults during the run: {len(faults)} (each logged once; {recovered} recovered)"
+        + ("" if not faults else "; first:")
+    )
+    for line in faults[:3]:
+        print(f"    {line}")
     return 0
 
 
