@@ -285,9 +285,7 @@ int Run(const py::dict& spec) {
         w = im.width;
         h = im.height;
         fr.images.push_back(std::make_shared<std::vector<uint8_t>>(im.data, im.data + size_t(w) * h));
-        std::vector<studio::EncoderSampleRecord> e;
-        render.DrainSamples(static_cast<int>(c), &e);
-        fr.encoder[c] = e;
+        fr.encoder[c] = sf.encoder[c];
       }
       frames.push_back(std::move(fr));
     }

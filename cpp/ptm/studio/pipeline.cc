@@ -142,6 +142,7 @@ void Studio::Process(Work& w, Output* out) {
     CameraRecord& cr = rec.cameras[c];
     cr.camera = static_cast<uint16_t>(c);
     fresh.clear();
+    if (c < static_cast<int>(f.encoder.size())) fresh = f.encoder[c];
     heads_->DrainSamples(c, &fresh);
     cr.encoder = fresh;
     auto& hist = encoder_[c];

@@ -16,7 +16,6 @@ void SleepUntilNs(int64_t t_ns) {
   const int64_t now = NowNs();
   if (t_ns > now) std::this_thread::sleep_for(std::chrono::nanoseconds(t_ns - now));
 }
-constexpr size_t kMaxBufferedSamples = 8192;
 }  // namespace
 
 std::vector<std::string> FrameSource::TakeMessages() {
@@ -42,8 +41,7 @@ SimStudioSource::SimStudioSource(std::unique_ptr<sim::SimStudio> studio, std::ve
       num_motion_frames_(num_markers > 0 ? static_cast<int>(motion_.size() / (3 * num_markers)) : 0),
       paced_(paced),
       max_frames_(max_frames),
-      faults_(faults),
-      samples_(studio_->num_cameras()) {
+      faults_(faults) {
   if (num_motion_frames_ <= 0) throw std::invalid_argument("simulated source: empty motion");
 }
 
@@ -65,15 +63,13 @@ bool SimStudioSource::Next(SourceFrame* f) {
   }
   auto images = std::make_shared<std::vector<uint8_t>>();
   auto truth = std::make_shared<sim::FrameTruth>();
+  f->encoder.assign(num_cameras(), {});
   {
     std::lock_guard<std::mutex> lock(mu_);
     log_.clear();
     studio_->RenderFrame(k, pts, nullptr, nullptr, images.get(), truth.get(), &log_);
-    for (const auto& s : log_) {
-      auto& v = samples_.at(s.camera);
-      if (v.size() < kMaxBufferedSamples) v.push_back({s.timestamp_ns, s.pan_rad, s.tilt_rad});
-    }
   }
+  for (const auto& s : log_) f->encoder.at(s.camera).push_back({s.timestamp_ns, s.pan_rad, s.tilt_rad});
   f->frame_index = k;
   f->timestamp_ns = truth->timestamp_ns;
   f->available_ns = NowNs();
@@ -104,11 +100,8 @@ bool SimStudioSource::Next(SourceFrame* f) {
   return true;
 }
 
-void SimStudioSource::DrainSamples(int c, std::vector<EncoderSampleRecord>* out) {
-  std::lock_guard<std::mutex> lock(mu_);
-  auto& v = samples_.at(c);
-  out->insert(out->end(), v.begin(), v.end());
-  v.clear();
+void SimStudioSource::DrainSamples(int, std::vector<EncoderSampleRecord>*) {
+  // The simulated encoders are latched with the frames (SourceFrame::encoder).
 }
 
 void SimStudioSource::Command(int c, double pan, double tilt) {
@@ -129,8 +122,7 @@ MemoryReplaySource::MemoryReplaySource(std::vector<Frame> frames, int width, int
       paced_(paced),
       max_frames_(max_frames),
       late_ms_(late_ms),
-      faults_(faults),
-      samples_(num_cameras_) {
+      faults_(faults) {
   if (frames_.empty()) throw std::invalid_argument("replay source: no frames");
   period_ns_ = static_cast<int64_t>(1e9 / rate_ + 0.5);
   loop_span_ns_ = period_ns_ * static_cast<int64_t>(frames_.size());
@@ -220,16 +212,15 @@ bool MemoryReplaySource::Next(SourceFrame* f) {
   if (p.arrived.empty()) p.arrived.assign(num_cameras_, 0);
   next_emit_ = k + 1;
   cv_.notify_all();
+  lock.unlock();
   const int64_t loop = k / static_cast<int64_t>(frames_.size());
   const int64_t shift = loop * loop_span_ns_;
-  for (int c = 0; c < num_cameras_; ++c) {
-    auto& v = samples_[c];
+  f->encoder.assign(num_cameras_, {});
+  for (int c = 0; c < num_cameras_; ++c)
     for (auto e : fr.encoder[c]) {
       e.timestamp_ns += shift;
-      if (v.size() < kMaxBufferedSamples) v.push_back(e);
+      f->encoder[c].push_back(e);
     }
-  }
-  lock.unlock();
   f->frame_index = k;
   f->timestamp_ns = fr.timestamp_ns + shift;
   f->available_ns = NowNs();
@@ -252,11 +243,8 @@ bool MemoryReplaySource::Next(SourceFrame* f) {
   return true;
 }
 
-void MemoryReplaySource::DrainSamples(int c, std::vector<EncoderSampleRecord>* out) {
-  std::lock_guard<std::mutex> lock(mu_);
-  auto& v = samples_.at(c);
-  out->insert(out->end(), v.begin(), v.end());
-  v.clear();
+void MemoryReplaySource::DrainSamples(int, std::vector<EncoderSampleRecord>*) {
+  // Recorded encoder samples come with the frames (SourceFrame::encoder).
 }
 
 // ---------------------------------------------------------------------------------------------

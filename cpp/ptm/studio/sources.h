@@ -33,6 +33,9 @@ struct SourceFrame {
   int64_t timestamp_ns = 0;  // mid-exposure, in the head system's clock
   int64_t available_ns = 0;  // steady clock: last camera image available
   std::vector<CameraImage> images;
+  // Encoder samples per camera taken since the previous frame, when the source owns the encoders
+  // (simulation, replay); live head systems deliver theirs through HeadSystem::DrainSamples.
+  std::vector<std::vector<EncoderSampleRecord>> encoder;
   std::shared_ptr<const sim::FrameTruth> truth;  // simulated sources only
 };
 
@@ -60,7 +63,8 @@ class HeadSystem {
  public:
   virtual ~HeadSystem() = default;
   virtual int num_heads() const = 0;
-  // Encoder samples of head c received since the previous call, appended to *out.
+  // Encoder samples of head c received since the previous call that did not come with the
+  // frames (SourceFrame::encoder), appended to *out.
   virtual void DrainSamples(int c, std::vector<EncoderSampleRecord>* out) = 0;
   virtual void Command(int c, double pan_rad, double tilt_rad) = 0;
   // "ok" or what is wrong (shown on the status line).
@@ -109,8 +113,7 @@ class SimStudioSource : public FrameSource, public HeadSystem {
   SourceFaults faults_;
   int64_t next_frame_ = 0;
   int64_t start_wall_ns_ = 0;
-  std::mutex mu_;  // guards studio_ (render vs commands) and samples_
-  std::vector<std::vector<EncoderSampleRecord>> samples_;
+  std::mutex mu_;  // guards studio_ (render vs commands)
   std::vector<sim::EncoderSample> log_;
   bool announced_stop_ = false;
 };
@@ -166,7 +169,6 @@ class MemoryReplaySource : public FrameSource, public HeadSystem {
   std::vector<int64_t> camera_progress_;  // next frame each camera will deliver
   int64_t next_emit_ = 0;
   std::vector<std::thread> threads_;
-  std::vector<std::vector<EncoderSampleRecord>> samples_;
   bool started_ = false;
 };
 

@@ -125,10 +125,13 @@ def write_c3d(path: str | os.PathLike, take: Take) -> None:
         # No residuals known: measured points get a nominal positive residual so that readers do
         # not mistake them for interpolated ones (C3D: 0 = estimated, < 0 = missing).
         residuals = np.full((F, M), 1.0)
-    residuals = np.where(np.isnan(take.points[..., 0]), -1.0, residuals)
+    # C3D stores a residual as a whole multiple of |POINT:SCALE| (1 here): a measured point gets at
+    # least one unit, so that no reader mistakes it for an estimated one (residual 0).
+    present = ~np.isnan(take.points[..., 0])
     residuals = np.where(np.isnan(residuals), 1.0, residuals)
+    residuals = np.where(present, np.maximum(np.round(residuals), 1.0), -1.0)
     if take.flags is not None:
-        residuals = np.where(take.estimated() & ~np.isnan(take.points[..., 0]), 0.0, residuals)
+        residuals = np.where(take.estimated() & present, 0.0, residuals)
     c["data"]["meta_points"] = {
         "residuals": residuals.T[np.newaxis].astype(np.float64),
         "camera_masks": np.zeros((7, M, F), dtype=bool),

@@ -1,0 +1,191 @@
+// The pipeline end to end on a small simulated studio: labels match the ground truth, drops are
+// accounted for under an artificially slowed stage, every_frame processes all frames, a late
+// camera is left out and counted, and a stopped camera does not stop the studio.
+#include "ptm/studio/pipeline.h"
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+namespace ptm::studio {
+namespace {
+
+// Two asymmetric rigid parts (4 + 4 markers), mm, in their own frames.
+const double kPartA[4][3] = {{0, 0, 0}, {130, 0, 0}, {20, 95, 0}, {40, 30, 70}};
+const double kPartB[4][3] = {{0, 0, 0}, {0, 160, 0}, {75, 20, 0}, {-30, 60, 85}};
+
+std::vector<Camera> Cameras() {
+  std::vector<Camera> cams;
+  for (int i = 0; i < 4; ++i) {
+    const double ang = M_PI / 4 + i * M_PI / 2;
+    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
+    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
+    Intrinsics in;
+    in.alpha = 600;
+    Camera c("cam" + std::to_string(i), in, h);
+    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
+    c.SetAngles(a.pan, a.tilt);
+    cams.push_back(c);
+  }
+  return cams;
+}
+
+label::BodyModel Model() {
+  label::BodyModel m;
+  m.marker_names = {"A0", "A1", "A2", "A3", "B0", "B1", "B2", "B3"};
+  label::PartModel a, b;
+  a.name = "a";
+  b.name = "b";
+  for (int i = 0; i < 4; ++i) {
+    a.markers.push_back(i);
+    a.local_mm.emplace_back(kPartA[i][0], kPartA[i][1], kPartA[i][2]);
+    b.markers.push_back(4 + i);
+    b.local_mm.emplace_back(kPartB[i][0], kPartB[i][1], kPartB[i][2]);
+  }
+  a.tolerance_mm = b.tolerance_mm = 4.0;
+  m.parts = {a, b};
+  return m;
+}
+
+// Part a at (x, 0, 1000) + small rotation over time, part b 400 mm beside it.
+std::vector<double> Motion(int frames) {
+  std::vector<double> out;
+  for (int k = 0; k < frames; ++k) {
+    const double t = k / 262.0;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(0.5 * t, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Vector3d ta(-300 + 200 * t, 0, 1000), tb(-300 + 200 * t, 400, 1100);
+    for (const auto* part : {&kPartA, &kPartB}) {
+      for (int i = 0; i < 4; ++i) {
+        const Eigen::Vector3d p = R * Eigen::Vector3d((*part)[i][0], (*part)[i][1], (*part)[i][2]) +
+                                  (part == &kPartA ? ta : tb);
+        out.insert(out.end(), {p.x(), p.y(), p.z()});
+      }
+    }
+  }
+  return out;
+}
+
+std::unique_ptr<SimStudioSource> MakeSource(bool paced, int64_t frames, SourceFaults faults = {}) {
+  std::vector<Camera> cams = Cameras();
+  std::vector<sim::MotorPair> motors(cams.size());
+  std::vector<Eigen::Vector2d> home;
+  for (const auto& c : cams) home.emplace_back(c.pan(), c.tilt());
+  sim::SimStudioOptions so;
+  auto studio = std::make_unique<sim::SimStudio>(cams, motors, home, so);
+  return std::make_unique<SimStudioSource>(std::move(studio), Motion(300), 8, paced, frames, faults);
+}
+
+StudioOptions Options() {
+  StudioOptions o;
+  o.extract_threads = 2;
+  o.label.num_threads = 1;
+  return o;
+}
+
+TEST(Pipeline, LabelsMatchGroundTruthOnAShortRun) {
+  auto src = MakeSource(false, 120);
+  StudioOptions o = Options();
+  o.every_frame = true;
+  o.take_path = std::string(::testing::TempDir()) + "/pipe_" + std::to_string(::getpid()) + ".ptmt";
+  ::unlink(o.take_path.c_str());
+  Studio st(src.get(), src.get(), Cameras(), Model(), {0, 1, 2, 3, 4, 5, 6, 7}, o);
+  std::string why;
+  ASSERT_TRUE(st.Start(&why)) << why;
+  st.Wait();
+  EXPECT_EQ(st.processed(), 120);
+  EXPECT_EQ(st.dropped_input(), 0);
+  EXPECT_EQ(st.recorded(), 120);
+  const Accuracy& a = st.accuracy();
+  ASSERT_EQ(a.frames, 120);
+  EXPECT_GE(a.reconstructed, 0.99 * a.marker_frames);
+  EXPECT_LT(std::sqrt(a.sum_sq_error_mm2 / a.reconstructed), 1.0);  // true cameras: sub-mm
+  EXPECT_GE(a.labeled_correct, 0.99 * a.reconstructed);
+  EXPECT_EQ(a.labeled_wrong, 0);
+  EXPECT_TRUE(st.errors().empty());
+  ::unlink(o.take_path.c_str());
+}
+
+TEST(Pipeline, DropsAtTheInputWhenAStageIsSlowAndAccountsForEveryFrame) {
+  auto src = MakeSource(true, 262);  // 1 s paced
+  StudioOptions o = Options();
+  o.slow_stage_us = 8000;  // ~2x the frame period
+  o.queue_depth = 4;
+  Studio st(src.get(), src.get(), Cameras(), Model(), {}, o);
+  std::string why;
+  ASSERT_TRUE(st.Start(&why));
+  st.Wait();
+  EXPECT_GT(st.dropped_input(), 50);
+  EXPECT_EQ(st.processed() + st.dropped_input(), 262);
+  EXPECT_EQ(st.Status().frames_in, 262);
+}
+
+TEST(Pipeline, EveryFrameProcessesAllFramesLate) {
+  auto src = MakeSource(true, 100);
+  StudioOptions o = Options();
+  o.slow_stage_us = 6000;
+  o.every_frame = true;
+  Studio st(src.get(), src.get(), Cameras(), Model(), {}, o);
+  std::string why;
+  ASSERT_TRUE(st.Start(&why));
+  st.Wait();
+  EXPECT_EQ(st.dropped_input(), 0);
+  EXPECT_EQ(st.processed(), 100);
+}
+
+TEST(Pipeline, StoppedCameraIsLeftOutAndTheOthersGoOn) {
+  SourceFaults f;
+  f.stop_camera = 2;
+  f.stop_after_frames = 20;
+  auto src = MakeSource(false, 60, f);
+  StudioOptions o = Options();
+  o.every_frame = true;
+  Studio st(src.get(), src.get(), Cameras(), Model(), {0, 1, 2, 3, 4, 5, 6, 7}, o);
+  std::string why;
+  ASSERT_TRUE(st.Start(&why));
+  st.Wait();
+  EXPECT_EQ(st.processed(), 60);
+  const auto snap = st.Status();
+  EXPECT_EQ(snap.missing_camera_frames, 40);
+  const auto msgs = src->TakeMessages();
+  ASSERT_EQ(msgs.size(), 1u);
+  EXPECT_NE(msgs[0].find("cam2"), std::string::npos);
+  EXPECT_GE(st.accuracy().labeled_correct, 0.95 * st.accuracy().reconstructed);
+}
+
+TEST(Pipeline, LateCameraInReplayIsLeftOutNotWaitedFor) {
+  // Pre-render 30 frames, replay paced with camera 1 late by 20 ms every 20th frame (bound 5 ms):
+  // its thread really sleeps, so it misses that frame and the few after it while it catches up.
+  auto render = MakeSource(false, 30);
+  std::vector<MemoryReplaySource::Frame> frames;
+  SourceFrame sf;
+  while (render->Next(&sf)) {
+    MemoryReplaySource::Frame fr;
+    fr.timestamp_ns = sf.timestamp_ns;
+    fr.encoder.resize(sf.images.size());
+    for (size_t c = 0; c < sf.images.size(); ++c) {
+      const auto& im = sf.images[c];
+      fr.images.push_back(std::make_shared<std::vector<uint8_t>>(im.data, im.data + im.width * im.height));
+      fr.encoder[c] = sf.encoder[c];
+    }
+    frames.push_back(std::move(fr));
+  }
+  SourceFaults f;
+  f.late_camera = 1;
+  f.late_ms = 20;
+  f.late_every = 20;
+  MemoryReplaySource replay(std::move(frames), 512, 512, 262.0, true, 60, 5.0, f);
+  StudioOptions o = Options();
+  o.every_frame = true;
+  Studio st(&replay, &replay, Cameras(), Model(), {}, o);
+  std::string why;
+  ASSERT_TRUE(st.Start(&why));
+  st.Wait();
+  EXPECT_EQ(st.processed(), 60);
+  const auto snap = st.Status();
+  EXPECT_GE(snap.late_camera_frames, 3);  // frames 0, 20, 40 at least
+  EXPECT_LE(snap.late_camera_frames, 45);  // the camera catches up in between
+  EXPECT_EQ(snap.missing_camera_frames, 0);
+}
+
+}  // namespace
+}  // namespace ptm::studio

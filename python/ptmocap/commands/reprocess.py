@@ -1,0 +1,85 @@
+"""``ptmocap reprocess TAKE --config studio.yaml --model body.yaml -o out.c3d``: re-run
+reconstruction and labeling offline on a studio take's raw centroids and encoder samples, e.g.
+with a better calibration or body model than the one used live."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reprocess", help="re-run reconstruction + labeling on a recorded take")
+    p.add_argument("take", help="take directory or take.ptmt file")
+    p.add_argument("--config", help="studio YAML whose cameras to use (default: the take's "
+                   "studio.yaml)")
+    p.add_argument("--model", help="body model YAML (default: the take's body.yaml)")
+    p.add_argument("-o", "--output", required=True, help="out.c3d or out.trc")
+    p.add_argument("--no-prior", action="store_true", help="label every frame independently")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from ..config import load_studio_config
+    from ..errors import FileFormatError
+    from ..io import FLAG_ESTIMATED, Take, write_take
+    from ..label import BodyModel, Labeler
+    from ..reconstruct import CameraObservation, Reconstructor
+    from ..studio_take import CAMERA_LATE, CAMERA_NO_IMAGE, read_studio_take
+
+    st = read_studio_take(args.take)
+    take_dir = Path(st.path).parent
+    cfg_path = args.config or take_dir / "studio.yaml"
+    model_path = args.model or take_dir / "body.yaml"
+    cfg = load_studio_config(cfg_path)
+    if [c.id for c in cfg.cameras] != st.camera_ids:
+        raise FileFormatError(cfg_path, f"cameras {[c.id for c in cfg.cameras]} do not match the "
+                              f"take's {st.camera_ids}")
+    model = BodyModel.load(model_path)
+    rec = Reconstructor(cfg.nominal_cameras())
+    lab = Labeler(model, threads=1)
+    names = model.marker_names
+    F, M = len(st.frames), len(names)
+    pts = np.full((F, M, 3), np.nan)
+    flags = np.zeros((F, M), np.uint8)
+    history: dict[int, list[np.ndarray]] = {}
+    prior = None
+    labeled = estimated = unlabeled = 0
+    for i, fr in enumerate(tqdm(st.frames, desc="reprocess", unit="frame", disable=None)):
+        obs = []
+        for cam in fr.cameras:
+            h = history.setdefault(cam.camera, [])
+            if len(cam.encoder):
+                h.append(np.stack([cam.encoder["t_ns"].astype(np.float64), cam.encoder["pan"],
+                                   cam.encoder["tilt"]], axis=1))
+                del h[:-8]
+            if cam.state in (CAMERA_NO_IMAGE, CAMERA_LATE):
+                continue
+            enc = np.concatenate(h) if h else None
+            obs.append(CameraObservation(camera=st.camera_ids[cam.camera],
+                                         centroids=np.stack([cam.centroids["x"],
+                                                             cam.centroids["y"]], axis=1),
+                                         encoder=enc, flags=cam.centroids["flags"]))
+        fp = rec.reconstruct_frame(fr.frame_index, fr.timestamp_ns, obs)
+        res = lab.label(fp.positions_mm, None if args.no_prior else prior)
+        prior = res
+        a = np.asarray(res.assignment)
+        ok = a >= 0
+        pts[i, a[ok]] = fp.positions_mm[ok]
+        labeled += int(ok.sum())
+        unlabeled += int((~ok).sum())
+        for m, p in res.estimated.items():
+            pts[i, m] = p
+            flags[i, m] |= FLAG_ESTIMATED
+            estimated += 1
+    first = st.frames[0].frame_index + 1 if st.frames else 1
+    write_take(args.output, Take(points=pts, labels=names, rate=st.frame_rate_hz,
+                                 first_frame=first, flags=flags))
+    print(f"wrote {args.output}: {F} frames, {labeled} labeled points, {estimated} estimated "
+          f"markers, {unlabeled} unlabeled points (cameras from {cfg_path}, model {model_path})")
+    return 0

@@ -1,0 +1,185 @@
+"""Reading the studio's take recordings (``take.ptmt``, written by ``cpp/ptm/studio/take_writer``).
+
+The file is append-only: a JSON header, then one CRC-checked record per frame (layout in
+``take_writer.h``). After a crash (even ``kill -9``) everything up to the last flush reads back:
+the reader stops at the first record that is incomplete or fails its CRC and says so in
+:attr:`StudioTake.truncated_bytes`.
+
+A take directory holds ``take.ptmt``, the ``studio.yaml`` and ``body.yaml`` it was recorded
+with, ``command.json`` and (after a clean exit) ``report.txt``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .errors import FileFormatError
+from .io.take import FLAG_ESTIMATED, Take
+
+__all__ = ["StudioFrame", "StudioTake", "read_studio_take", "studio_take_to_take",
+           "CAMERA_USED", "CAMERA_LATE", "CAMERA_NO_IMAGE", "CAMERA_POSE_UNKNOWN"]
+
+CAMERA_USED, CAMERA_LATE, CAMERA_NO_IMAGE, CAMERA_POSE_UNKNOWN = 0, 1, 2, 3
+
+_CAM = struct.Struct("<HBdd")
+_ENC = np.dtype([("t_ns", "<i8"), ("pan", "<f8"), ("tilt", "<f8")])
+_CEN = np.dtype([("x", "<f8"), ("y", "<f8"), ("flags", "<u4")])
+_PT = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("rms_px", "<f4"), ("quality", "<f4"),
+                ("label", "<i4"), ("views", "<u2")])
+_EST = np.dtype([("marker", "<i4"), ("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
+_PART = np.dtype([("found", "u1"), ("rms_mm", "<f4"), ("R", "<f8", (9,)), ("t", "<f8", (3,))])
+
+
+@dataclass
+class StudioCamera:
+    camera: int
+    state: int
+    pan_rad: float
+    tilt_rad: float
+    encoder: np.ndarray  # structured (t_ns, pan, tilt)
+    centroids: np.ndarray  # structured (x, y, flags)
+
+
+@dataclass
+class StudioFrame:
+    frame_index: int
+    timestamp_ns: int
+    flags: int
+    cameras: list[StudioCamera]
+    points: np.ndarray  # structured (x, y, z, rms_px, quality, label, views)
+    estimated: np.ndarray  # structured (marker, x, y, z)
+    parts: np.ndarray  # structured (found, rms_mm, R[9], t[3])
+
+
+@dataclass
+class StudioTake:
+    path: str
+    header: dict
+    frames: list[StudioFrame] = field(default_factory=list)
+    truncated_bytes: int = 0  # bytes after the last complete, CRC-valid record
+
+    @property
+    def marker_names(self) -> list[str]:
+        return list(self.header.get("marker_names", []))
+
+    @property
+    def camera_ids(self) -> list[str]:
+        return list(self.header.get("camera_ids", []))
+
+    @property
+    def frame_rate_hz(self) -> float:
+        return float(self.header.get("frame_rate_hz", 262.0))
+
+
+def _resolve(path: str | os.PathLike) -> Path:
+    p = Path(path)
+    return p / "take.ptmt" if p.is_dir() else p
+
+
+def read_studio_take(path: str | os.PathLike) -> StudioTake:
+    """Reads a take file (or a take directory) written by ``ptmocap-studio``."""
+    p = _resolve(path)
+    if not p.is_file():
+        raise FileFormatError(p, "no such take file")
+    raw = p.read_bytes()
+    if len(raw) < 12 or raw[:8] != b"PTMTAKE1":
+        raise FileFormatError(p, "not a ptmocap take (bad magic)")
+    (hlen,) = struct.unpack_from("<I", raw, 8)
+    if 12 + hlen > len(raw):
+        raise FileFormatError(p, "truncated in the header")
+    try:
+        header = json.loads(raw[12:12 + hlen].decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise FileFormatError(p, f"header is not valid JSON ({e})") from None
+    take = StudioTake(path=str(p), header=header)
+    off = 12 + hlen
+    while off + 12 <= len(raw):
+        if raw[off:off + 4] != b"FRM1":
+            break
+        length, crc = struct.unpack_from("<II", raw, off + 4)
+        end = off + 12 + length
+        if end > len(raw):
+            break
+        payload = memoryview(raw)[off + 12:end]
+        if zlib.crc32(payload) != crc:
+            break
+        take.frames.append(_parse(payload))
+        off = end
+    take.truncated_bytes = len(raw) - off
+    return take
+
+
+def _parse(b: memoryview) -> StudioFrame:
+    idx, ts, flags, ncam = struct.unpack_from("<qqIH", b, 0)
+    o = 22
+    cams = []
+    for _ in range(ncam):
+        cam, state, pan, tilt = _CAM.unpack_from(b, o)
+        o += _CAM.size
+        (n,) = struct.unpack_from("<I", b, o)
+        o += 4
+        enc = np.frombuffer(b, _ENC, n, o).copy()
+        o += n * _ENC.itemsize
+        (n,) = struct.unpack_from("<I", b, o)
+        o += 4
+        cen = np.frombuffer(b, _CEN, n, o).copy()
+        o += n * _CEN.itemsize
+        cams.append(StudioCamera(cam, state, pan, tilt, enc, cen))
+    arrays = []
+    for dt in (_PT, _EST, _PART):
+        (n,) = struct.unpack_from("<I", b, o)
+        o += 4
+        arrays.append(np.frombuffer(b, dt, n, o).copy())
+        o += n * dt.itemsize
+    return StudioFrame(idx, ts, flags, cams, *arrays)
+
+
+def studio_take_to_take(st: StudioTake, include_unlabeled: bool = False) -> Take:
+    """The labeled markers of a studio take as a :class:`Take` (model marker names; estimated
+    markers flagged :data:`FLAG_ESTIMATED`; residuals = reprojection RMS in px, C3D-style 0 for
+    estimated). ``include_unlabeled`` adds the unlabeled points as ``*0``, ``*1``, ... by slot."""
+    names = st.marker_names
+    F, M = len(st.frames), len(names)
+    extra = max((int((f.points["label"] < 0).sum()) for f in st.frames), default=0)
+    extra = extra if include_unlabeled else 0
+    pts = np.full((F, M + extra, 3), np.nan)
+    res = np.full((F, M + extra), np.nan)
+    flags = np.zeros((F, M + extra), np.uint8)
+    for i, f in enumerate(st.frames):
+        lab = f.points["label"]
+        xyz = np.stack([f.points["x"], f.points["y"], f.points["z"]], axis=1)
+        ok = (lab >= 0) & (lab < M)
+        pts[i, lab[ok]] = xyz[ok]
+        res[i, lab[ok]] = np.maximum(f.points["rms_px"][ok], 1e-3)
+        if len(f.estimated):
+            m = f.estimated["marker"]
+            good = (m >= 0) & (m < M) & np.isnan(pts[i, np.clip(m, 0, max(M - 1, 0)), 0])
+            m = m[good]
+            pts[i, m] = np.stack([f.estimated["x"], f.estimated["y"], f.estimated["z"]], 1)[good]
+            res[i, m] = 0.0
+            flags[i, m] |= FLAG_ESTIMATED
+        if extra:
+            un = xyz[lab < 0]
+            pts[i, M:M + len(un)] = un
+            res[i, M:M + len(un)] = 1.0
+    labels = names + [f"*{k}" for k in range(extra)]
+    first = st.frames[0].frame_index + 1 if st.frames else 1
+    return Take(points=pts, labels=labels, rate=st.frame_rate_hz, first_frame=first, residuals=res,
+                flags=flags, metadata={"source": st.path})
+
+
+def frame_centroids(frame: StudioFrame) -> list[Optional[np.ndarray]]:
+    """Per camera (N, 2) centroids, None for cameras without an image."""
+    out: list[Optional[np.ndarray]] = []
+    for c in frame.cameras:
+        out.append(None if c.state in (CAMERA_NO_IMAGE, CAMERA_LATE)
+                   else np.stack([c.centroids["x"], c.centroids["y"]], axis=1))
+    return out

@@ -1,0 +1,186 @@
+"""The realtime studio binary end to end on the simulated studio: the report, the crash-safe
+take (kill -9), clean shutdown on SIGINT, drop accounting under a slowed stage, configuration
+errors before anything is touched, takes never overwritten, export and reprocess."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from ptmocap import read_take
+from ptmocap.studio_take import read_studio_take, studio_take_to_take
+
+
+def _binary() -> str:
+    exe = Path(sys.executable).parent / "ptmocap-studio"
+    if exe.exists():
+        return str(exe)
+    found = shutil.which("ptmocap-studio")
+    assert found, "ptmocap-studio is not installed next to the interpreter (tools/setup.sh)"
+    return found
+
+
+def _run(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
+    return subprocess.run([_binary(), "--quiet", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=REPO)
+
+
+def _figure(pattern: str, text: str) -> float:
+    m = re.search(pattern, text)
+    assert m, f"{pattern!r} not in:\n{text}"
+    return float(m.group(1))
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("studio") / "take"
+    r = _run("--seconds", "3", "--every-frame", "--take-dir", str(d))
+    return r, d
+
+
+def test_default_run_reports_and_records(short_run):
+    r, d = short_run
+    assert r.returncode == 0, r.stderr + r.stdout
+    out = r.stdout
+    assert "== ptmocap studio report ==" in out
+    processed = _figure(r"(\d+) processed", out)
+    assert processed == pytest.approx(3 * 262, abs=1)
+    assert _figure(r"(\d+) dropped at the input", out) == 0  # --every-frame
+    assert "accuracy against the simulator's ground truth" in out
+    assert _figure(r"(\d+) recorded", out) == processed
+    st = read_studio_take(d)
+    assert len(st.frames) == processed and st.truncated_bytes == 0
+    idx = [f.frame_index for f in st.frames]
+    assert idx == list(range(len(idx)))
+    assert (d / "report.txt").read_text() == out.split("take: ")[0]
+    assert {p.name for p in d.iterdir()} >= {"take.ptmt", "studio.yaml", "body.yaml",
+                                             "report.txt", "command.json"}
+    # The raw inputs are in the take: centroids and encoder samples of every camera.
+    cams = st.frames[100].cameras
+    assert len(cams) == 6 and sum(len(c.centroids) for c in cams) > 20
+    assert sum(len(c.encoder) for c in cams) > 0
+
+
+def test_export_c3d_and_trc(short_run, tmp_path):
+    _, d = short_run
+    st = read_studio_take(d)
+    for ext in ("c3d", "trc"):
+        out = tmp_path / f"x.{ext}"
+        r = subprocess.run([sys.executable, "-m", "ptmocap", "export", str(d), "-o", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        t = read_take(out)
+        assert t.labels == st.marker_names and t.rate == pytest.approx(262.0)
+        assert t.num_frames == len(st.frames)
+        assert t.visible().any()
+    ref = studio_take_to_take(st)
+    back = read_take(tmp_path / "x.c3d")
+    assert back.equals(ref, tol_mm=1e-3)
+    np.testing.assert_array_equal(back.estimated(), ref.estimated())
+
+
+def test_kill9_keeps_everything_up_to_the_last_flush(tmp_path):
+    d = tmp_path / "crash"
+    p = subprocess.Popen([_binary(), "--quiet", "--seconds", "0", "--every-frame", "--flush-every",
+                          "25", "--take-dir", str(d)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, cwd=REPO)
+    try:
+        deadline = time.time() + 120
+        n = 0
+        while time.time() < deadline:
+            time.sleep(0.5)
+            if (d / "take.ptmt").exists():
+                n = len(read_studio_take(d).frames)
+                if n >= 200:
+                    break
+        assert n >= 200, "the studio did not record 200 frames in time"
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=30)
+    st = read_studio_take(d)
+    assert len(st.frames) >= n  # nothing already flushed was lost
+    assert [f.frame_index for f in st.frames] == list(range(len(st.frames)))
+    assert not (d / "report.txt").exists()  # it really died
+
+
+def test_sigint_drains_flushes_and_exits_zero(tmp_path):
+    d = tmp_path / "int"
+    p = subprocess.Popen([_binary(), "--quiet", "--seconds", "0", "--every-frame", "--take-dir",
+                          str(d)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=REPO)
+    time.sleep(6)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err
+    assert "stopping capture" in err
+    recorded = int(_figure(r"(\d+) recorded", out))
+    assert recorded > 0
+    assert len(read_studio_take(d).frames) == recorded  # all of it flushed
+
+
+def test_slow_stage_drops_at_the_input_and_counts(tmp_path):
+    r = _run("--seconds", "1.5", "--no-record", "--slow-stage-us", "8000")
+    assert r.returncode == 0, r.stderr
+    captured = _figure(r"frames: (\d+) captured", r.stdout)
+    processed = _figure(r"(\d+) processed", r.stdout)
+    dropped = _figure(r"(\d+) dropped at the input", r.stdout)
+    assert dropped > 0
+    assert processed + dropped == captured
+
+
+def test_stopped_camera_is_reported_and_the_run_goes_on(tmp_path):
+    r = _run("--seconds", "1", "--no-record", "--fault-stop-camera", "cam3",
+             "--fault-stop-after", "50")
+    assert r.returncode == 0, r.stderr
+    assert "camera cam3 stopped delivering images at frame 50" in r.stderr
+    assert _figure(r"(\d+) without image", r.stdout) > 100
+
+
+def test_config_error_is_reported_before_anything_is_touched(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    text = (REPO / "python/ptmocap/data/studio.yaml").read_text()
+    bad.write_text(text.replace("alpha: 600.0", "alpha: -600.0", 1))
+    d = tmp_path / "never"
+    r = _run("--config", str(bad), "--take-dir", str(d))
+    assert r.returncode == 2
+    assert "cameras[0].intrinsics.alpha" in r.stderr and "must be > 0" in r.stderr
+    assert not d.exists()
+    assert "Traceback" not in r.stderr
+
+
+def test_existing_take_is_not_overwritten_without_force(tmp_path):
+    d = tmp_path / "keep"
+    d.mkdir()
+    (d / "precious.txt").write_text("data")
+    r = _run("--seconds", "0.2", "--take-dir", str(d))
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert (d / "precious.txt").read_text() == "data"
+    r = _run("--seconds", "0.2", "--take-dir", str(d), "--force")
+    assert r.returncode == 0, r.stderr
+    assert not (d / "precious.txt").exists() and (d / "take.ptmt").exists()
+
+
+def test_reprocess_relabels_a_recorded_take(short_run, tmp_path):
+    _, d = short_run
+    out = tmp_path / "re.c3d"
+    r = subprocess.run([sys.executable, "-m", "ptmocap", "reprocess", str(d), "-o", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    t = read_take(out)
+    live = studio_take_to_take(read_studio_take(d))
+    assert t.labels == live.labels and t.num_frames == live.num_frames
+    # Same cameras, same model: offline labels agree with the live ones on most marker-frames.
+    both = t.visible() & live.visible() & ~t.estimated() & ~live.estimated()
+    assert both.sum() > 0.3 * live.visible().sum()
+    close = np.linalg.norm(t.points[both] - live.points[both], axis=1) < 1.0
+    assert close.mean() > 0.95
