@@ -15,8 +15,8 @@ from __future__ import annotations
 import re
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -64,10 +64,12 @@ CLUSTER_PARTS: dict[str, tuple[str, ...]] = {
     "l_foot_cluster": ("LCAL", "LMT1", "LMT2"),
 }
 
-#: The parts :func:`fit_bodies` looks for by default (groups whose markers a take lacks are skipped).
+#: The parts :func:`fit_bodies` looks for by default (groups a take lacks are skipped).
 DEFAULT_PARTS: dict[str, tuple[str, ...]] = {**PLUG_IN_GAIT_PARTS, **CLUSTER_PARTS}
 
-_COMPUTED = re.compile(r"(angle|force|moment|power|grf|centreofmass|centerofmass|jc$|_jc|^\*)", re.I)
+_COMPUTED = re.compile(
+    r"(angle|force|moment|power|grf|centreofmass|centerofmass|jc$|_jc|^\*)", re.I
+)
 
 
 def unlabeled_labels(take: Take) -> list[str]:
@@ -155,7 +157,9 @@ def fit_bodies(
     return tracks
 
 
-def links_for_parts(labels: Sequence[str], parts: dict[str, Sequence[str]] | None = None) -> list[tuple[str, str]]:
+def links_for_parts(
+    labels: Sequence[str], parts: dict[str, Sequence[str]] | None = None
+) -> list[tuple[str, str]]:
     """Marker-to-marker links (the wireframe of the model): each part's markers in a closed loop."""
     parts = DEFAULT_PARTS if parts is None else parts
     have = set(labels)
@@ -208,8 +212,23 @@ class TakePublisher:
     loop: bool = True
     start_timestamp_us: int = 0
     published: dict[int, int] = field(default_factory=dict)
+    #: ``_core.Camera`` list (e.g. ``cfg.nominal_cameras()``): aimed at the subject every frame and
+    #: served in ``GetParameters General`` (position, rotation, pan/tilt), as the studio does.
+    cameras: list | None = None
+    #: move the take into the studio frame first (Z up, centred; see ``ptmocap.view.studio_frame``)
+    to_studio: bool = False
 
     def __post_init__(self) -> None:
+        if self.to_studio:
+            from .view import studio_frame
+
+            self.take = Take(
+                points=studio_frame(self.take),
+                labels=self.take.labels,
+                rate=self.take.rate,
+                first_frame=self.take.first_frame,
+                residuals=self.take.residuals,
+            )
         if not self.labels:
             self.labels = physical_labels(self.take)
         if not self.bodies:
@@ -230,8 +249,10 @@ class TakePublisher:
             labels=self.labels,
             bones=self.links,
             bodies=[
-                _core.StreamBody(b.name, b.labels, np.ascontiguousarray(b.points_in_body)) for b in self.bodies
+                _core.StreamBody(b.name, b.labels, np.ascontiguousarray(b.points_in_body))
+                for b in self.bodies
             ],
+            cameras=self.camera_infos(0) if self.cameras else [],
         )
 
     # Frame k of the take as the server will send it.
@@ -241,7 +262,7 @@ class TakePublisher:
         return p
 
     def publish_frame(self, k: int, serial: int) -> int:
-        """Publish take frame ``k`` as the ``serial``-th published frame; returns its frame number."""
+        """Publish take frame ``k`` as the ``serial``-th frame; returns its frame number."""
         number = self.take.first_frame + serial
         ts = self.start_timestamp_us + int(round(serial * 1e6 / self.rate_hz))
         res = None
@@ -262,8 +283,33 @@ class TakePublisher:
             kw["unlabeled_ids"] = [i for i, o in zip(self._unl_ids, ok) if o]
         with self._lock:
             self.published[number] = k
+        if self.cameras:
+            self.server.set_cameras(self.camera_infos(k))
         self.server.publish(number, ts, np.ascontiguousarray(self.frame_points(k)), res, **kw)
         return number
+
+    def camera_infos(self, k: int) -> list:
+        """The cameras aimed at the centroid of frame ``k``, as ``_core.StreamCamera``."""
+        from .view import aim_cameras
+
+        pts = self.frame_points(k)
+        target = np.nanmean(pts, axis=0) if np.isfinite(pts).any() else np.full(3, np.nan)
+        out = []
+        for i, pose in enumerate(aim_cameras(self.cameras, target)):
+            out.append(
+                _core.StreamCamera(
+                    i + 1,
+                    pose.center,
+                    np.ascontiguousarray(pose.rotation),
+                    pose.pan_rad,
+                    pose.tilt_rad,
+                    pose.width,
+                    pose.height,
+                    pose.focal_px,
+                    f"ptmocap pan-tilt {pose.name}",
+                )
+            )
+        return out
 
     def run(self, num_frames: int | None = None) -> int:
         """Publish in the calling thread at ``rate_hz`` (``num_frames`` frames, or the take once
@@ -279,7 +325,7 @@ class TakePublisher:
                 self._stop.wait(delay)
         return n
 
-    def start(self, num_frames: int | None = None) -> "TakePublisher":
+    def start(self, num_frames: int | None = None) -> TakePublisher:
         """Publish from a background thread."""
         self._stop.clear()
         self._thread = threading.Thread(target=self.run, args=(num_frames,), daemon=True)

@@ -76,7 +76,7 @@ def check_6d(pub, packet):
         r = np.array(rot.matrix).reshape(3, 3, order="F")  # QTM sends the matrix column-major
         np.testing.assert_allclose(r, track.rotations[k], atol=1e-6)
     _, eulers = packet.get_6d_euler()
-    for (pos, e), track in zip(eulers, pub.bodies):
+    for (_, e), track in zip(eulers, pub.bodies):
         if np.isnan(track.positions[k]).any():
             continue
         want = Rotation.from_matrix(track.rotations[k]).as_euler("XYZ", degrees=True)  # Rx Ry Rz
@@ -94,7 +94,9 @@ def test_take_has_physical_markers_and_bodies(take):
     k = 100
     idx = [take.index(n) for n in pelvis.labels]
     back = pelvis.points_in_body @ pelvis.rotations[k].T + pelvis.positions[k]
-    assert np.sqrt(((back - take.points[k, idx]) ** 2).sum(axis=1).mean()) == pytest.approx(pelvis.residuals[k])
+    assert np.sqrt(((back - take.points[k, idx]) ** 2).sum(axis=1).mean()) == pytest.approx(
+        pelvis.residuals[k]
+    )
     assert pelvis.residuals[k] < 15.0
 
 
@@ -119,7 +121,8 @@ def test_qtm_rt_connects_without_port_reads_parameters_and_streams_3d_6d_over_tc
 
         packets = []
         await conn.stream_frames(
-            components=["3d", "3dres", "6d", "6dres", "6deuler", "3dnolabels"], on_packet=packets.append
+            components=["3d", "3dres", "6d", "6dres", "6deuler", "3dnolabels"],
+            on_packet=packets.append,
         )
         await asyncio.sleep(1.0)
         await conn.stream_frames_stop()
@@ -188,7 +191,9 @@ def test_qtm_rt_streams_over_udp(studio):
         conn = await qtm_rt.connect("127.0.0.1")
         # qtm-rt has no UDP receiver; send QTM's command through its protocol object and parse the
         # datagrams with qtm-rt's own packet class.
-        await conn._protocol.send_command(f"streamframes allframes udp:{port} 3d 6d 6deuler", callback=False)
+        await conn._protocol.send_command(
+            f"streamframes allframes udp:{port} 3d 6d 6deuler", callback=False
+        )
         packets = []
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:
@@ -273,7 +278,9 @@ def test_several_qtm_rt_clients_at_once_get_the_same_frames(studio):
         return got
 
     async def main():
-        return await asyncio.gather(one("allframes"), one("allframes"), one("frequencydivisor:4"), one("frequency:30"))
+        return await asyncio.gather(
+            one("allframes"), one("allframes"), one("frequencydivisor:4"), one("frequency:30")
+        )
 
     a, b, c, d = run(main())
     common = {p.framenumber for p in a} & {p.framenumber for p in b}
@@ -342,19 +349,26 @@ def test_fuzzed_command_channel_server_survives_and_keeps_its_rate(take):
 
     def fuzz():
         while not stop.is_set():
-            time.sleep(0.001)  # the publisher here is Python: leave it the GIL (the studio's is C++)
+            time.sleep(
+                0.001
+            )  # the publisher here is Python: leave it the GIL (the studio's is C++)
             kind = rng.randrange(6)
             try:
                 s = _raw_client(port)
                 if kind == 0:  # random bytes
                     s.sendall(rng.randbytes(rng.randrange(1, 2000)))
                 elif kind == 1:  # huge size
-                    s.sendall(struct.pack("<II", rng.choice([0xFFFFFFFF, 1 << 30, 65537 * 8]), 1) + b"x" * 100)
+                    s.sendall(
+                        struct.pack("<II", rng.choice([0xFFFFFFFF, 1 << 30, 65537 * 8]), 1)
+                        + b"x" * 100
+                    )
                 elif kind == 2:  # truncated then disconnect mid-packet
                     s.sendall(struct.pack("<II", 400, 1) + b"StreamFrames AllFr")
                 elif kind == 3:  # valid framing, garbage text / unknown packet types
                     junk = rng.randbytes(rng.randrange(1, 200)).replace(b"\0", b"x")
-                    s.sendall(struct.pack("<II", 8 + len(junk), rng.choice([1, 1, 3, 6, 77])) + junk)
+                    s.sendall(
+                        struct.pack("<II", 8 + len(junk), rng.choice([1, 1, 3, 6, 77])) + junk
+                    )
                 elif kind == 4:  # size below the header
                     s.sendall(struct.pack("<II", rng.randrange(0, 8), 1))
                 else:  # legal but abusive: stream everything, never read, vanish

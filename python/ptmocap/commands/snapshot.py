@@ -1,0 +1,37 @@
+"""``ptmocap snapshot``: a PNG of one frame (markers, labels, links, part axes, aimed camera
+frusta) for reports and the docs, drawn headless with matplotlib."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register", "run"]
+
+DEFAULT_TAKE = "tests/data/pyCGM_Movement_trial.c3d"
+DEFAULT_OUT = "docs/images/snapshot.png"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("snapshot", help="PNG of one frame of a take (matplotlib)")
+    p.add_argument(
+        "take", nargs="?", default=DEFAULT_TAKE, help=f"C3D or TRC take (default {DEFAULT_TAKE})"
+    )
+    p.add_argument("--frame", type=int, help="frame index in the take (default: the middle)")
+    p.add_argument("--out", default=DEFAULT_OUT, help=f"PNG to write (default {DEFAULT_OUT})")
+    p.add_argument("--config", help="studio YAML for the cameras (default: the packaged studio)")
+    p.add_argument("--dpi", type=int, default=120)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..io import read_take
+    from ..view import snapshot_png
+
+    take = read_take(args.take)
+    k = take.num_frames // 2 if args.frame is None else args.frame
+    title = f"{Path(args.take).name}, frame {take.first_frame + k}"
+    out = snapshot_png(take, args.out, frame=k, config=args.config, dpi=args.dpi, title=title)
+    print(f"snapshot: {out}")
+    return 0
