@@ -48,10 +48,10 @@ def main(argv: list[str] | None = None) -> int:
         f"{'encoder read round trip (1 axis)':<40} {rt['p50_us']:9.1f} {rt['p99_us']:9.1f} "
         f"{rt['p50_us'] / FRAME_US:10.4f} {rt['p99_us'] / FRAME_US:10.4f}"
     )
-    for name, b in sorted(runs.items()):
-        if not name.startswith("BM_PollSweep/"):
-            continue
-        n = int(name.split("/")[1])
+    sweeps = sorted(
+        (int(n.split("/")[1]), b) for n, b in runs.items() if n.startswith("BM_PollSweep/")
+    )
+    for n, b in sweeps:
         print(
             f"{f'sweep of {n} axes, one thread':<40} {b['p50_us']:9.1f} {b['p99_us']:9.1f} "
             f"{b['p50_us'] / FRAME_US:10.4f} {b['p99_us'] / FRAME_US:10.4f}"
