@@ -170,7 +170,7 @@ def test_failed_calibration_writes_nothing(setup, session, tmp_path):
     assert list(tmp_path.iterdir()) == [out]  # no temporary left behind
 
 
-def test_sanity_checks_catch_a_wrong_frame_scale(setup, session):
+def test_sanity_checks_catch_a_wrong_frame_scale(setup, session, tmp_path):
     cfg, frame, nominal, truth = setup
     obs, _ = session
     mine = obs.for_camera("cam0")
@@ -179,11 +179,20 @@ def test_sanity_checks_catch_a_wrong_frame_scale(setup, session):
     scaled.points = scaled.points * 1.25
     f2 = CalibrationFrameData(frame.marker_ids, frame.points * 1.25)
     cal = calibrate_camera(nominal["cam0"], scaled, f2)
+    # A scaled world fits exactly (projection is scale-free): only the sanity checks catch it,
+    # and they keep it from being written.
+    assert cal.ok, cal.summary.message
     issues = sanity_checks(cal, floor_z_mm=0.0)
-    if cal.ok:
-        assert {i.check for i in issues} & {"moved", "focal length"}, issues
-    else:
-        assert cal.summary.status in (S.NOT_CONVERGED, S.TOO_MANY_OUTLIERS)
+    assert "moved" in {i.check for i in issues}, issues
+    from ptmocap.calib import CalibrationRun
+
+    run = CalibrationRun([cal], f2)
+    out = tmp_path / "cal.yaml"
+    with pytest.raises(CalibrationError, match="sanity checks failed.*moved"):
+        write_calibrated_config(cfg, run, out)
+    assert not out.exists()
+    write_calibrated_config(cfg, run, out, force=True)
+    assert out.exists()
 
 
 def test_sanity_checks_catch_a_mirrored_world(setup, session):
@@ -195,7 +204,8 @@ def test_sanity_checks_catch_a_mirrored_world(setup, session):
     flipped.points = flipped.points * np.array([1.0, 1.0, -1.0])
     f2 = CalibrationFrameData(frame.marker_ids, frame.points * np.array([1.0, 1.0, -1.0]))
     cal = calibrate_camera(nominal["cam0"], flipped, f2)
-    assert not cal.ok or sanity_checks(cal, floor_z_mm=0.0), cal.summary.message
+    # No proper rotation maps a mirrored frame onto the images: the solve fails loudly.
+    assert cal.summary.status == S.TOO_MANY_OUTLIERS, cal.summary.message
 
 
 def test_report_lists_parameters_and_gauge(setup, session):
@@ -273,3 +283,26 @@ def test_reconstruction_uses_the_written_yaml_with_lower_3d_error(setup, session
                                             clusters, seed=2)
     assert len(e_cal) >= 0.8 * sum(len(c) for c in clusters)
     assert np.median(e_cal) < 0.2 * np.median(e_nom)
+
+
+def test_sanity_check_logic(setup, session):
+    """Each check fires on its own condition (floor above the camera, focal length far from the
+    initial one, pan axis turned) and stays quiet on the good calibration."""
+    from ptmocap.calib import CameraCalibration
+
+    cfg, frame, nominal, truth = setup
+    obs, _ = session
+    cal = calibrate_camera(nominal["cam0"], obs, frame)
+    assert cal.ok
+    assert sanity_checks(cal, 0.0, cfg.studio.ceiling_height_mm) == []
+    assert [i.check for i in sanity_checks(cal, floor_z_mm=5000.0)] == ["below floor"]
+    intr = nominal["cam0"].intrinsics
+    intr.alpha *= 1.5
+    other = CameraCalibration("cam0", cal.summary, cal.observations,
+                              _core.Camera("cam0", intr, nominal["cam0"].head))
+    assert [i.check for i in sanity_checks(other)] == ["focal length"]
+    flipped = _core.PanTiltHead.ceiling_mounted(nominal["cam0"].center, 0.0)
+    flipped.base_rotation = np.zeros(3)  # pan axis up instead of down
+    other = CameraCalibration("cam0", cal.summary, cal.observations,
+                              _core.Camera("cam0", nominal["cam0"].intrinsics, flipped))
+    assert "mirrored world" in [i.check for i in sanity_checks(other)]

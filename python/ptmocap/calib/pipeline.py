@@ -207,12 +207,24 @@ def calibrated_cameras(run: CalibrationRun) -> list[tuple[str, _core.Camera]]:
 
 
 def write_calibrated_config(cfg: StudioConfig, run: CalibrationRun,
-                            path: str | os.PathLike) -> StudioConfig:
+                            path: str | os.PathLike, force: bool = False) -> StudioConfig:
     """Writes ``cfg`` with the calibrated camera blocks to ``path`` -- only if every solve
-    succeeded (else raises CalibrationError and leaves ``path`` untouched); atomic write."""
+    succeeded and passed the sanity checks (camera below the floor, mirrored world, focal length
+    or position far from nominal; ``force`` skips the sanity checks, never a failed solve);
+    otherwise raises CalibrationError and leaves ``path`` untouched. Atomic write."""
     if not run.ok:
         raise CalibrationError("calibration failed, nothing written to "
                                f"{os.fspath(path)}: " + "; ".join(run.failures()))
+    if not force:
+        from .report import sanity_checks
+
+        issues = [i for c in run.cameras
+                  for i in sanity_checks(c, 0.0, cfg.studio.ceiling_height_mm)]
+        if issues:
+            raise CalibrationError(
+                f"sanity checks failed, nothing written to {os.fspath(path)} (use --force to "
+                "write anyway): " + "; ".join(f"{i.camera_id}: {i.check}: {i.message}"
+                                              for i in issues))
     new = apply_calibration(cfg, calibrated_cameras(run))
     save_studio_config(new, path)
     return new

@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="joint refinement: prior sigma of the frame coordinates (<= 0: fixed)")
     q.add_argument("--sequential", action="store_true",
                    help="use the sequential baseline (pan axis, tilt axis, camera) instead")
+    q.add_argument("--force", action="store_true",
+                   help="write even if a sanity check fails (never after a failed solve)")
     q.add_argument("--report", help="write the text report here too (default: print only)")
     q.add_argument("--plots", help="folder for convergence.png and residuals_<camera>.png")
     q.set_defaults(func=run_pantilt)
@@ -89,6 +91,6 @@ def run_pantilt(args: argparse.Namespace) -> int:
         print(f"ptmocap calibrate pantilt: nothing written to {args.output} (calibration failed)",
               file=sys.stderr)
         raise CalibrationError("; ".join(run.failures()))
-    write_calibrated_config(cfg, run, args.output)
+    write_calibrated_config(cfg, run, args.output, force=args.force)
     print(f"wrote {args.output}")
     return 0
