@@ -3,7 +3,18 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <pty.h>
+#include <sys/select.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cmath>
+#include <cstring>
+#include <map>
+#include <thread>
+#include <vector>
 
 #include "ptm/hw/hw_testing.h"
 #include "ptm/hw/sim_driver_server.h"
@@ -42,6 +53,134 @@ TEST(DriverClient, RtuUsesTheSameCodePathAndReportsAMissingDevice) {
   EXPECT_NE(s.message.find("/dev/ptm-no-such-serial-port"), std::string::npos) << s.message;
   AxisReading r;
   EXPECT_EQ(c.ReadAxis(Axis::kPan, &r).code, StatusCode::kConnection);
+}
+
+// A minimal Modbus RTU slave on the master side of a pseudo-terminal, serving holding registers
+// of two unit ids (functions 0x03, 0x06, 0x10), so the client's RTU path (modbus_new_rtu,
+// framing, CRC, unit ids) is exercised end to end on a real tty.
+class PtyRtuSlave {
+ public:
+  PtyRtuSlave() {
+    char name[256];
+    if (openpty(&master_, &slave_, name, nullptr, nullptr) != 0) return;
+    termios t;
+    tcgetattr(slave_, &t);
+    cfmakeraw(&t);
+    tcsetattr(slave_, TCSANOW, &t);
+    device_ = name;
+    thread_ = std::thread([this] { Run(); });
+  }
+  ~PtyRtuSlave() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    if (master_ >= 0) close(master_);
+    if (slave_ >= 0) close(slave_);
+  }
+  const std::string& device() const { return device_; }
+  std::map<int, std::vector<uint16_t>> regs{{1, std::vector<uint16_t>(64)}, {2, std::vector<uint16_t>(64)}};
+  std::atomic<int> frames{0};
+
+  static uint16_t Crc(const uint8_t* b, size_t n) {
+    uint16_t crc = 0xFFFF;
+    for (size_t i = 0; i < n; ++i) {
+      crc ^= b[i];
+      for (int k = 0; k < 8; ++k) crc = (crc & 1) ? (crc >> 1) ^ 0xA001 : crc >> 1;
+    }
+    return crc;
+  }
+
+ private:
+  void Reply(std::vector<uint8_t> r) {
+    const uint16_t c = Crc(r.data(), r.size());
+    r.push_back(c & 0xFF);
+    r.push_back(c >> 8);
+    if (write(master_, r.data(), r.size()) != static_cast<ssize_t>(r.size())) return;
+  }
+  void Run() {
+    std::vector<uint8_t> buf;
+    while (!stop_) {
+      fd_set set;
+      FD_ZERO(&set);
+      FD_SET(master_, &set);
+      timeval tv{0, 2000};
+      if (select(master_ + 1, &set, nullptr, nullptr, &tv) > 0) {
+        uint8_t tmp[256];
+        const ssize_t n = read(master_, tmp, sizeof(tmp));
+        if (n > 0) buf.insert(buf.end(), tmp, tmp + n);
+      }
+      // Frames: 0x03 / 0x06 are 8 bytes; 0x10 is 9 + byte count.
+      while (buf.size() >= 8) {
+        size_t len = buf[1] == 0x10 ? 9 + buf[6] : 8;
+        if (buf.size() < len) break;
+        const uint16_t crc = Crc(buf.data(), len - 2);
+        const bool crc_ok = buf[len - 2] == (crc & 0xFF) && buf[len - 1] == (crc >> 8);
+        const int unit = buf[0], fn = buf[1];
+        const int addr = (buf[2] << 8) | buf[3];
+        auto it = regs.find(unit);
+        if (crc_ok && it != regs.end()) {
+          ++frames;
+          std::vector<uint16_t>& r = it->second;
+          if (fn == 0x03) {
+            const int count = (buf[4] << 8) | buf[5];
+            std::vector<uint8_t> out{static_cast<uint8_t>(unit), 0x03, static_cast<uint8_t>(2 * count)};
+            for (int i = 0; i < count; ++i) {
+              out.push_back(r[addr + i] >> 8);
+              out.push_back(r[addr + i] & 0xFF);
+            }
+            Reply(out);
+          } else if (fn == 0x06) {
+            r[addr] = static_cast<uint16_t>((buf[4] << 8) | buf[5]);
+            Reply(std::vector<uint8_t>(buf.begin(), buf.begin() + 6));
+          } else if (fn == 0x10) {
+            const int count = (buf[4] << 8) | buf[5];
+            for (int i = 0; i < count; ++i) r[addr + i] = static_cast<uint16_t>((buf[7 + 2 * i] << 8) | buf[8 + 2 * i]);
+            Reply(std::vector<uint8_t>(buf.begin(), buf.begin() + 6));
+          }
+        }
+        buf.erase(buf.begin(), buf.begin() + len);
+      }
+    }
+  }
+  int master_ = -1, slave_ = -1;
+  std::string device_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+};
+
+TEST(DriverClient, RtuOverAPseudoTerminal) {
+  PtyRtuSlave slave;
+  ASSERT_FALSE(slave.device().empty()) << "openpty failed";
+  const RegisterMap map = RegisterMap::Default();
+  // The tilt axis (unit 2) sits at -0.75 rad, status enabled + homed.
+  int64_t counts;
+  ASSERT_TRUE(map.actual_position.ToCounts(-0.75, &counts));
+  map.actual_position.EncodeCounts(counts, &slave.regs[2][map.actual_position.address]);
+  slave.regs[2][map.status.address] = 0b11;
+  DriverOptions o;
+  o.protocol = Protocol::kRtu;
+  o.serial_device = slave.device();
+  o.baud = 115200;
+  o.response_timeout_ms = 200.0;
+  o.name = "rtu-test";
+  DriverClient c(o, map);
+  const Status s = c.Connect();
+  ASSERT_TRUE(s.ok()) << s.message;
+  AxisReading r;
+  const Status rs = c.ReadAxis(Axis::kTilt, &r);
+  ASSERT_TRUE(rs.ok()) << rs.message;
+  EXPECT_NEAR(r.position_rad, -0.75, map.actual_position.scale);
+  EXPECT_TRUE(r.enabled);
+  EXPECT_TRUE(r.homed);
+  EXPECT_FALSE(r.alarm);
+  // Writes land in the right unit's registers, 32-bit high word first.
+  ASSERT_TRUE(c.WriteTarget(Axis::kPan, 1.25).ok());
+  ASSERT_TRUE(c.SetEnabled(Axis::kPan, true).ok());
+  EXPECT_NEAR(map.target_position.FromCounts(map.target_position.DecodeCounts(
+                  &slave.regs[1][map.target_position.address])),
+              1.25, map.target_position.scale);
+  EXPECT_EQ(slave.regs[1][map.control.address], map.control_enable);
+  EXPECT_EQ(slave.regs[2][map.control.address], 0);
+  EXPECT_EQ(slave.frames.load(), 3);
 }
 
 TEST(DriverClient, EnableMoveAndReadBack) {
