@@ -90,6 +90,7 @@ void BindSim(py::module_& m) {
            py::arg("angle_rad") = 0.0)
       .def("reset", &MotorAxis::Reset, py::arg("angle_rad"), py::arg("timestamp_ns") = 0)
       .def("set_target", &MotorAxis::SetTarget, py::arg("angle_rad"))
+      .def("set_load_torque", &MotorAxis::SetLoadTorque, py::arg("load_torque_nm"))
       .def("step", &MotorAxis::Step, py::arg("dt_s"))
       .def("advance_to", &MotorAxis::AdvanceTo, py::arg("timestamp_ns"))
       .def("read_encoder", &MotorAxis::ReadEncoder)

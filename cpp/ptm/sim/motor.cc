@@ -133,10 +133,16 @@ void MotorAxis::Reset(double angle_rad, int64_t timestamp_ns) {
   time_ns_ = timestamp_ns;
   next_tick_ns_ = timestamp_ns;
   angle_ = angle_rad;
-  velocity_ = torque_ = 0.0;
+  velocity_ = 0.0;
   target_ = ref_ = std::clamp(angle_rad, options_.min_angle_rad, options_.max_angle_rad);
   ref_vel_ = ref_acc_ = 0.0;
-  integral_ = velocity_est_ = 0.0;
+  velocity_est_ = 0.0;
+  // Steady state of holding the angle: with integral action the integrator already carries the
+  // load torque (a head that has been standing at home), so a simulation starts without a sag.
+  integral_ = gains_.ki > 0.0 ? options_.load_torque_nm / gains_.ki : 0.0;
+  torque_ = gains_.ki > 0.0 ? std::clamp(options_.load_torque_nm, -options_.max_torque_nm,
+                                         options_.max_torque_nm)
+                            : 0.0;
   last_counts_ = Quantise(angle_rad);
 }
 

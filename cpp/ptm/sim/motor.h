@@ -92,10 +92,13 @@ class MotorAxis {
   // With explicit gains instead of DesignGains(options).
   MotorAxis(const MotorAxisOptions& options, const PidGains& gains, double angle_rad);
 
-  // Puts the axis at rest at `angle_rad` with the target there, at time `timestamp_ns`.
+  // Puts the axis at rest at `angle_rad` with the target there, at time `timestamp_ns`, in the
+  // steady state of holding it (with integral action, the integrator carries the load torque).
   void Reset(double angle_rad, int64_t timestamp_ns = 0);
   // Commands a new target angle (clamped to the soft limits); takes effect at the next tick.
   void SetTarget(double angle_rad);
+  // Changes the constant load torque from now on (a disturbance: a cable pull, a knock), N m.
+  void SetLoadTorque(double load_torque_nm) { options_.load_torque_nm = load_torque_nm; }
   // Advances the simulation by dt seconds (rounded to ns), running every controller tick that
   // falls within it at its exact time.
   void Step(double dt_s);

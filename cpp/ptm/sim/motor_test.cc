@@ -114,15 +114,31 @@ TEST(MotorAxis, EncoderQuantisesAndTimestamps) {
 
 TEST(MotorAxis, IntegralActionRemovesLoadTorqueError) {
   MotorAxisOptions o;
-  o.load_torque_nm = 0.5;  // ~ a tilt imbalance
   MotorAxis axis(o, 0.2);
+  axis.Step(0.1);
+  axis.SetLoadTorque(0.5);  // ~ a tilt imbalance appearing
+  axis.Step(0.05);
+  EXPECT_LT(axis.angle_rad() - 0.2, -1e-3);  // sags first
   axis.Step(3.0);
-  EXPECT_NEAR(axis.angle_rad(), 0.2, 3 * 2.0 * M_PI / o.counts_per_rev);
+  EXPECT_NEAR(axis.angle_rad(), 0.2, 3 * 2.0 * M_PI / o.counts_per_rev);  // then recovers
   MotorAxisOptions p = o;
   p.integral_time_s = 0.0;
   MotorAxis pd(p, 0.2);
+  pd.SetLoadTorque(0.5);
   pd.Step(3.0);
   EXPECT_NEAR(pd.angle_rad() - 0.2, -0.5 / pd.gains().kp, 1e-4);  // PD alone: tau / Kp droop
+}
+
+TEST(MotorAxis, StartsHoldingItsLoadWithoutSag) {
+  MotorAxisOptions o;
+  o.load_torque_nm = 0.3;
+  MotorAxis axis(o, 0.6);
+  double worst = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    axis.Step(1e-3);
+    worst = std::max(worst, std::abs(axis.angle_rad() - 0.6));
+  }
+  EXPECT_LE(worst, 2.0 * 2.0 * M_PI / o.counts_per_rev);
 }
 
 TEST(MotorAxis, StepAndAdvanceToAgree) {
