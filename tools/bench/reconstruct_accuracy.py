@@ -44,6 +44,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cameras", choices=["true", "nominal"], default="true")
     ap.add_argument("--angles", choices=["encoder", "latched", "true"], default="encoder")
     ap.add_argument("--match-px", type=float, default=1.5, help="blob-to-truth match radius, px")
+    ap.add_argument("--found-mm", type=float, default=10.0,
+                    help="a point within this distance of its marker counts as found, mm")
     ap.add_argument("--write-centroids", default=None, help="also write the centroid file")
     ap.add_argument("--extract", action="append", default=[], metavar="FIELD=VALUE",
                     help="ExtractOptions field, e.g. --extract centroid_margin_px=1 (repeatable)")
@@ -170,7 +172,7 @@ def main(argv=None) -> int:
             pos = res.positions_mm[p]
             good = labs[labs >= 0]
             m = int(np.bincount(good).argmax()) if len(good) else -1
-            if m >= 0 and (good == m).sum() >= 2 and np.linalg.norm(pos - truth.points[m]) < 10.0:
+            if m >= 0 and (good == m).sum() >= 2 and np.linalg.norm(pos - truth.points[m]) < args.found_mm:
                 if m not in found_pos or True:
                     found_pos[m] = pos
                 if (labs != m).any():

@@ -286,17 +286,14 @@ bool Reconstructor::Grow(int u, int v, Hypothesis* h) {
   int best[kMaxViews];
   double best_d[kMaxViews];
   int touched[kMaxViews], num_touched = 0;
+  // Mark v's neighbours, then walk u's: O(deg) instead of O(deg^2).
+  ++stamp_;
+  for (int q = adj_start_[v]; q < adj_start_[v + 1]; ++q) mark_[adj_[q]] = stamp_;
   for (int k = adj_start_[u]; k < adj_start_[u + 1]; ++k) {
     const int w = adj_[k];
     const int s = rays_[w].slot;
     if (used >> s & 1) continue;
-    bool with_v = false;
-    for (int q = adj_start_[v]; q < adj_start_[v + 1]; ++q)
-      if (adj_[q] == w) {
-        with_v = true;
-        break;
-      }
-    if (!with_v) continue;
+    if (mark_[w] != stamp_) continue;
     const Eigen::Vector3d p = X - rays_[w].center;
     const double depth = p.dot(rays_[w].dir);
     if (depth < options_.min_depth_mm) continue;
@@ -534,11 +531,21 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
     for (int e = 0; e < num_edges; ++e) order[count[dist_bucket(edge_dist_[e])]++] = e;
   }
   ray_hyp_.assign(num_rays, -1);
+  if (mark_.size() < static_cast<size_t>(num_rays)) mark_.assign(num_rays, 0);
+  if (stamp_ > (1u << 30)) {
+    std::fill(mark_.begin(), mark_.end(), 0u);
+    stamp_ = 0;
+  }
   std::vector<Hypothesis>& hyps = hyps_;
   hyps.clear();
   for (const int e : order) {
     const int u = edge_u_[e], v = edge_v_[e];
     if (ray_hyp_[u] >= 0 && ray_hyp_[u] == ray_hyp_[v]) continue;
+    // Both rays already in (different) points of >= 3 cameras: this pair is a ghost candidate
+    // that could only win by taking rays from better-supported points; skip it early.
+    if (ray_hyp_[u] >= 0 && ray_hyp_[v] >= 0 && hyps[ray_hyp_[u]].rays.size() >= 3 &&
+        hyps[ray_hyp_[v]].rays.size() >= 3)
+      continue;
     Hypothesis h;
     h.point = edge_mid_[e];
     if (!Grow(u, v, &h)) continue;

@@ -223,6 +223,8 @@ class Reconstructor {
   std::vector<int> ray_hyp_;
   std::vector<Hypothesis> hyps_;
   std::vector<int> order_;
+  std::vector<uint32_t> mark_;  // neighbour stamps for Grow
+  uint32_t stamp_ = 0;
   std::vector<std::vector<int>> buckets_;
   std::vector<char> ray_used_;
   std::vector<int> result_camera_of_slot_;
