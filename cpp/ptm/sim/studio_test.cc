@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <vector>
 
@@ -247,6 +248,63 @@ TEST(SimStudio, GenlockedTimestampsAndEncoderLog) {
     EXPECT_EQ(log[i].camera, static_cast<int>(i % 2));
   }
   EXPECT_THROW(s.RenderFrame(100, pts, nullptr, nullptr, &img, &t, &log), std::invalid_argument);
+}
+
+TEST(SimStudio, HeadSlewBlursTheBlobAlongTheMotion) {
+  SimStudioOptions o = NoiseFree();
+  o.render.motion_blur_samples = 16;
+  o.exposure_us = 1000;
+  o.peak_dn_at_reference = 150;
+  SimStudio s = MakeStudio(1, o);
+  PointsX3 pts(1, 3);
+  pts << 0, 0, 1000;
+  std::vector<uint8_t> img;
+  FrameTruth t;
+  s.RenderFrame(0, pts, nullptr, nullptr, &img, &t, nullptr);
+  const double pan0 = t.cameras[0].pan_rad;
+  s.SetTarget(0, pan0 + 0.25, t.cameras[0].tilt_rad);  // slew: ~8 rad/s cruise
+  int k = 1;
+  // Render until the head cruises at >= 6 rad/s, the marker still near the image centre.
+  while (s.unit(0).pan().velocity_rad_s() < 6.0 && k < 30)
+    s.RenderFrame(k++, pts, nullptr, nullptr, &img, &t, nullptr);
+  ASSERT_GE(s.unit(0).pan().velocity_rad_s(), 6.0);
+  s.RenderFrame(k, pts, nullptr, nullptr, &img, &t, nullptr);
+  ASSERT_TRUE(t.cameras[0].flags[0] & kDrawn);
+  const Eigen::Vector2d px = t.cameras[0].pixels.row(0).transpose();
+  // Second moments of the blob: long along the motion, the width of a disk across it.
+  double sw = 0, su = 0, sv = 0, suu = 0, svv = 0, suv = 0;
+  const int u0 = static_cast<int>(std::lround(px.x())), v0 = static_cast<int>(std::lround(px.y()));
+  for (int y = v0 - 10; y <= v0 + 10; ++y)
+    for (int x = u0 - 10; x <= u0 + 10; ++x) {
+      const double w = img[y * 512 + x] - 6.0;
+      sw += w;
+      su += w * x;
+      sv += w * y;
+      suu += w * x * x;
+      svv += w * y * y;
+      suv += w * x * y;
+    }
+  const Eigen::Vector2d c(su / sw, sv / sw);
+  Eigen::Matrix2d cov;
+  cov << suu / sw - c.x() * c.x(), suv / sw - c.x() * c.y(), suv / sw - c.x() * c.y(),
+      svv / sw - c.y() * c.y();
+  const Eigen::Vector2d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues();
+  // Expected smear: the image speed of the marker (d pixel / d pan x pan rate) over the exposure.
+  Camera probe = s.camera(0);
+  Eigen::Vector2d pa, pb;
+  probe.SetAngles(t.cameras[0].pan_rad - 1e-5, t.cameras[0].tilt_rad);
+  ASSERT_TRUE(
+      Project(probe.intrinsics(), probe.cam_from_world() * Eigen::Vector3d(0, 0, 1000), &pa));
+  probe.SetAngles(t.cameras[0].pan_rad + 1e-5, t.cameras[0].tilt_rad);
+  ASSERT_TRUE(
+      Project(probe.intrinsics(), probe.cam_from_world() * Eigen::Vector3d(0, 0, 1000), &pb));
+  const double smear_px = (pb - pa).norm() / 2e-5 * s.unit(0).pan().velocity_rad_s() * 1e-3;
+  ASSERT_GT(smear_px, 2.0);
+  // A uniform smear of length L adds L^2 / 12 to the variance along the motion.
+  EXPECT_NEAR(ev(1) - ev(0), smear_px * smear_px / 12.0, 0.2 * smear_px * smear_px / 12.0)
+      << "eigenvalues " << ev.transpose() << ", smear " << smear_px << " px";
+  // Symmetric about the mid-exposure position (constant velocity through t_k).
+  EXPECT_LT((c - px).norm(), 0.15);
 }
 
 TEST(SimStudio, MarkerPeakFallsWithDistance) {
