@@ -11,15 +11,17 @@ path at walking speed, the 4.1 s take looping. Every frame (262 Hz):
    (``HeadLink``), deterministic and faster than real time;
 2. each HeadLink polls its driver: sends the previous frame's command, reads both encoders;
 3. a marker counts as in view of a camera when it projects in front of the camera and inside
-   its image, with the *true* camera (``cfg.true_cameras()``: mm / tenth-degree DH errors and
+   its image (and, in the second count, its line of sight misses the body's capsules), with the
+   *true* camera (``cfg.true_cameras()``: mm / tenth-degree DH errors and
    real distortion) at the *true* motor angles;
 4. the tracking controller (C++ ``TrackingController``, nominal heads as calibrated) gets the
    markers of ``--delay-frames`` frames ago (the reconstruction latency) and its commands go to
    the HeadLinks.
 
 Fixed cameras: at their home angles, and at the best common-volume layout of ``ptmocap
-coverage`` (chosen separately for >= 2 and >= 3). Occlusion by the body is not modelled here
-(the studio issue's full pipeline does); the counts are of marker-frames in view.
+coverage`` (chosen separately for >= 2 and >= 3). Counted twice: marker-frames in view, and in
+view and not hidden by the body (the simulator's capsules and rules, in numpy here); marker-on-
+marker occlusion, extraction and correspondence belong to the studio pipeline (issue 8).
 
 Run: PYTHONPATH=build/<you>/python:python .venv/bin/python tools/bench/tracking_vs_fixed.py
 """
@@ -86,14 +88,87 @@ class WalkAlongPath:
         return rel @ R.T + np.array([where[0], where[1], 0.0])
 
 
-def count_views(cams: list[_core.Camera], pts: np.ndarray) -> np.ndarray:
-    ok = np.isfinite(pts[:, 0])
-    q = np.ascontiguousarray(np.nan_to_num(pts))
-    n = np.zeros(len(pts), dtype=np.int32)
+def _in_view(cams: list[_core.Camera], q: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    rows = []
     for cam in cams:
         _, valid, in_image = cam.project(q)
-        n += np.asarray(valid).ravel() & np.asarray(in_image).ravel() & ok
-    return n
+        rows.append(np.asarray(valid).ravel() & np.asarray(in_image).ravel() & ok)
+    return np.array(rows)
+
+
+def count_views(
+    cams: list[_core.Camera], pts: np.ndarray, occlusion: BodyOcclusion
+) -> dict[bool, np.ndarray]:
+    """Cameras that see each marker: {False: in view (in front, inside the image), True: in view
+    and not hidden by the body}."""
+    ok = np.isfinite(pts[:, 0])
+    seen = _in_view(cams, np.ascontiguousarray(np.nan_to_num(pts)), ok)  # (C, M)
+    eyes = np.array([np.asarray(cam.center) for cam in cams])
+    return {False: seen.sum(axis=0), True: (seen & occlusion.visible(eyes, pts)).sum(axis=0)}
+
+
+def _segment_distance2(p0, p1, q0, q1):
+    """Squared distances between segments [p0, p1] and [q0, q1], broadcast over leading axes
+    (Ericson, Real-Time Collision Detection 5.1.9; the same rule as ptm::sim occlusion)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a = np.einsum("...i,...i", d1, d1)
+    e = np.einsum("...i,...i", d2, d2)
+    f = np.einsum("...i,...i", d2, r)
+    c = np.einsum("...i,...i", d1, r)
+    b = np.einsum("...i,...i", d1, d2)
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > 1e-12, np.clip((b * f - c * e) / denom, 0, 1), 0.0)
+        t = np.where(e > 1e-12, (b * s + f) / e, 0.0)
+        s = np.where(t < 0, np.where(a > 1e-12, np.clip(-c / a, 0, 1), 0.0), s)
+        s = np.where(t > 1, np.where(a > 1e-12, np.clip((b - c) / a, 0, 1), 0.0), s)
+    t = np.clip(t, 0, 1)
+    diff = (p0 + d1 * s[..., None]) - (q0 + d2 * t[..., None])
+    return np.einsum("...i,...i", diff, diff)
+
+
+class BodyOcclusion:
+    """Markers hidden from the cameras by the body's capsules (ptm::sim occlusion rules: a line of
+    sight passing within a capsule's radius hides the marker, except the capsule's own end markers
+    and markers inside the capsule). Vectorised over cameras, capsules and markers."""
+
+    def __init__(self, labels: list[str], capsules) -> None:
+        self.caps = [
+            ([labels.index(n) for n in a], [labels.index(n) for n in b], r) for a, b, r in capsules
+        ]
+        m = len(labels)
+        self.own = np.zeros((len(self.caps), m), dtype=bool)  # (K, M) end markers of capsule k
+        for k, (ia, ib, _) in enumerate(self.caps):
+            self.own[k, ia + ib] = True
+        self.radius2 = np.array([r * r for _, _, r in self.caps])
+
+    def _ends(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ok = np.isfinite(pts[:, 0])
+        a = np.full((len(self.caps), 3), np.nan)
+        b = np.full((len(self.caps), 3), np.nan)
+        for k, (ia, ib, _) in enumerate(self.caps):
+            pa, pb = pts[ia][ok[ia]], pts[ib][ok[ib]]
+            if len(pa) and len(pb):
+                a[k], b[k] = pa.mean(axis=0), pb.mean(axis=0)
+        return a, b, np.isfinite(a[:, 0])
+
+    def visible(self, eyes: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        """(C, M): marker m not hidden from eye c (False for missing markers)."""
+        ok = np.isfinite(pts[:, 0])
+        a, b, placed = self._ends(pts)
+        a, b, own, r2 = a[placed], b[placed], self.own[placed], self.radius2[placed]
+        if len(a) == 0:
+            return np.broadcast_to(ok, (len(eyes), len(pts))).copy()
+        p = np.nan_to_num(pts)[None, None, :, :]  # (1, 1, M, 3)
+        e = eyes[:, None, None, :]  # (C, 1, 1, 3)
+        A, B = a[None, :, None, :], b[None, :, None, :]  # (1, K, 1, 3)
+        shape = (len(eyes), len(a), len(pts), 3)
+        d2 = _segment_distance2(*(np.broadcast_to(x, shape) for x in (e, p, A, B)))
+        inside = _segment_distance2(
+            *(np.broadcast_to(x, shape[1:]) for x in (p[0], p[0], A[0], B[0]))
+        )
+        hides = (d2 < r2[None, :, None]) & ~own[None] & ~(inside < r2[:, None])[None]
+        return ok[None, :] & ~hides.any(axis=1)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,7 +188,8 @@ def main(argv: list[str] | None = None) -> int:
 
     cfg = load_studio_config(args.config)
     rate = cfg.frame_rate_hz
-    motion, _ = load_motion(cfg)
+    motion, capsules = load_motion(cfg)
+    occlusion = BodyOcclusion(list(motion.labels), capsules)
     w, d = cfg.studio.floor_size_mm
     path = serpentine(w / 2 - 500, list(np.linspace(-d / 2 + 500, d / 2 - 500, 5)))
     walk = WalkAlongPath(motion, path, args.speed_mm_s)
@@ -137,8 +213,11 @@ def main(argv: list[str] | None = None) -> int:
 
     lines: list[str] = []
     t_wall = time.perf_counter()
-    counts_track = []
-    counts_fixed = {name: {2: [], 3: []} for name in fixed_layouts}
+    # (occluded?) -> counts
+    counts_track = {False: [], True: []}
+    counts_fixed = {
+        (name, kk, occ): [] for name in fixed_layouts for kk in (2, 3) for occ in (False, True)
+    }
     history: list[np.ndarray] = []
     with SimDrivers(cfg, realtime=False) as sims:
         links = open_head_links(cfg, sims, log=lines.append, stamp_with_poll_time=True)
@@ -160,12 +239,16 @@ def main(argv: list[str] | None = None) -> int:
                 cam.set_angles(
                     srv.true_angle_rad(_core.Axis.PAN), srv.true_angle_rad(_core.Axis.TILT)
                 )
-            counts_track.append(count_views(true_cams, pts)[ok])
+            views = count_views(true_cams, pts, occlusion)
+            for occ in (False, True):
+                counts_track[occ].append(views[occ][ok])
             for name, layout in fixed_layouts.items():
                 for kk in (2, 3):
                     for cam, (p, t) in zip(true_cams, layout[kk]):
                         cam.set_angles(float(p), float(t))
-                    counts_fixed[name][kk].append(count_views(true_cams, pts)[ok])
+                    views = count_views(true_cams, pts, occlusion)
+                    for occ in (False, True):
+                        counts_fixed[(name, kk, occ)].append(views[occ][ok])
             seen = history[max(0, k - args.delay_frames)]
             cmds = ctl.update(np.ascontiguousarray(seen), t_ns, measured)
             for link, c in zip(links, cmds):
@@ -173,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
         shutdown_all(links)
         requests = sum(s.num_requests for s in sims.servers.values())
     wall = time.perf_counter() - t_wall
-    track = np.concatenate(counts_track)
+    track = {occ: np.concatenate(v) for occ, v in counts_track.items()}
 
     def frac(a: np.ndarray, k: int) -> float:
         return 100.0 * float((a >= k).mean())
@@ -183,23 +266,33 @@ def main(argv: list[str] | None = None) -> int:
         f"along a {walk.cum[-1] / 1000:.1f} m serpentine at {args.speed_mm_s / 1000:.1f} m/s"
     )
     print(
-        f"  {n_frames} frames ({duration:.1f} s at {rate:g} Hz), {track.size} marker-frames; "
+        f"  {n_frames} frames ({duration:.1f} s at {rate:g} Hz), {track[False].size} "
+        f"marker-frames; "
         f"closed loop through Modbus TCP (lock-step simulated drivers, {requests} requests), "
         f"{wall:.1f} s wall"
     )
     print(
         f"  controller latency {1e3 * opts.latency_s:.1f} ms ({args.delay_frames} frames "
-        f"reconstruction + 1 command period); in view = in front and inside the image, "
-        f"no body occlusion"
+        f"reconstruction + 1 command period)"
     )
-    print(f"  {'cameras':<34} {'>=2 cameras':>12} {'>=3 cameras':>12}")
+    print(
+        "  in view = in front and inside the image; + body = and not hidden by the body's capsules"
+    )
+    print(
+        f"  {'cameras':<30} {'>=2 in view':>12} {'>=3 in view':>12} {'>=2 + body':>12} "
+        f"{'>=3 + body':>12}"
+    )
     for name in fixed_layouts:
-        a2 = np.concatenate(counts_fixed[name][2])
-        a3 = np.concatenate(counts_fixed[name][3])
-        print(f"  {'fixed, ' + name:<34} {frac(a2, 2):11.1f}% {frac(a3, 3):11.1f}%")
-    print(f"  {'pan-tilt tracking':<34} {frac(track, 2):11.1f}% {frac(track, 3):11.1f}%")
-    goal = "met" if frac(track, 2) >= 95 and frac(track, 3) >= 95 else "NOT met"
-    print(f"  goal >= 95% with tracking: {goal}")
+        row = [
+            frac(np.concatenate(counts_fixed[(name, kk, occ)]), kk)
+            for occ in (False, True)
+            for kk in (2, 3)
+        ]
+        print(f"  {'fixed, ' + name:<30} " + " ".join(f"{v:11.1f}%" for v in row))
+    row = [frac(track[occ], kk) for occ in (False, True) for kk in (2, 3)]
+    print(f"  {'pan-tilt tracking':<30} " + " ".join(f"{v:11.1f}%" for v in row))
+    goal = "met" if min(row) >= 95 else "NOT met"
+    print(f"  goal >= 95% with tracking: {goal} (lowest {min(row):.1f}%)")
     log = ctl.log()
     err = np.abs(log["commanded_rad"] - log["measured_rad"])
     print(
