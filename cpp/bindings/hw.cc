@@ -9,6 +9,7 @@
 #include "common.h"
 #include "ptm/hw/driver_client.h"
 #include "ptm/hw/head_link.h"
+#include "ptm/hw/head_poller.h"
 #include "ptm/hw/interpolate.h"
 #include "ptm/hw/register_map.h"
 #include "ptm/hw/sim_driver_server.h"
@@ -298,6 +299,15 @@ void BindHw(py::module_& m) {
       .def_property_readonly("num_faults", &HeadLink::num_faults)
       .def_property_readonly("num_failed_attempts", &HeadLink::num_failed_attempts)
       .def_property_readonly("num_log_lines", &HeadLink::num_log_lines);
+  py::class_<HeadPoller>(m, "HeadPoller", "Polls HeadLinks from one C++ thread at a fixed rate")
+      .def(py::init<std::vector<HeadLink*>, double>(), py::arg("links"), py::arg("rate_hz"),
+           py::keep_alive<1, 2>())
+      .def("start", &HeadPoller::Start)
+      .def("stop", &HeadPoller::Stop, GilFree())
+      .def_property_readonly("running", &HeadPoller::running)
+      .def_property_readonly("num_cycles", &HeadPoller::num_cycles)
+      .def_property_readonly("num_overruns", &HeadPoller::num_overruns)
+      .def_property_readonly("max_cycle_ns", &HeadPoller::max_cycle_ns);
   m.def("steady_now_ns", &SteadyNowNs, "The steady clock HeadLink stamps samples with, ns");
 
   py::class_<TrackingOptions>(m, "TrackingOptions")

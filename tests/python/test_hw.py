@@ -232,3 +232,21 @@ def test_interpolation_binding_flags():
     far = _core.interpolate_head_angles(samples, 9_000_000, o)
     assert far.flag == _core.InterpolationFlag.OUT_OF_RANGE and not far.usable
     assert np.isnan(far.pan_rad)
+
+
+def test_head_poller_samples_from_its_own_thread():
+    cfg = load_studio_config()
+    cfg.cameras = cfg.cameras[:2]
+    for cam in cfg.cameras:  # no timeout on a loaded test machine
+        cam.driver.response_timeout_ms = 1000.0
+    with hw.SimDrivers(cfg) as sims:
+        links = hw.open_head_links(cfg, sims, log=lambda line: None)
+        poller = _core.HeadPoller(links, 500.0)
+        poller.start()
+        time.sleep(0.3)
+        poller.stop()
+        assert not poller.running
+        assert poller.num_cycles > 50
+        assert all(len(link.history()) == poller.num_cycles for link in links)
+        assert all(link.state == _core.HeadState.OK for link in links)
+        hw.shutdown_all(links)

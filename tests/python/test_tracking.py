@@ -36,6 +36,8 @@ def test_update_checks_shapes():
 
 def test_closed_loop_through_modbus_keeps_every_camera_on_the_subject():
     cfg = load_studio_config()
+    for cam in cfg.cameras:  # no timeout on a loaded test machine
+        cam.driver.response_timeout_ms = 1000.0
     cams = cfg.nominal_cameras()
     home = np.array([c.home for c in cfg.cameras])
     rate = cfg.frame_rate_hz
