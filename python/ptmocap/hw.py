@@ -197,9 +197,22 @@ def register_map_from_dict(
     if not ok:
         key, _, message = why.partition(": ")
         if message and " " not in key:
-            raise ConfigError(f"{path}.{key}", message, source)
+            raise ConfigError(f"{path}.{_YAML_KEYS.get(key, key)}", message, source)
         raise ConfigError(path, why, source)
     return m
+
+
+# C++ RegisterMap member names -> the YAML keys they come from (for error key paths).
+_YAML_KEYS = {
+    "control_disable": "control_values.disable",
+    "control_enable": "control_values.enable",
+    "control_home": "control_values.home",
+    "status_enabled_bit": "status_bits.enabled",
+    "status_homed_bit": "status_bits.homed",
+    "status_moving_bit": "status_bits.moving",
+    "status_alarm_bit": "status_bits.alarm",
+    "min_position_rad": "position_range_deg",
+}
 
 
 def _packaged_maps() -> dict:
@@ -229,7 +242,9 @@ def load_register_map(
     )
 
 
-def driver_options(cam: CameraConfig, port: int | None = None) -> _core.DriverOptions:
+def driver_options(
+    cam: CameraConfig, port: int | None = None, index: int | None = None
+) -> _core.DriverOptions:
     """The C++ driver options of a camera's ``driver`` section. `port` overrides the TCP port
     (the simulated drivers' ports are picked at start). Protocol ``sim`` is Modbus TCP to a
     simulated driver on 127.0.0.1."""
@@ -252,7 +267,8 @@ def driver_options(cam: CameraConfig, port: int | None = None) -> _core.DriverOp
     o.retries = d.retries
     ok, why = o.check()
     if not ok:
-        raise ConfigError(f"cameras[{cam.id}].driver", why)
+        where = f"cameras[{index}].driver" if index is not None else f"camera '{cam.id}' driver"
+        raise ConfigError(where, why)
     return o
 
 
@@ -348,7 +364,7 @@ def open_head_links(
     for i, cam in enumerate(cfg.cameras):
         m = load_register_map(cfg, cam.driver.register_map, f"cameras[{i}].driver.register_map")
         port = sims.port(cam.id) if sims is not None else None
-        d = driver_options(cam, port)
+        d = driver_options(cam, port, i)
         if sims is not None:
             d.host = "127.0.0.1"
             d.protocol = _core.ModbusProtocol.TCP

@@ -147,8 +147,17 @@ def test_driver_options_from_config():
     assert o.protocol == _core.ModbusProtocol.RTU
     assert o.endpoint() == "rtu /dev/ttyUSB3 115200 8E1"
     cam.driver.serial_device = ""
-    with pytest.raises(ConfigError, match="serial_device"):
-        hw.driver_options(cam)
+    with pytest.raises(ConfigError, match="serial_device") as e:
+        hw.driver_options(cam, index=2)
+    assert e.value.key_path == "cameras[2].driver"
+
+
+def test_cross_field_errors_name_the_yaml_key():
+    d = copy.deepcopy(_default_dict())
+    d["control_values"]["home"] = 70000  # does not fit the uint16 control word
+    with pytest.raises(ConfigError) as e:
+        hw.register_map_from_dict(d)
+    assert e.value.key_path == "register_maps.default.control_values.home", str(e.value)
 
 
 def _poll_until(links, want, timeout_s=2.0):
