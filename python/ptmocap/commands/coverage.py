@@ -5,6 +5,7 @@ subject-sized field of view), the ratio beside the paper's 2.364, and PNG covera
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 __all__ = ["register", "run"]
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         o.check()
     except ValueError as e:
-        print(f"ptmocap coverage: error: {e}")
+        print(f"ptmocap coverage: error: {e}", file=sys.stderr)
         return 2
     cams = [c.to_core() for c in cfg.true_cameras()] if args.true_cameras else None
     t0 = time.perf_counter()
