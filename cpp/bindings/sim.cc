@@ -9,6 +9,7 @@
 #include "ptm/sim/motor.h"
 #include "ptm/sim/random.h"
 #include "ptm/sim/render.h"
+#include "ptm/sim/scene.h"
 #include "ptm/sim/studio.h"
 
 namespace py = pybind11;
@@ -384,6 +385,87 @@ void BindSim(py::module_& m) {
           py::arg("frame_index"), py::arg("points"), py::arg("points_open") = py::none(),
           py::arg("points_close") = py::none(),
           "Advances the motors to t_k and renders frame k of (M, 3) world points (NaN = missing)");
+
+  py::class_<PolyhedraSceneOptions>(m, "PolyhedraSceneOptions")
+      .def(py::init<>())
+      .def_readwrite("num_bodies", &PolyhedraSceneOptions::num_bodies)
+      .def_readwrite("min_markers_per_body", &PolyhedraSceneOptions::min_markers_per_body)
+      .def_readwrite("max_markers_per_body", &PolyhedraSceneOptions::max_markers_per_body)
+      .def_readwrite("num_distractors", &PolyhedraSceneOptions::num_distractors)
+      .def_readwrite("volume_min_mm", &PolyhedraSceneOptions::volume_min_mm)
+      .def_readwrite("volume_max_mm", &PolyhedraSceneOptions::volume_max_mm)
+      .def_readwrite("size_mm", &PolyhedraSceneOptions::size_mm)
+      .def_readwrite("min_separation_mm", &PolyhedraSceneOptions::min_separation_mm)
+      .def_readwrite("min_distance_gap_mm", &PolyhedraSceneOptions::min_distance_gap_mm)
+      .def_readwrite("min_frequency_hz", &PolyhedraSceneOptions::min_frequency_hz)
+      .def_readwrite("max_frequency_hz", &PolyhedraSceneOptions::max_frequency_hz)
+      .def_readwrite("max_angle_rad", &PolyhedraSceneOptions::max_angle_rad)
+      .def_readwrite("num_harmonics", &PolyhedraSceneOptions::num_harmonics)
+      .def_readwrite("seed", &PolyhedraSceneOptions::seed);
+
+  py::class_<PolyhedraScene>(m, "PolyhedraScene",
+                             "Random rigid polyhedra + distractors, smooth motion")
+      .def(py::init<const PolyhedraSceneOptions&, std::vector<PointsX3>>(), py::arg("options"),
+           py::arg("shapes") = std::vector<PointsX3>{})
+      .def_property_readonly("num_bodies", &PolyhedraScene::num_bodies)
+      .def_property_readonly("num_markers", &PolyhedraScene::num_markers)
+      .def_property_readonly("labels", &PolyhedraScene::labels)
+      .def_property_readonly("body_of_marker", &PolyhedraScene::body_of_marker)
+      .def_property_readonly("shapes", &PolyhedraScene::shapes)
+      .def(
+          "positions",
+          [](const PolyhedraScene& s, const Eigen::Ref<const Eigen::VectorXd>& times) {
+            const py::ssize_t nt = times.size(), nm = s.num_markers();
+            py::array_t<double> out({nt, nm, py::ssize_t{3}});
+            auto r = out.mutable_unchecked<3>();
+            PointsX3 p;
+            for (py::ssize_t i = 0; i < nt; ++i) {
+              s.Positions(times[i], &p);
+              for (py::ssize_t j = 0; j < nm; ++j)
+                for (int k = 0; k < 3; ++k) r(i, j, k) = p(j, k);
+            }
+            return out;
+          },
+          py::arg("times_s"), "(T,) s -> (T, M, 3) mm")
+      .def(
+          "world_from_body",
+          [](const PolyhedraScene& s, int body, const Eigen::Ref<const Eigen::VectorXd>& times) {
+            if (body < 0 || body >= s.num_bodies())
+              throw std::invalid_argument("PolyhedraScene.world_from_body: body " +
+                                          std::to_string(body) + " out of range [0, " +
+                                          std::to_string(s.num_bodies()) + ")");
+            const py::ssize_t nt = times.size();
+            py::array_t<double> R({nt, py::ssize_t{3}, py::ssize_t{3}});
+            py::array_t<double> t({nt, py::ssize_t{3}});
+            auto rr = R.mutable_unchecked<3>();
+            auto tt = t.mutable_unchecked<2>();
+            for (py::ssize_t i = 0; i < nt; ++i) {
+              const Rigidd w = s.WorldFromBody(body, times[i]);
+              for (int a = 0; a < 3; ++a) {
+                tt(i, a) = w.t[a];
+                for (int b = 0; b < 3; ++b) rr(i, a, b) = w.R(a, b);
+              }
+            }
+            return py::make_tuple(R, t);
+          },
+          py::arg("body"), py::arg("times_s"), "(R (T, 3, 3), t (T, 3)): world_from_body");
+
+  m.def(
+      "random_polyhedron",
+      [](uint64_t seed, int n, double size_mm, double min_separation_mm, double min_distance_gap_mm,
+         int max_tries) {
+        Xorshift64Star rng(seed);
+        auto p =
+            RandomPolyhedron(rng, n, size_mm, min_separation_mm, min_distance_gap_mm, max_tries);
+        if (!p)
+          throw std::invalid_argument("random_polyhedron: no asymmetric " + std::to_string(n) +
+                                      "-marker polyhedron of size " + std::to_string(size_mm) +
+                                      " mm found in " + std::to_string(max_tries) + " tries");
+        return *p;
+      },
+      py::arg("seed"), py::arg("num_markers"), py::arg("size_mm") = 200.0,
+      py::arg("min_separation_mm") = 40.0, py::arg("min_distance_gap_mm") = 6.0,
+      py::arg("max_tries") = 10000);
 
   m.def(
       "render_disks",

@@ -138,12 +138,13 @@ def test_capsule_with_unknown_marker_is_a_config_error() -> None:
 
 
 def test_random_polyhedron_is_asymmetric() -> None:
-    rng = np.random.default_rng(3)
-    p = random_polyhedron(rng, 5, size_mm=250.0, min_separation_mm=40.0, min_distance_gap_mm=5.0)
+    p = random_polyhedron(3, 5, size_mm=250.0, min_separation_mm=40.0, min_distance_gap_mm=5.0)
     d = np.sort(np.linalg.norm(p[:, None] - p[None], axis=2)[np.triu_indices(5, 1)])
     assert d[0] >= 40.0
     assert np.diff(d).min() >= 5.0
     np.testing.assert_allclose(p.mean(axis=0), 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="no asymmetric"):
+        random_polyhedron(1, 6, size_mm=100.0, min_separation_mm=300.0, max_tries=20)
 
 
 def test_polyhedra_scene_is_rigid_smooth_and_inside_the_volume() -> None:
