@@ -65,7 +65,8 @@ void BindLabel(py::module_& m) {
           [](label::PartModel& p, const py::array_t<double, py::array::c_style | py::array::forcecast>& a) {
             p.local_mm = FromArray(a, "local_mm");
           })
-      .def_readwrite("tolerance_mm", &label::PartModel::tolerance_mm);
+      .def_readwrite("tolerance_mm", &label::PartModel::tolerance_mm)
+      .def_readwrite("marker_tolerance_mm", &label::PartModel::marker_tolerance_mm);
   py::class_<label::LinkBand>(m, "LinkBand")
       .def(py::init<>())
       .def(py::init([](int a, int b, double lo, double hi) { return label::LinkBand{a, b, lo, hi}; }))

@@ -35,3 +35,7 @@ __all__ = [
     "save_studio_config",
     "write_take",
 ]
+
+from .label import BodyModel, Labeler  # noqa: E402
+
+__all__ += ["BodyModel", "Labeler"]

@@ -19,6 +19,10 @@ Body model file (YAML, millimetres)
           LASI: [120.5, 80.2, 0.0]
           RASI: [120.1, -79.8, 0.3]
           LPSI: [-40.0, 45.1, 20.2]
+        marker_tolerance_mm:      # optional: per-marker position tolerance (mm); a pair's
+          LASI: 5.0               # distance band is then min(tolerance_mm, tol_a + tol_b)
+          RASI: 4.0
+          LPSI: 2.5
     links:                        # labeling element model: adjacent parts
       - parts: [pelvis, lthigh]
         bands:                    # [marker of first part, marker of second, min mm, max mm]
@@ -60,11 +64,13 @@ FORMAT = "ptmocap-body-model"
 
 @dataclass
 class Part:
-    """A rigid polyhedron: marker names, (m, 3) local coordinates in mm, tolerance in mm."""
+    """A rigid polyhedron: marker names, (m, 3) local coordinates in mm, tolerance in mm
+    (distances and positions), optional per-marker position tolerances (m,) in mm."""
 
     markers: list[str]
     local_mm: np.ndarray
     tolerance_mm: float = 5.0
+    marker_tolerance_mm: Optional[np.ndarray] = None
 
 
 @dataclass
@@ -96,7 +102,8 @@ class BodyModel:
         self.parts: dict[str, Part] = {}
         for name, p in parts.items():
             local = np.asarray(p.local_mm, dtype=np.float64)
-            self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm))
+            mt = None if p.marker_tolerance_mm is None else np.asarray(p.marker_tolerance_mm, dtype=np.float64)
+            self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm), mt)
         self.links = [Link(lk.part_a, lk.part_b, [tuple(b) for b in lk.bands]) for lk in links]  # type: ignore[misc]
         self.extras = {str(k): [tuple(b) for b in v] for k, v in (extras or {}).items()}
         self.source = source
@@ -152,6 +159,12 @@ class BodyModel:
                     raise self._error(f"{key}.markers.{m}", f"part '{name}', marker '{m}': non-finite coordinates")
             if not (np.isfinite(p.tolerance_mm) and p.tolerance_mm > 0):
                 raise self._error(f"{key}.tolerance_mm", f"part '{name}': tolerance_mm must be > 0, got {p.tolerance_mm}")
+            if p.marker_tolerance_mm is not None:
+                if p.marker_tolerance_mm.shape != (len(p.markers),):
+                    raise self._error(f"{key}.marker_tolerance_mm", f"part '{name}': expected one tolerance per marker")
+                for m, t in zip(p.markers, p.marker_tolerance_mm):
+                    if not (np.isfinite(t) and t > 0):
+                        raise self._error(f"{key}.marker_tolerance_mm.{m}", f"part '{name}', marker '{m}': tolerance must be > 0, got {t}")
             if _collinear(p.local_mm):
                 raise self._error(key, f"part '{name}': markers {', '.join(p.markers)} are collinear")
         in_parts = {m for p in self.parts.values() for m in p.markers}
@@ -200,6 +213,8 @@ class BodyModel:
             cp.markers = [index[m] for m in p.markers]
             cp.local_mm = np.ascontiguousarray(p.local_mm, dtype=np.float64)
             cp.tolerance_mm = float(p.tolerance_mm)
+            if p.marker_tolerance_mm is not None:
+                cp.marker_tolerance_mm = [float(t) for t in p.marker_tolerance_mm]
             parts.append(cp)
         data.parts = parts
         links = []
@@ -232,6 +247,8 @@ class BodyModel:
                 name: {
                     "tolerance_mm": r(p.tolerance_mm),
                     "markers": {m: [r(v) for v in x] for m, x in zip(p.markers, p.local_mm)},
+                    **({} if p.marker_tolerance_mm is None else
+                       {"marker_tolerance_mm": {m: r(t) for m, t in zip(p.markers, p.marker_tolerance_mm)}}),
                 }
                 for name, p in self.parts.items()
             },
@@ -272,7 +289,16 @@ class BodyModel:
                 tol = float(p.get("tolerance_mm", 5.0))
             except (TypeError, ValueError):
                 raise err(f"{key}.tolerance_mm", f"part '{name}': tolerance_mm must be a number") from None
-            parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol)
+            mt = None
+            if p.get("marker_tolerance_mm") is not None:
+                raw = p["marker_tolerance_mm"]
+                if not isinstance(raw, dict) or set(raw) != set(names):
+                    raise err(f"{key}.marker_tolerance_mm", f"part '{name}': expected a tolerance for each of its markers")
+                try:
+                    mt = np.array([float(raw[m]) for m in names])
+                except (TypeError, ValueError):
+                    raise err(f"{key}.marker_tolerance_mm", f"part '{name}': tolerances must be numbers") from None
+            parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol, mt)
         links = []
         for i, lk in enumerate(d.get("links") or []):
             if not isinstance(lk, dict) or not isinstance(lk.get("parts"), list) or len(lk["parts"]) != 2:
@@ -437,7 +463,9 @@ class Labeler:
 def _from_core(data: Any, source: Optional[str] = None) -> BodyModel:
     """A :class:`BodyModel` from ``_core.BodyModelData`` (e.g. the synthetic scenes)."""
     names = list(data.marker_names)
-    parts = {p.name: Part([names[i] for i in p.markers], np.asarray(p.local_mm), p.tolerance_mm) for p in data.parts}
+    parts = {p.name: Part([names[i] for i in p.markers], np.asarray(p.local_mm), p.tolerance_mm,
+                          np.asarray(p.marker_tolerance_mm) if len(p.marker_tolerance_mm) else None)
+             for p in data.parts}
     pn = [p.name for p in data.parts]
     links = [Link(pn[lk.part_a], pn[lk.part_b], [(names[b.marker_a], names[b.marker_b], b.min_mm, b.max_mm)
                                                   for b in lk.bands]) for lk in data.links]

@@ -19,7 +19,9 @@ Method
   template's centroid and principal axes.
 * Tolerance: ``1.25 * max(q99.9 marker deviation from the fitted model, q99.9 inter-marker
   distance deviation) + margin_mm`` over the inlier frames (skin motion and noise), at least
-  ``min_tolerance_mm``.
+  ``min_tolerance_mm``; per marker (``per_marker_tolerance``), ``1.25 * q99.9`` of its own
+  deviation ``+ margin_mm / 2``, so that a pair's distance band is only as wide as its two
+  markers need (skin motion differs a lot between markers of one part).
 * Links: for every marker pair across the two parts, the distance over the frames where both are
   seen; every marker of either part keeps its narrowest 0.1-99.9 % band (so mirror or rotated
   labelings of a part change some band), at most ``bands_per_link`` in all, each widened by
@@ -137,8 +139,8 @@ def _pair_dist(x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x[..., iu[0], :] - x[..., iu[1], :], axis=-1)
 
 
-def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> tuple[np.ndarray, float, int]:
-    """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, frames used)."""
+def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> tuple[np.ndarray, float, np.ndarray, int]:
+    """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, marker tolerances (m,), frames used)."""
     complete = np.all(np.isfinite(pts), axis=(1, 2))
     x = pts[complete]
     if len(x) < 5:
@@ -170,7 +172,8 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> t
     dev = np.linalg.norm(aligned - xi, axis=2)
     ddev = np.abs(_pair_dist(xi) - _pair_dist(local[None])[0])
     tol = 1.25 * max(float(np.quantile(dev, 0.999)), float(np.quantile(ddev, 0.999))) + margin_mm
-    return local, max(tol, min_tol), int(complete.sum())
+    marker_tol = np.maximum(1.25 * np.quantile(dev, 0.999, axis=0) + 0.5 * margin_mm, 0.5 * min_tol)
+    return local, max(tol, min_tol), np.minimum(marker_tol, max(tol, min_tol)), int(complete.sum())
 
 
 def _bands(a_pts: np.ndarray, b_pts: np.ndarray, a_names: Sequence[str], b_names: Sequence[str], keep: int,
@@ -210,6 +213,7 @@ def fit_model(
     min_tolerance_mm: float = 2.5,
     bands_per_link: int = 8,
     bands_per_extra: int = 4,
+    per_marker_tolerance: bool = True,
 ) -> tuple[BodyModel, dict]:
     """Fits a :class:`BodyModel` to a labeled take.
 
@@ -233,8 +237,8 @@ def fit_model(
     report: dict[str, Any] = {"parts": {}, "links": [], "extras": {}}
     for name, ms in segments.parts.items():
         sub = pts[:, [index[m] for m in ms]]
-        local, tol, used = _fit_part(name, sub, margin_mm, min_tolerance_mm)
-        parts[name] = Part(list(ms), local, tol)
+        local, tol, marker_tol, used = _fit_part(name, sub, margin_mm, min_tolerance_mm)
+        parts[name] = Part(list(ms), local, tol, marker_tol if per_marker_tolerance else None)
         report["parts"][name] = {"frames": used, "tolerance_mm": tol}
     links = []
     for a, b in segments.links:

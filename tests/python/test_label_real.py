@@ -144,8 +144,8 @@ def test_cli_errors(tmp_path):
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
 FLOORS = {
-    "pyCGM_Movement_trial.c3d": (95.0, 1.2),
-    "opensim-core_dataWithNaNsWithSpaces.trc": (92.0, 2.0),
+    "pyCGM_Movement_trial.c3d": (95.0, 0.8),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (96.5, 0.9),
 }
 
 

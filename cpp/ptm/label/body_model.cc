@@ -63,6 +63,15 @@ bool BodyModel::IsValid(std::string* why) const {
                            " markers; a rigid part needs at least 3");
     if (!(part.tolerance_mm > 0.0))
       return Fail(why, pn + ": tolerance_mm must be > 0, got " + std::to_string(part.tolerance_mm));
+    if (!part.marker_tolerance_mm.empty()) {
+      if (part.marker_tolerance_mm.size() != part.markers.size())
+        return Fail(why, pn + ": " + std::to_string(part.marker_tolerance_mm.size()) + " marker tolerances for " +
+                             std::to_string(part.markers.size()) + " markers");
+      for (size_t k = 0; k < part.markers.size(); ++k)
+        if (!(part.marker_tolerance_mm[k] > 0.0))
+          return Fail(why, pn + ": marker " + MarkerName(*this, part.markers[k]) + " has tolerance " +
+                               std::to_string(part.marker_tolerance_mm[k]) + " mm; must be > 0");
+    }
     std::set<int> seen;
     for (size_t k = 0; k < part.markers.size(); ++k) {
       const int m = part.markers[k];

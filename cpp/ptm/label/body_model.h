@@ -29,6 +29,10 @@ struct PartModel {
   // Largest accepted deviation of an inter-marker distance, and of a marker position from the
   // rigidly fitted model, mm (skin motion + reconstruction noise).
   double tolerance_mm = 5.0;
+  // Optional per-vertex position tolerance, mm (same order as `markers`; empty: tolerance_mm for
+  // every vertex). A pair's distance band is then min(tolerance_mm, tol_i + tol_j), which the
+  // triangle inequality guarantees for deviations within tol_i and tol_j.
+  std::vector<double> marker_tolerance_mm;
 };
 
 // Distance band between marker_a (of part_a) and marker_b (of part_b), mm.

@@ -21,6 +21,10 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
     cp.num_markers = static_cast<int>(part.markers.size());
     cp.tolerance = static_cast<float>(part.tolerance_mm);
     cp.local = part.local_mm;
+    cp.vertex_tolerance.resize(cp.num_markers);
+    for (int v = 0; v < cp.num_markers; ++v)
+      cp.vertex_tolerance[v] =
+          static_cast<float>(part.marker_tolerance_mm.empty() ? part.tolerance_mm : part.marker_tolerance_mm[v]);
     cp.triangles = RankTriangles(part, max_triangles);
     body.part_markers[p] = part.markers;
   }
@@ -53,7 +57,8 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
     if (!free[p]) continue;
     for (int q = 0; q < p && body.symmetry_class[p] < 0; ++q) {
       if (!free[q] || body.symmetry_class[q] >= 0 || body.parts[q].num_markers != body.parts[p].num_markers ||
-          body.parts[q].tolerance != body.parts[p].tolerance)
+          body.parts[q].tolerance != body.parts[p].tolerance ||
+          body.parts[q].vertex_tolerance != body.parts[p].vertex_tolerance)
         continue;
       bool same = true;
       for (int v = 0; v < body.parts[p].num_markers && same; ++v)

@@ -7,7 +7,7 @@
 // Table 1: six congruent polyhedra of 4..7 markers in scenes of 24..42 markers, no links.
 // Table 3: 20 markers on 5 asymmetric parts (10% dropout, 2 ghosts, 0.5 mm noise).
 // Full body: 48 markers on 15 parts, 10% dropout, 2 ghosts, 0.5 mm noise, with and without the
-// temporal prior (a smooth 100 Hz motion).
+// temporal prior (a smooth motion sampled at 240 Hz, the paper's cameras run at 262 fps).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -132,7 +132,7 @@ void RegisterAll() {
     std::mt19937_64 rng(44);
     std::vector<Scene> random_poses, motion;
     for (int f = 0; f < 200; ++f) random_poses.push_back(body.Sample(rng, 0.1, 2, 0.5));
-    for (int f = 0; f < 200; ++f) motion.push_back(MakeScene(body.Motion(f / 100.0), rng, 0.1, 2, 0.5));
+    for (int f = 0; f < 240; ++f) motion.push_back(MakeScene(body.Motion(f / 240.0), rng, 0.1, 2, 0.5));
     auto frames = std::make_shared<Frames>(Pack(random_poses));
     auto seq = std::make_shared<Frames>(Pack(motion));
     auto fast = std::make_shared<Labeler>(body.model(), LabelerOptions{});

@@ -230,8 +230,17 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
       result->estimated_markers.push_back(gm);
       result->estimated_positions.push_back(ws->estimate_sum[gm] / ws->estimate_count[gm]);
     }
-  // Extras: every unused point satisfying all checkable bands; best (smallest normalised
-  // deviation from the band centres) first, each extra and each point used once.
+  // Points of complete candidates of any part (chosen or not) are part points, never extras.
+  for (int p = 0; p < np; ++p) {
+    const CandidateSet& set = ws->sets[p];
+    for (int c = 0; c < set.size(); ++c) {
+      if (set[c].num_found < set.num_markers()) continue;
+      for (int v = 0; v < set.num_markers(); ++v) ws->point_used[set.mapping(c)[v]] = 1;
+    }
+  }
+  // Extras: every unused point satisfying all checkable bands; an extra with more than one such
+  // point is ambiguous and stays unlabeled; otherwise best (smallest normalised deviation from
+  // the band centres) first, each extra and each point used once.
   ws->extra_pairs.clear();
   const int ne = static_cast<int>(body_.extras.size());
   for (int e = 0; e < ne; ++e) {
@@ -248,6 +257,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
       ++active;
     }
     if (active < std::min<int>(options_.extra_min_bands, static_cast<int>(refs.size())) || active == 0) continue;
+    const size_t first = ws->extra_pairs.size();
     for (int k = 0; k < m; ++k) {
       if (ws->point_used[k]) continue;
       const Eigen::Vector3d x(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]);
@@ -260,6 +270,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
       }
       if (ok) ws->extra_pairs.emplace_back(cost / active, e, k);
     }
+    if (ws->extra_pairs.size() - first > 1) ws->extra_pairs.resize(first);  // ambiguous
   }
   std::sort(ws->extra_pairs.begin(), ws->extra_pairs.end());
   ws->extra_done.assign(ne, 0);

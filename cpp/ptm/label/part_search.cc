@@ -6,9 +6,13 @@
 
 namespace ptm::label {
 
+double EdgeTolerance(const PartModel& part, int a, int b) {
+  if (part.marker_tolerance_mm.empty()) return part.tolerance_mm;
+  return std::min(part.tolerance_mm, part.marker_tolerance_mm[a] + part.marker_tolerance_mm[b]);
+}
+
 std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles) {
   const int m = static_cast<int>(part.local_mm.size());
-  const double tol = part.tolerance_mm;
   std::vector<TriangleSpec> out;
   for (int a = 0; a < m; ++a)
     for (int b = a + 1; b < m; ++b)
@@ -17,6 +21,7 @@ std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles
         const Eigen::Vector3d& B = part.local_mm[b];
         const Eigen::Vector3d& C = part.local_mm[c];
         const double ab = (B - A).norm(), ac = (C - A).norm(), bc = (C - B).norm();
+        const double tol = std::max({EdgeTolerance(part, a, b), EdgeTolerance(part, a, c), EdgeTolerance(part, b, c)});
         const double shortest = std::min({ab, ac, bc});
         const double longest = std::max({ab, ac, bc});
         // Height of the triangle over its longest edge: near-collinear triangles give an unstable frame.
@@ -26,7 +31,9 @@ std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles
         if (height < std::max(1.0, 0.02 * longest)) continue;
         const double gap = std::min({std::abs(ab - ac), std::abs(ab - bc), std::abs(ac - bc)});
         TriangleSpec t;
-        t.score = (height >= 2.0 * tol ? 2e6 : 0.0) + std::min(1.0, gap / (2.0 * tol)) * 1e6 + std::min(shortest, height);
+        // Then the most selective bands (smallest edge tolerances), then the longest edges.
+        t.score = (height >= 2.0 * tol ? 2e6 : 0.0) + std::min(1.0, gap / (2.0 * tol)) * 1e6 - 10.0 * tol +
+                  0.01 * std::min(shortest, height);
         // Orient so that a-b is the longest edge (the range query with the fewest random hits
         // in a body-sized cloud is the most selective one; any edge would be correct).
         int ia = a, ib = b, ic = c;
@@ -41,6 +48,9 @@ std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles
         t.d_ab = static_cast<float>((PB - PA).norm());
         t.d_ac = static_cast<float>((PC - PA).norm());
         t.d_bc = static_cast<float>((PC - PB).norm());
+        t.t_ab = static_cast<float>(EdgeTolerance(part, ia, ib));
+        t.t_ac = static_cast<float>(EdgeTolerance(part, ia, ic));
+        t.t_bc = static_cast<float>(EdgeTolerance(part, ib, ic));
         t.stu.resize(m);
         for (int k = 0; k < m; ++k) t.stu[k] = TriangleCoefficients(PA, PB, PC, part.local_mm[k]);
         out.push_back(std::move(t));
@@ -125,6 +135,7 @@ bool Finish(const CompiledPart& part, const double* xyz, int n, const PartSearch
             CandidateSet* out) {
   const int m = part.num_markers;
   const double tol = part.tolerance;
+  if (static_cast<int>(part.vertex_tolerance.size()) != m) return false;
   ws->part_pts.resize(m);
   ws->world_pts.resize(m);
   ws->position.resize(m);
@@ -145,10 +156,10 @@ bool Finish(const CompiledPart& part, const double* xyz, int n, const PartSearch
     rms = FitRigid(ws->part_pts.data(), ws->world_pts.data(), found, &pose);
     // Drop the worst vertex outside tolerance, if any.
     int worst = -1;
-    double worst_d = tol;
+    double worst_d = 1.0;  // deviation / vertex tolerance
     for (int k = 0; k < m; ++k)
       if (ws->mapping[k] >= 0) {
-        const double d = (pose * part.local[k] - Point(xyz, ws->mapping[k])).norm();
+        const double d = (pose * part.local[k] - Point(xyz, ws->mapping[k])).norm() / part.vertex_tolerance[k];
         if (d > worst_d) {
           worst_d = d;
           worst = k;
@@ -165,7 +176,7 @@ bool Finish(const CompiledPart& part, const double* xyz, int n, const PartSearch
       MarkUsed(ws, n, m);
       for (int k = 0; k < m; ++k)
         if (ws->mapping[k] < 0 && !ws->dropped[k]) {
-          const int i = Nearest(xyz, n, pose * part.local[k], tol, *ws);
+          const int i = Nearest(xyz, n, pose * part.local[k], part.vertex_tolerance[k], *ws);
           if (i >= 0) {
             ws->mapping[k] = i;
             ws->stamp[i] = ws->current;
@@ -212,20 +223,24 @@ void Confirm(const CompiledPart& part, const TriangleSpec& t, int i, int j, int 
 void SearchPart(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
                 const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   out->Reset(part.num_markers);
-  const float tol = part.tolerance;
+  if (static_cast<int>(ws->match.size()) < n) ws->match.resize(n);
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && out->HasFull()) break;
     ++out->triangles_searched;
-    const auto [first, last] = table.Range(t.d_ab - tol, t.d_ab + tol);
+    const auto [first, last] = table.Range(t.d_ab - t.t_ab, t.d_ab + t.t_ab);
     for (int x = first; x < last; ++x) {
       const DistanceTable::Pair pr = table.pair(x);
       for (int orient = 0; orient < 2; ++orient) {
         const int i = orient ? pr.j : pr.i;
         const int j = orient ? pr.i : pr.j;
-        const float* ri = table.Row(i);
-        const float* rj = table.Row(j);
+        const float* __restrict ri = table.Row(i);
+        const float* __restrict rj = table.Row(j);
+        // Branch-free pass (vectorised), then the few matches.
+        uint8_t* __restrict match = ws->match.data();
+        for (int k = 0; k < n; ++k)
+          match[k] = static_cast<uint8_t>((std::abs(ri[k] - t.d_ac) <= t.t_ac) & (std::abs(rj[k] - t.d_bc) <= t.t_bc));
         for (int k = 0; k < n; ++k) {
-          if (std::abs(ri[k] - t.d_ac) > tol || std::abs(rj[k] - t.d_bc) > tol || k == i || k == j) continue;
+          if (!match[k] || k == i || k == j) continue;
           ++out->triangle_hits;
           if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
           Confirm(part, t, i, j, k, xyz, n, options, ws, out);
@@ -238,23 +253,22 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
 void SearchPartReference(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
                          const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   out->Reset(part.num_markers);
-  const float tol = part.tolerance;
   const std::vector<DistanceTable::Pair>& pairs = table.unsorted_pairs();
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && out->HasFull()) break;
     ++out->triangles_searched;
     // Linear scan of the table for edge a-b.
     for (const DistanceTable::Pair& pr : pairs) {
-      if (std::abs(pr.d - t.d_ab) > tol) continue;
+      if (std::abs(pr.d - t.d_ab) > t.t_ab) continue;
       for (int orient = 0; orient < 2; ++orient) {
         const int i = orient ? pr.j : pr.i;
         const int j = orient ? pr.i : pr.j;
         // Linear scan for edge a-c at i, then edge b-c read from the table.
         for (const DistanceTable::Pair& q : pairs) {
           if (q.i != i && q.j != i) continue;
-          if (std::abs(q.d - t.d_ac) > tol) continue;
+          if (std::abs(q.d - t.d_ac) > t.t_ac) continue;
           const int k = q.i == i ? q.j : q.i;
-          if (k == j || std::abs(table.Distance(j, k) - t.d_bc) > tol) continue;
+          if (k == j || std::abs(table.Distance(j, k) - t.d_bc) > t.t_bc) continue;
           ++out->triangle_hits;
           if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
           Confirm(part, t, i, j, k, xyz, n, options, ws, out);
@@ -270,7 +284,7 @@ bool TrackPart(const CompiledPart& part, const RigidTransform& prior, double rad
   ws->mapping.assign(m, -1);
   MarkUsed(ws, n, m);
   for (int v = 0; v < m; ++v) {
-    const int x = Nearest(xyz, n, prior * part.local[v], radius_mm, *ws);
+    const int x = Nearest(xyz, n, prior * part.local[v], std::max<double>(radius_mm, part.vertex_tolerance[v]), *ws);
     if (x >= 0) {
       ws->mapping[v] = x;
       ws->stamp[x] = ws->current;

@@ -33,6 +33,7 @@ namespace ptm::label {
 struct TriangleSpec {
   int a = 0, b = 0, c = 0;  // local vertex indices
   float d_ab = 0, d_ac = 0, d_bc = 0;  // edge lengths, mm
+  float t_ab = 0, t_ac = 0, t_bc = 0;  // edge distance tolerances, mm
   double score = 0;  // distinctiveness (higher first)
   std::vector<Eigen::Vector3d> stu;  // eq. 2 coefficients of every local vertex in this triangle's frame
 };
@@ -42,10 +43,14 @@ struct TriangleSpec {
 // whose edges differ by > 2 tol has no orientation ambiguity), then the shortest edge length.
 std::vector<TriangleSpec> RankTriangles(const PartModel& part, int max_triangles);
 
+// Distance band half-width of edge (a, b) (local indices), mm.
+double EdgeTolerance(const PartModel& part, int a, int b);
+
 // A part ready for searching.
 struct CompiledPart {
   int num_markers = 0;
-  float tolerance = 0;
+  float tolerance = 0;  // the part's tolerance_mm (scales the residual score)
+  std::vector<float> vertex_tolerance;  // position tolerance per vertex, mm
   std::vector<Eigen::Vector3d> local;
   std::vector<TriangleSpec> triangles;
 };
@@ -97,6 +102,7 @@ struct PartWorkspace {
   uint32_t current = 0;
   std::vector<int> mapping;
   std::vector<char> dropped;
+  std::vector<uint8_t> match;
   std::vector<Eigen::Vector3d> part_pts, world_pts, position;
 };
 

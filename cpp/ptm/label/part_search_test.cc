@@ -15,6 +15,7 @@ CompiledPart Compile(const PartModel& part) {
   cp.num_markers = static_cast<int>(part.markers.size());
   cp.tolerance = static_cast<float>(part.tolerance_mm);
   cp.local = part.local_mm;
+  cp.vertex_tolerance.assign(cp.num_markers, static_cast<float>(part.tolerance_mm));
   cp.triangles = RankTriangles(part, 0);
   return cp;
 }

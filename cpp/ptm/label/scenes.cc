@@ -328,8 +328,9 @@ std::vector<Eigen::Vector3d> ArticulatedBody::Motion(double t) const {
     const Segment& s = segments_[p];
     const double angle = s.amplitude * std::sin(2 * M_PI * s.frequency * t + s.phase);
     if (s.parent < 0) {
+      // The trunk sways (a fifth of a limb's swing) while the body turns slowly.
       world_from_seg[p].rotation = Eigen::AngleAxisd(0.3 * t, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                                   Eigen::AngleAxisd(angle, s.swing_axis).toRotationMatrix();
+                                   Eigen::AngleAxisd(0.2 * angle, s.swing_axis).toRotationMatrix();
       world_from_seg[p].translation = Eigen::Vector3d(1000.0 * t, 200.0 * std::sin(t), 1000.0);
     } else {
       const RigidTransform& parent = world_from_seg[s.parent];

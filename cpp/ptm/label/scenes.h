@@ -54,8 +54,9 @@ class ArticulatedBody {
   Scene Sample(std::mt19937_64& rng, double dropout, int ghosts, double noise_mm, double max_angle_deg = 35.0) const;
   // Marker positions (world, mm) for a random pose.
   std::vector<Eigen::Vector3d> Pose(std::mt19937_64& rng, double max_angle_deg) const;
-  // Marker positions at time t (s) of a smooth motion: every joint swings sinusoidally (up to
-  // 35 deg, 0.5-1.5 Hz) and the root walks at 1 m/s while turning; for temporal-prior runs.
+  // Marker positions at time t (s) of a smooth motion: every joint swings sinusoidally (10-35
+  // deg, 0.5-1.5 Hz), the trunk sways a fifth of that, and the root walks at 1 m/s while
+  // turning; for temporal-prior runs.
   std::vector<Eigen::Vector3d> Motion(double t) const;
 
  private:
