@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """End-to-end pan-tilt calibration of the simulated studio.
 
-Plans a sweep per camera, drives the simulated heads through it (projection through
+Plans a sweep per camera, drives the heads through it (over Modbus through ptmocap.hw to the
+simulated motor drivers, or ideal heads with --driver ideal; images by projection through
 cfg.true_cameras(), 0.1 px noise, extra blobs), associates the blobs to the calibration frame by
 projecting with the current estimate, calibrates every camera all-at-once + joint refinement,
 runs the sequential baseline on the same observations, writes the calibrated studio YAML,
@@ -47,6 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--extra-blobs", type=float, default=1.0, help="spurious blobs per view (mean)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--camera", action="append", help="only these cameras (repeatable)")
+    ap.add_argument("--driver", choices=["modbus", "ideal"], default="modbus",
+                    help="heads over Modbus to the simulated drivers (default), or ideal heads")
     args = ap.parse_args(argv)
 
     out = Path(args.out)
@@ -56,7 +59,8 @@ def main(argv=None) -> int:
     write_frame(out / "frame.csv", frame)
     t0 = time.perf_counter()
     run, seq, views, truth = run_simulated_calibration(
-        cfg, frame, args.orientations, args.noise_px, args.extra_blobs, args.seed, args.camera)
+        cfg, frame, args.orientations, args.noise_px, args.extra_blobs, args.seed, args.camera,
+        driver=args.driver)
     elapsed = time.perf_counter() - t0
     write_observations(out / "observations.csv",
                        Observations.concatenate([c.observations for c in run.cameras]))
@@ -86,7 +90,8 @@ def main(argv=None) -> int:
     reread = {c.id: c for c in load_studio_config(yaml_path).nominal_cameras()}
     methods["yaml (joint)"] = {cid: reread[cid] for cid in views}
 
-    print(f"simulated studio: {len(views)} cameras, {args.orientations} orientations each, "
+    print(f"simulated studio ({args.driver} heads): {len(views)} cameras, "
+          f"{args.orientations} orientations each, "
           f"{len(frame.marker_ids)} frame markers, noise {args.noise_px} px, "
           f"{args.extra_blobs} extra blobs/view; total {elapsed:.1f} s")
     print(f"{'camera':8s} {'method':12s} {'obs':>6s} {'iters':>6s} {'solve_ms':>9s} "

@@ -306,3 +306,25 @@ def test_sanity_check_logic(setup, session):
     other = CameraCalibration("cam0", cal.summary, cal.observations,
                               _core.Camera("cam0", nominal["cam0"].intrinsics, flipped))
     assert "mirrored world" in [i.check for i in sanity_checks(other)]
+
+
+def test_sweep_driven_over_modbus_calibrates_to_the_goals(setup):
+    """Heads commanded over Modbus TCP (ptmocap.hw) to the simulated motor drivers: the
+    observations carry encoder-reported angles (quantised, servo residual) and still calibrate."""
+    if not hasattr(_core, "SimDriverServer"):
+        pytest.skip("this build has no hw stage")
+    from ptmocap.calib.drive import drive_sweeps_modbus
+
+    cfg, frame, nominal, truth = setup
+    plan = plan_sweep(nominal["cam2"], frame, 30)
+    views = drive_sweeps_modbus(cfg, [plan], frame, noise_px=0.1, seed=3)["cam2"]
+    assert len(views) == 30
+    # Reported angles are the encoder's, near (not at) the planned ones.
+    dp = np.array([v.pan for v in views]) - plan.pan
+    assert np.abs(dp).max() < 2e-4 and np.abs(dp).max() > 0
+    cal = calibrate_from_blobs(nominal["cam2"], views, frame)
+    assert cal.ok, cal.summary.message
+    assert abs(cal.summary.rms_px / 0.1 - 1) < 0.05
+    pan = np.array([v.pan for v in views])
+    tilt = np.array([v.tilt for v in views])
+    assert pointing_errors(cal.camera, truth["cam2"], pan, tilt).max() < 0.5

@@ -67,10 +67,12 @@ def run_simulated_calibration(cfg: StudioConfig, frame: CalibrationFrameData,
                               num_orientations: int = 50, noise_px: float = 0.1,
                               extra_blobs_per_view: float = 1.0, seed: int = 0,
                               camera_ids: list[str] | None = None,
-                              marker_prior_sigma_mm: float = 1.0):
+                              marker_prior_sigma_mm: float = 1.0, driver: str = "ideal"):
     """The whole simulated session: plan, drive the true heads, associate (iteratively),
     calibrate all-at-once + joint refinement, and the sequential baseline on the same
-    observations. Returns (run, sequential_run, views, truths)."""
+    observations. ``driver``: "ideal" (heads exactly at the planned angles) or "modbus" (through
+    ptmocap.hw and the simulated motor drivers, :mod:`ptmocap.calib.drive`).
+    Returns (run, sequential_run, views, truths)."""
     from .pipeline import (
         CalibrationRun,
         calibrate_camera,
@@ -82,10 +84,17 @@ def run_simulated_calibration(cfg: StudioConfig, frame: CalibrationFrameData,
     truth = {c.id: c.to_core() for c in cfg.true_cameras()}
     ids = camera_ids or list(nominal)
     views: dict[str, list[Blobs]] = {}
-    for k, cid in enumerate(ids):
-        plan = plan_sweep(nominal[cid], frame, num_orientations)
-        views[cid] = simulate_blobs(truth[cid], plan, frame, noise_px, extra_blobs_per_view,
-                                    cfg.frame_rate_hz, seed=seed + 17 * k)
+    plans = [plan_sweep(nominal[cid], frame, num_orientations) for cid in ids]
+    if driver == "modbus":
+        from .drive import drive_sweeps_modbus
+
+        views = drive_sweeps_modbus(cfg, plans, frame, noise_px, extra_blobs_per_view, seed)
+    elif driver == "ideal":
+        for k, (cid, plan) in enumerate(zip(ids, plans)):
+            views[cid] = simulate_blobs(truth[cid], plan, frame, noise_px, extra_blobs_per_view,
+                                        cfg.frame_rate_hz, seed=seed + 17 * k)
+    else:
+        raise ValueError(f"driver must be 'ideal' or 'modbus', got {driver!r}")
     opts = make_options()
     run = calibrate_studio_from_blobs(cfg, views, frame, opts, joint=True,
                                       marker_prior_sigma_mm=marker_prior_sigma_mm)
