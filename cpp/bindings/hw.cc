@@ -257,6 +257,16 @@ void BindHw(py::module_& m) {
         "Head angles at t_ns from samples sorted by timestamp_ns (linear; flags extrapolation, "
         "gaps, out of range)");
 
+  py::class_<DriverClockSync>(m, "DriverClockSync",
+                              "Maps a driver's latch clock onto the host steady clock (min round trip)")
+      .def(py::init<int64_t, int>(), py::arg("wrap_ns"), py::arg("window") = 256)
+      .def("add", &DriverClockSync::Add, py::arg("host_midpoint_ns"), py::arg("round_trip_ns"),
+           py::arg("driver_raw_ns"))
+      .def_property_readonly("ready", &DriverClockSync::ready)
+      .def("to_host", &DriverClockSync::ToHost, py::arg("driver_raw_ns"))
+      .def_property_readonly("offset_ns", &DriverClockSync::offset_ns)
+      .def_property_readonly("uncertainty_ns", &DriverClockSync::uncertainty_ns);
+
   py::class_<HeadLinkOptions>(m, "HeadLinkOptions")
       .def(py::init<>())
       .def_readwrite("backoff_initial_ms", &HeadLinkOptions::backoff_initial_ms)
@@ -266,6 +276,8 @@ void BindHw(py::module_& m) {
       .def_readwrite("enable_on_connect", &HeadLinkOptions::enable_on_connect)
       .def_readwrite("home_on_connect", &HeadLinkOptions::home_on_connect)
       .def_readwrite("stamp_with_poll_time", &HeadLinkOptions::stamp_with_poll_time)
+      .def_readwrite("use_driver_clock", &HeadLinkOptions::use_driver_clock)
+      .def_readwrite("clock_sync_window", &HeadLinkOptions::clock_sync_window)
       .def_readwrite("min_pan_rad", &HeadLinkOptions::min_pan_rad)
       .def_readwrite("max_pan_rad", &HeadLinkOptions::max_pan_rad)
       .def_readwrite("min_tilt_rad", &HeadLinkOptions::min_tilt_rad)

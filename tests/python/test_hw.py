@@ -173,6 +173,8 @@ def _poll_until(links, want, timeout_s=2.0):
 def test_head_links_to_the_simulated_drivers_track_commands_and_survive_faults():
     cfg = load_studio_config()
     cfg.cameras = cfg.cameras[:2]
+    for cam in cfg.cameras:  # long enough for a loaded machine, short enough for the test
+        cam.driver.response_timeout_ms = 100.0
     lines: list[str] = []
     with hw.SimDrivers(cfg) as sims:
         assert all(sims.port(c.id) >= 15020 for c in cfg.cameras)

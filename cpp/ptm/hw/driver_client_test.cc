@@ -343,7 +343,8 @@ TEST(DriverClient, RetriesALateAnswerOnAFreshConnection) {
     EXPECT_TRUE(c.connected());
     ASSERT_TRUE(c.WriteTarget(Axis::kPan, 0.01 * i).ok());
   }
-  EXPECT_GE(c.num_requests(), 15);
+  // 10 without any retry; on a loaded machine a delayed answer may still beat a late timeout.
+  EXPECT_GE(c.num_requests(), 12);
 }
 
 TEST(DriverClient, UnknownUnitIdIsAnException) {

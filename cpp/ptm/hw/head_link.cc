@@ -28,6 +28,7 @@ bool HeadLinkOptions::Check(std::string* why) const {
   if (!(backoff_factor >= 1)) return fail("backoff_factor: must be >= 1");
   if (!(backoff_max_ms >= backoff_initial_ms)) return fail("backoff_max_ms: must be >= backoff_initial_ms");
   if (history_size < 2) return fail("history_size: must be >= 2");
+  if (clock_sync_window < 1) return fail("clock_sync_window: must be >= 1");
   if (!(min_pan_rad < max_pan_rad)) return fail("min_pan_rad: must be < max_pan_rad");
   if (!(min_tilt_rad < max_tilt_rad)) return fail("min_tilt_rad: must be < max_tilt_rad");
   return true;
@@ -45,6 +46,10 @@ HeadLink::HeadLink(std::string camera_id, DriverOptions driver, RegisterMap map,
   std::string why;
   if (!options_.Check(&why)) throw std::invalid_argument("HeadLink " + camera_id_ + ": " + why);
   const RegisterMap& m = client_.map();
+  if (options_.use_driver_clock && m.timestamp.present()) {
+    clock_wrap_ns_ = static_cast<int64_t>(std::ldexp(1.0, 16 * m.timestamp.num_words) * m.timestamp.scale);
+    ResetClocks();
+  }
   options_.min_pan_rad = std::max(options_.min_pan_rad, m.min_position_rad);
   options_.max_pan_rad = std::min(options_.max_pan_rad, m.max_position_rad);
   options_.min_tilt_rad = std::max(options_.min_tilt_rad, m.min_position_rad);
@@ -63,8 +68,15 @@ void HeadLink::Log(const std::string& line) {
   }
 }
 
+void HeadLink::ResetClocks() {
+  if (clock_wrap_ns_ <= 0) return;
+  pan_clock_.emplace(clock_wrap_ns_, options_.clock_sync_window);
+  tilt_clock_.emplace(clock_wrap_ns_, options_.clock_sync_window);
+}
+
 Status HeadLink::ConnectAndEnable() {
   if (Status s = client_.Connect(); !s.ok()) return s;
+  ResetClocks();  // a driver that was restarted has restarted its clock
   if (options_.enable_on_connect) {
     for (Axis a : {Axis::kPan, Axis::kTilt}) {
       if (Status s = client_.SetEnabled(a, true); !s.ok()) return s;
@@ -109,9 +121,14 @@ Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
   if (Status s = outside("pan", rp.position_rad, options_.min_pan_rad, options_.max_pan_rad); !s.ok()) return s;
   if (Status s = outside("tilt", rt.position_rad, options_.min_tilt_rad, options_.max_tilt_rad); !s.ok()) return s;
   HeadSample& h = *sample;
-  h.timestamp_ns = options_.stamp_with_poll_time
-                       ? now_ns
-                       : rp.host_timestamp_ns + (rt.host_timestamp_ns - rp.host_timestamp_ns) / 2;
+  int64_t t_pan = rp.host_timestamp_ns, t_tilt = rt.host_timestamp_ns;
+  if (pan_clock_ && rp.has_driver_timestamp && rt.has_driver_timestamp) {
+    pan_clock_->Add(rp.host_timestamp_ns, rp.request_duration_ns, rp.driver_timestamp_ns);
+    tilt_clock_->Add(rt.host_timestamp_ns, rt.request_duration_ns, rt.driver_timestamp_ns);
+    t_pan = pan_clock_->ToHost(rp.driver_timestamp_ns);
+    t_tilt = tilt_clock_->ToHost(rt.driver_timestamp_ns);
+  }
+  h.timestamp_ns = options_.stamp_with_poll_time ? now_ns : t_pan + (t_tilt - t_pan) / 2;
   h.has_driver_timestamp = rp.has_driver_timestamp;
   h.driver_timestamp_ns = rp.driver_timestamp_ns;
   h.pan_rad = rp.position_rad;

@@ -51,6 +51,11 @@ struct HeadLinkOptions {
   // Stamp samples with the Poll argument now_ns instead of the steady clock (lock-step
   // simulation, where time is simulated).
   bool stamp_with_poll_time = false;
+  // When the register map has the driver's clock, stamp samples with the latch time it gives,
+  // mapped onto the steady clock (DriverClockSync), instead of the request midpoint.
+  bool use_driver_clock = true;
+  // Window of DriverClockSync, samples.
+  int clock_sync_window = 256;
   // Joint angles outside these (rad) make the pose unknown (with the register map's own
   // plausible range, whichever is narrower).
   double min_pan_rad = -M_PI, max_pan_rad = M_PI;
@@ -107,6 +112,10 @@ class HeadLink {
   int64_t next_attempt_ns_ = 0;
   int64_t fault_start_ns_ = 0;
   int64_t attempts_in_fault_ = 0;
+
+  void ResetClocks();
+  int64_t clock_wrap_ns_ = 0;
+  std::optional<DriverClockSync> pan_clock_, tilt_clock_;  // used by Poll's thread only
 
   mutable std::mutex mutex_;  // guards everything below
   HeadState state_ = HeadState::kIdle;

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -21,14 +22,16 @@ struct Fixture {
   std::vector<std::string> lines;
   std::unique_ptr<HeadLink> link;
 
-  explicit Fixture(HeadLinkOptions o = {}) {
+  // Normal tests use a generous response timeout (a loaded test machine must not fail them);
+  // fault tests a short one, so that the back-off is exercised within their duration.
+  explicit Fixture(HeadLinkOptions o = {}, double timeout_ms = 200.0) {
     SimDriverServerOptions so;
     so.initial_pan_rad = 0.1;
     so.initial_tilt_rad = 0.5;
     server = StartServer(RegisterMap::Default(), so);
     o.backoff_initial_ms = 5.0;
     o.backoff_max_ms = 40.0;
-    link = std::make_unique<HeadLink>("cam3", ClientOptions(*server, 15.0), RegisterMap::Default(), o,
+    link = std::make_unique<HeadLink>("cam3", ClientOptions(*server, timeout_ms), RegisterMap::Default(), o,
                                       [this](const std::string& l) { lines.push_back(l); });
   }
   // Polls at ~1 kHz for `seconds`.
@@ -74,7 +77,7 @@ TEST(HeadLink, ConnectsEnablesCommandsAndSamples) {
 // absence of a pose; then clear the fault and check recovery with one more line.
 void CheckFaultAndRecovery(ServerFault fault, HeadState expected_state) {
   SCOPED_TRACE(ServerFaultName(fault));
-  Fixture f;
+  Fixture f({}, 30.0);
   ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0)) << f.link->last_error();
   f.server->SetFault(fault);
   ASSERT_TRUE(WaitFor([&] {
@@ -164,6 +167,58 @@ TEST(HeadLink, ShutdownWithTheDriverDownReportsAndStillStops) {
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message.find("cam3"), std::string::npos) << s.message;
   EXPECT_EQ(f.link->State(), HeadState::kShutdown);
+}
+
+}  // namespace
+}  // namespace ptm::hw
+
+namespace ptm::hw {
+namespace {
+
+TEST(DriverClockSync, MapsTheSimulatedDriversLatchClock) {
+  // The simulated driver's clock is its motor time since start, latched when it answers:
+  // host = driver + constant. Through DriverClockSync, host - driver takes few distinct values
+  // (it changes only when a shorter round trip arrives); from request midpoints it jitters with
+  // every request.
+  auto server = StartServer();
+  DriverClient c(ClientOptions(*server, 200.0), RegisterMap::Default());
+  ASSERT_TRUE(c.Connect().ok());
+  DriverClockSync sync((int64_t{1} << 32) * 1000 /* 32-bit us counter, ns */, 256);
+  std::vector<int64_t> mapped, midpoint;
+  for (int i = 0; i < 300; ++i) {
+    AxisReading r;
+    ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
+    ASSERT_TRUE(r.has_driver_timestamp);
+    sync.Add(r.host_timestamp_ns, r.request_duration_ns, r.driver_timestamp_ns);
+    mapped.push_back(sync.ToHost(r.driver_timestamp_ns) - r.driver_timestamp_ns);
+    midpoint.push_back(r.host_timestamp_ns - r.driver_timestamp_ns);
+    // The latch lies inside the request: the mapping is never off by more than its bound.
+    EXPECT_LE(std::llabs(sync.ToHost(r.driver_timestamp_ns) - r.host_timestamp_ns),
+              r.request_duration_ns / 2 + sync.uncertainty_ns() + 2000);
+  }
+  auto distinct = [](std::vector<int64_t> v) {
+    std::sort(v.begin(), v.end());
+    return std::unique(v.begin(), v.end()) - v.begin();
+  };
+  EXPECT_GT(distinct(midpoint), 150);
+  EXPECT_LT(3 * distinct(mapped), distinct(midpoint));
+}
+
+TEST(HeadLink, StampsSamplesWithTheDriversLatchClock) {
+  Fixture f;
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0));
+  f.Run(0.3);
+  const auto h = f.link->History();
+  ASSERT_GT(h.size(), 50u);
+  // Sample spacing follows the driver's clock (to the offset updates and the pan-tilt read gap).
+  std::vector<int64_t> dev;
+  for (size_t i = 1; i < h.size(); ++i) {
+    ASSERT_TRUE(h[i].has_driver_timestamp);
+    dev.push_back(std::llabs((h[i].timestamp_ns - h[i - 1].timestamp_ns) -
+                             (h[i].driver_timestamp_ns - h[i - 1].driver_timestamp_ns)));
+  }
+  std::nth_element(dev.begin(), dev.begin() + dev.size() / 2, dev.end());
+  EXPECT_LT(dev[dev.size() / 2], 50'000);
 }
 
 }  // namespace

@@ -23,7 +23,7 @@ inline std::unique_ptr<SimDriverServer> StartServer(const RegisterMap& map = Reg
   return server;
 }
 
-inline DriverOptions ClientOptions(const SimDriverServer& server, double timeout_ms = 30.0) {
+inline DriverOptions ClientOptions(const SimDriverServer& server, double timeout_ms = 200.0) {
   DriverOptions o;
   o.protocol = Protocol::kTcp;
   o.host = "127.0.0.1";

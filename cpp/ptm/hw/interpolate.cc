@@ -80,3 +80,52 @@ InterpolatedAngles InterpolateHeadAngles(const std::vector<HeadSample>& samples,
 }
 
 }  // namespace ptm::hw
+
+#include <stdexcept>
+#include <string>
+
+namespace ptm::hw {
+
+DriverClockSync::DriverClockSync(int64_t wrap_ns, int window) : wrap_ns_(wrap_ns) {
+  if (wrap_ns <= 0) throw std::invalid_argument("DriverClockSync: wrap_ns must be > 0, got " + std::to_string(wrap_ns));
+  if (window < 1) throw std::invalid_argument("DriverClockSync: window must be >= 1, got " + std::to_string(window));
+  window_size_ = static_cast<size_t>(window);
+}
+
+int64_t DriverClockSync::Unwrap(int64_t raw) const {
+  if (!has_last_) return raw;
+  const int64_t base = last_unwrapped_ - ((last_unwrapped_ % wrap_ns_) + wrap_ns_) % wrap_ns_;
+  int64_t t = base + ((raw % wrap_ns_) + wrap_ns_) % wrap_ns_;
+  if (t - last_unwrapped_ > wrap_ns_ / 2) t -= wrap_ns_;
+  if (last_unwrapped_ - t > wrap_ns_ / 2) t += wrap_ns_;
+  return t;
+}
+
+void DriverClockSync::Add(int64_t host_midpoint_ns, int64_t round_trip_ns, int64_t driver_raw_ns) {
+  const int64_t d = Unwrap(driver_raw_ns);
+  last_unwrapped_ = d;
+  has_last_ = true;
+  window_.push_back({host_midpoint_ns - d, std::max<int64_t>(0, round_trip_ns)});
+  while (window_.size() > window_size_) window_.pop_front();
+}
+
+namespace {
+template <typename W>
+auto Best(const W& w) {
+  return std::min_element(w.begin(), w.end(), [](const auto& a, const auto& b) {
+    return a.round_trip_ns < b.round_trip_ns;
+  });
+}
+}  // namespace
+
+int64_t DriverClockSync::offset_ns() const { return window_.empty() ? 0 : Best(window_)->offset_ns; }
+
+int64_t DriverClockSync::uncertainty_ns() const {
+  return window_.empty() ? 0 : Best(window_)->round_trip_ns / 2;
+}
+
+int64_t DriverClockSync::ToHost(int64_t driver_raw_ns) const {
+  return Unwrap(driver_raw_ns) + offset_ns();
+}
+
+}  // namespace ptm::hw

@@ -12,6 +12,7 @@
 // mean the pose at t is unknown.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <deque>
 #include <vector>
@@ -20,7 +21,9 @@ namespace ptm::hw {
 
 // One encoder sample of a head (both axes read in one Poll).
 struct HeadSample {
-  int64_t timestamp_ns = 0;         // host steady clock (or simulated time), mid-read
+  // Host steady clock, ns: the driver's latch time mapped through DriverClockSync when the map
+  // has the driver's clock, else the request midpoint (or simulated time in lock-step runs).
+  int64_t timestamp_ns = 0;
   bool has_driver_timestamp = false;
   int64_t driver_timestamp_ns = 0;  // pan driver's clock, if the map has one
   double pan_rad = 0.0, tilt_rad = 0.0;
@@ -58,5 +61,44 @@ InterpolatedAngles InterpolateHeadAngles(const std::deque<HeadSample>& samples, 
                                          const InterpolationOptions& options = {});
 InterpolatedAngles InterpolateHeadAngles(const std::vector<HeadSample>& samples, int64_t t_ns,
                                          const InterpolationOptions& options = {});
+
+}  // namespace ptm::hw
+
+namespace ptm::hw {
+
+// Maps a driver's own clock (latched with the encoder) onto the host's steady clock, so samples
+// can be stamped with the time the driver latched them instead of the host's request midpoint
+// (which jitters with the request's round trip).
+//
+// Each sample gives host_start <= driver_time + offset <= host_end (the latch happened during
+// the request). The estimate is the midpoint-based offset of the sample with the shortest round
+// trip in a sliding window (the tightest bracket; NTP's minimum-delay filter); it is re-chosen as
+// the window slides, so drift between the clocks is followed at the window's time scale. The
+// driver clock wraps at `wrap_ns` (e.g. 2^32 us for a 32-bit microsecond counter) and is
+// unwrapped against the previous reading (readings must come less than half a wrap apart).
+class DriverClockSync {
+ public:
+  DriverClockSync(int64_t wrap_ns, int window = 256);  // throws std::invalid_argument
+
+  // One reading: the request's host midpoint and round trip, and the raw driver time.
+  void Add(int64_t host_midpoint_ns, int64_t round_trip_ns, int64_t driver_raw_ns);
+  bool ready() const { return !window_.empty(); }
+  // Host time of a raw driver time near the last reading (requires ready()).
+  int64_t ToHost(int64_t driver_raw_ns) const;
+  // Half the round trip of the sample the offset comes from: the bound on its error, ns.
+  int64_t uncertainty_ns() const;
+  int64_t offset_ns() const;
+
+ private:
+  int64_t Unwrap(int64_t raw) const;
+  struct Entry {
+    int64_t offset_ns, round_trip_ns;
+  };
+  int64_t wrap_ns_;
+  size_t window_size_;
+  std::deque<Entry> window_;
+  int64_t last_unwrapped_ = 0;
+  bool has_last_ = false;
+};
 
 }  // namespace ptm::hw

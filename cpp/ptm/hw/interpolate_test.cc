@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
+#include <stdexcept>
 #include <vector>
 
 namespace ptm::hw {
@@ -75,6 +78,38 @@ TEST(InterpolateHeadAngles, FlagsExtrapolationGapsAndRange) {
   EXPECT_EQ(InterpolateHeadAngles(std::vector<HeadSample>{s[0]}, 1, o).flag,
             InterpolationFlag::kOutOfRange);
   EXPECT_EQ(InterpolateHeadAngles(std::vector<HeadSample>{s[0]}, 0, o).flag, InterpolationFlag::kOk);
+}
+
+}  // namespace
+}  // namespace ptm::hw
+
+namespace ptm::hw {
+namespace {
+
+TEST(DriverClockSync, RecoversTheOffsetFromTheShortestRoundTripAndUnwraps) {
+  const int64_t wrap = int64_t{1} << 32;  // ns here, for a quick wrap
+  DriverClockSync sync(wrap, 64);
+  EXPECT_FALSE(sync.ready());
+  const int64_t offset = 123'456'789;  // host = driver + offset
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int64_t> rtt(20'000, 2'000'000), frac(0, 1000);
+  int64_t driver = wrap - 50'000'000;  // wraps during the run
+  int64_t worst = 0;
+  for (int i = 0; i < 400; ++i) {
+    driver += 1'000'000;
+    const int64_t rt = i == 100 ? 10'000 : rtt(rng);
+    // The latch happened somewhere inside the request.
+    const int64_t latch_host = driver + offset;
+    const int64_t start = latch_host - rt * frac(rng) / 1000;
+    sync.Add(start + rt / 2, rt, driver % wrap);
+    ASSERT_TRUE(sync.ready());
+    const int64_t err = std::llabs(sync.ToHost(driver % wrap) - latch_host);
+    EXPECT_LE(err, sync.uncertainty_ns() + 1) << i;
+    if (i > 100) worst = std::max(worst, err);
+  }
+  // The window picks short round trips: far below the typical 1 ms jitter of the midpoints.
+  EXPECT_LT(worst, 200'000);
+  EXPECT_THROW(DriverClockSync(0), std::invalid_argument);
 }
 
 }  // namespace
