@@ -115,6 +115,8 @@ void BindLabel(py::module_& m) {
       .def_readwrite("min_found", &label::LabelerOptions::min_found)
       .def_readwrite("confirm_factor", &label::LabelerOptions::confirm_factor)
       .def_readwrite("all_triangles", &label::LabelerOptions::all_triangles)
+      .def_readwrite("share_searches", &label::LabelerOptions::share_searches)
+      .def_readwrite("track_radius_mm", &label::LabelerOptions::track_radius_mm)
       .def_readwrite("max_nodes", &label::LabelerOptions::max_nodes)
       .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
       .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)

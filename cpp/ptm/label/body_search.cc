@@ -52,6 +52,18 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
   for (int p = 0; p < np; ++p) free[p] = body.links[p].empty() && body.shared[p].empty();
   for (const ExtraModel& extra : model.extras)
     for (const ExtraBand& band : extra.bands) free[band.part] = 0;
+  auto identical = [&](int p, int q) {
+    if (body.parts[q].num_markers != body.parts[p].num_markers || body.parts[q].tolerance != body.parts[p].tolerance ||
+        body.parts[q].vertex_tolerance != body.parts[p].vertex_tolerance)
+      return false;
+    for (int v = 0; v < body.parts[p].num_markers; ++v)
+      if ((body.parts[p].local[v] - body.parts[q].local[v]).norm() >= 1e-9) return false;
+    return true;
+  };
+  body.search_class.assign(np, -1);
+  for (int p = 0; p < np; ++p)
+    for (int q = 0; q < p && body.search_class[p] < 0; ++q)
+      if (body.search_class[q] < 0 && identical(p, q)) body.search_class[p] = q;
   body.symmetry_class.assign(np, -1);
   for (int p = 0; p < np; ++p) {
     if (!free[p]) continue;

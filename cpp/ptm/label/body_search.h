@@ -40,6 +40,9 @@ struct CompiledBody {
   // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
   // requiring interchangeable parts to take candidates in increasing order of their first point.
   std::vector<int> symmetry_class;
+  // Per part: the lowest-index part with an identical rigid model (geometry and tolerances, links
+  // not considered), or -1. Identical parts have identical search results, computed once.
+  std::vector<int> search_class;
   std::vector<int> extra_marker;  // per extra: global marker index
   std::vector<std::vector<ExtraRef>> extras;  // per extra
   int num_markers = 0;

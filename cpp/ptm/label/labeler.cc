@@ -135,8 +135,11 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   }
   if (num_pruned < np) {
     ws->table.Build(pts, m);
+    // The reference method searches every part on its own, as the paper does.
+    const bool share = options_.share_searches && options_.method == Method::kFast;
     auto search = [&](int p, int worker) {
       if (ws->pruned[p]) return;
+      if (share && body_.search_class[p] >= 0 && !ws->pruned[body_.search_class[p]]) return;
       if (options_.method == Method::kFast)
         SearchPart(body_.parts[p], pts, m, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
       else
@@ -146,6 +149,12 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
       pool_->ParallelFor(np, search);
     else
       for (int p = 0; p < np; ++p) search(p, 0);
+    // Parts identical to an earlier one share its (identical) search result.
+    if (share)
+      for (int p = 0; p < np; ++p) {
+        const int q = body_.search_class[p];
+        if (q >= 0 && !ws->pruned[p] && !ws->pruned[q]) ws->sets[p] = ws->sets[q];
+      }
   }
 
   LabelResult result;

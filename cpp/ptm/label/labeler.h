@@ -52,6 +52,9 @@ struct LabelerOptions {
   double confirm_factor = 2.0;
   // Search every ranked triangle even when a part was already found complete.
   bool all_triangles = false;
+  // Fast method: parts with identical rigid models (e.g. the paper's congruent polyhedra) are
+  // searched once.
+  bool share_searches = true;
   // Branch-and-bound node budget (fast) or combination budget (reference) per frame.
   int64_t max_nodes = 1000000;
   // LabelBatch: use the previous frame's result as a temporal prior.

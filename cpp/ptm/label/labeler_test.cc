@@ -202,6 +202,22 @@ TEST(Labeler, ReferenceAgreesOnTable1Scenes) {
   }
 }
 
+TEST(Labeler, SharedSearchesOfIdenticalPartsChangeNothing) {
+  for (int m : {4, 6}) {
+    const Table1Case tc = MakeTable1Case(m, 42, 300 + m);
+    LabelerOptions unshared;
+    unshared.share_searches = false;
+    Labeler a(tc.model, {}), b(tc.model, unshared);
+    const LabelResult ra = a.Label(tc.scene.xyz.data(), tc.scene.num_points());
+    const LabelResult rb = b.Label(tc.scene.xyz.data(), tc.scene.num_points());
+    EXPECT_EQ(ra.assignment, rb.assignment);
+    for (size_t p = 0; p < ra.parts.size(); ++p) {
+      EXPECT_EQ(ra.parts[p].num_candidates, rb.parts[p].num_candidates);
+      EXPECT_EQ(ra.parts[p].triangle_hits, rb.parts[p].triangle_hits);
+    }
+  }
+}
+
 TEST(Labeler, CleanFrameAfterGarbageWithPrior) {
   const ArticulatedBody body = ArticulatedBody::FullBody48(7);
   LabelerOptions opt;
