@@ -233,6 +233,7 @@ void BindStream(py::module_& m) {
           d["components"] = c.components;
           d["frames_sent"] = c.frames_sent;
           d["frames_dropped"] = c.frames_dropped;
+          d["version"] = c.version;
           out.append(d);
         }
         return out;

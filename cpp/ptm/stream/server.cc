@@ -325,6 +325,7 @@ std::vector<ClientStats> Server::Clients() const {
     cs.components = c->streaming ? ComponentText(c->request.components) : "";
     cs.frames_sent = c->frames_sent;
     cs.frames_dropped = c->frames_dropped;
+    cs.version = std::to_string(c->version.major) + "." + std::to_string(c->version.minor);
     out.push_back(cs);
   }
   return out;

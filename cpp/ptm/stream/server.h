@@ -70,6 +70,7 @@ struct ClientStats {
   bool streaming = false;
   bool udp = false;
   std::string components;           // "3D 6D"
+  std::string version;              // negotiated protocol version, "1.25"
   uint64_t frames_sent = 0;
   uint64_t frames_dropped = 0;
 };

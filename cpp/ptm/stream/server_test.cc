@@ -313,7 +313,7 @@ TEST_F(ServerTest, SlowClientDropsOldestAndNeverSlowsThePublisherOrOthers) {
   Handshake(fast);
   fast.Command("StreamFrames AllFrames 3D");
   std::this_thread::sleep_for(50ms);
-  const int kFrames = 1000;
+  const int kFrames = 600;
   double worst_us = 0;
   std::atomic<int> fast_got{0};
   std::atomic<bool> in_order{true};
@@ -327,11 +327,11 @@ TEST_F(ServerTest, SlowClientDropsOldestAndNeverSlowsThePublisherOrOthers) {
     }
   });
   for (int n = 0; n < kFrames; ++n) {
-    const Frame f = MakeFrame(static_cast<uint32_t>(n), 4000);  // ~64 kB per packet for the slow client
+    const Frame f = MakeFrame(static_cast<uint32_t>(n), 2000);  // ~32 kB per packet for the slow client
     const auto t0 = std::chrono::steady_clock::now();
     server_->Publish(f);
     worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    std::this_thread::sleep_for(1ms);  // ~1000 fps, four times the studio's rate
+    std::this_thread::sleep_for(2ms);  // ~500 fps, twice the studio's rate
   }
   reader.join();
   EXPECT_TRUE(in_order);

@@ -101,6 +101,8 @@ struct Reader {
   }
 };
 
+// Time spent inside Publish() (the studio's realtime thread) with N streaming clients, paced at
+// 2 kHz so the network thread keeps up (as it must at 262 fps). Manual time = the call only.
 void BM_PublishCostPerClient(benchmark::State& state) {
   ServerOptions o;
   o.command_port = 0;
@@ -117,25 +119,81 @@ void BM_PublishCostPerClient(benchmark::State& state) {
     readers.push_back(std::make_unique<Reader>());
     readers.back()->Start(server.command_port());
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  const Frame f = MakeFrame(1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  Frame f = MakeFrame(1);
   uint32_t n = 0;
+  std::vector<double> call_ns;
+  call_ns.reserve(4096);
   for (auto _ : state) {
-    Frame g = f;  // not timed separately: the studio owns its frame anyway
-    g.frame_number = ++n;
-    server.Publish(g);
-    // 262 fps pacing is not needed for the cost; yield so the network thread can run.
-    if ((n & 15) == 0) std::this_thread::yield();
+    f.frame_number = ++n;
+    const auto t0 = std::chrono::steady_clock::now();
+    server.Publish(f);
+    const auto t1 = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(t1 - t0).count();
+    state.SetIterationTime(s);
+    call_ns.push_back(s * 1e9);
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   uint64_t received = 0;
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   for (auto& r : readers) received += r->frames;
+  std::sort(call_ns.begin(), call_ns.end());
+  const auto stats = server.Stats();
   state.counters["clients"] = static_cast<double>(state.range(0));
-  state.counters["sent"] = static_cast<double>(server.Stats().frames_sent);
-  state.counters["dropped"] = static_cast<double>(server.Stats().frames_dropped + server.Stats().ingress_dropped);
-  state.counters["received"] = static_cast<double>(received);
+  state.counters["p50_ns"] = call_ns[call_ns.size() / 2];
+  state.counters["p99_ns"] = call_ns[std::min(call_ns.size() - 1, call_ns.size() * 99 / 100)];
+  state.counters["received_per_client"] =
+      state.range(0) ? static_cast<double>(received) / static_cast<double>(state.range(0)) : 0.0;
+  state.counters["dropped"] = static_cast<double>(stats.frames_dropped + stats.ingress_dropped);
 }
-BENCHMARK(BM_PublishCostPerClient)->Arg(0)->Arg(1)->Arg(4)->Arg(16)->UseRealTime();
+BENCHMARK(BM_PublishCostPerClient)->Arg(0)->Arg(1)->Arg(4)->Arg(16)->Iterations(2000)->UseManualTime();
+
+// Frames per second one TCP client sustains: publish as fast as possible for a fixed number of
+// frames, count what the client received and what was dropped (oldest first) on the way.
+void BM_OneClientThroughput(benchmark::State& state) {
+  ServerOptions o;
+  o.command_port = 0;
+  o.discovery_port = -1;
+  o.ingress_frames = 4096;
+  Server server(o);
+  std::string err;
+  if (!server.Start(&err)) {
+    state.SkipWithError(err.c_str());
+    return;
+  }
+  server.SetParameters(Params());
+  Reader reader;
+  reader.Start(server.command_port());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const int kFrames = static_cast<int>(state.range(0));
+  double fps = 0, dropped = 0;
+  for (auto _ : state) {
+    const uint64_t before = reader.frames;
+    const auto before_stats = server.Stats();
+    const auto t0 = std::chrono::steady_clock::now();
+    Frame f = MakeFrame(0);
+    for (int i = 0; i < kFrames; ++i) {
+      f.frame_number = static_cast<uint32_t>(i);
+      server.Publish(f);
+      if ((i & 63) == 63) std::this_thread::yield();
+    }
+    // Wait until the client has everything that was not dropped.
+    for (int spin = 0; spin < 400; ++spin) {
+      const auto st = server.Stats();
+      const uint64_t lost = (st.frames_dropped - before_stats.frames_dropped) + (st.ingress_dropped - before_stats.ingress_dropped);
+      if (reader.frames - before + lost >= static_cast<uint64_t>(kFrames)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto st = server.Stats();
+    fps = static_cast<double>(reader.frames - before) / secs;
+    dropped = static_cast<double>((st.frames_dropped - before_stats.frames_dropped) + (st.ingress_dropped - before_stats.ingress_dropped));
+  }
+  state.counters["received_fps"] = fps;
+  state.counters["dropped"] = dropped;
+  state.counters["x_studio_rate"] = fps / 262.0;
+}
+BENCHMARK(BM_OneClientThroughput)->Arg(20000)->Iterations(3)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Publish -> first byte of that frame's packet read by one client, at the studio's 262 fps.
 void BM_LatencyLoopback(benchmark::State& state) {
