@@ -47,11 +47,17 @@ def cpp_tables(bench: Path) -> None:
             f"{int(r['clients']):>8} {r['p50_ns'] / 1e3:>8.2f} {r['p99_ns'] / 1e3:>8.2f} "
             f"{r['p50_ns'] / base['p50_ns']:>16.2f}x {r['received_per_client']:>14.0f} {r['dropped']:>8.0f}"  # noqa: E501
         )
-    thr = next(r for r in rows if r["name"].startswith("BM_OneClientThroughput"))
-    print(
-        f"\nOne raw TCP client under a flood of 20000 frames: {thr['received_fps']:.0f} frames/s received "  # noqa: E501
-        f"({thr['x_studio_rate']:.0f}x the studio's {STUDIO_FPS:.0f} fps), {thr['dropped']:.0f} dropped"  # noqa: E501
-    )
+    print("\nOne raw TCP client, publisher paced at a rate for 0.5 s (3D + 6D)")
+    print(f"{'asked fps':>10} {'achieved':>9} {'sent':>7} {'received':>9} {'dropped':>8}")
+    best = 0.0
+    for r in (r for r in rows if r["name"].startswith("BM_OneClientAtRate")):
+        print(
+            f"{r['rate_fps']:>10.0f} {r['achieved_fps']:>9.0f} {r['sent']:>7.0f} "
+            f"{r['received']:>9.0f} {r['dropped']:>8.0f}"
+        )
+        if r["dropped"] == 0 and r["received"] == r["sent"]:
+            best = max(best, r["achieved_fps"])
+    print(f"sustained without loss: {best:.0f} fps = {best / STUDIO_FPS:.0f}x the studio's 262 fps")
     lat = next(r for r in rows if r["name"].startswith("BM_LatencyLoopback"))
     print(
         f"Publish -> raw TCP client on loopback at 262 fps: p50 {lat['p50_us']:.0f} us, "

@@ -422,6 +422,40 @@ TEST(ServerLimits, TooManyClientsAreTurnedAway) {
   EXPECT_NE(Text(e).find("Too many"), std::string::npos);
 }
 
+TEST(ServerShutdown, ClientsAreToldQtmIsShuttingDown) {
+  Server server(TestOptions());
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  TestClient c(server.command_port());
+  Handshake(c);
+  server.Stop();
+  Packet e = c.Read();
+  ASSERT_EQ(e.type, 6u);
+  EXPECT_EQ(e.body[0], static_cast<char>(Event::kQtmShuttingDown));
+  EXPECT_TRUE(c.ClosedWithin(1000ms));
+  EXPECT_FALSE(server.running());
+}
+
+TEST(ServerLegacyPort, ServesTheSameProtocolOnTheBasePortWhenEnabled) {
+  // Find a free port for the "legacy" (QTM base) port.
+  const int probe = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  ASSERT_EQ(bind(probe, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  socklen_t len = sizeof a;
+  getsockname(probe, reinterpret_cast<sockaddr*>(&a), &len);
+  close(probe);
+  ServerOptions o = TestOptions();
+  o.legacy_port = ntohs(a.sin_port);
+  Server server(o);
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  EXPECT_EQ(server.legacy_port(), o.legacy_port);
+  TestClient c(server.legacy_port());
+  Handshake(c, "1.19");
+}
+
 TEST(ServerOptionsTest, CheckNamesTheField) {
   ServerOptions o;
   o.bind_address = "localhost-ish";

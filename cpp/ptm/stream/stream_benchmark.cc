@@ -148,13 +148,13 @@ void BM_PublishCostPerClient(benchmark::State& state) {
 }
 BENCHMARK(BM_PublishCostPerClient)->Arg(0)->Arg(1)->Arg(4)->Arg(16)->Iterations(2000)->UseManualTime();
 
-// Frames per second one TCP client sustains: publish as fast as possible for a fixed number of
-// frames, count what the client received and what was dropped (oldest first) on the way.
-void BM_OneClientThroughput(benchmark::State& state) {
+// Frames per second one TCP client sustains: publish at a paced rate (sleep_until) for 0.5 s and
+// count what the client received and what was dropped (oldest first) on the way. The sustained
+// rate is the highest one with nothing dropped.
+void BM_OneClientAtRate(benchmark::State& state) {
   ServerOptions o;
   o.command_port = 0;
   o.discovery_port = -1;
-  o.ingress_frames = 4096;
   Server server(o);
   std::string err;
   if (!server.Start(&err)) {
@@ -165,35 +165,37 @@ void BM_OneClientThroughput(benchmark::State& state) {
   Reader reader;
   reader.Start(server.command_port());
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  const int kFrames = static_cast<int>(state.range(0));
-  double fps = 0, dropped = 0;
+  const double rate = static_cast<double>(state.range(0));
+  const int n = static_cast<int>(rate * 0.5);
+  uint64_t received = 0, lost = 0;
+  double achieved = 0;
   for (auto _ : state) {
     const uint64_t before = reader.frames;
-    const auto before_stats = server.Stats();
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto s0 = server.Stats();
     Frame f = MakeFrame(0);
-    for (int i = 0; i < kFrames; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i) {
+      const auto due = t0 + std::chrono::nanoseconds(static_cast<int64_t>(1e9 * i / rate));
+      std::this_thread::sleep_until(due);  // no spinning: the machine's cores are shared
       f.frame_number = static_cast<uint32_t>(i);
+      f.timestamp_us = static_cast<int64_t>(1e6 * i / rate);
       server.Publish(f);
-      if ((i & 63) == 63) std::this_thread::yield();
     }
-    // Wait until the client has everything that was not dropped.
-    for (int spin = 0; spin < 400; ++spin) {
-      const auto st = server.Stats();
-      const uint64_t lost = (st.frames_dropped - before_stats.frames_dropped) + (st.ingress_dropped - before_stats.ingress_dropped);
-      if (reader.frames - before + lost >= static_cast<uint64_t>(kFrames)) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const auto st = server.Stats();
-    fps = static_cast<double>(reader.frames - before) / secs;
-    dropped = static_cast<double>((st.frames_dropped - before_stats.frames_dropped) + (st.ingress_dropped - before_stats.ingress_dropped));
+    achieved = n / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto s1 = server.Stats();
+    received = reader.frames - before;
+    lost = (s1.frames_dropped - s0.frames_dropped) + (s1.ingress_dropped - s0.ingress_dropped);
   }
-  state.counters["received_fps"] = fps;
-  state.counters["dropped"] = dropped;
-  state.counters["x_studio_rate"] = fps / 262.0;
+  state.counters["rate_fps"] = rate;
+  state.counters["achieved_fps"] = achieved;
+  state.counters["sent"] = n;
+  state.counters["received"] = static_cast<double>(received);
+  state.counters["dropped"] = static_cast<double>(lost);
 }
-BENCHMARK(BM_OneClientThroughput)->Arg(20000)->Iterations(3)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OneClientAtRate)
+    ->Arg(262)->Arg(1000)->Arg(5000)->Arg(10000)->Arg(20000)->Arg(50000)->Arg(100000)
+    ->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Publish -> first byte of that frame's packet read by one client, at the studio's 262 fps.
 void BM_LatencyLoopback(benchmark::State& state) {
