@@ -397,8 +397,31 @@ void MarkerExtractor::Centroid(const ImageView& image, const Component& c, doubl
     const int n = x1 - x0 + 1;
     for (int y = y0; y <= y1; ++y) {
       const uint8_t* r = image.Row(y) + x0;
-      // 32-bit sums over chunks of 1024 px (255 * 1024^2 / 2 < 2^31), vectorised.
       int64_t s = 0, sx = 0;
+#ifdef __SSSE3__
+      // Windows up to 16 px wide (markers up to ~14 px): one masked 16-byte load; sum by SAD,
+      // index-weighted sum by maddubs (r * i <= 255 * 15, pair sums fit int16). The load must
+      // stay inside the buffer: rows but the last are followed by a full row, the last is not.
+      const bool load_ok = y + 1 < image.height ? x0 + 16 <= image.stride_bytes + image.width
+                                                : x0 + 16 <= image.width;
+      if (n <= 16 && load_ok) {
+        static const int8_t kIdx[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+        static const uint8_t kMask[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
+                                          255, 255, 255, 255, 255, 0, 0, 0, 0, 0, 0, 0, 0,
+                                          0, 0, 0, 0, 0, 0, 0, 0};
+        const __m128i v = _mm_and_si128(
+            _mm_loadu_si128(reinterpret_cast<const __m128i*>(r)),
+            _mm_loadu_si128(reinterpret_cast<const __m128i*>(kMask + 16 - n)));
+        const __m128i sad = _mm_sad_epu8(v, _mm_setzero_si128());
+        s = _mm_cvtsi128_si32(sad) + _mm_extract_epi16(sad, 4);
+        const __m128i prod = _mm_maddubs_epi16(v, _mm_loadu_si128(reinterpret_cast<const __m128i*>(kIdx)));
+        __m128i acc = _mm_madd_epi16(prod, _mm_set1_epi16(1));
+        acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(1, 0, 3, 2)));
+        acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(2, 3, 0, 1)));
+        sx = _mm_cvtsi128_si32(acc);
+      } else
+#endif
+      // 32-bit sums over chunks of 1024 px (255 * 1024^2 / 2 < 2^31), vectorised.
       for (int c0 = 0; c0 < n; c0 += 1024) {
         const int c1 = std::min(n, c0 + 1024);
         int32_t cs = 0, csx = 0;

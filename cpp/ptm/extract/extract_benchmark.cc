@@ -75,6 +75,29 @@ void BM_b_OpenCvThresholdContoursMoments(benchmark::State& state) {
   state.counters["blobs"] = double(n) / state.iterations();
 }
 
+// (b') the same with intensity moments of each blob's bounding box in the grey image (the
+// centroid ours computes); reported for reference, the goal is judged against the cheaper (b).
+void BM_b2_OpenCvThresholdContoursGreyMoments(benchmark::State& state) {
+  const auto& frames = Frames();
+  cv::Mat bin;
+  std::vector<std::vector<cv::Point>> contours;
+  size_t i = 0, n = 0;
+  for (auto _ : state) {
+    const cv::Mat img = AsMat(frames[i++ % kFrames]);
+    cv::threshold(img, bin, 18, 255, cv::THRESH_BINARY);
+    cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    double sx = 0;
+    for (const auto& c : contours) {
+      const cv::Rect r = cv::boundingRect(c) & cv::Rect(0, 0, kSize, kSize);
+      const cv::Moments m = cv::moments(img(r));
+      if (m.m00 > 0) sx += r.x + m.m10 / m.m00;
+    }
+    n += contours.size();
+    benchmark::DoNotOptimize(sx);
+  }
+  state.counters["blobs"] = double(n) / state.iterations();
+}
+
 void BM_c_OpenCvSimpleBlobDetectorDefault(benchmark::State& state) {
   const auto& frames = Frames();
   cv::Ptr<cv::SimpleBlobDetector> det = cv::SimpleBlobDetector::create();
@@ -103,6 +126,7 @@ void BM_d_OpenCvMinMaxLoc(benchmark::State& state) {
 
 BENCHMARK(BM_a_Ours);
 BENCHMARK(BM_b_OpenCvThresholdContoursMoments);
+BENCHMARK(BM_b2_OpenCvThresholdContoursGreyMoments);
 BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault);
 BENCHMARK(BM_d_OpenCvMinMaxLoc);
 
@@ -131,6 +155,7 @@ int main(int argc, char** argv) {
     auto it = rep.us.find(name);
     return it == rep.us.end() ? 0.0 : it->second;
   };
+  const double b2 = get("BM_b2_OpenCvThresholdContoursGreyMoments");
   const double a = get("BM_a_Ours"), b = get("BM_b_OpenCvThresholdContoursMoments"),
                c = get("BM_c_OpenCvSimpleBlobDetectorDefault"), d = get("BM_d_OpenCvMinMaxLoc");
   std::printf("\nExtraction, 512x512 frame, 48 markers, one core (AVX2 path: %s)\n",
@@ -138,6 +163,7 @@ int main(int argc, char** argv) {
   std::printf("  (a) ours                         %9.2f us   goal <= 15 us\n", a);
   if (a > 0) {
     std::printf("  (b) threshold+findContours+moments %7.2f us   (b)/(a) = %6.1fx  goal >= 5x\n", b, b / a);
+    std::printf("  (b') same, grey-level ROI moments  %7.2f us   (b')/(a) = %5.1fx  (reference)\n", b2, b2 / a);
     std::printf("  (c) SimpleBlobDetector defaults  %9.2f us   (c)/(a) = %6.1fx  goal >= 20x\n", c, c / a);
     std::printf("  (d) minMaxLoc read pass          %9.2f us   (a)/(d) = %6.2fx  goal <= 5x\n", d, d > 0 ? a / d : 0.0);
   }
