@@ -34,8 +34,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="The realtime motion-capture studio. With no arguments: the simulated studio "
         "(six pan-tilt cameras, the bundled real walking take) for 20 s, then a report.")
     p.add_argument("--config", help="studio YAML (default: the packaged six-camera studio)")
-    p.add_argument("--calibration", help="studio YAML whose camera blocks reconstruction uses "
-                   "(e.g. written by `ptmocap calibrate`); default: the --config cameras")
+    p.add_argument("--calibration", help="studio YAML whose camera blocks reconstruction and "
+                   "tracking use (written by `ptmocap calibrate` or calib/run_simulated.py); "
+                   "default: with the packaged studio its packaged calibration, otherwise the "
+                   "--config cameras")
+    p.add_argument("--nominal", action="store_true",
+                   help="use the nominal (uncalibrated) cameras of the config")
     p.add_argument("--motion", help="C3D/TRC take the simulated subject performs "
                    "(default: simulation.motion in the config, i.e. the bundled walking take)")
     p.add_argument("--model", help="body model YAML for labeling (default: fitted from the "
@@ -57,6 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="do not record a take")
     p.add_argument("--force", action="store_true", help="overwrite an existing take directory")
     p.add_argument("--no-tracking", action="store_true", help="fixed cameras at their home pose")
+    p.add_argument("--heads", choices=["modbus", "inprocess"], default="modbus",
+                   help="simulated heads: behind real Modbus TCP servers on 127.0.0.1, polled by "
+                   "the hardware thread (default), or the motor models in process (always so "
+                   "with --unpaced, since the drivers run in real time)")
     p.add_argument("--no-prior", action="store_true", help="label without the temporal prior")
     p.add_argument("--label-threads", type=int, help="labeler threads (default: pipeline."
                    "label_threads, 0 = cores)")
@@ -150,11 +158,15 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "late_ms": float(args.fault_late_ms),
         "late_every": int(args.fault_late_every),
     }
-    recon_cfg = load_studio_config(args.calibration) if args.calibration else cfg
+    calibration = args.calibration
+    if calibration is None and args.config is None and not args.nominal:
+        calibration = str(Path(__file__).parent / "data" / "studio_calibrated.yaml")
+    recon_cfg = load_studio_config(calibration) if calibration else cfg
     if [c.id for c in recon_cfg.cameras] != ids:
         raise ConfigError("--calibration", f"cameras {[c.id for c in recon_cfg.cameras]} differ "
                           f"from the studio's {ids}")
     out["cameras"] = [_camera_dict(c) for c in recon_cfg.nominal_cameras()]
+    out["calibration"] = calibration or str(cfg.source)
     out["home"] = [list(c.home) for c in cfg.cameras]
 
     motion, caps = simstudio.load_motion(cfg, args.motion)
@@ -207,6 +219,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
                              else p.label_threads),
         "use_prior": not args.no_prior,
         "tracking": not args.no_tracking and args.source == "sim",
+        "modbus_heads": args.heads == "modbus" and args.source == "sim" and not args.unpaced,
         "flush_every_frames": int(args.flush_every or cfg.outputs.flush_every_frames),
         "slow_stage_us": int(args.slow_stage_us),
         "status_interval_s": float(args.status_interval),
@@ -227,7 +240,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         out["take_dir"] = str(d)
         out["take_path"] = str(d / "take.ptmt")
     out["metadata_json"] = json.dumps({
-        "config": cfg.source, "motion": str(take_path), "created": _dt.datetime.now().isoformat(),
+        "config": cfg.source, "calibration": out["calibration"], "motion": str(take_path), "created": _dt.datetime.now().isoformat(),
         "source": args.source})
     return out
 

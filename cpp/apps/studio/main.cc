@@ -25,6 +25,8 @@
 #include <string>
 #include <thread>
 
+#include "ptm/hw/tracking.h"
+#include "ptm/studio/modbus_heads.h"
 #include "ptm/studio/pipeline.h"
 
 namespace py = pybind11;
@@ -139,56 +141,30 @@ label::BodyModel ModelFrom(const py::handle& o) {
   return m;
 }
 
-// Aims every head at the predicted centroid of the reconstructed markers (constant velocity over
-// the pipeline latency), through the DH chain (inverse pointing), with a dead-band so the heads
-// hold still when the subject does, and holds the last aim when the subject is lost.
-class CentroidTracker : public studio::Tracker {
+// The tracking controller of ptm/hw (prediction over the latency, inverse pointing through the
+// DH chain, velocity/acceleration limits, dead-band, search when lost) driving the head system.
+class HwTracker : public studio::Tracker {
  public:
-  CentroidTracker(std::vector<Camera> cameras, std::vector<Eigen::Vector2d> home)
-      : cameras_(std::move(cameras)), aim_(std::move(home)), state_(cameras_.size(), "home") {}
+  HwTracker(const std::vector<Camera>& cameras, const std::vector<Eigen::Vector2d>& home)
+      : controller_(Heads(cameras), home) {}
 
   void Update(int64_t t_ns, const std::vector<Eigen::Vector3d>& points,
-              const std::vector<Eigen::Vector2d>&, studio::HeadSystem* heads) override {
-    if (points.size() < 3) {
-      for (auto& s : state_) s = "hold";
-      return;
-    }
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (const auto& p : points) c += p;
-    c /= static_cast<double>(points.size());
-    Eigen::Vector3d v = Eigen::Vector3d::Zero();
-    if (have_last_ && t_ns > last_t_) v = (c - last_c_) / ((t_ns - last_t_) * 1e-9);
-    if (v.norm() > 5000) v.setZero();  // a jump (subject re-acquired): no prediction
-    last_c_ = c;
-    last_t_ = t_ns;
-    have_last_ = true;
-    const Eigen::Vector3d target = c + v * kLookaheadS;
-    for (size_t i = 0; i < cameras_.size(); ++i) {
-      const AimResult a = AimAt(cameras_[i].head(), target, aim_[i].x(), aim_[i].y(), 1e-9);
-      if (!a.ok) {
-        state_[i] = "limit";
-        continue;
-      }
-      if (std::hypot(a.pan - aim_[i].x(), a.tilt - aim_[i].y()) < kDeadbandRad) {
-        state_[i] = "track";
-        continue;
-      }
-      aim_[i] = {a.pan, a.tilt};
-      heads->Command(static_cast<int>(i), a.pan, a.tilt);
-      state_[i] = "track";
-    }
+              const std::vector<Eigen::Vector2d>& measured, studio::HeadSystem* heads) override {
+    PointsX3 m(static_cast<Eigen::Index>(points.size()), 3);
+    for (size_t i = 0; i < points.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+    const auto& cmds = controller_.Update(m, t_ns, measured);
+    for (size_t c = 0; c < cmds.size(); ++c) heads->Command(static_cast<int>(c), cmds[c].pan_rad, cmds[c].tilt_rad);
+    controller_.ClearLog();
   }
-  std::string State(int c) const override { return state_.at(c); }
+  std::string State(int) const override { return hw::TrackModeName(controller_.mode()); }
 
  private:
-  static constexpr double kLookaheadS = 0.03;
-  static constexpr double kDeadbandRad = 0.003;
-  std::vector<Camera> cameras_;
-  std::vector<Eigen::Vector2d> aim_;
-  std::vector<std::string> state_;
-  Eigen::Vector3d last_c_ = Eigen::Vector3d::Zero();
-  int64_t last_t_ = 0;
-  bool have_last_ = false;
+  static std::vector<PanTiltHead> Heads(const std::vector<Camera>& cams) {
+    std::vector<PanTiltHead> h;
+    for (const auto& c : cams) h.push_back(c.head());
+    return h;
+  }
+  hw::TrackingController controller_;
 };
 
 void PrintStatus(const studio::StatusSnapshot& s, bool tty) {
@@ -240,11 +216,11 @@ int Run(const py::dict& spec) {
   studio::HeadSystem* heads = nullptr;
   std::unique_ptr<sim::SimStudio> sim_studio;
   std::vector<double> motion;
+  std::vector<sim::MotorPair> motors;
   int num_markers = 0;
   if (source_kind == "sim" || source_kind == "replay") {
     std::vector<Camera> truth;
     for (const auto& c : spec["true_cameras"]) truth.push_back(CameraFrom(c));
-    std::vector<sim::MotorPair> motors;
     for (const auto& m : spec["motors"]) {
       const py::tuple t = m.cast<py::tuple>();
       motors.push_back({MotorFrom(t[0]), MotorFrom(t[1])});
@@ -260,13 +236,27 @@ int Run(const py::dict& spec) {
     num_markers = static_cast<int>(arr.shape(1));
     motion.assign(arr.data(), arr.data() + arr.size());
   }
-  std::unique_ptr<CentroidTracker> tracker;
+  std::unique_ptr<HwTracker> tracker;
+  std::unique_ptr<studio::ModbusHeads> modbus;
   if (source_kind == "sim") {
     auto s = std::make_unique<studio::SimStudioSource>(std::move(sim_studio), std::move(motion),
                                                        num_markers, paced, max_frames, faults);
     heads = s.get();
+    if (opt["modbus_heads"].cast<bool>()) {
+      std::vector<std::string> ids;
+      for (const auto& c : cameras) ids.push_back(c.id());
+      std::string why;
+      modbus = studio::ModbusHeads::Simulated(ids, motors, home, cameras, {}, &why);
+      if (!modbus) {
+        std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
+        return 1;
+      }
+      studio::ModbusHeads* mh = modbus.get();
+      s->SetExternalHeads([mh](int c, double* p, double* t) { return mh->TrueAngles(c, p, t); });
+      heads = mh;
+    }
     source = std::move(s);
-    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<CentroidTracker>(cameras, home);
+    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home);
   } else if (source_kind == "replay") {
     // Pre-render into memory (the heads hold their home pose), then replay.
     const int n = opt["replay_frames"].cast<int>();
@@ -325,6 +315,16 @@ int Run(const py::dict& spec) {
   std::string why;
   {
     py::gil_scoped_release release;  // the realtime part holds no Python lock
+    if (modbus) {
+      modbus->Start();
+      // Wait (bounded) until every head has answered, so the first frames have a known pose.
+      for (int i = 0; i < 200; ++i) {
+        bool all = true;
+        for (int c = 0; c < modbus->num_heads(); ++c) all = all && modbus->State(c) == "ok";
+        if (all) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
     if (!st.Start(&why)) {
       std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
       return 1;

@@ -79,6 +79,9 @@ class SimDriverServer {
   void DelayReplies(int count, double delay_ms);
   ServerFault fault() const { return fault_.load(); }
 
+  // Real-time mode: advances the motors to the wall clock now, whatever the server thread's
+  // schedule (a renderer reading the true angles needs them at this instant).
+  void AdvanceToNow() { AdvanceWall(); }
   // Lock-step mode: advances both motors to simulated time t_ns (no-op if already past).
   void AdvanceTo(int64_t t_ns);
   // Simulated time of the motors, ns since Start (real-time mode) or as advanced.

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <sstream>
+#include <thread>
 
 #include "ptm/label/thread_pool.h"
 
@@ -144,6 +145,21 @@ void Studio::Process(Work& w, Output* out) {
     fresh.clear();
     if (c < static_cast<int>(f.encoder.size())) fresh = f.encoder[c];
     heads_->DrainSamples(c, &fresh);
+    // A head system that samples on its own clock (the Modbus poller) may not have read the
+    // encoders after this exposure yet: wait, boundedly, for a sample to interpolate towards
+    // instead of extrapolating.
+    if (f.encoder.empty() || f.encoder[c].empty()) {
+      const int64_t give_up = NowNs() + static_cast<int64_t>(options_.max_encoder_wait_ms * 1e6);
+      auto newest = [&] {
+        int64_t t = encoder_[c].empty() ? INT64_MIN : encoder_[c].back().timestamp_ns;
+        for (const auto& e : fresh) t = std::max(t, e.timestamp_ns);
+        return t;
+      };
+      while (newest() < f.timestamp_ns && NowNs() < give_up) {
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
+        heads_->DrainSamples(c, &fresh);
+      }
+    }
     cr.encoder = fresh;
     auto& hist = encoder_[c];
     for (const auto& e : fresh) {

@@ -59,6 +59,8 @@ struct StudioOptions {
   double max_encoder_gap_ms = 25.0;
   // ... and so does a frame time further than this outside the samples, ms.
   double max_encoder_extrapolation_ms = 6.0;
+  // Longest wait for an encoder sample after the exposure from an asynchronous head system, ms.
+  double max_encoder_wait_ms = 5.0;
   // Testing: extra busy time spent in the processing stage per frame, us.
   int64_t slow_stage_us = 0;
   // Take file to record into; empty = no recording.

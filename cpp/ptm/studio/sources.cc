@@ -64,14 +64,27 @@ bool SimStudioSource::Next(SourceFrame* f) {
   auto images = std::make_shared<std::vector<uint8_t>>();
   auto truth = std::make_shared<sim::FrameTruth>();
   f->encoder.assign(num_cameras(), {});
+  int64_t exposure_wall_ns = 0;
   {
     std::lock_guard<std::mutex> lock(mu_);
+    if (external_) {
+      // The exposure is now: a renderer that runs late must not pair angles read now with the
+      // nominal frame time (the encoders would disagree with the image).
+      exposure_wall_ns = NowNs();
+      const int64_t t_k = studio_->FrameTimestampNs(k);
+      for (int c = 0; c < num_cameras(); ++c) {
+        double pan, tilt;
+        if (external_(c, &pan, &tilt)) studio_->unit(c).Reset(pan, tilt, t_k);
+      }
+    }
     log_.clear();
     studio_->RenderFrame(k, pts, nullptr, nullptr, images.get(), truth.get(), &log_);
   }
-  for (const auto& s : log_) f->encoder.at(s.camera).push_back({s.timestamp_ns, s.pan_rad, s.tilt_rad});
+  if (!external_)
+    for (const auto& s : log_)
+      f->encoder.at(s.camera).push_back({s.timestamp_ns, s.pan_rad, s.tilt_rad});
   f->frame_index = k;
-  f->timestamp_ns = truth->timestamp_ns;
+  f->timestamp_ns = external_ ? exposure_wall_ns : truth->timestamp_ns;
   f->available_ns = NowNs();
   f->truth = truth;
   f->images.assign(num_cameras(), CameraImage{});

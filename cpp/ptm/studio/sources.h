@@ -6,6 +6,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -103,7 +104,16 @@ class SimStudioSource : public FrameSource, public HeadSystem {
 
   int num_motion_frames() const { return num_motion_frames_; }
 
+  // Renders with the head angles `angles(camera, &pan, &tilt)` reads at each frame (the motors of
+  // simulated Modbus drivers) instead of the studio's own motors; frame timestamps are then on
+  // the steady clock like the drivers' encoder samples (paced sources only). Commands must go to
+  // the drivers, not to this source.
+  void SetExternalHeads(std::function<bool(int, double*, double*)> angles) {
+    external_ = std::move(angles);
+  }
+
  private:
+  std::function<bool(int, double*, double*)> external_;
   std::unique_ptr<sim::SimStudio> studio_;
   std::vector<double> motion_;
   int num_markers_;

@@ -1,0 +1,67 @@
+// Pan-tilt heads over Modbus: one hw::HeadLink per camera polled by one hardware thread
+// (hw::HeadPoller), so encoder samples carry host timestamps independent of the frames, and the
+// pipeline takes each head's angle at the exposure time by interpolation. For the simulated studio
+// each link talks to a real libmodbus TCP server on 127.0.0.1 (hw::SimDriverServer) running the
+// motor model in real time; the renderer reads the true angles from those servers, so what the
+// cameras see and what the encoders report come from the same motors.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "ptm/hw/head_link.h"
+#include "ptm/hw/head_poller.h"
+#include "ptm/hw/sim_driver_server.h"
+#include "ptm/sim/motor.h"
+#include "ptm/studio/sources.h"
+
+namespace ptm::studio {
+
+struct ModbusHeadsOptions {
+  // Encoder polling rate of the hardware thread, Hz.
+  double poll_rate_hz = 500.0;
+  // Response timeout of one Modbus request, ms.
+  double response_timeout_ms = 20.0;
+};
+
+class ModbusHeads : public HeadSystem {
+ public:
+  // Real drivers: one DriverOptions per camera (the studio YAML's driver blocks).
+  ModbusHeads(std::vector<std::string> camera_ids, std::vector<hw::DriverOptions> drivers,
+              hw::RegisterMap map, std::vector<Camera> cameras, ModbusHeadsOptions options);
+  // Simulated drivers: starts one SimDriverServer per camera on a free loopback port.
+  static std::unique_ptr<ModbusHeads> Simulated(std::vector<std::string> camera_ids,
+                                                std::vector<sim::MotorPair> motors,
+                                                std::vector<Eigen::Vector2d> home,
+                                                std::vector<Camera> cameras,
+                                                ModbusHeadsOptions options, std::string* why);
+  ~ModbusHeads() override;
+
+  // Connects (first poll) and starts the hardware thread.
+  void Start();
+
+  int num_heads() const override { return static_cast<int>(links_.size()); }
+  void DrainSamples(int c, std::vector<EncoderSampleRecord>* out) override;
+  void Command(int c, double pan_rad, double tilt_rad) override;
+  std::string State(int c) const override;
+  int64_t fault_count() const override;
+  void Shutdown() override;
+
+  // Simulated drivers only: the motors' true angles now (what the renderer uses).
+  bool TrueAngles(int c, double* pan_rad, double* tilt_rad) const;
+  hw::SimDriverServer* server(int c) { return c < static_cast<int>(servers_.size()) ? servers_[c].get() : nullptr; }
+  hw::HeadLink* link(int c) { return links_.at(c).get(); }
+
+ private:
+  ModbusHeads() = default;
+  std::vector<std::unique_ptr<hw::SimDriverServer>> servers_;
+  std::vector<std::unique_ptr<hw::HeadLink>> links_;
+  std::unique_ptr<hw::HeadPoller> poller_;
+  std::vector<int64_t> drained_until_;
+  std::mutex mu_;
+  bool shut_down_ = false;
+};
+
+}  // namespace ptm::studio
