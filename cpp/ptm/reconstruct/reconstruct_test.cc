@@ -321,3 +321,33 @@ TEST(Reconstructor, ConsistencyCheckRejectsTwoViewPointsAThirdCameraShouldSee) {
 
 }  // namespace
 }  // namespace ptm
+
+namespace ptm {
+namespace {
+
+TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
+  std::vector<Eigen::Vector2d> angles;
+  auto rig = testing::MakeRig(4, &angles);
+  PointsX3 one(1, 3);
+  one << 20, 40, 1100;
+  std::vector<std::vector<int>> truth;
+  FrameInput f = testing::MakeFrame(rig, angles, one, 0.0, 3, &truth);
+  // Camera 0's centroid is off by 0.6 px (~4 mm at 4 m, inside the gate), as a merged blob's.
+  f.cameras[0].centroids_px(0, 0) += 0.6;
+  Reconstructor rec(rig);
+  FrameResult plain, merged;
+  rec.Reconstruct(f, &plain);
+  f.cameras[0].centroid_flags = {1u << 2};  // kBlobMerged
+  rec.Reconstruct(f, &merged);
+  ASSERT_EQ(plain.points.size(), 1u);
+  ASSERT_EQ(merged.points.size(), 1u);
+  EXPECT_FALSE(plain.points[0].flags & kPointFromMerged);
+  EXPECT_TRUE(merged.points[0].flags & kPointFromMerged);
+  EXPECT_LT(merged.points[0].quality, plain.points[0].quality);
+  const double e_plain = (plain.points[0].position_mm - one.row(0).transpose()).norm();
+  const double e_merged = (merged.points[0].position_mm - one.row(0).transpose()).norm();
+  EXPECT_LT(e_merged, 0.6 * e_plain);  // the biased view counts a quarter as much
+}
+
+}  // namespace
+}  // namespace ptm
