@@ -64,6 +64,17 @@ def run(args: argparse.Namespace) -> int:
     flagged = [r for r in results if r.flags]
     print(f"{len(results)} frames, {n_points} points ({n_points / max(1, len(results)):.1f} per frame), "
           f"up to {take.num_markers} per frame -> {args.output}")
+    if n_points:
+        import numpy as np
+
+        views = np.concatenate([r.num_views for r in results if len(r)])
+        res_px = np.concatenate([r.rms_residual_px for r in results if len(r)])
+        two = float(np.mean(views == 2))
+        print(f"views per point: median {np.median(views):.0f}, {two:.1%} from only 2 cameras; "
+              f"median RMS residual {np.median(res_px):.2f} px")
+        if two > 0.3 or np.median(res_px) > 1.0:
+            print("warning: many 2-camera points or large residuals usually mean the camera models "
+                  "do not match the centroids (calibrate: docs/calibration.md)", file=sys.stderr)
     if flagged:
         kinds = Counter(m.split(": ", 1)[-1].split(";")[0] for r in flagged for m in r.messages)
         print(f"{len(flagged)} frames with problems:", file=sys.stderr)
