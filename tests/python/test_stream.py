@@ -16,11 +16,12 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-qtm_rt = pytest.importorskip("qtm_rt")
-
-from ptmocap import _core  # noqa: E402
-from ptmocap.io import read_take  # noqa: E402
-from ptmocap.stream import TakePublisher, fit_bodies, make_server, physical_labels  # noqa: E402
+# The real clients are test dependencies (qtm-rt, motioncapture): a missing one is a failure,
+# not a skip.
+import qtm_rt
+from ptmocap import _core
+from ptmocap.io import read_take
+from ptmocap.stream import TakePublisher, fit_bodies, make_server, physical_labels
 
 TAKE = "pyCGM_Movement_trial.c3d"
 TOL_MM = 2e-3  # float32 on the wire at ~2.5 m
@@ -293,7 +294,7 @@ def test_several_qtm_rt_clients_at_once_get_the_same_frames(studio):
 
 
 def test_motioncapture_qualisys_backend_receives_rigid_bodies(studio):
-    mc_mod = pytest.importorskip("motioncapture")
+    import motioncapture as mc_mod
     from scipy.spatial.transform import Rotation
 
     server, pub = studio

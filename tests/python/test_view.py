@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 from ptmocap import cli
 from ptmocap.io import read_take
-
-rr = pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+from rerun.chunk import RrdReader  # rerun-sdk is a dependency of the viewer: no skip
 
 TAKE = "pyCGM_Movement_trial.c3d"
 
@@ -86,7 +84,6 @@ def test_parse_host_port():
 
 
 def test_view_live_stream_with_moving_cameras(tmp_path, data_dir):
-    pytest.importorskip("qtm_rt")
     from ptmocap.config import load_studio_config
     from ptmocap.stream import TakePublisher, make_server
     from ptmocap.view import view_stream
