@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <limits>
 #include <sstream>
 #include <thread>
@@ -13,6 +14,11 @@
 namespace ptm::studio {
 
 namespace {
+int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
 void BusyWaitUs(int64_t us) {
   const int64_t until = NowNs() + us * 1000;
   while (NowNs() < until) {
@@ -89,10 +95,9 @@ std::vector<std::string> Studio::errors() const {
 void Studio::SourceLoop() {
   for (;;) {
     Work w;
-    const int64_t t0 = NowNs();
     if (!source_->Next(&w.frame)) break;
     const int64_t t1 = NowNs();
-    busy_source_ns_ += t1 - t0;
+    busy_source_ns_ = ThreadCpuNs();
     ++frames_in_;
     w.queued_ns = t1;
     if (options_.every_frame) {
@@ -108,9 +113,8 @@ void Studio::ProcessLoop() {
   Work w;
   while (input_.Pop(&w)) {
     Output out;
-    const int64_t t0 = NowNs();
     Process(w, &out);
-    busy_process_ns_ += NowNs() - t0;
+    busy_process_ns_ = ThreadCpuNs();
     output_.Push(std::move(out));
   }
   output_.Close();
@@ -284,7 +288,6 @@ void Studio::OutputLoop() {
   std::string why;
   bool writer_ok = true;
   while (output_.Pop(&out)) {
-    const int64_t t0 = NowNs();
     if (!options_.take_path.empty() && writer_ok) {
       if (writer_.Append(out.record, &why)) {
         ++recorded_;
@@ -296,7 +299,7 @@ void Studio::OutputLoop() {
     if (on_frame_) on_frame_(out.record);
     if (out.truth) Evaluate(out);
     const int64_t t1 = NowNs();
-    busy_output_ns_ += t1 - t0;
+    busy_output_ns_ = ThreadCpuNs();
     std::lock_guard<std::mutex> lock(stats_mu_);
     latency_.output.Add(t1 - out.labeled_ns);
   }
@@ -459,7 +462,8 @@ std::string Studio::Report() const {
   line("output (labeled->recorded)", latency_.output);
   if (run_s > 0) {
     std::snprintf(buf, sizeof buf,
-                  "thread busy time / run time: source %.0f%%, processing %.0f%%, output %.0f%%\n",
+                  "CPU time / run time: source thread %.0f%%, processing thread %.0f%% (+ extraction "
+                  "helper), output thread %.0f%%\n",
                   100.0 * busy_source_ns_ * 1e-9 / run_s, 100.0 * busy_process_ns_ * 1e-9 / run_s,
                   100.0 * busy_output_ns_ * 1e-9 / run_s);
     o << buf;
