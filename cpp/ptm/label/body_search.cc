@@ -28,6 +28,13 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
     cp.triangles = RankTriangles(part, max_triangles);
     body.part_markers[p] = part.markers;
   }
+  body.shared_marker.assign(body.num_markers, 0);
+  {
+    std::vector<int> count(body.num_markers, 0);
+    for (const PartModel& part : model.parts)
+      for (int mk : part.markers) ++count[mk];
+    for (int mk = 0; mk < body.num_markers; ++mk) body.shared_marker[mk] = count[mk] > 1;
+  }
   auto local_of = [&](int p, int marker) {
     const auto& pm = body.part_markers[p];
     return static_cast<int>(std::find(pm.begin(), pm.end(), marker) - pm.begin());

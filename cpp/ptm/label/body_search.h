@@ -45,6 +45,7 @@ struct CompiledBody {
   std::vector<int> search_class;
   std::vector<int> extra_marker;  // per extra: global marker index
   std::vector<std::vector<ExtraRef>> extras;  // per extra
+  std::vector<char> shared_marker;  // per global marker: in more than one part
   int num_markers = 0;
 };
 

@@ -45,6 +45,9 @@ struct Labeler::Workspace {
   std::vector<std::tuple<double, int, int>> extra_pairs;
   std::vector<char> point_used, extra_done;
   std::vector<std::vector<char>> ambiguous;
+  std::vector<char> claimed;
+  std::vector<int> sub_rows;
+  std::vector<double> sub_pts;
 };
 
 Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(model)), options_(options) {
@@ -134,16 +137,39 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     }
   }
   if (num_pruned < np) {
-    ws->table.Build(pts, m);
+    // With tracked parts, the other parts are searched among the points the tracked candidates
+    // did not take (points of shared markers stay available); indices are mapped back below.
+    const double* spts = pts;
+    int sm = m;
+    ws->sub_rows.clear();
+    if (num_pruned > 0) {
+      ws->claimed.assign(m, 0);
+      for (int p = 0; p < np; ++p) {
+        if (!ws->pruned[p]) continue;
+        const int* map = ws->sets[p].mapping(0);
+        for (int v = 0; v < body_.parts[p].num_markers; ++v)
+          if (map[v] >= 0 && !body_.shared_marker[body_.part_markers[p][v]]) ws->claimed[map[v]] = 1;
+      }
+      ws->sub_pts.clear();
+      for (int k = 0; k < m; ++k)
+        if (!ws->claimed[k]) {
+          ws->sub_rows.push_back(k);
+          ws->sub_pts.insert(ws->sub_pts.end(), {pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]});
+        }
+      spts = ws->sub_pts.data();
+      sm = static_cast<int>(ws->sub_rows.size());
+    }
+    ws->table.Build(spts, sm);
     // The reference method searches every part on its own, as the paper does.
     const bool share = options_.share_searches && options_.method == Method::kFast;
     auto search = [&](int p, int worker) {
       if (ws->pruned[p]) return;
       if (share && body_.search_class[p] >= 0 && !ws->pruned[body_.search_class[p]]) return;
       if (options_.method == Method::kFast)
-        SearchPart(body_.parts[p], pts, m, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
+        SearchPart(body_.parts[p], spts, sm, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
       else
-        SearchPartReference(body_.parts[p], pts, m, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
+        SearchPartReference(body_.parts[p], spts, sm, ws->table, pso, &ws->part_ws[worker], &ws->sets[p]);
+      if (!ws->sub_rows.empty()) ws->sets[p].RemapPoints(ws->sub_rows);
     };
     if (parallel_parts)
       pool_->ParallelFor(np, search);

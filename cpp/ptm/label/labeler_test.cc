@@ -249,6 +249,30 @@ TEST(Labeler, CleanFrameAfterGarbageWithPrior) {
   EXPECT_EQ(again.assignment, rs[0].assignment);
 }
 
+TEST(Labeler, PriorOnMotionMatchesNoPrior) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(9);
+  Labeler lab(body.model(), {});
+  std::mt19937_64 rng(15);
+  LabelResult last;
+  int same = 0, used = 0;
+  Score with, without;
+  const int num_frames = 240;
+  for (int f = 0; f < num_frames; ++f) {
+    const Scene s = MakeScene(body.Motion(f / 240.0), rng, 0.1, 2, 0.5);
+    const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+    LabelResult b = lab.Label(s.xyz.data(), s.num_points(), f > 0 ? &last : nullptr);
+    Accumulate(body.model(), s, a, &without);
+    Accumulate(body.model(), s, b, &with);
+    same += a.assignment == b.assignment;
+    used += b.used_prior;
+    last = std::move(b);
+  }
+  EXPECT_GT(used, num_frames * 9 / 10);
+  EXPECT_GT(same, num_frames * 95 / 100);
+  EXPECT_LE(with.wrong, without.wrong + 2);
+  EXPECT_GE(with.findable_correct, without.findable_correct - 5);
+}
+
 TEST(Labeler, WrongPriorDoesNotPropagate) {
   // A prior from a permuted labeling (every marker of the scene moved to the place of another
   // part) must not produce a wrong label.

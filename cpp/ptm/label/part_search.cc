@@ -95,6 +95,11 @@ bool CandidateSet::HasTriangle(int a, int b, int c, int pa, int pb, int pc) cons
   return false;
 }
 
+void CandidateSet::RemapPoints(const std::vector<int>& to_original) {
+  for (int& k : mapping_)
+    if (k >= 0) k = to_original[k];
+}
+
 bool CandidateSet::HasFull() const {
   for (const Candidate& c : candidates_)
     if (c.num_found == num_markers_) return true;

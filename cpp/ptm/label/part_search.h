@@ -78,6 +78,8 @@ class CandidateSet {
   bool Add(const Candidate& cand, const int* mapping, const Eigen::Vector3d* position, int max_candidates);
   bool HasTriangle(int a, int b, int c, int pa, int pb, int pc) const;
   bool HasFull() const;
+  // Replaces every point index k by to_original[k] (after a search in a sub-cloud).
+  void RemapPoints(const std::vector<int>& to_original);
 
   int triangle_hits = 0;  // triangles matched before confirmation (the paper's candidate count)
   int triangles_searched = 0;
