@@ -76,6 +76,11 @@ def check_6d(pub, packet):
         np.testing.assert_allclose([pos.x, pos.y, pos.z], want_p, atol=TOL_MM)
         r = np.array(rot.matrix).reshape(3, 3, order="F")  # QTM sends the matrix column-major
         np.testing.assert_allclose(r, track.rotations[k], atol=1e-6)
+    res = packet.get_6d_residual()
+    if res is not None:
+        for (_, _, r), track in zip(res[1], pub.bodies):
+            want = track.residuals[k]
+            assert (np.isnan(r.residual) and np.isnan(want)) or abs(r.residual - want) < 1e-4
     _, eulers = packet.get_6d_euler()
     for (_, e), track in zip(eulers, pub.bodies):
         if np.isnan(track.positions[k]).any():

@@ -130,3 +130,30 @@ def test_snapshot_writes_a_png(tmp_path, data_dir, capsys):
     assert img[..., :3].std() > 0.05  # not a blank canvas
     with pytest.raises(ValueError, match="frame 9999"):
         cli.main(["snapshot", str(data_dir / TAKE), "--frame", "9999", "--out", str(out)])
+
+
+def test_view_connect_cli_saves_a_live_recording(tmp_path, data_dir, capsys):
+    from ptmocap.stream import TakePublisher, make_server
+
+    server = make_server(command_port=0, discovery_port=-1)
+    pub = TakePublisher(server, read_take(data_dir / TAKE)).start()
+    out = tmp_path / "cli.rrd"
+    try:
+        rc = cli.main(
+            [
+                "view",
+                "--connect",
+                f"127.0.0.1:{server.command_port}",
+                "--save",
+                str(out),
+                "--frames",
+                "30",
+            ]
+        )
+    finally:
+        pub.stop()
+        server.stop()
+    assert rc == 0
+    assert "30 frames of 127.0.0.1" in capsys.readouterr().out
+    _, rows = _rows(out)
+    assert rows["/world/markers"] == 30

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <ifaddrs.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -454,6 +455,37 @@ TEST(ServerLegacyPort, ServesTheSameProtocolOnTheBasePortWhenEnabled) {
   EXPECT_EQ(server.legacy_port(), o.legacy_port);
   TestClient c(server.legacy_port());
   Handshake(c, "1.19");
+}
+
+TEST(ServerBind, ListensOnLoopbackOnlyByDefault) {
+  in_addr other{};
+  bool found = false;
+  ifaddrs* ifs = nullptr;
+  if (getifaddrs(&ifs) == 0) {
+    for (ifaddrs* i = ifs; i; i = i->ifa_next) {
+      if (!i->ifa_addr || i->ifa_addr->sa_family != AF_INET) continue;
+      const in_addr a = reinterpret_cast<sockaddr_in*>(i->ifa_addr)->sin_addr;
+      if ((ntohl(a.s_addr) >> 24) != 127) {
+        other = a;
+        found = true;
+        break;
+      }
+    }
+    freeifaddrs(ifs);
+  }
+  if (!found) GTEST_SKIP() << "no non-loopback IPv4 interface on this machine";
+  Server server(TestOptions());
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_addr = other;
+  sa.sin_port = htons(static_cast<uint16_t>(server.command_port()));
+  EXPECT_NE(connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof sa), 0);
+  close(fd);
+  TestClient ok(server.command_port());  // while loopback works
+  EXPECT_EQ(ok.Read().type, 1u);
 }
 
 TEST(ServerOptionsTest, CheckNamesTheField) {
