@@ -59,29 +59,52 @@ RefineResult RefinePoint(int n, const TriangulationView* v, Eigen::Vector3d* X, 
   RefineResult res;
   Eigen::Vector2d px;
   Eigen::Matrix<double, 2, 3> J;
+  // Residuals, Jacobians and depths of the last linearisation; when the last step is below the
+  // tolerance, the residuals at the new point are r + J step (exact to second order in the
+  // step, ~1e-8 px at the tolerance), which saves a projection pass.
+  constexpr int kMaxN = 64;
+  Eigen::Vector2d r_last[kMaxN];
+  Eigen::Matrix<double, 2, 3> J_last[kMaxN];
+  double depth_last[kMaxN];
+  const bool keep = n <= kMaxN;
+  bool linearised = false;
+  Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
   for (int it = 0; it < max_iterations; ++it) {
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     Eigen::Vector3d g = Eigen::Vector3d::Zero();
     for (int i = 0; i < n; ++i) {
-      if (!ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, *X, &px, &J, nullptr)) {
+      double depth;
+      if (!ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, *X, &px, &J, &depth)) {
         return res;  // behind a camera: not a valid point
       }
       const Eigen::Vector2d r = px - v[i].pixel;
       H.noalias() += v[i].weight * J.transpose() * J;
       g.noalias() += v[i].weight * J.transpose() * r;
+      if (keep) {
+        r_last[i] = r;
+        J_last[i] = J;
+        depth_last[i] = depth;
+      }
     }
     const Eigen::Vector3d step = H.ldlt().solve(-g);
     if (!step.allFinite()) return res;
     *X += step;
     res.iterations = it + 1;
+    last_step = step;
+    linearised = keep && step.norm() < step_tolerance_mm;
     if (step.norm() < step_tolerance_mm) break;
   }
   double s2 = 0, s2mm = 0;
   for (int i = 0; i < n; ++i) {
-    double depth;
-    if (!ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, *X, &px, nullptr, &depth))
-      return res;
-    const double e = (px - v[i].pixel).norm();
+    double e, depth;
+    if (linearised) {
+      e = (r_last[i] + J_last[i] * last_step).norm();
+      depth = depth_last[i];
+    } else {
+      if (!ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, *X, &px, nullptr, &depth))
+        return res;
+      e = (px - v[i].pixel).norm();
+    }
     if (residual_px) residual_px[i] = e;
     s2 += e * e;
     const double emm = e * depth / v[i].intrinsics[0];

@@ -45,6 +45,6 @@ struct RefineResult {
 // Gauss-Newton refinement of *point; per-view residuals in residual_px (size n) if non-null.
 RefineResult RefinePoint(int n, const TriangulationView* views, Eigen::Vector3d* point,
                          double* residual_px = nullptr, int max_iterations = 6,
-                         double step_tolerance_mm = 1e-4);
+                         double step_tolerance_mm = 1e-3);
 
 }  // namespace ptm
