@@ -10,6 +10,7 @@ bundled real walking take (the subject walks across the floor), for 20 s.
 from __future__ import annotations
 
 import argparse
+import copy
 import datetime as _dt
 import json
 import math
@@ -72,7 +73,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--queue-depth", type=int, help="input queue capacity (default: pipeline."
                    "queue_depth)")
     p.add_argument("--flush-every", type=int, help="flush the take every N frames")
-    p.add_argument("--stream", action="store_true", help="serve the QTM RT protocol")
+    p.add_argument("--no-stream", action="store_true",
+                   help="do not serve the QTM real-time protocol (default: on 127.0.0.1:22223, "
+                   "the port qtm_rt.connect() uses; discovery on UDP 22226)")
+    p.add_argument("--stream-port", type=int, default=22223,
+                   help="QTM RT command port (0 = any free port)")
+    p.add_argument("--stream-bind", default="127.0.0.1",
+                   help="interface the stream listens on (0.0.0.0 = all: opt in)")
     p.add_argument("--status-interval", type=float, default=1.0, help="status line period, s")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument("--report-json", help="also write the end-of-run figures as JSON here")
@@ -224,7 +231,9 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "slow_stage_us": int(args.slow_stage_us),
         "status_interval_s": float(args.status_interval),
         "quiet": bool(args.quiet),
-        "stream": bool(args.stream),
+        "stream": not args.no_stream,
+        "stream_port": int(args.stream_port),
+        "stream_bind": str(args.stream_bind),
         "replay_frames": int(args.replay_frames),
         "report_json": args.report_json or "",
     }
@@ -234,7 +243,10 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         d.mkdir(parents=True)
         from .config import save_studio_config
 
-        save_studio_config(cfg, d / "studio.yaml")
+        # The cameras the pipeline used (the calibration), so the take re-processes as recorded.
+        used = copy.deepcopy(cfg)
+        used.cameras = copy.deepcopy(recon_cfg.cameras)
+        save_studio_config(used, d / "studio.yaml")
         model.save(d / "body.yaml")
         (d / "command.json").write_text(json.dumps({"argv": list(argv)}, indent=1))
         out["take_dir"] = str(d)

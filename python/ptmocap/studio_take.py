@@ -32,8 +32,8 @@ CAMERA_USED, CAMERA_LATE, CAMERA_NO_IMAGE, CAMERA_POSE_UNKNOWN = 0, 1, 2, 3
 _CAM = struct.Struct("<HBdd")
 _ENC = np.dtype([("t_ns", "<i8"), ("pan", "<f8"), ("tilt", "<f8")])
 _CEN = np.dtype([("x", "<f8"), ("y", "<f8"), ("flags", "<u4")])
-_PT = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("rms_px", "<f4"), ("quality", "<f4"),
-                ("label", "<i4"), ("views", "<u2")])
+_PT = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("rms_px", "<f4"), ("rms_mm", "<f4"),
+                ("quality", "<f4"), ("label", "<i4"), ("views", "<u2")])
 _EST = np.dtype([("marker", "<i4"), ("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
 _PART = np.dtype([("found", "u1"), ("rms_mm", "<f4"), ("R", "<f8", (9,)), ("t", "<f8", (3,))])
 
@@ -54,7 +54,7 @@ class StudioFrame:
     timestamp_ns: int
     flags: int
     cameras: list[StudioCamera]
-    points: np.ndarray  # structured (x, y, z, rms_px, quality, label, views)
+    points: np.ndarray  # structured (x, y, z, rms_px, rms_mm, quality, label, views)
     estimated: np.ndarray  # structured (marker, x, y, z)
     parts: np.ndarray  # structured (found, rms_mm, R[9], t[3])
 

@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -28,6 +29,7 @@
 #include "ptm/hw/tracking.h"
 #include "ptm/studio/modbus_heads.h"
 #include "ptm/studio/pipeline.h"
+#include "ptm/stream/server.h"
 
 namespace py = pybind11;
 using namespace ptm;
@@ -166,6 +168,73 @@ class HwTracker : public studio::Tracker {
   }
   hw::TrackingController controller_;
 };
+
+// The QTM RT stream's model: labels, the labeling element model's links as bones, parts as
+// 6D bodies, the pan-tilt cameras.
+stream::Parameters StreamParameters(const label::BodyModel& m, const std::vector<Camera>& cams,
+                                    double rate) {
+  stream::Parameters p;
+  p.frequency_hz = rate;
+  p.labels = m.marker_names;
+  for (const auto& l : m.links)
+    for (const auto& b : l.bands)
+      if (b.marker_a >= 0 && b.marker_b >= 0)
+        p.bones.emplace_back(m.marker_names[b.marker_a], m.marker_names[b.marker_b]);
+  for (const auto& part : m.parts) {
+    stream::BodyDefinition d;
+    d.name = part.name;
+    for (size_t i = 0; i < part.markers.size(); ++i) {
+      d.point_names.push_back(m.marker_names[part.markers[i]]);
+      d.points_mm.push_back({part.local_mm[i].x(), part.local_mm[i].y(), part.local_mm[i].z()});
+    }
+    p.bodies.push_back(std::move(d));
+  }
+  for (size_t c = 0; c < cams.size(); ++c) {
+    stream::CameraInfo ci;
+    ci.id = static_cast<int>(c) + 1;
+    const Rigidd w = cams[c].head().WorldFromCam(cams[c].pan(), cams[c].tilt());
+    for (int k = 0; k < 3; ++k) ci.position_mm[k] = w.t[k];
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) ci.rotation[3 * r + k] = w.R(r, k);
+    ci.pan_rad = cams[c].pan();
+    ci.tilt_rad = cams[c].tilt();
+    ci.width = cams[c].intrinsics().width;
+    ci.height = cams[c].intrinsics().height;
+    ci.focal_px = cams[c].intrinsics().alpha;
+    p.cameras.push_back(ci);
+  }
+  return p;
+}
+
+stream::Frame StreamFrame(const studio::FrameRecord& r, int num_markers) {
+  stream::Frame f;
+  f.frame_number = static_cast<uint32_t>(r.frame_index);
+  f.timestamp_us = r.timestamp_ns / 1000;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  f.points_mm.assign(num_markers, {nan, nan, nan});
+  f.residuals_mm.assign(num_markers, nan);
+  for (const auto& p : r.points) {
+    if (p.label >= 0 && p.label < num_markers) {
+      f.points_mm[p.label] = {p.x_mm, p.y_mm, p.z_mm};
+      f.residuals_mm[p.label] = p.rms_mm;
+    } else {
+      f.unlabeled_mm.push_back({p.x_mm, p.y_mm, p.z_mm});
+    }
+  }
+  for (const auto& p : r.parts) {
+    stream::BodyPose b;
+    if (p.found) {
+      b.position_mm = {p.translation_mm[0], p.translation_mm[1], p.translation_mm[2]};
+      b.rotation = p.rotation;
+      b.residual_mm = p.rms_mm;
+    } else {
+      b.position_mm = {nan, nan, nan};
+      b.residual_mm = nan;
+    }
+    f.bodies.push_back(b);
+  }
+  return f;
+}
 
 void PrintStatus(const studio::StatusSnapshot& s, bool tty) {
   char buf[512];
@@ -310,8 +379,34 @@ int Run(const py::dict& spec) {
   const double status_s = opt["status_interval_s"].cast<double>();
   const bool quiet = opt["quiet"].cast<bool>();
 
+  std::unique_ptr<stream::Server> server;
+  if (opt["stream"].cast<bool>()) {
+    stream::ServerOptions sopt;
+    sopt.bind_address = opt["stream_bind"].cast<std::string>();
+    sopt.command_port = opt["stream_port"].cast<int>();
+    sopt.discovery_port = sopt.command_port == 0 ? 0 : stream::kDefaultDiscoveryPort;
+    server = std::make_unique<stream::Server>(sopt);
+    std::string err;
+    if (!server->Start(&err)) {
+      std::fprintf(stderr, "ptmocap-studio: warning: the QTM RT stream is off: %s "
+                   "(another studio running? use --stream-port 0 or --no-stream)\n", err.c_str());
+      server.reset();
+    } else {
+      server->SetParameters(StreamParameters(model, cameras, rate));
+      std::fprintf(stderr, "ptmocap-studio: QTM RT stream on %s:%d (discovery UDP %d)\n",
+                   sopt.bind_address.c_str(), server->command_port(), server->discovery_port());
+    }
+  }
+  const int num_model_markers = model.num_markers();
   studio::Studio st(source.get(), heads, cameras, std::move(model), truth_to_model, so);
   if (tracker) st.SetTracker(tracker.get());
+  if (server) {
+    stream::Server* srv = server.get();
+    st.SetFrameCallback([srv, num_model_markers](const studio::FrameRecord& r) {
+      srv->Publish(StreamFrame(r, num_model_markers));
+    });
+    srv->SendEvent(stream::Event::kCaptureStarted);
+  }
   std::string why;
   {
     py::gil_scoped_release release;  // the realtime part holds no Python lock
@@ -351,6 +446,14 @@ int Run(const py::dict& spec) {
       }
     }
     st.Wait();
+    if (server) {
+      server->SendEvent(stream::Event::kCaptureStopped);
+      const auto ss = server->Stats();
+      std::fprintf(stderr, "%sptmocap-studio: stream: %llu frames sent, %llu dropped for slow clients, "
+                   "%llu clients\n", ::isatty(2) ? "\n" : "", (unsigned long long)ss.frames_sent,
+                   (unsigned long long)ss.frames_dropped, (unsigned long long)ss.clients_accepted);
+      server->Stop();
+    }
     if (heads) heads->Shutdown();
     if (!quiet && ::isatty(2)) std::fprintf(stderr, "\n");
   }

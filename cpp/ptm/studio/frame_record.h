@@ -38,6 +38,7 @@ struct CameraRecord {
 struct PointRecord {
   double x_mm = 0.0, y_mm = 0.0, z_mm = 0.0;
   float rms_px = 0.0f;
+  float rms_mm = 0.0f;  // the reprojection residual's size at the point's depth
   float quality = 0.0f;
   int32_t label = -1;  // marker index in the body model, -1 = unlabeled
   uint16_t num_views = 0;

@@ -241,6 +241,7 @@ void Studio::Process(Work& w, Output* out) {
     pr.y_mm = p.position_mm.y();
     pr.z_mm = p.position_mm.z();
     pr.rms_px = static_cast<float>(p.rms_residual_px);
+    pr.rms_mm = static_cast<float>(p.rms_residual_mm);
     pr.quality = static_cast<float>(p.quality);
     pr.label = lab.assignment.empty() ? -1 : lab.assignment[i];
     pr.num_views = static_cast<uint16_t>(p.num_observations);

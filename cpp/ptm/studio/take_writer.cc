@@ -92,6 +92,7 @@ void SerializeFrame(const FrameRecord& f, std::vector<uint8_t>* out) {
     Put<double>(out, p.y_mm);
     Put<double>(out, p.z_mm);
     Put<float>(out, p.rms_px);
+    Put<float>(out, p.rms_mm);
     Put<float>(out, p.quality);
     Put<int32_t>(out, p.label);
     Put<uint16_t>(out, p.num_views);

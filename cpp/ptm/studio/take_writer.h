@@ -10,7 +10,7 @@
 //   u16 num_cameras, per camera: u16 camera  u8 state  f64 pan  f64 tilt
 //                                u32 n_enc  n_enc x (i64 t_ns  f64 pan  f64 tilt)
 //                                u32 n_cen  n_cen x (f64 x  f64 y  u32 flags)
-//   u32 n_points,    per point:  f64 x y z  f32 rms_px  f32 quality  i32 label  u16 views
+//   u32 n_points,    per point:  f64 x y z  f32 rms_px  f32 rms_mm  f32 quality  i32 label  u16 views
 //   u32 n_estimated, per marker: i32 marker  f64 x y z
 //   u32 n_parts,     per part:   u8 found  f32 rms_mm  f64 R[9] (row-major)  f64 t[3]
 // Frames are buffered and written (fflush) every `flush_every_frames` frames, then fdatasync'd.

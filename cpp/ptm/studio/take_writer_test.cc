@@ -32,7 +32,7 @@ FrameRecord MakeFrame(int64_t k) {
   c.encoder.push_back({k * 1000, 0.2, 0.4});
   c.centroids.push_back({10.5, 20.25, 1});
   f.cameras.push_back(c);
-  f.points.push_back({1, 2, 3, 0.1f, 0.9f, 4, 3});
+  f.points.push_back({1, 2, 3, 0.1f, 0.05f, 0.9f, 4, 3});
   f.estimated.push_back({7, 4, 5, 6});
   PartRecord p;
   p.found = true;
