@@ -397,7 +397,9 @@ void Server::DropClient(Client& c, const char* /*why*/, bool violation) {
 
 void Server::HandleReadable(Client& c) {
   char buf[65536];
-  for (;;) {
+  // At most 4 reads per wake-up: a client flooding commands cannot starve the others or the
+  // dispatch of frames (the rest is read on the next pass of the loop).
+  for (int reads = 0; reads < 4; ++reads) {
     const ssize_t n = recv(c.fd, buf, sizeof buf, MSG_DONTWAIT);
     if (n == 0) {
       DropClient(c, "peer closed", false);

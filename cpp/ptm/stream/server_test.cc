@@ -391,6 +391,40 @@ TEST_F(ServerTest, GarbageHugeAndTruncatedPacketsDropOnlyThatClient) {
   EXPECT_TRUE(server_->running());
 }
 
+TEST_F(ServerTest, CommandFloodDoesNotStarveOtherClients) {
+  TestClient good(server_->command_port());
+  Handshake(good);
+  good.Command("StreamFrames AllFrames 3D");
+  TestClient flood(server_->command_port());
+  ASSERT_TRUE(flood.connected());
+  std::string burst;
+  const std::string cmd = "StreamFrames Stop";  // no reply, so no backlog limit kicks in
+  for (int i = 0; i < 2000; ++i) {
+    std::string p(8, '\0');
+    const uint32_t size = static_cast<uint32_t>(8 + cmd.size() + 1), type = 1;
+    std::memcpy(&p[0], &size, 4);
+    std::memcpy(&p[4], &type, 4);
+    burst += p + cmd + '\0';
+  }
+  std::atomic<bool> stop{false};
+  std::thread flooder([&] {
+    while (!stop) flood.SendRaw(burst);
+  });
+  std::this_thread::sleep_for(50ms);
+  for (uint32_t n = 0; n < 100; ++n) {
+    server_->Publish(MakeFrame(n));
+    std::this_thread::sleep_for(2ms);
+  }
+  for (uint32_t n = 0; n < 100; ++n) {
+    Packet p = good.ReadReply();
+    ASSERT_EQ(p.type, 3u) << "frame " << n;
+    EXPECT_EQ(FrameNumber(p), n);
+  }
+  stop = true;
+  flooder.join();
+  EXPECT_GT(server_->Stats().commands, 10000u);
+}
+
 TEST(ServerStall, ClientStuckMidPacketIsDropped) {
   ServerOptions o = TestOptions();
   o.partial_packet_timeout_ms = 200;
