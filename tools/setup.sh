@@ -28,7 +28,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.10" "ninja>=1.11"
+.venv/bin/python -m pip install -q "scikit-build-core>=0.10" "pybind11>=2.12" "ninja>=1.11"
 echo "setup: building ptmocap (C++ engine + bindings), this takes a few minutes the first time"
 CMAKE_BUILD_PARALLEL_LEVEL=${CMAKE_BUILD_PARALLEL_LEVEL:-$(nproc)} \
   .venv/bin/python -m pip install -q --no-build-isolation \

@@ -2,7 +2,7 @@
 # motion, body model: one validator for the whole project); the realtime loop is C++.
 if(TARGET ptm_studio AND PTM_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Embed)
-  find_package(pybind11 2.10 CONFIG REQUIRED)
+  find_package(pybind11 2.12 CONFIG REQUIRED)  # 2.12: numpy 2 support
   add_executable(ptmocap-studio studio/main.cc)
   target_link_libraries(ptmocap-studio PRIVATE ptm_studio pybind11::embed)
   ptm_target_defaults(ptmocap-studio)

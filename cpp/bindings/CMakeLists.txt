@@ -1,6 +1,6 @@
 # The extension ptmocap._core: one <stage>.cc per library, each only converting types.
 find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
-find_package(pybind11 2.10 CONFIG REQUIRED)
+find_package(pybind11 2.12 CONFIG REQUIRED)  # 2.12: numpy 2 support
 
 set(binding_srcs module.cc)
 set(binding_libs)
