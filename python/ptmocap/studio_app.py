@@ -208,10 +208,18 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         out["motors"] = motors
         out["capsules"] = [([labels.index(x) for x in a], [labels.index(x) for x in b], float(r))
                            for a, b, r in caps]
-    elif not args.devices:
+    else:
+        out["drivers"] = [{"protocol": c.driver.protocol, "host": c.driver.host,
+                           "port": c.driver.port, "serial_device": c.driver.serial_device,
+                           "baud": c.driver.baud, "parity": c.driver.parity,
+                           "data_bits": c.driver.data_bits, "stop_bits": c.driver.stop_bits,
+                           "pan_unit": c.driver.pan_unit, "tilt_unit": c.driver.tilt_unit,
+                           "response_timeout_ms": c.driver.response_timeout_ms,
+                           "retries": c.driver.retries} for c in cfg.cameras]
+    if args.source == "v4l2" and not args.devices:
         raise ConfigError("--devices", "--source v4l2 needs the camera devices, e.g. "
                           "--devices /dev/video0 /dev/video1")
-    elif len(args.devices) != len(ids):
+    elif args.source == "v4l2" and len(args.devices) != len(ids):
         raise ConfigError("--devices", f"{len(args.devices)} devices for {len(ids)} cameras")
 
     p = cfg.pipeline
@@ -225,7 +233,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "label_threads": int(args.label_threads if args.label_threads is not None
                              else p.label_threads),
         "use_prior": not args.no_prior,
-        "tracking": not args.no_tracking and args.source == "sim",
+        "tracking": not args.no_tracking and args.source in ("sim", "v4l2"),
         "modbus_heads": args.heads == "modbus" and args.source == "sim" and not args.unpaced,
         "flush_every_frames": int(args.flush_every or cfg.outputs.flush_every_frames),
         "slow_stage_us": int(args.slow_stage_us),

@@ -191,3 +191,12 @@ def test_reprocess_relabels_a_recorded_take(short_run, tmp_path):
     assert both.sum() > 0.3 * live.visible().sum()
     close = np.linalg.norm(t.points[both] - live.points[both], axis=1) < 1.0
     assert close.mean() > 0.95
+
+
+def test_missing_live_camera_is_a_clear_error():
+    devices = [f"/dev/video{90 + i}" for i in range(6)]
+    r = _run("--source", "v4l2", "--devices", *devices, "--no-record", "--seconds", "1")
+    assert r.returncode == 1
+    assert "camera device /dev/video90 cannot be opened" in r.stderr
+    r = _run("--source", "v4l2", "--no-record")
+    assert r.returncode == 2 and "--devices" in r.stderr

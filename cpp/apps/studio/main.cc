@@ -360,8 +360,30 @@ int Run(const py::dict& spec) {
       std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
       return 1;
     }
-    std::fprintf(stderr, "ptmocap-studio: live cameras have no head system wired yet; heads are fixed\n");
-    return 1;
+    // The heads' real motor drivers, as the studio YAML wires them (default register map).
+    std::vector<std::string> ids;
+    std::vector<hw::DriverOptions> drivers;
+    for (const auto& c : cameras) ids.push_back(c.id());
+    for (const auto& d : spec["drivers"]) {
+      hw::DriverOptions o;
+      o.protocol = d["protocol"].cast<std::string>() == "rtu" ? hw::Protocol::kRtu : hw::Protocol::kTcp;
+      o.host = d["host"].cast<std::string>();
+      o.port = d["port"].cast<int>();
+      o.serial_device = d["serial_device"].cast<std::string>();
+      o.baud = d["baud"].cast<int>();
+      o.parity = d["parity"].cast<std::string>()[0];
+      o.data_bits = d["data_bits"].cast<int>();
+      o.stop_bits = d["stop_bits"].cast<int>();
+      o.pan_unit = d["pan_unit"].cast<int>();
+      o.tilt_unit = d["tilt_unit"].cast<int>();
+      o.response_timeout_ms = d["response_timeout_ms"].cast<double>();
+      o.retries = d["retries"].cast<int>();
+      drivers.push_back(o);
+    }
+    modbus = std::make_unique<studio::ModbusHeads>(ids, drivers, hw::RegisterMap::Default(), cameras,
+                                                   studio::ModbusHeadsOptions{});
+    heads = modbus.get();
+    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home);
   }
 
   studio::StudioOptions so;
