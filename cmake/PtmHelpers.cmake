@@ -9,7 +9,9 @@
 
 set(PTM_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 if(PTM_WERROR)
-  list(APPEND PTM_WARNINGS -Werror)
+  # GCC's -Wmaybe-uninitialized misfires inside Eigen's inlined SIMD code (GCC 12, Eigen 3.4):
+  # kept as a warning, not an error.
+  list(APPEND PTM_WARNINGS -Werror -Wno-error=maybe-uninitialized)
 endif()
 
 function(ptm_target_defaults target)
