@@ -11,8 +11,8 @@ namespace {
 BodyModel TwoParts() {
   BodyModel m;
   m.marker_names = {"A", "B", "C", "D", "E", "F", "X"};
-  m.parts.push_back({"upper", {0, 1, 2}, {{0, 0, 0}, {100, 0, 0}, {0, 70, 0}}, 4.0});
-  m.parts.push_back({"lower", {2, 3, 4, 5}, {{0, 0, 0}, {90, 10, 0}, {0, 120, 5}, {30, 40, 60}}, 4.0});
+  m.parts.push_back({"upper", {0, 1, 2}, {{0, 0, 0}, {100, 0, 0}, {0, 70, 0}}, 4.0, {}});
+  m.parts.push_back({"lower", {2, 3, 4, 5}, {{0, 0, 0}, {90, 10, 0}, {0, 120, 5}, {30, 40, 60}}, 4.0, {}});
   m.links.push_back({0, 1, {{0, 3, 50.0, 80.0}}});
   m.extras.push_back({6, {{0, 1, 10.0, 20.0}, {1, 4, 30.0, 40.0}}});
   return m;

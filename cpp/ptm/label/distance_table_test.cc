@@ -27,7 +27,9 @@ TEST(DistanceTable, SortedAndComplete) {
     for (int k = 0; k < t.num_pairs(); ++k) {
       const auto& p = t.pair(k);
       ASSERT_LT(p.i, p.j);
-      if (k > 0) ASSERT_LE(t.pair(k - 1).d, p.d);
+      if (k > 0) {
+        ASSERT_LE(t.pair(k - 1).d, p.d);
+      }
       const double dx = xyz[3 * p.i] - xyz[3 * p.j], dy = xyz[3 * p.i + 1] - xyz[3 * p.j + 1],
                    dz = xyz[3 * p.i + 2] - xyz[3 * p.j + 2];
       ASSERT_NEAR(p.d, std::sqrt(dx * dx + dy * dy + dz * dz), 1e-3);

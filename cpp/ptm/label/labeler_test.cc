@@ -193,7 +193,9 @@ TEST(Labeler, ReferenceAgreesOnTable1Scenes) {
     for (int k = 0; k < tc.scene.num_points(); ++k) {
       EXPECT_EQ(a.assignment[k] >= 0, tc.scene.truth[k] >= 0);
       EXPECT_EQ(b.assignment[k] >= 0, tc.scene.truth[k] >= 0);
-      if (a.assignment[k] >= 0) EXPECT_EQ(a.assignment[k] % m, tc.scene.truth[k] % m);  // same vertex
+      if (a.assignment[k] >= 0) {
+        EXPECT_EQ(a.assignment[k] % m, tc.scene.truth[k] % m);  // same vertex
+      }
     }
     for (int p = 0; p < 6; ++p) {
       EXPECT_EQ(a.parts[p].num_candidates, 6);
@@ -291,8 +293,8 @@ BodyModel SharedAndExtraModel() {
   // its distance bands to T1 and S1.
   BodyModel m;
   m.marker_names = {"HIP", "T1", "T2", "KNEE", "S1", "S2", "ANK", "EXTRA"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 0, -420}}, 3.0});
-  m.parts.push_back({"shank", {3, 4, 5, 6}, {{0, 0, 0}, {55, -20, -130}, {-35, 60, -240}, {5, 10, -400}}, 3.0});
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 0, -420}}, 3.0, {}});
+  m.parts.push_back({"shank", {3, 4, 5, 6}, {{0, 0, 0}, {55, -20, -130}, {-35, 60, -240}, {5, 10, -400}}, 3.0, {}});
   return m;
 }
 

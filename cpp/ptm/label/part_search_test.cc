@@ -118,7 +118,9 @@ TEST(SearchPart, MissingTriangleVertexRecoveredAndEstimated) {
   EXPECT_EQ(set.mapping(0)[drop], -1);
   EXPECT_LT((set.position(0)[drop] - pose * part.local_mm[drop]).norm(), 1e-6);
   for (int v = 0; v < cp.num_markers; ++v)
-    if (v != drop) EXPECT_EQ(s.truth[set.mapping(0)[v]], v);
+    if (v != drop) {
+      EXPECT_EQ(s.truth[set.mapping(0)[v]], v);
+    }
 }
 
 TEST(SearchPart, MirrorImageIsNotAccepted) {
