@@ -7,6 +7,9 @@ namespace ptm::studio {
 namespace {
 hw::HeadLinkOptions LinkOptions(const Camera& cam) {
   hw::HeadLinkOptions o;
+  // DrainSamples copies the link's history every frame; the pipeline keeps its own longer one,
+  // so a short history (~0.1 s at the poll rate) is enough here and keeps that copy small.
+  o.history_size = 64;
   o.min_pan_rad = cam.head().pan_limits.min - 0.05;
   o.max_pan_rad = cam.head().pan_limits.max + 0.05;
   o.min_tilt_rad = cam.head().tilt_limits.min - 0.05;
