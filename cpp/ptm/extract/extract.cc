@@ -72,24 +72,28 @@ bool CpuHasAvx2Impl() {
 #endif
 }
 
-// Emits the runs of one 64-pixel word `m` starting at column `base`; *open is the start of a run
-// continuing from the previous word (-1 if none).
-inline void EmitRuns(uint64_t m, int base, int* open, std::vector<int>* runs) {
-  int pos = 0;
-  while (pos < 64) {
-    if (*open < 0) {
-      const uint64_t mm = m >> pos;
-      if (mm == 0) return;
-      pos += __builtin_ctzll(mm);
-      *open = base + pos;
-    }
-    const uint64_t inv = (~m) >> pos;
-    if (inv == 0) return;  // the run continues into the next word
-    pos += __builtin_ctzll(inv);
-    runs->push_back(*open);
-    runs->push_back(base + pos);
-    *open = -1;
+// Run boundaries of one 64-pixel word `m` (bit i = pixel base + i bright) starting at column
+// `base`: a run starts where a bright pixel follows a dark one and ends (exclusive) where a dark
+// pixel follows a bright one. *carry is the bit of pixel base - 1 on entry and of pixel base + 63
+// on exit. Starts go to x0[*n0...], ends to x1[*n1...]; the two counts agree at the end of a row.
+// No branch per pixel and one loop iteration per boundary.
+inline __attribute__((always_inline)) void EmitWord(uint64_t m, int base, uint64_t* carry,
+                                                    int32_t* x0, int32_t* x1, int* n0,
+                                                    int* n1) {
+  const uint64_t prev = (m << 1) | *carry;
+  uint64_t starts = m & ~prev, ends = ~m & prev;
+  *carry = m >> 63;
+  int a = *n0, b = *n1;
+  while (starts) {
+    x0[a++] = base + __builtin_ctzll(starts);
+    starts &= starts - 1;
   }
+  while (ends) {
+    x1[b++] = base + __builtin_ctzll(ends);
+    ends &= ends - 1;
+  }
+  *n0 = a;
+  *n1 = b;
 }
 
 inline uint64_t ScalarMask(const uint8_t* row, const uint8_t* mask, int n, uint8_t thr) {
@@ -99,6 +103,22 @@ inline uint64_t ScalarMask(const uint8_t* row, const uint8_t* mask, int n, uint8
     m |= static_cast<uint64_t>(b) << i;
   }
   return m;
+}
+
+// Each row scanner writes the runs of one row to x0[0..n), x1[0..n) (room for (width + 1) / 2
+// runs needed) and returns n.
+
+int ScanRowScalarImpl(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
+                      int32_t* x0, int32_t* x1) {
+  uint64_t carry = 0;
+  int n0 = 0, n1 = 0;
+  for (int base = 0; base < width; base += 64) {
+    const int n = std::min(64, width - base);
+    const uint64_t m = ScalarMask(row + base, mask ? mask + base : nullptr, n, threshold);
+    EmitWord(m, base, &carry, x0, x1, &n0, &n1);
+  }
+  if (carry) x1[n1++] = width;
+  return n0;
 }
 
 #ifdef PTM_X86
@@ -116,28 +136,36 @@ inline uint64_t Mask64Sse2(const uint8_t* p, const uint8_t* mask, __m128i thr) {
   return m;
 }
 
-void ScanRowSse2(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
-                 std::vector<int>* runs) {
+inline int ScanRowSse2Impl(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
+                           int32_t* x0, int32_t* x1) {
   const __m128i thr = _mm_set1_epi8(static_cast<char>(threshold));
-  int open = -1;
+  uint64_t carry = 0;
+  int n0 = 0, n1 = 0;
   int base = 0;
   for (; base + 64 <= width; base += 64) {
     const uint64_t m = Mask64Sse2(row + base, mask ? mask + base : nullptr, thr);
-    if (m == 0 && open < 0) continue;
-    EmitRuns(m, base, &open, runs);
+    if ((m | carry) == 0) continue;
+    EmitWord(m, base, &carry, x0, x1, &n0, &n1);
   }
   if (base < width) {
     const uint64_t m = ScalarMask(row + base, mask ? mask + base : nullptr, width - base, threshold);
-    EmitRuns(m, base, &open, runs);
+    EmitWord(m, base, &carry, x0, x1, &n0, &n1);
   }
-  if (open >= 0) {
-    runs->push_back(open);
-    runs->push_back(width);
-  }
+  if (carry) x1[n1++] = width;
+  return n0;
 }
 
-__attribute__((target("avx2"))) inline uint64_t Mask64Avx2(const uint8_t* p, const uint8_t* mask,
-                                                            __m256i thr) {
+__attribute__((target("avx2"), always_inline)) inline uint64_t Mask2x32(__m256i v0, __m256i v1,
+                                                                      __m256i thr) {
+  const __m256i g0 = _mm256_cmpeq_epi8(_mm256_max_epu8(v0, thr), v0);
+  const __m256i g1 = _mm256_cmpeq_epi8(_mm256_max_epu8(v1, thr), v1);
+  return static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(g0))) |
+         (static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(g1))) << 32);
+}
+
+__attribute__((target("avx2"), always_inline)) inline uint64_t Mask64Avx2(const uint8_t* p,
+                                                                        const uint8_t* mask,
+                                                                        __m256i thr) {
   const __m256i v0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
   const __m256i v1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32));
   __m256i g0 = _mm256_cmpeq_epi8(_mm256_max_epu8(v0, thr), v0);
@@ -153,99 +181,111 @@ __attribute__((target("avx2"))) inline uint64_t Mask64Avx2(const uint8_t* p, con
          (static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(g1))) << 32);
 }
 
-__attribute__((target("avx2"))) void ScanRowAvx2(const uint8_t* row, const uint8_t* mask,
-                                                 int width, uint8_t threshold,
-                                                 std::vector<int>* runs) {
+__attribute__((target("avx2"), always_inline)) inline int ScanRowAvx2Impl(
+    const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold, int32_t* x0,
+    int32_t* x1) {
   const __m256i thr = _mm256_set1_epi8(static_cast<char>(threshold));
-  int open = -1;
+  // v >= threshold <=> v -sat (threshold - 1) != 0 (threshold >= 1).
+  const __m256i thr1 = _mm256_set1_epi8(static_cast<char>(threshold - 1));
+  uint64_t carry = 0;
+  int n0 = 0, n1 = 0;
   int base = 0;
   if (mask == nullptr) {
-    // Dark-span skip: OR-reduce 256 pixels at a time before building any mask.
+    // Dark-span skip: max-reduce 256 pixels before building any mask; the masks of a block
+    // that is not dark come from the same registers.
     for (; base + 256 <= width; base += 256) {
-      if (open < 0) {
-        const __m256i* p = reinterpret_cast<const __m256i*>(row + base);
-        __m256i mx = _mm256_max_epu8(_mm256_max_epu8(_mm256_loadu_si256(p), _mm256_loadu_si256(p + 1)),
-                                     _mm256_max_epu8(_mm256_loadu_si256(p + 2), _mm256_loadu_si256(p + 3)));
-        mx = _mm256_max_epu8(mx, _mm256_max_epu8(_mm256_max_epu8(_mm256_loadu_si256(p + 4),
-                                                                  _mm256_loadu_si256(p + 5)),
-                                                 _mm256_max_epu8(_mm256_loadu_si256(p + 6),
-                                                                 _mm256_loadu_si256(p + 7))));
-        const __m256i ge = _mm256_cmpeq_epi8(_mm256_max_epu8(mx, thr), mx);
-        if (_mm256_movemask_epi8(ge) == 0) continue;
+      const __m256i* p = reinterpret_cast<const __m256i*>(row + base);
+      const __m256i v0 = _mm256_loadu_si256(p), v1 = _mm256_loadu_si256(p + 1);
+      const __m256i v2 = _mm256_loadu_si256(p + 2), v3 = _mm256_loadu_si256(p + 3);
+      const __m256i v4 = _mm256_loadu_si256(p + 4), v5 = _mm256_loadu_si256(p + 5);
+      const __m256i v6 = _mm256_loadu_si256(p + 6), v7 = _mm256_loadu_si256(p + 7);
+      const __m256i mx = _mm256_max_epu8(
+          _mm256_max_epu8(_mm256_max_epu8(v0, v1), _mm256_max_epu8(v2, v3)),
+          _mm256_max_epu8(_mm256_max_epu8(v4, v5), _mm256_max_epu8(v6, v7)));
+      const __m256i over = _mm256_subs_epu8(mx, thr1);
+      if (_mm256_testz_si256(over, over)) {
+        if (carry) {
+          x1[n1++] = base;
+          carry = 0;
+        }
+        continue;
       }
-      for (int k = 0; k < 4; ++k) {
-        const uint64_t m = Mask64Avx2(row + base + 64 * k, nullptr, thr);
-        if (m == 0 && open < 0) continue;
-        EmitRuns(m, base + 64 * k, &open, runs);
-      }
+      const uint64_t m0 = Mask2x32(v0, v1, thr), m1 = Mask2x32(v2, v3, thr);
+      const uint64_t m2 = Mask2x32(v4, v5, thr), m3 = Mask2x32(v6, v7, thr);
+      if (m0 | carry) EmitWord(m0, base, &carry, x0, x1, &n0, &n1);
+      if (m1 | carry) EmitWord(m1, base + 64, &carry, x0, x1, &n0, &n1);
+      if (m2 | carry) EmitWord(m2, base + 128, &carry, x0, x1, &n0, &n1);
+      if (m3 | carry) EmitWord(m3, base + 192, &carry, x0, x1, &n0, &n1);
     }
   }
   for (; base + 64 <= width; base += 64) {
     const uint64_t m = Mask64Avx2(row + base, mask ? mask + base : nullptr, thr);
-    if (m == 0 && open < 0) continue;
-    EmitRuns(m, base, &open, runs);
+    if ((m | carry) == 0) continue;
+    EmitWord(m, base, &carry, x0, x1, &n0, &n1);
   }
   if (base < width) {
     const uint64_t m = ScalarMask(row + base, mask ? mask + base : nullptr, width - base, threshold);
-    EmitRuns(m, base, &open, runs);
+    EmitWord(m, base, &carry, x0, x1, &n0, &n1);
   }
-  if (open >= 0) {
-    runs->push_back(open);
-    runs->push_back(width);
-  }
+  if (carry) x1[n1++] = width;
+  return n0;
 }
 #endif
 
-void ScanRowScalar(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
-                   std::vector<int>* runs) {
-  int open = -1;
-  for (int base = 0; base < width; base += 64) {
-    const int n = std::min(64, width - base);
-    const uint64_t m = ScalarMask(row + base, mask ? mask + base : nullptr, n, threshold);
-    EmitRuns(m, base, &open, runs);
-  }
-  if (open >= 0) {
-    runs->push_back(open);
-    runs->push_back(width);
-  }
-}
+// Whole-image scan: one dispatch per frame; all rows' runs appended to the run table.
+struct RunTable {
+  std::vector<int32_t>* x0;
+  std::vector<int32_t>* x1;
+  std::vector<int>* row_start;
+  std::vector<int>* rows;
+};
 
-// Whole-image scans: one dispatch per frame, runs of all rows appended as [x0, x1) pairs,
-// row_start[y] = index (in pairs) of row y's first run.
 template <typename RowFn>
-inline void ScanImageWith(RowFn fn, const ImageView& img, const ImageView& roi, uint8_t thr,
-                          std::vector<int>* pairs, std::vector<int>* row_start) {
+inline __attribute__((always_inline)) int ScanImageWith(RowFn fn, const ImageView& img,
+                                                        const ImageView& roi, uint8_t thr,
+                                                        const RunTable& t) {
+  const int need = (img.width + 1) / 2 + 1;  // most runs a row can have
+  int n = 0, nr = 0;
+  int* row_start = t.row_start->data();
+  int* rows = t.rows->data();
   for (int y = 0; y < img.height; ++y) {
-    (*row_start)[y] = static_cast<int>(pairs->size() / 2);
-    fn(img.Row(y), roi.data ? roi.Row(y) : nullptr, img.width, thr, pairs);
+    if (static_cast<int>(t.x0->size()) < n + need) {
+      t.x0->resize(2 * (n + need));
+      t.x1->resize(2 * (n + need));
+    }
+    row_start[y] = n;
+    const int k = fn(img.Row(y), roi.data ? roi.Row(y) : nullptr, img.width, thr,
+                     t.x0->data() + n, t.x1->data() + n);
+    rows[nr] = y;
+    nr += k > 0;
+    n += k;
   }
-  (*row_start)[img.height] = static_cast<int>(pairs->size() / 2);
+  row_start[img.height] = n;
+  return nr;
 }
 
 #ifdef PTM_X86
-__attribute__((target("avx2"))) void ScanImageAvx2(const ImageView& img, const ImageView& roi,
-                                                   uint8_t thr, std::vector<int>* pairs,
-                                                   std::vector<int>* row_start) {
-  ScanImageWith(ScanRowAvx2, img, roi, thr, pairs, row_start);
+__attribute__((target("avx2"))) int ScanImageAvx2(const ImageView& img, const ImageView& roi,
+                                                  uint8_t thr, const RunTable& t) {
+  return ScanImageWith(
+      [](const uint8_t* r, const uint8_t* m, int w, uint8_t th, int32_t* a, int32_t* b)
+          __attribute__((target("avx2"))) { return ScanRowAvx2Impl(r, m, w, th, a, b); },
+      img, roi, thr, t);
 }
-void ScanImageSse2(const ImageView& img, const ImageView& roi, uint8_t thr,
-                   std::vector<int>* pairs, std::vector<int>* row_start) {
-  ScanImageWith(ScanRowSse2, img, roi, thr, pairs, row_start);
+int ScanImageSse2(const ImageView& img, const ImageView& roi, uint8_t thr, const RunTable& t) {
+  return ScanImageWith(ScanRowSse2Impl, img, roi, thr, t);
 }
 #endif
 
-void ScanImage(const ImageView& img, const ImageView& roi, uint8_t thr, std::vector<int>* pairs,
-               std::vector<int>* row_start) {
-  pairs->clear();
-  row_start->resize(img.height + 1);
+// Returns the number of rows with runs (listed in *t.rows).
+int ScanImage(const ImageView& img, const ImageView& roi, uint8_t thr, const RunTable& t) {
+  t.row_start->resize(img.height + 1);
+  t.rows->resize(img.height);
 #ifdef PTM_X86
-  if (CpuHasAvx2Impl()) {
-    ScanImageAvx2(img, roi, thr, pairs, row_start);
-  } else {
-    ScanImageSse2(img, roi, thr, pairs, row_start);
-  }
+  if (CpuHasAvx2Impl()) return ScanImageAvx2(img, roi, thr, t);
+  return ScanImageSse2(img, roi, thr, t);
 #else
-  ScanImageWith(ScanRowScalar, img, roi, thr, pairs, row_start);
+  return ScanImageWith(ScanRowScalarImpl, img, roi, thr, t);
 #endif
 }
 
@@ -255,18 +295,26 @@ bool CpuHasAvx2() { return CpuHasAvx2Impl(); }
 
 void ScanRowRuns(const uint8_t* row, const uint8_t* mask_row, int width, uint8_t threshold,
                  std::vector<int>* runs, int use_avx2) {
+  std::vector<int32_t> x0((width + 1) / 2 + 1), x1((width + 1) / 2 + 1);
+  int n = 0;
 #ifdef PTM_X86
   const bool avx2 = use_avx2 < 0 ? CpuHasAvx2() : (use_avx2 > 0 && CpuHasAvx2());
   if (use_avx2 == 2) {  // 2: scalar reference (tests)
-    ScanRowScalar(row, mask_row, width, threshold, runs);
+    n = ScanRowScalarImpl(row, mask_row, width, threshold, x0.data(), x1.data());
   } else if (avx2) {
-    ScanRowAvx2(row, mask_row, width, threshold, runs);
+    n = [&]() __attribute__((target("avx2"))) {
+      return ScanRowAvx2Impl(row, mask_row, width, threshold, x0.data(), x1.data());
+    }();
   } else {
-    ScanRowSse2(row, mask_row, width, threshold, runs);
+    n = ScanRowSse2Impl(row, mask_row, width, threshold, x0.data(), x1.data());
   }
 #else
-  ScanRowScalar(row, mask_row, width, threshold, runs);
+  n = ScanRowScalarImpl(row, mask_row, width, threshold, x0.data(), x1.data());
 #endif
+  for (int k = 0; k < n; ++k) {
+    runs->push_back(x0[k]);
+    runs->push_back(x1[k]);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -332,33 +380,34 @@ MarkerExtractor::MarkerExtractor(ExtractOptions options) : options_(std::move(op
 
 void MarkerExtractor::Reset() { have_background_ = false; }
 
-int MarkerExtractor::Find(int i) {
-  while (runs_[i].parent != i) {
-    runs_[i].parent = runs_[runs_[i].parent].parent;
-    i = runs_[i].parent;
+namespace {
+// Sum of k^2 for k = 0..n (closed form, exact).
+inline int64_t SumSq(int64_t n) { return n * (n + 1) * (2 * n + 1) / 6; }
+
+// Union-find root with path halving; parent[i] <= i throughout.
+inline int Find(int* parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
   }
   return i;
 }
 
-namespace {
-// Sum of k^2 for k = 0..n (closed form), as double.
-inline double SumSq(double n) { return n * (n + 1) * (2 * n + 1) / 6.0; }
-
 struct Shape {
   double elongation = 1, roundness = 1, fill = 1;
   double cx = 0, cy = 0;
-  double ex = 1, ey = 0;  // major axis
+  double ex = 1, ey = 0;  // major axis (only with `axis`)
 };
 
-Shape ShapeOf(const MarkerExtractor::Component& c) {
+Shape ShapeOf(const MarkerExtractor::Component& c, bool axis) {
   Shape s;
   const double n = c.area;
-  s.cx = c.sx / n;
-  s.cy = c.sy / n;
+  s.cx = 0.5 * static_cast<double>(c.sx2) / n;
+  s.cy = static_cast<double>(c.sy) / n;
   // Pixels as unit squares: add 1/12 to each variance so a single pixel is round.
-  const double vxx = c.sxx / n - s.cx * s.cx + 1.0 / 12;
-  const double vyy = c.syy / n - s.cy * s.cy + 1.0 / 12;
-  const double vxy = c.sxy / n - s.cx * s.cy;
+  const double vxx = static_cast<double>(c.sxx) / n - s.cx * s.cx + 1.0 / 12;
+  const double vyy = static_cast<double>(c.syy) / n - s.cy * s.cy + 1.0 / 12;
+  const double vxy = 0.5 * static_cast<double>(c.sxy2) / n - s.cx * s.cy;
   const double tr = vxx + vyy, det = vxx * vyy - vxy * vxy;
   const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
   const double l1 = 0.5 * tr + disc, l2 = std::max(1e-12, 0.5 * tr - disc);
@@ -366,6 +415,7 @@ Shape ShapeOf(const MarkerExtractor::Component& c) {
   s.elongation = 1.0 / s.roundness;
   // A uniform ellipse with these moments has area 4 pi sqrt(l1 l2).
   s.fill = n / (4.0 * M_PI * std::sqrt(l1 * l2));
+  if (!axis) return s;
   // Major-axis eigenvector of [[vxx vxy] [vxy vyy]].
   double ex = vxy, ey = l1 - vxx;
   if (std::abs(vxy) < 1e-12) {
@@ -382,92 +432,137 @@ Shape ShapeOf(const MarkerExtractor::Component& c) {
 // Intensity-weighted, background-subtracted centroid over the blob's grown bounding box. Pixels
 // above the threshold that belong to another blob (or lie outside the ROI) are excluded. With a
 // dividing line (nx, ny, d), only pixels with side * (nx x + ny y - d) >= 0 count, and the area,
-// bounding box and peak of this side's own bright pixels are recomputed.
-void MarkerExtractor::Centroid(const ImageView& image, const Component& c, double background,
-                               int threshold, const double* line, int side, Blob* blob) const {
+// bounding box and peak of this side's own bright pixels are recomputed. Sets the peak.
+void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& c,
+                               double background, int threshold, const double* line, int side,
+                               Blob* blob) const {
   const int m = options_.centroid_margin_px;
   const int x0 = std::max(0, c.x_min - m), x1 = std::min(image.width - 1, c.x_max + m);
   const int y0 = std::max(0, c.y_min - m), y1 = std::min(image.height - 1, c.y_max + m);
   const uint8_t* roi = options_.roi_mask.data;
+  const int32_t* rx0 = run_x0_.data();
+  const int32_t* rx1 = run_x1_.data();
+  const int* comp = comp_.data();
+  const int* rs = row_start_.data();
   if (roi == nullptr && line == nullptr) {
-    // Fast path: integer row sums over the whole window (vectorised by the compiler), minus the
-    // pixels of other blobs' runs that enter the window (runs of a row are few).
-    const int this_comp = comp_of_run_[member_runs_[c.first_member]];
-    double sw = 0, swx = 0, swy = 0;
-    const int n = x1 - x0 + 1;
-    for (int y = y0; y <= y1; ++y) {
-      const uint8_t* r = image.Row(y) + x0;
-      int64_t s = 0, sx = 0;
-#ifdef __SSSE3__
-      // Windows up to 16 px wide (markers up to ~14 px): one masked 16-byte load; sum by SAD,
-      // index-weighted sum by maddubs (r * i <= 255 * 15, pair sums fit int16). The load must
-      // stay inside the buffer: rows but the last are followed by a full row, the last is not.
-      const bool load_ok = y + 1 < image.height ? x0 + 16 <= image.stride_bytes + image.width
-                                                : x0 + 16 <= image.width;
-      if (n <= 16 && load_ok) {
-        static const int8_t kIdx[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-        static const uint8_t kMask[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
-                                          255, 255, 255, 255, 255, 0, 0, 0, 0, 0, 0, 0, 0,
-                                          0, 0, 0, 0, 0, 0, 0, 0};
-        const __m128i v = _mm_and_si128(
-            _mm_loadu_si128(reinterpret_cast<const __m128i*>(r)),
-            _mm_loadu_si128(reinterpret_cast<const __m128i*>(kMask + 16 - n)));
-        const __m128i sad = _mm_sad_epu8(v, _mm_setzero_si128());
-        s = _mm_cvtsi128_si32(sad) + _mm_extract_epi16(sad, 4);
-        const __m128i prod = _mm_maddubs_epi16(v, _mm_loadu_si128(reinterpret_cast<const __m128i*>(kIdx)));
-        __m128i acc = _mm_madd_epi16(prod, _mm_set1_epi16(1));
-        acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(1, 0, 3, 2)));
-        acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(2, 3, 0, 1)));
-        sx = _mm_cvtsi128_si32(acc);
-      } else
-#endif
-      // 32-bit sums over chunks of 1024 px (255 * 1024^2 / 2 < 2^31), vectorised.
-      for (int c0 = 0; c0 < n; c0 += 1024) {
-        const int c1 = std::min(n, c0 + 1024);
-        int32_t cs = 0, csx = 0;
-        for (int i = c0; i < c1; ++i) {
-          cs += r[i];
-          csx += r[i] * (i - c0);
-        }
-        s += cs;
-        sx += csx + static_cast<int64_t>(c0) * cs;
+    const int n = x1 - x0 + 1, h = y1 - y0 + 1;
+    // Do other blobs' runs enter the window? (Rare; checked without branches.)
+    bool intruded = false;
+    for (int k = rs[y0]; k < rs[y1 + 1]; ++k)
+      intruded |= (comp[k] != ci) & (rx0[k] <= x1) & (rx1[k] > x0);
+    int64_t s = 0, sx = 0, sy = 0, cnt = 0, sum_i = 0, sum_j = 0;
+    int peak = 0;
+    bool done = false;
+#ifdef __SSE4_1__
+    // Windows up to 16 x 16 px (markers up to ~14 px) with no other blob inside: one masked
+    // 16-byte load per row, columns summed in 16-bit lanes (<= 255 * 16), and the running sum
+    // of those column sums for the row moment (<= 255 * 16 * 15 / 2 per lane); every
+    // horizontal reduction once per window. The max over the window is the blob's peak: every
+    // other pixel in it is below the threshold. The loads must stay inside the buffer: rows
+    // but the last are followed by a full row, the last is not.
+    const bool load_ok = y1 + 1 < image.height ? x0 + 16 <= image.stride_bytes + image.width
+                                               : x0 + 16 <= image.width;
+    if (!intruded && n <= 16 && h <= 16 && load_ok) {
+      static const uint8_t kMask[32] = {255, 255, 255, 255, 255, 255, 255, 255, 255, 255, 255,
+                                        255, 255, 255, 255, 255, 0,   0,   0,   0,   0,   0,
+                                        0,   0,   0,   0,   0,   0,   0,   0,   0,   0};
+      const __m128i keep = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kMask + 16 - n));
+      const __m128i z = _mm_setzero_si128();
+      __m128i col_lo = z, col_hi = z, run_lo = z, run_hi = z, mx = z;
+      const uint8_t* r = image.Row(y0) + x0;
+      for (int j = 0; j < h; ++j, r += image.stride_bytes) {
+        const __m128i v = _mm_and_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(r)), keep);
+        mx = _mm_max_epu8(mx, v);
+        run_lo = _mm_add_epi16(run_lo, col_lo);  // sum over rows of the column sums so far
+        run_hi = _mm_add_epi16(run_hi, col_hi);
+        col_lo = _mm_add_epi16(col_lo, _mm_unpacklo_epi8(v, z));
+        col_hi = _mm_add_epi16(col_hi, _mm_unpackhi_epi8(v, z));
       }
-      int64_t cnt = n, sum_i = static_cast<int64_t>(n) * (n - 1) / 2;
-      for (int k = row_start_[y]; k < row_start_[y + 1]; ++k) {
-        if (comp_of_run_[k] == this_comp) continue;
-        const int a = std::max(x0, runs_[k].x0), b = std::min(x1 + 1, runs_[k].x1);
-        for (int x = a; x < b; ++x) {
-          s -= r[x - x0];
-          sx -= r[x - x0] * (x - x0);
-          --cnt;
-          sum_i -= x - x0;
-        }
-      }
-      const double rw = s - background * cnt;
-      sw += rw;
-      swx += sx - background * sum_i;
-      swy += rw * (y - y0);
+      // sum_j j * row_j = (h - 1) * total - sum_j (h - 1 - j) * row_j = (h - 1) * s - run.
+      const __m128i ones = _mm_set1_epi16(1);
+      const __m128i idx_lo = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7);
+      const __m128i idx_hi = _mm_setr_epi16(8, 9, 10, 11, 12, 13, 14, 15);
+      const __m128i vs = _mm_add_epi32(_mm_madd_epi16(col_lo, ones), _mm_madd_epi16(col_hi, ones));
+      const __m128i vx = _mm_add_epi32(_mm_madd_epi16(col_lo, idx_lo), _mm_madd_epi16(col_hi, idx_hi));
+      const __m128i vr = _mm_add_epi32(_mm_madd_epi16(run_lo, ones), _mm_madd_epi16(run_hi, ones));
+      // Horizontal sums of the three vectors at once.
+      const __m128i t0 = _mm_hadd_epi32(vs, vx), t1 = _mm_hadd_epi32(vr, z);
+      const __m128i t = _mm_hadd_epi32(t0, t1);  // (s, sx, run, 0)
+      s = _mm_cvtsi128_si32(t);
+      sx = _mm_extract_epi32(t, 1);
+      sy = static_cast<int64_t>(h - 1) * s - _mm_extract_epi32(t, 2);
+      mx = _mm_max_epu8(mx, _mm_srli_si128(mx, 8));
+      mx = _mm_max_epu8(mx, _mm_srli_si128(mx, 4));
+      mx = _mm_max_epu8(mx, _mm_srli_si128(mx, 2));
+      mx = _mm_max_epu8(mx, _mm_srli_si128(mx, 1));
+      peak = _mm_cvtsi128_si32(mx) & 0xff;
+      cnt = static_cast<int64_t>(n) * h;
+      sum_i = static_cast<int64_t>(h) * (n * (n - 1) / 2);
+      sum_j = static_cast<int64_t>(n) * (h * (h - 1) / 2);
+      done = true;
     }
+#endif
+    if (!done) {
+      // Integer row sums over the whole window (vectorised by the compiler), minus the pixels
+      // of other blobs' runs that enter the window (runs of a row are few).
+      for (int y = y0; y <= y1; ++y) {
+        const uint8_t* r = image.Row(y) + x0;
+        int64_t rs_ = 0, rsx = 0;
+        // 32-bit sums over chunks of 1024 px (255 * 1024^2 / 2 < 2^31), vectorised.
+        for (int c0 = 0; c0 < n; c0 += 1024) {
+          const int c1 = std::min(n, c0 + 1024);
+          int32_t cs = 0, csx = 0;
+          for (int i = c0; i < c1; ++i) {
+            cs += r[i];
+            csx += r[i] * (i - c0);
+          }
+          rs_ += cs;
+          rsx += csx + static_cast<int64_t>(c0) * cs;
+        }
+        int64_t rcnt = n, rsum_i = static_cast<int64_t>(n) * (n - 1) / 2;
+        for (int k = rs[y]; k < rs[y + 1]; ++k) {
+          if (comp[k] == ci) {
+            for (int x = rx0[k]; x < rx1[k]; ++x) peak = std::max(peak, static_cast<int>(r[x - x0]));
+            continue;
+          }
+          const int a = std::max(x0, rx0[k]), b = std::min(x1 + 1, rx1[k]);
+          for (int x = a; x < b; ++x) {
+            rs_ -= r[x - x0];
+            rsx -= r[x - x0] * (x - x0);
+            --rcnt;
+            rsum_i -= x - x0;
+          }
+        }
+        s += rs_;
+        sx += rsx;
+        sy += rs_ * (y - y0);
+        cnt += rcnt;
+        sum_i += rsum_i;
+        sum_j += rcnt * (y - y0);
+      }
+    }
+    const double sw = static_cast<double>(s) - background * static_cast<double>(cnt);
+    const double swx = static_cast<double>(sx) - background * static_cast<double>(sum_i);
+    const double swy = static_cast<double>(sy) - background * static_cast<double>(sum_j);
     if (sw > 0) {
       blob->x = x0 + swx / sw;
       blob->y = y0 + swy / sw;
     } else {
-      blob->x = c.sx / c.area;
-      blob->y = c.sy / c.area;
+      blob->x = 0.5 * static_cast<double>(c.sx2) / c.area;
+      blob->y = static_cast<double>(c.sy) / c.area;
     }
     blob->sum_dn = sw;
+    blob->peak_dn = peak;
     return;
   }
-  const int* member = member_runs_.data() + c.first_member;
-  const int* member_end = member + c.num_members;
   double sw = 0, swx = 0, swy = 0;
   int area = 0, peak = 0, bx0 = x1, by0 = y1, bx1 = x0, by1 = y0;
   bool touches_roi = false;
   for (int y = y0; y <= y1; ++y) {
     const uint8_t* r = image.Row(y);
     const uint8_t* mr = roi ? options_.roi_mask.Row(y) : nullptr;
-    while (member < member_end && runs_[*member].y < y) ++member;
-    const int* own = member;
+    int k = rs[y];
+    const int k_end = rs[y + 1];
     double rw = 0, rwx = 0;
     for (int x = x0; x <= x1; ++x) {
       if (mr && mr[x] == 0) {
@@ -476,21 +571,24 @@ void MarkerExtractor::Centroid(const ImageView& image, const Component& c, doubl
       }
       const int v = r[x];
       if (v >= threshold) {
-        while (own < member_end && runs_[*own].y == y && runs_[*own].x1 <= x) ++own;
-        const bool mine = own < member_end && runs_[*own].y == y && runs_[*own].x0 <= x;
+        // The run holding x, if any, is the first of the row that ends after x.
+        while (k < k_end && rx1[k] <= x) ++k;
+        const bool mine = k < k_end && rx0[k] <= x && comp[k] == ci;
         if (!mine) continue;
       }
       if (line && side * (line[0] * x + line[1] * y - line[2]) < 0) continue;
       const double w = v - background;
       rw += w;
       rwx += w * (x - x0);
-      if (line && v >= threshold) {
-        ++area;
+      if (v >= threshold) {
         peak = std::max(peak, v);
-        bx0 = std::min(bx0, x);
-        bx1 = std::max(bx1, x);
-        by0 = std::min(by0, y);
-        by1 = std::max(by1, y);
+        if (line) {
+          ++area;
+          bx0 = std::min(bx0, x);
+          bx1 = std::max(bx1, x);
+          by0 = std::min(by0, y);
+          by1 = std::max(by1, y);
+        }
       }
     }
     sw += rw;
@@ -501,14 +599,14 @@ void MarkerExtractor::Centroid(const ImageView& image, const Component& c, doubl
     blob->x = x0 + swx / sw;
     blob->y = y0 + swy / sw;
   } else {  // no signal above the background: binary centroid
-    blob->x = c.sx / c.area;
-    blob->y = c.sy / c.area;
+    blob->x = 0.5 * static_cast<double>(c.sx2) / c.area;
+    blob->y = static_cast<double>(c.sy) / c.area;
   }
   blob->sum_dn = sw;
+  blob->peak_dn = peak;
   if (touches_roi) blob->flags |= kBlobTouchesRoi;
   if (line) {
     blob->area_px = area;
-    blob->peak_dn = peak;
     blob->x_min = bx0;
     blob->x_max = bx1;
     blob->y_min = by0;
@@ -518,24 +616,27 @@ void MarkerExtractor::Centroid(const ImageView& image, const Component& c, doubl
 
 // Splits a merged blob at the deepest valley of its background-subtracted intensity profile along
 // the major axis, if the profile has two peaks with a valley below 75% of the lower one.
-bool MarkerExtractor::TrySplit(const ImageView& image, const Component& c, double background,
-                               int threshold, Blob* a, Blob* b) {
-  const Shape s = ShapeOf(c);
+bool MarkerExtractor::TrySplit(const ImageView& image, int ci, const Component& c,
+                               double background, int threshold, Blob* a, Blob* b) {
+  const Shape s = ShapeOf(c, true);
   const double half = 0.5 * std::hypot(c.x_max - c.x_min + 1, c.y_max - c.y_min + 1) + 1;
   const int nbins = static_cast<int>(2 * half) + 1;
   profile_.assign(nbins, 0.f);
-  const int* member = member_runs_.data() + c.first_member;
-  for (int k = 0; k < c.num_members; ++k) {
-    const Run& r = runs_[member[k]];
-    const uint8_t* row = image.Row(r.y);
-    for (int x = r.x0; x < r.x1; ++x) {
-      const double t = (x - s.cx) * s.ex + (r.y - s.cy) * s.ey + half;
-      const int bin = std::clamp(static_cast<int>(t), 0, nbins - 1);
-      profile_[bin] += static_cast<float>(row[x] - background);
+  // The component's runs in raster order: among the runs of its rows.
+  for (int y = c.y_min; y <= c.y_max; ++y) {
+    const uint8_t* row = image.Row(y);
+    for (int k = row_start_[y]; k < row_start_[y + 1]; ++k) {
+      if (comp_[k] != ci) continue;
+      for (int x = run_x0_[k]; x < run_x1_[k]; ++x) {
+        const double t = (x - s.cx) * s.ex + (y - s.cy) * s.ey + half;
+        const int bin = std::clamp(static_cast<int>(t), 0, nbins - 1);
+        profile_[bin] += static_cast<float>(row[x] - background);
+      }
     }
   }
   // Light smoothing [1 2 1] / 4.
-  std::vector<float> sm(nbins);
+  std::vector<float>& sm = smooth_;
+  sm.resize(nbins);
   for (int i = 0; i < nbins; ++i) {
     const float l = profile_[std::max(0, i - 1)], r = profile_[std::min(nbins - 1, i + 1)];
     sm[i] = 0.25f * l + 0.5f * profile_[i] + 0.25f * r;
@@ -564,8 +665,8 @@ bool MarkerExtractor::TrySplit(const ImageView& image, const Component& c, doubl
   const double line[3] = {s.ex, s.ey, s.ex * s.cx + s.ey * s.cy + tv};
   *a = Blob{};
   *b = Blob{};
-  Centroid(image, c, background, threshold, line, +1, a);
-  Centroid(image, c, background, threshold, line, -1, b);
+  Centroid(image, ci, c, background, threshold, line, +1, a);
+  Centroid(image, ci, c, background, threshold, line, -1, b);
   if (a->area_px == 0 || b->area_px == 0) return false;
   return true;
 }
@@ -617,90 +718,88 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   sum.threshold_dn = threshold;
   sum.background_dn = background;
 
-  // 2-3. Runs and union-find labelling.
-  ScanImage(image, roi, static_cast<uint8_t>(threshold), &scan_, &row_start_);
-  const int total_runs = static_cast<int>(scan_.size() / 2);
-  runs_.resize(total_runs);
-  for (int y = 0; y < image.height; ++y) {
-    const int cur_begin = row_start_[y], cur_end = row_start_[y + 1];
-    if (cur_begin == cur_end) continue;
-    for (int i = cur_begin; i < cur_end; ++i) runs_[i] = Run{y, scan_[2 * i], scan_[2 * i + 1], i};
-    if (y == 0) continue;
-    const int prev_begin = row_start_[y - 1], prev_end = cur_begin;
-    if (prev_begin == prev_end) continue;
-    int j = prev_begin;
+  // 2. Runs.
+  const int num_rows = ScanImage(image, roi, static_cast<uint8_t>(threshold),
+                                 RunTable{&run_x0_, &run_x1_, &row_start_, &rows_});
+  const int* rs = row_start_.data();
+  const int* rows = rows_.data();
+  const int32_t* rx0 = run_x0_.data();
+  const int32_t* rx1 = run_x1_.data();
+  const int num_runs = rs[image.height];
+  sum.num_runs = num_runs;
+
+  // 3. Union-find labelling over the runs of consecutive rows; the root of a set is its first
+  // run in raster order (parent[i] <= i).
+  parent_.resize(num_runs);
+  int* parent = parent_.data();
+  for (int j = 0; j < num_rows; ++j) {
+    const int y = rows[j];
+    const int cur_begin = rs[y], cur_end = rs[y + 1];
+    for (int i = cur_begin; i < cur_end; ++i) parent[i] = i;
+    if (j == 0 || rows[j - 1] != y - 1) continue;
+    const int prev_end = cur_begin;
+    int k0 = rs[y - 1];
     for (int i = cur_begin; i < cur_end; ++i) {
       // 8-connectivity: prev [a, b) touches cur [c, d) iff a <= d and b >= c.
-      while (j < prev_end && runs_[j].x1 < runs_[i].x0) ++j;
-      for (int k = j; k < prev_end && runs_[k].x0 <= runs_[i].x1; ++k) {
-        const int ri = Find(i), rk = Find(k);
-        if (ri != rk) {
-          if (ri < rk) runs_[rk].parent = ri;
-          else runs_[ri].parent = rk;
+      const int c0 = rx0[i], c1 = rx1[i];
+      while (k0 < prev_end && rx1[k0] < c0) ++k0;
+      int root = i;
+      for (int k = k0; k < prev_end && rx0[k] <= c1; ++k) {
+        const int rk = Find(parent, k);
+        if (rk < root) {
+          parent[root] = rk;
+          root = rk;
+        } else if (rk > root) {
+          parent[rk] = root;
         }
       }
     }
   }
-  const int num_runs = static_cast<int>(runs_.size());
-  sum.num_runs = num_runs;
 
-  // Components in raster order of their first run, with closed-form binary moments.
-  root_to_component_.assign(num_runs, -1);
+  // Components in raster order of their first run, with closed-form binary moments. One pass in
+  // raster order: parent[i] < i is final by the time run i is reached.
   components_.clear();
-  std::vector<int>& comp_of_run = comp_of_run_;
-  comp_of_run.resize(num_runs);
-  for (int i = 0; i < num_runs; ++i) {
-    const int root = Find(i);
-    int ci = root_to_component_[root];
-    if (ci < 0) {
-      ci = static_cast<int>(components_.size());
-      root_to_component_[root] = ci;
-      Component c;
-      c.x_min = runs_[i].x0;
-      c.x_max = runs_[i].x1 - 1;
-      c.y_min = c.y_max = runs_[i].y;
-      components_.push_back(c);
+  comp_.resize(num_runs);
+  int* comp = comp_.data();
+  for (int j = 0; j < num_rows; ++j) {
+    const int y = rows[j];
+    const int64_t yy = y;
+    for (int i = rs[y]; i < rs[y + 1]; ++i) {
+      const int root = parent[parent[i]];
+      parent[i] = root;
+      const int a = rx0[i], b = rx1[i];
+      int ci;
+      if (root == i) {
+        ci = static_cast<int>(components_.size());
+        Component nc;
+        nc.x_min = a;
+        nc.x_max = b - 1;
+        nc.y_min = y;
+        components_.push_back(nc);
+      } else {
+        ci = comp[root];
+      }
+      comp[i] = ci;
+      Component& c = components_[ci];
+      const int64_t len = b - a;
+      const int64_t sx2 = len * (a + b - 1);
+      c.area += static_cast<int>(len);
+      c.sx2 += sx2;
+      c.sy += len * yy;
+      c.sxx += SumSq(b - 1) - SumSq(a - 1);
+      c.syy += len * yy * yy;
+      c.sxy2 += sx2 * yy;
+      c.x_min = std::min(c.x_min, a);
+      c.x_max = std::max(c.x_max, b - 1);
+      c.y_max = y;
     }
-    comp_of_run[i] = ci;
-    Component& c = components_[ci];
-    const Run& r = runs_[i];
-    const int n = r.x1 - r.x0;
-    const double y = r.y;
-    const double sx = 0.5 * n * (r.x0 + r.x1 - 1);
-    c.area += n;
-    c.sx += sx;
-    c.sy += n * y;
-    c.sxx += SumSq(r.x1 - 1) - SumSq(r.x0 - 1);
-    c.syy += n * y * y;
-    c.sxy += sx * y;
-    c.x_min = std::min(c.x_min, r.x0);
-    c.x_max = std::max(c.x_max, r.x1 - 1);
-    c.y_max = r.y;
-    const uint8_t* row = image.Row(r.y);
-    int pk = c.peak;
-    for (int x = r.x0; x < r.x1; ++x) pk = std::max(pk, static_cast<int>(row[x]));
-    c.peak = pk;
   }
   const int num_comp = static_cast<int>(components_.size());
   sum.num_components = num_comp;
-  // Member runs grouped by component (counting sort keeps raster order within a component).
-  for (auto& c : components_) c.num_members = 0;
-  for (int i = 0; i < num_runs; ++i) ++components_[comp_of_run[i]].num_members;
-  int acc = 0;
-  for (auto& c : components_) {
-    c.first_member = acc;
-    acc += c.num_members;
-    c.num_members = 0;
-  }
-  member_runs_.resize(num_runs);
-  for (int i = 0; i < num_runs; ++i) {
-    Component& c = components_[comp_of_run[i]];
-    member_runs_[c.first_member + c.num_members++] = i;
-  }
 
   // 4-5. Filters, centroids, merged markers.
   const int W = image.width, H = image.height;
-  auto finish = [&](const Component& c, Blob* b) {
+  auto finish = [&](Blob* b) {
     if (b->x_min == 0 || b->y_min == 0 || b->x_max == W - 1 || b->y_max == H - 1)
       b->flags |= kBlobTouchesBorder;
     if (b->peak_dn >= options_.saturation_dn) b->flags |= kBlobSaturated;
@@ -712,19 +811,19 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
     }
     blobs->push_back(b);
   };
-  for (const Component& c : components_) {
+  for (int ci = 0; ci < num_comp; ++ci) {
+    const Component& c = components_[ci];
     if (c.area < options_.min_area_px || c.area > options_.max_area_px) {
       ++sum.num_rejected_area;
       continue;
     }
-    const Shape s = ShapeOf(c);
+    const Shape s = ShapeOf(c, false);
     Blob blob;
     blob.area_px = c.area;
     blob.x_min = c.x_min;
     blob.y_min = c.y_min;
     blob.x_max = c.x_max;
     blob.y_max = c.y_max;
-    blob.peak_dn = c.peak;
     blob.roundness = s.roundness;
     blob.elongation = s.elongation;
     const bool merged = c.area >= options_.merged_min_area_px &&
@@ -733,7 +832,7 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       ++sum.num_merged;
       blob.flags |= kBlobMerged;
       Blob a, b;
-      if (options_.split_merged && TrySplit(image, c, background, threshold, &a, &b)) {
+      if (options_.split_merged && TrySplit(image, ci, c, background, threshold, &a, &b)) {
         ++sum.num_split;
         for (Blob* h : {&a, &b}) {
           h->flags |= kBlobMerged | kBlobSplit;
@@ -741,7 +840,7 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
           const double w = h->x_max - h->x_min + 1, hh = h->y_max - h->y_min + 1;
           h->elongation = std::max(w, hh) / std::min(w, hh);
           h->roundness = 1.0 / h->elongation;
-          finish(c, h);
+          finish(h);
           if (h->area_px < options_.min_area_px) {
             ++sum.num_rejected_area;
             continue;
@@ -755,8 +854,8 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       ++sum.num_rejected_elongation;
       continue;
     }
-    Centroid(image, c, background, threshold, nullptr, 0, &blob);
-    finish(c, &blob);
+    Centroid(image, ci, c, background, threshold, nullptr, 0, &blob);
+    finish(&blob);
     push(blob);
   }
   sum.ok = true;

@@ -143,38 +143,33 @@ class MarkerExtractor {
   // the summary says what was wrong.
   ExtractSummary Extract(const ImageView& image, std::vector<Blob>* blobs);
 
-  struct Run {
-    int y, x0, x1;  // pixels [x0, x1) of row y
-    int parent;     // union-find
-  };
-  // A connected component of runs; moments of its binary pixels (closed form per run).
+  // A connected component: moments of its binary pixels, exact integers (closed form per run).
   struct Component {
-    int first_member = 0, num_members = 0;  // slice of member_runs_
     int area = 0;
-    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    int64_t sx2 = 0, sy = 0;            // 2 sum x, sum y
+    int64_t sxx = 0, syy = 0, sxy2 = 0;  // sum x^2, sum y^2, 2 sum x y
     int x_min = 0, y_min = 0, x_max = 0, y_max = 0;
-    int peak = 0;
   };
 
  private:
-  int Find(int i);
-  void Centroid(const ImageView& image, const Component& c, double background, int threshold,
-                const double* line, int side, Blob* blob) const;
-  bool TrySplit(const ImageView& image, const Component& c, double background, int threshold,
-                Blob* a, Blob* b);
+  void Centroid(const ImageView& image, int ci, const Component& c, double background,
+                int threshold, const double* line, int side, Blob* blob) const;
+  bool TrySplit(const ImageView& image, int ci, const Component& c, double background,
+                int threshold, Blob* a, Blob* b);
 
   ExtractOptions options_;
   bool have_background_ = false;
   double background_dn_ = 0.0;
   double noise_dn_ = 0.0;
-  std::vector<Run> runs_;
-  std::vector<int> row_start_;  // index of the first run of each row (size height + 1)
-  std::vector<int> root_to_component_;
+  // Runs [x0, x1) of all rows in raster order; the runs of row y are
+  // [row_start_[y], row_start_[y + 1]); rows_ lists the rows that have runs.
+  std::vector<int32_t> run_x0_, run_x1_;
+  std::vector<int> row_start_;
+  std::vector<int> rows_;
+  std::vector<int> parent_;  // union-find over runs, then the root run
+  std::vector<int> comp_;    // component of each run
   std::vector<Component> components_;
-  std::vector<int> scan_;  // [x0, x1) pairs of one row
-  std::vector<int> member_runs_;  // run indices grouped by component
-  std::vector<int> comp_of_run_;
-  std::vector<float> profile_;
+  std::vector<float> profile_, smooth_;
 };
 
 // One-shot convenience wrapper.

@@ -1,5 +1,9 @@
 // Four-way extraction benchmark on the same 512x512 frames with 48 markers (3-10 px across,
-// background 6 DN, noise sigma 2 DN), one core, frames in cache:
+// background 6 DN, noise sigma 2 DN), one core. Every contender runs twice, with the argument
+// the number of distinct frames it cycles through:
+//   /2  2 frames = 512 KiB: the frames stay in a 1 MiB L2 ("the frame in cache", the goal)
+//   /8  8 frames = 2 MiB: each frame comes from L3 (closer to a live camera's fresh DMA buffer)
+// Contenders:
 //   (a) ptm::MarkerExtractor (adaptive threshold, centroids, merged check)
 //   (b) OpenCV cv::threshold + cv::findContours + cv::moments per contour
 //   (c) cv::SimpleBlobDetector with its default parameters
@@ -23,7 +27,8 @@
 namespace {
 
 constexpr int kSize = 512;
-constexpr int kFrames = 8;
+constexpr int kFrames = 8;       // frames rendered; a benchmark cycles through the first range(0)
+constexpr int kCachedFrames = 2;  // 512 KiB: L2-resident
 
 const std::vector<std::vector<uint8_t>>& Frames() {
   static const std::vector<std::vector<uint8_t>> frames = [] {
@@ -45,9 +50,10 @@ void BM_a_Ours(benchmark::State& state) {
   const auto& frames = Frames();
   ptm::MarkerExtractor ex;
   std::vector<ptm::Blob> blobs;
+  const size_t nf = static_cast<size_t>(state.range(0));
   size_t i = 0, n = 0;
   for (auto _ : state) {
-    const auto& f = frames[i++ % kFrames];
+    const auto& f = frames[i++ % nf];
     ex.Extract(ptm::ImageView{f.data(), kSize, kSize, kSize}, &blobs);
     n += blobs.size();
     benchmark::DoNotOptimize(blobs.data());
@@ -59,9 +65,10 @@ void BM_b_OpenCvThresholdContoursMoments(benchmark::State& state) {
   const auto& frames = Frames();
   cv::Mat bin;
   std::vector<std::vector<cv::Point>> contours;
+  const size_t nf = static_cast<size_t>(state.range(0));
   size_t i = 0, n = 0;
   for (auto _ : state) {
-    const cv::Mat img = AsMat(frames[i++ % kFrames]);
+    const cv::Mat img = AsMat(frames[i++ % nf]);
     cv::threshold(img, bin, 18, 255, cv::THRESH_BINARY);
     cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
     double sx = 0;
@@ -81,9 +88,10 @@ void BM_b2_OpenCvThresholdContoursGreyMoments(benchmark::State& state) {
   const auto& frames = Frames();
   cv::Mat bin;
   std::vector<std::vector<cv::Point>> contours;
+  const size_t nf = static_cast<size_t>(state.range(0));
   size_t i = 0, n = 0;
   for (auto _ : state) {
-    const cv::Mat img = AsMat(frames[i++ % kFrames]);
+    const cv::Mat img = AsMat(frames[i++ % nf]);
     cv::threshold(img, bin, 18, 255, cv::THRESH_BINARY);
     cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
     double sx = 0;
@@ -102,9 +110,10 @@ void BM_c_OpenCvSimpleBlobDetectorDefault(benchmark::State& state) {
   const auto& frames = Frames();
   cv::Ptr<cv::SimpleBlobDetector> det = cv::SimpleBlobDetector::create();
   std::vector<cv::KeyPoint> kps;
+  const size_t nf = static_cast<size_t>(state.range(0));
   size_t i = 0, n = 0;
   for (auto _ : state) {
-    det->detect(AsMat(frames[i++ % kFrames]), kps);
+    det->detect(AsMat(frames[i++ % nf]), kps);
     n += kps.size();
     benchmark::DoNotOptimize(kps.data());
   }
@@ -115,22 +124,23 @@ void BM_c_OpenCvSimpleBlobDetectorDefault(benchmark::State& state) {
 
 void BM_d_OpenCvMinMaxLoc(benchmark::State& state) {
   const auto& frames = Frames();
+  const size_t nf = static_cast<size_t>(state.range(0));
   size_t i = 0;
   for (auto _ : state) {
     double mn, mx;
     cv::Point pmn, pmx;
-    cv::minMaxLoc(AsMat(frames[i++ % kFrames]), &mn, &mx, &pmn, &pmx);
+    cv::minMaxLoc(AsMat(frames[i++ % nf]), &mn, &mx, &pmn, &pmx);
     benchmark::DoNotOptimize(mx);
   }
 }
 
-BENCHMARK(BM_a_Ours);
-BENCHMARK(BM_b_OpenCvThresholdContoursMoments);
-BENCHMARK(BM_b2_OpenCvThresholdContoursGreyMoments);
-BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault);
-BENCHMARK(BM_d_OpenCvMinMaxLoc);
+BENCHMARK(BM_a_Ours)->Arg(kCachedFrames)->Arg(kFrames);
+BENCHMARK(BM_b_OpenCvThresholdContoursMoments)->Arg(kCachedFrames)->Arg(kFrames);
+BENCHMARK(BM_b2_OpenCvThresholdContoursGreyMoments)->Arg(kCachedFrames)->Arg(kFrames);
+BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault)->Arg(kCachedFrames)->Arg(kFrames);
+BENCHMARK(BM_d_OpenCvMinMaxLoc)->Arg(kCachedFrames)->Arg(kFrames);
 
-// Records the mean real time per iteration of each benchmark for the ratio table.
+// Records the CPU time per iteration of each benchmark for the ratio table.
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   std::map<std::string, double> us;
@@ -155,13 +165,18 @@ int main(int argc, char** argv) {
     auto it = rep.us.find(name);
     return it == rep.us.end() ? 0.0 : it->second;
   };
-  const double b2 = get("BM_b2_OpenCvThresholdContoursGreyMoments");
-  const double a = get("BM_a_Ours"), b = get("BM_b_OpenCvThresholdContoursMoments"),
-               c = get("BM_c_OpenCvSimpleBlobDetectorDefault"), d = get("BM_d_OpenCvMinMaxLoc");
-  std::printf("\nExtraction, 512x512 frame, 48 markers, one core (AVX2 path: %s)\n",
+  std::printf("\nExtraction, 512x512 frame, 48 markers, one core, CPU time (AVX2 path: %s)\n",
               ptm::CpuHasAvx2() ? "yes" : "no");
-  std::printf("  (a) ours                         %9.2f us   goal <= 15 us\n", a);
-  if (a > 0) {
+  for (const int nf : {kCachedFrames, kFrames}) {
+    const std::string suffix = "/" + std::to_string(nf);
+    auto at = [&](const char* name) { return get((std::string(name) + suffix).c_str()); };
+    const double a = at("BM_a_Ours"), b = at("BM_b_OpenCvThresholdContoursMoments"),
+                 b2 = at("BM_b2_OpenCvThresholdContoursGreyMoments"),
+                 c = at("BM_c_OpenCvSimpleBlobDetectorDefault"), d = at("BM_d_OpenCvMinMaxLoc");
+    if (a <= 0) continue;
+    std::printf("%d frames cycled (%d KiB, %s):\n", nf, nf * kSize * kSize / 1024,
+                nf == kCachedFrames ? "L2-resident: the issue's 'frame in cache'" : "from L3");
+    std::printf("  (a) ours                         %9.2f us   goal <= 15 us\n", a);
     std::printf("  (b) threshold+findContours+moments %7.2f us   (b)/(a) = %6.1fx  goal >= 5x\n", b, b / a);
     std::printf("  (b') same, grey-level ROI moments  %7.2f us   (b')/(a) = %5.1fx  (reference)\n", b2, b2 / a);
     std::printf("  (c) SimpleBlobDetector defaults  %9.2f us   (c)/(a) = %6.1fx  goal >= 20x\n", c, c / a);

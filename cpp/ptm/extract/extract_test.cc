@@ -50,7 +50,14 @@ TEST(ScanRowRuns, SimdPathsAgreeWithScalar) {
         ScanRowRuns(row.data(), m, width, 50, &avx, 1);
         EXPECT_EQ(ref, sse) << "width " << width;
         EXPECT_EQ(ref, avx) << "width " << width;
-        // The reference itself: every pixel is bright iff it is inside a run.
+        // The reference itself: runs are non-empty, in order and maximal (a dark pixel between
+        // two runs), and every pixel is bright iff it is inside a run.
+        for (size_t k = 0; k < ref.size(); k += 2) {
+          ASSERT_LT(ref[k], ref[k + 1]);
+          if (k + 2 < ref.size()) {
+            ASSERT_LT(ref[k + 1], ref[k + 2]);
+          }
+        }
         std::vector<int> bright(width, 0);
         for (size_t k = 0; k < ref.size(); k += 2)
           for (int x = ref[k]; x < ref[k + 1]; ++x) bright[x] = 1;
