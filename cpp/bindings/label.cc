@@ -74,11 +74,21 @@ void BindLabel(py::module_& m) {
       .def_readwrite("marker_b", &label::LinkBand::marker_b)
       .def_readwrite("min_mm", &label::LinkBand::min_mm)
       .def_readwrite("max_mm", &label::LinkBand::max_mm);
+  py::class_<label::LinkJoint>(m, "LinkJoint")
+      .def(py::init<>())
+      .def(py::init([](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double tol) {
+             return label::LinkJoint{a, b, tol};
+           }),
+           py::arg("local_a"), py::arg("local_b"), py::arg("tolerance_mm"))
+      .def_readwrite("local_a", &label::LinkJoint::local_a)
+      .def_readwrite("local_b", &label::LinkJoint::local_b)
+      .def_readwrite("tolerance_mm", &label::LinkJoint::tolerance_mm);
   py::class_<label::LinkModel>(m, "LinkModel")
       .def(py::init<>())
       .def_readwrite("part_a", &label::LinkModel::part_a)
       .def_readwrite("part_b", &label::LinkModel::part_b)
-      .def_readwrite("bands", &label::LinkModel::bands);
+      .def_readwrite("bands", &label::LinkModel::bands)
+      .def_readwrite("joints", &label::LinkModel::joints);
   py::class_<label::ExtraBand>(m, "ExtraBand")
       .def(py::init<>())
       .def(py::init([](int part, int marker, double lo, double hi) { return label::ExtraBand{part, marker, lo, hi}; }))
@@ -169,7 +179,16 @@ void BindLabel(py::module_& m) {
             py::gil_scoped_release release;
             return lab.LabelBatch(data, f, n);
           },
-          py::arg("frames"));
+          py::arg("frames"))
+      .def("last_candidates", [](const label::Labeler& lab) {
+        py::list parts;
+        for (const auto& cands : lab.LastCandidates()) {
+          py::list l;
+          for (const auto& c : cands) l.append(py::make_tuple(c.rows, c.num_found, c.rms_mm, c.score));
+          parts.append(l);
+        }
+        return parts;
+      }, "Diagnostics: per part, the candidates (rows, num_found, rms_mm, score) of the last label() call.");
 
   // Synthetic scenes (tests and benchmarks): (model, points (n, 3), truth (n,) marker or -1).
   m.def(

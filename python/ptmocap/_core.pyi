@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'random_polyhedron', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
+__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkJoint', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'random_polyhedron', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
 class Intrinsics:
     @staticmethod
     def from_params(arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[7, 1]"], arg1: typing.SupportsInt | typing.SupportsIndex, arg2: typing.SupportsInt | typing.SupportsIndex) -> Intrinsics:
@@ -794,9 +794,9 @@ class PolyhedraScene:
 class ThresholdMode:
     """
     Members:
-    
+
       FIXED
-    
+
       ADAPTIVE
     """
     ADAPTIVE: typing.ClassVar[ThresholdMode]
@@ -951,17 +951,17 @@ class MarkerExtractor:
 class AngleStatus:
     """
     Members:
-    
+
       OK
-    
+
       NO_SAMPLES
-    
+
       BEFORE_SAMPLES
-    
+
       AFTER_SAMPLES
-    
+
       GAP
-    
+
       NOT_FINITE
     """
     AFTER_SAMPLES: typing.ClassVar[AngleStatus]
@@ -1167,6 +1167,31 @@ class LinkBand:
     @min_mm.setter
     def min_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class LinkJoint:
+    @typing.overload
+    def __init__(self) -> None:
+        ...
+    @typing.overload
+    def __init__(self, local_a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], local_b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def local_a(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @local_a.setter
+    def local_a(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def local_b(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @local_b.setter
+    def local_b(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def tolerance_mm(self) -> float:
+        ...
+    @tolerance_mm.setter
+    def tolerance_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class LinkModel:
     def __init__(self) -> None:
         ...
@@ -1175,6 +1200,12 @@ class LinkModel:
         ...
     @bands.setter
     def bands(self, arg0: collections.abc.Sequence[LinkBand]) -> None:
+        ...
+    @property
+    def joints(self) -> list[LinkJoint]:
+        ...
+    @joints.setter
+    def joints(self, arg0: collections.abc.Sequence[LinkJoint]) -> None:
         ...
     @property
     def part_a(self) -> int:
@@ -1268,9 +1299,9 @@ class BodyModelData:
 class LabelMethod:
     """
     Members:
-    
+
       FAST
-    
+
       REFERENCE
     """
     FAST: typing.ClassVar[LabelMethod]
@@ -1439,6 +1470,10 @@ class Labeler:
         ...
     def label_batch(self, frames: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> list[LabelResult]:
         ...
+    def last_candidates(self) -> list:
+        """
+        Diagnostics: per part, the candidates (rows, num_found, rms_mm, score) of the last label() call.
+        """
     @property
     def options(self) -> LabelerOptions:
         ...
@@ -1459,17 +1494,17 @@ class ArticulatedBody:
 class CalibStatus:
     """
     Members:
-    
+
       SUCCESS
-    
+
       INVALID_INPUT
-    
+
       TOO_FEW_OBSERVATIONS
-    
+
       UNOBSERVABLE
-    
+
       TOO_MANY_OUTLIERS
-    
+
       NOT_CONVERGED
     """
     INVALID_INPUT: typing.ClassVar[CalibStatus]
@@ -1516,11 +1551,11 @@ class CalibStatus:
 class RobustLoss:
     """
     Members:
-    
+
       NONE
-    
+
       HUBER
-    
+
       CAUCHY
     """
     CAUCHY: typing.ClassVar[RobustLoss]
@@ -1831,9 +1866,9 @@ class JointCalibrationSummary:
 class RegisterTable:
     """
     Members:
-    
+
       HOLDING
-    
+
       INPUT
     """
     HOLDING: typing.ClassVar[RegisterTable]
@@ -1876,9 +1911,9 @@ class RegisterTable:
 class WordOrder:
     """
     Members:
-    
+
       HIGH_FIRST
-    
+
       LOW_FIRST
     """
     HIGH_FIRST: typing.ClassVar[WordOrder]
@@ -1921,9 +1956,9 @@ class WordOrder:
 class ModbusProtocol:
     """
     Members:
-    
+
       TCP
-    
+
       RTU
     """
     RTU: typing.ClassVar[ModbusProtocol]
@@ -1966,9 +2001,9 @@ class ModbusProtocol:
 class Axis:
     """
     Members:
-    
+
       PAN
-    
+
       TILT
     """
     PAN: typing.ClassVar[Axis]
@@ -2011,19 +2046,19 @@ class Axis:
 class HwStatusCode:
     """
     Members:
-    
+
       OK
-    
+
       TIMEOUT
-    
+
       CONNECTION
-    
+
       EXCEPTION
-    
+
       OUT_OF_RANGE
-    
+
       INVALID_ARGUMENT
-    
+
       IO
     """
     CONNECTION: typing.ClassVar[HwStatusCode]
@@ -2071,15 +2106,15 @@ class HwStatusCode:
 class HeadState:
     """
     Members:
-    
+
       IDLE
-    
+
       OK
-    
+
       UNKNOWN
-    
+
       RECONNECTING
-    
+
       SHUTDOWN
     """
     IDLE: typing.ClassVar[HeadState]
@@ -2125,15 +2160,15 @@ class HeadState:
 class ServerFault:
     """
     Members:
-    
+
       NONE
-    
+
       SILENT
-    
+
       EXCEPTION
-    
+
       DISCONNECT
-    
+
       OUT_OF_RANGE
     """
     DISCONNECT: typing.ClassVar[ServerFault]
@@ -2179,15 +2214,15 @@ class ServerFault:
 class InterpolationFlag:
     """
     Members:
-    
+
       OK
-    
+
       EXTRAPOLATED
-    
+
       GAP
-    
+
       OUT_OF_RANGE
-    
+
       EMPTY
     """
     EMPTY: typing.ClassVar[InterpolationFlag]
@@ -2233,11 +2268,11 @@ class InterpolationFlag:
 class TrackMode:
     """
     Members:
-    
+
       TRACKING
-    
+
       HOLDING
-    
+
       SEARCHING
     """
     HOLDING: typing.ClassVar[TrackMode]
@@ -3030,25 +3065,25 @@ class TrackingController:
 class StreamEvent:
     """
     Members:
-    
+
       CONNECTED
-    
+
       CONNECTION_CLOSED
-    
+
       CAPTURE_STARTED
-    
+
       CAPTURE_STOPPED
-    
+
       CALIBRATION_STARTED
-    
+
       CALIBRATION_STOPPED
-    
+
       RT_FROM_FILE_STARTED
-    
+
       RT_FROM_FILE_STOPPED
-    
+
       CAMERA_SETTINGS_CHANGED
-    
+
       QTM_SHUTTING_DOWN
     """
     CALIBRATION_STARTED: typing.ClassVar[StreamEvent]

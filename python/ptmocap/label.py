@@ -27,6 +27,8 @@ Body model file (YAML, millimetres)
       - parts: [pelvis, lthigh]
         bands:                    # [marker of first part, marker of second, min mm, max mm]
           - [LASI, LTH1, 140.0, 210.0]
+        joints:                   # optional: a point fixed in both part frames (hip centre)
+          - {a: [60.1, 85.3, -90.2], b: [0.4, 2.1, 180.7], tolerance_mm: 14.0}
     extras:                       # markers in no part: [part, part marker, min mm, max mm]
       LTHI:
         - [lthigh, LTH1, 60.0, 75.0]
@@ -57,7 +59,7 @@ import numpy as np
 from . import _core
 from .errors import ConfigError
 
-__all__ = ["BodyModel", "Part", "Link", "Labeler", "LabelResult", "PartPose", "FORMAT"]
+__all__ = ["BodyModel", "Part", "Link", "Joint", "Labeler", "LabelResult", "PartPose", "FORMAT"]
 
 FORMAT = "ptmocap-body-model"
 
@@ -74,12 +76,24 @@ class Part:
 
 
 @dataclass
+class Joint:
+    """A point fixed in both parts of a link: ``local_a`` (3,) in part_a's frame, ``local_b`` (3,)
+    in part_b's frame (mm); the two fitted poses must map it within ``tolerance_mm``."""
+
+    local_a: np.ndarray
+    local_b: np.ndarray
+    tolerance_mm: float
+
+
+@dataclass
 class Link:
-    """Adjacent parts and their distance bands ``(marker_a, marker_b, min_mm, max_mm)``."""
+    """Adjacent parts, their distance bands ``(marker_a, marker_b, min_mm, max_mm)`` and optional
+    joints."""
 
     part_a: str
     part_b: str
     bands: list[tuple[str, str, float, float]] = field(default_factory=list)
+    joints: list[Joint] = field(default_factory=list)
 
 
 def _collinear(local: np.ndarray) -> bool:
@@ -104,7 +118,12 @@ class BodyModel:
             local = np.asarray(p.local_mm, dtype=np.float64)
             mt = None if p.marker_tolerance_mm is None else np.asarray(p.marker_tolerance_mm, dtype=np.float64)
             self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm), mt)
-        self.links = [Link(lk.part_a, lk.part_b, [tuple(b) for b in lk.bands]) for lk in links]  # type: ignore[misc]
+        self.links = [
+            Link(lk.part_a, lk.part_b, [tuple(b) for b in lk.bands],  # type: ignore[misc]
+                 [Joint(np.asarray(j.local_a, dtype=np.float64), np.asarray(j.local_b, dtype=np.float64),
+                        float(j.tolerance_mm)) for j in lk.joints])
+            for lk in links
+        ]
         self.extras = {str(k): [tuple(b) for b in v] for k, v in (extras or {}).items()}
         self.source = source
         self.validate()
@@ -182,6 +201,15 @@ class BodyModel:
                     raise self._error(key, f"link {lk.part_a}-{lk.part_b}: marker '{mb}' is not in part '{lk.part_b}'")
                 if not (0 <= float(lo) <= float(hi)):
                     raise self._error(key, f"link {lk.part_a}-{lk.part_b}: band {ma}-{mb} [{lo}, {hi}] is invalid")
+            for j, jt in enumerate(lk.joints):
+                jkey = f"{key}.joints[{j}]"
+                if jt.local_a.shape != (3,) or jt.local_b.shape != (3,):
+                    raise self._error(jkey, f"link {lk.part_a}-{lk.part_b}: joint needs a: [x, y, z] and b: [x, y, z]")
+                if not (np.all(np.isfinite(jt.local_a)) and np.all(np.isfinite(jt.local_b))):
+                    raise self._error(jkey, f"link {lk.part_a}-{lk.part_b}: joint has non-finite coordinates")
+                if not (np.isfinite(jt.tolerance_mm) and jt.tolerance_mm > 0):
+                    raise self._error(jkey, f"link {lk.part_a}-{lk.part_b}: joint tolerance_mm must be > 0, "
+                                      f"got {jt.tolerance_mm}")
         for m, bands in self.extras.items():
             key = f"extras.{m}"
             if m in in_parts:
@@ -224,6 +252,7 @@ class BodyModel:
             cl.part_b = pidx.get(lk.part_b, -1)
             cl.bands = [_core.LinkBand(index.get(a, -1), index.get(b, -1), float(lo), float(hi))
                         for a, b, lo, hi in lk.bands]
+            cl.joints = [_core.LinkJoint(j.local_a, j.local_b, float(j.tolerance_mm)) for j in lk.joints]
             links.append(cl)
         data.links = links
         extras = []
@@ -253,7 +282,10 @@ class BodyModel:
                 for name, p in self.parts.items()
             },
             "links": [
-                {"parts": [lk.part_a, lk.part_b], "bands": [[a, b, r(lo), r(hi)] for a, b, lo, hi in lk.bands]}
+                {"parts": [lk.part_a, lk.part_b], "bands": [[a, b, r(lo), r(hi)] for a, b, lo, hi in lk.bands],
+                 **({} if not lk.joints else {"joints": [
+                     {"a": [r(v) for v in j.local_a], "b": [r(v) for v in j.local_b], "tolerance_mm": r(j.tolerance_mm)}
+                     for j in lk.joints]})}
                 for lk in self.links
             ],
             "extras": {m: [[pn, pm, r(lo), r(hi)] for pn, pm, lo, hi in bands] for m, bands in self.extras.items()},
@@ -308,7 +340,18 @@ class BodyModel:
                 if not (isinstance(b, (list, tuple)) and len(b) == 4):
                     raise err(f"links[{i}].bands", f"expected [marker_a, marker_b, min_mm, max_mm], got {b!r}")
                 bands.append((str(b[0]), str(b[1]), float(b[2]), float(b[3])))
-            links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands))
+            joints = []
+            for j, jt in enumerate(lk.get("joints") or []):
+                jkey = f"links[{i}].joints[{j}]"
+                if not (isinstance(jt, dict) and all(isinstance(jt.get(k), (list, tuple)) and len(jt[k]) == 3
+                                                     for k in ("a", "b"))):
+                    raise err(jkey, "expected {a: [x, y, z], b: [x, y, z], tolerance_mm: t}")
+                try:
+                    joints.append(Joint(np.array([float(v) for v in jt["a"]]), np.array([float(v) for v in jt["b"]]),
+                                        float(jt.get("tolerance_mm", float("nan")))))
+                except (TypeError, ValueError):
+                    raise err(jkey, "joint coordinates and tolerance_mm must be numbers") from None
+            links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands, joints))
         extras: dict[str, list] = {}
         for m, bands in (d.get("extras") or {}).items():
             out = []
@@ -467,8 +510,10 @@ def _from_core(data: Any, source: Optional[str] = None) -> BodyModel:
                           np.asarray(p.marker_tolerance_mm) if len(p.marker_tolerance_mm) else None)
              for p in data.parts}
     pn = [p.name for p in data.parts]
-    links = [Link(pn[lk.part_a], pn[lk.part_b], [(names[b.marker_a], names[b.marker_b], b.min_mm, b.max_mm)
-                                                  for b in lk.bands]) for lk in data.links]
+    links = [Link(pn[lk.part_a], pn[lk.part_b],
+                  [(names[b.marker_a], names[b.marker_b], b.min_mm, b.max_mm) for b in lk.bands],
+                  [Joint(np.asarray(j.local_a), np.asarray(j.local_b), j.tolerance_mm) for j in lk.joints])
+             for lk in data.links]
     extras = {names[e.marker]: [(pn[b.part], names[b.marker], b.min_mm, b.max_mm) for b in e.bands]
               for e in data.extras}
     return BodyModel(parts, links, extras, source=source)

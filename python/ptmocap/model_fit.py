@@ -26,6 +26,14 @@ Method
   seen; every marker of either part keeps its narrowest 0.1-99.9 % band (so mirror or rotated
   labelings of a part change some band), at most ``bands_per_link`` in all, each widened by
   ``margin_mm + 3 mm + 10 %`` of the range.
+* Joints (``joints=True``): for every link, the point fixed in both part frames that the two
+  fitted poses map closest together over the frames where both parts are complete (a ball
+  joint's centre; for a hinge, the point of its axis nearest both parts): the linear least
+  squares ``min sum |R_a c_a + t_a - R_b c_b - t_b|^2`` over ``(c_a, c_b)`` (the SCoRE method of
+  Ehrig et al. 2006), with directions the motion does not determine left at minimum norm,
+  frames with a gap over median + 5 MAD rejected, then solved again. Tolerance:
+  ``1.25 * q99.9 gap + margin_mm + 2 mm``. The gap of a wrong candidate (a near-symmetric
+  cluster turned round, or a congruent cluster of another segment) is typically hundreds of mm.
 * Extras: the same, between the extra and the markers of its listed parts (``bands_per_extra``).
 The take may hold other points: only the markers named in the segments file are used.
 """
@@ -39,7 +47,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from .errors import ConfigError
-from .label import BodyModel, Link, Part
+from .label import BodyModel, Joint, Link, Part
 
 __all__ = ["Segments", "load_segments", "fit_model", "kabsch_batch"]
 
@@ -139,8 +147,10 @@ def _pair_dist(x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x[..., iu[0], :] - x[..., iu[1], :], axis=-1)
 
 
-def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> tuple[np.ndarray, float, np.ndarray, int]:
-    """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, marker tolerances (m,), frames used)."""
+def _fit_part(name: str, pts: np.ndarray, margin_mm: float,
+              min_tol: float) -> tuple[np.ndarray, float, np.ndarray, int, int]:
+    """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, marker tolerances (m,), inlier frames,
+    complete frames)."""
     complete = np.all(np.isfinite(pts), axis=(1, 2))
     x = pts[complete]
     if len(x) < 5:
@@ -156,7 +166,7 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> t
         rms = np.sqrt(((aligned - x) ** 2).sum(axis=2).mean(axis=1))
         medr = np.median(rms)
         mad = np.median(np.abs(rms - medr)) + 1e-9
-        inliers = rms <= max(medr + 5 * 1.4826 * mad, 2.0 * medr, 1.0)
+        inliers = rms <= max(medr + 5 * 1.4826 * mad, 3.0 * medr, medr + 10.0)
         # Bring the inlier frames into the template frame and average.
         back = np.einsum("fji,fmj->fmi", r[inliers], x[inliers] - t[inliers, None, :])
         template = back.mean(axis=0)
@@ -173,7 +183,51 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float) -> t
     ddev = np.abs(_pair_dist(xi) - _pair_dist(local[None])[0])
     tol = 1.25 * max(float(np.quantile(dev, 0.999)), float(np.quantile(ddev, 0.999))) + margin_mm
     marker_tol = np.maximum(1.25 * np.quantile(dev, 0.999, axis=0) + 0.5 * margin_mm, 0.5 * min_tol)
-    return local, max(tol, min_tol), np.minimum(marker_tol, max(tol, min_tol)), int(complete.sum())
+    return local, max(tol, min_tol), np.minimum(marker_tol, max(tol, min_tol)), int(inliers.sum()), int(complete.sum())
+
+
+def _part_poses(part: Part, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """world_from_part per frame (rotations (F, 3, 3), translations (F, 3)), NaN where the part
+    is incomplete."""
+    f = pts.shape[0]
+    rot = np.full((f, 3, 3), np.nan)
+    tr = np.full((f, 3), np.nan)
+    ok = np.all(np.isfinite(pts), axis=(1, 2))
+    if ok.any():
+        r, t, _ = kabsch_batch(np.asarray(part.local_mm), pts[ok])
+        rot[ok], tr[ok] = r, t
+    return rot, tr
+
+
+def _fit_joint(pose_a: tuple[np.ndarray, np.ndarray], pose_b: tuple[np.ndarray, np.ndarray],
+               margin_mm: float, min_frames: int = 20) -> Optional[Joint]:
+    """The joint point of two parts (see the module docstring), or None with too few frames."""
+    ra, ta = pose_a
+    rb, tb = pose_b
+    ok = np.isfinite(ta[:, 0]) & np.isfinite(tb[:, 0])
+    if ok.sum() < min_frames:
+        return None
+    ra, ta, rb, tb = ra[ok], ta[ok], rb[ok], tb[ok]
+
+    def solve(sel: np.ndarray) -> np.ndarray:
+        m = np.concatenate([ra[sel], -rb[sel]], axis=2).reshape(-1, 6)
+        y = (tb[sel] - ta[sel]).reshape(-1)
+        return np.linalg.lstsq(m, y, rcond=1e-3)[0]
+
+    def gaps(c: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(np.einsum("fij,j->fi", ra, c[:3]) + ta - np.einsum("fij,j->fi", rb, c[3:]) - tb, axis=1)
+
+    sel = np.ones(len(ta), dtype=bool)
+    c = solve(sel)
+    for _ in range(2):
+        g = gaps(c)
+        med = float(np.median(g))
+        mad = float(np.median(np.abs(g - med))) + 1e-9
+        sel = g <= max(med + 5 * 1.4826 * mad, 2.0 * med, 2.0)
+        c = solve(sel)
+    g = gaps(c)[sel]
+    tol = 1.25 * float(np.quantile(g, 0.999)) + margin_mm + 2.0
+    return Joint(c[:3].copy(), c[3:].copy(), tol)
 
 
 def _bands(a_pts: np.ndarray, b_pts: np.ndarray, a_names: Sequence[str], b_names: Sequence[str], keep: int,
@@ -214,6 +268,7 @@ def fit_model(
     bands_per_link: int = 8,
     bands_per_extra: int = 4,
     per_marker_tolerance: bool = True,
+    joints: bool = True,
 ) -> tuple[BodyModel, dict]:
     """Fits a :class:`BodyModel` to a labeled take.
 
@@ -237,17 +292,20 @@ def fit_model(
     report: dict[str, Any] = {"parts": {}, "links": [], "extras": {}}
     for name, ms in segments.parts.items():
         sub = pts[:, [index[m] for m in ms]]
-        local, tol, marker_tol, used = _fit_part(name, sub, margin_mm, min_tolerance_mm)
+        local, tol, marker_tol, used, complete = _fit_part(name, sub, margin_mm, min_tolerance_mm)
         parts[name] = Part(list(ms), local, tol, marker_tol if per_marker_tolerance else None)
-        report["parts"][name] = {"frames": used, "tolerance_mm": tol}
+        report["parts"][name] = {"frames": used, "complete_frames": complete, "tolerance_mm": tol}
     links = []
+    poses = {name: _part_poses(p, pts[:, [index[m] for m in p.markers]]) for name, p in parts.items()}
     for a, b in segments.links:
         ma, mb = segments.parts[a], segments.parts[b]
         bands = _bands(pts[:, [index[m] for m in ma]], pts[:, [index[m] for m in mb]], ma, mb, bands_per_link,
                        margin_mm + 3.0)
-        if bands:
-            links.append(Link(a, b, bands))
-        report["links"].append({"parts": [a, b], "bands": len(bands)})
+        joint = _fit_joint(poses[a], poses[b], margin_mm) if joints else None
+        if bands or joint:
+            links.append(Link(a, b, bands, [joint] if joint else []))
+        report["links"].append({"parts": [a, b], "bands": len(bands),
+                                "joint_tolerance_mm": joint.tolerance_mm if joint else None})
     extras: dict[str, list] = {}
     for m, ps in segments.extras.items():
         bands: list[tuple[str, str, float, float]] = []

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ptmocap import ConfigError, FileFormatError, _core
-from ptmocap.label import BodyModel, Labeler, Link, Part
+from ptmocap.label import BodyModel, Joint, Labeler, Link, Part
 
 
 def full_body(seed: int = 1) -> tuple[object, BodyModel]:
@@ -61,6 +61,26 @@ class TestBodyModel:
         m = small_model()
         with pytest.raises(ConfigError, match=r"marker 'S1' is not in part 'thigh'"):
             BodyModel(m.parts, [Link("thigh", "shank", [("S1", "S2", 1.0, 2.0)])])
+
+    def test_joint_round_trip_and_errors(self, tmp_path):
+        m = small_model()
+        joint = Joint(np.array([10.0, 0.0, -420.0]), np.array([0.0, 0.0, 0.0]), 12.5)
+        m = BodyModel(m.parts, [Link("thigh", "shank", m.links[0].bands, [joint])], m.extras)
+        path = tmp_path / "body.yaml"
+        m.save(path)
+        again = BodyModel.load(path)
+        (j,) = again.links[0].joints
+        np.testing.assert_allclose(j.local_a, joint.local_a)
+        np.testing.assert_allclose(j.local_b, joint.local_b)
+        assert j.tolerance_mm == pytest.approx(12.5)
+        core = BodyModel.from_core(again.to_core())
+        assert core.links[0].joints[0].tolerance_mm == pytest.approx(12.5)
+        with pytest.raises(ConfigError, match=r"link thigh-shank: joint tolerance_mm must be > 0"):
+            BodyModel(m.parts, [Link("thigh", "shank", [], [Joint(np.zeros(3), np.zeros(3), 0.0)])])
+        bad = tmp_path / "bad.yaml"
+        bad.write_text(path.read_text().replace("tolerance_mm: 12.5", "tolerance_mm: wide"))
+        with pytest.raises(ConfigError, match=r"links\[0\]\.joints\[0\]"):
+            BodyModel.load(bad)
 
     def test_load_errors(self, tmp_path):
         with pytest.raises(FileFormatError):

@@ -49,6 +49,39 @@ def test_segments_fit_every_take(seg_path):
     assert len(model.links) == len(seg.links)
 
 
+@pytest.mark.parametrize("take_name", ["opensim-core_constraintTest.trc", "opensim-core_walking2.c3d"])
+def test_fit_learns_joints_that_hold_on_held_out_frames(take_name):
+    from ptmocap.model_fit import kabsch_batch
+
+    take, seg, pts = la.load(take_name)
+    fit, test = la.split_frames(pts, take.rate)
+    model, report = fit_model(seg, pts, seg.markers, frames=fit)
+
+    def poses(part, frames):
+        cols = [seg.markers.index(m) for m in model.parts[part].markers]
+        x = pts[frames][:, cols]
+        ok = np.all(np.isfinite(x), axis=(1, 2))
+        r, t, _ = kabsch_batch(model.parts[part].local_mm, x[ok])
+        return ok, r, t
+
+    for lk in model.links:
+        (joint,) = lk.joints
+        assert 2.0 < joint.tolerance_mm < 100.0, (lk.part_a, lk.part_b)
+        oka, ra, ta = poses(lk.part_a, test)
+        okb, rb, tb = poses(lk.part_b, test)
+        both = oka & okb
+        ia, ib = np.cumsum(oka)[both] - 1, np.cumsum(okb)[both] - 1
+        gap = np.linalg.norm(ra[ia] @ joint.local_a + ta[ia] - rb[ib] @ joint.local_b - tb[ib], axis=1)
+        assert len(gap) > 20
+        assert np.mean(gap <= joint.tolerance_mm) >= 0.99, (lk.part_a, lk.part_b, np.quantile(gap, 0.99))
+        # A wrong pose (the second part turned half round about its own first principal axis)
+        # breaks the joint: this is what tells near-symmetric clusters apart.
+        flip = np.diag([1.0, -1.0, -1.0])
+        wrong = np.linalg.norm(ra[ia] @ joint.local_a + ta[ia] - rb[ib] @ (flip @ joint.local_b) - tb[ib], axis=1)
+        if np.linalg.norm(joint.local_b[1:]) > joint.tolerance_mm:
+            assert np.median(wrong) > joint.tolerance_mm, (lk.part_a, lk.part_b)
+
+
 def test_fit_recovers_rigid_parts():
     """A take synthesised from known parts: local distances and tolerances come back."""
     from ptmocap import _core
@@ -144,8 +177,8 @@ def test_cli_errors(tmp_path):
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
 FLOORS = {
-    "pyCGM_Movement_trial.c3d": (95.0, 0.8),
-    "opensim-core_dataWithNaNsWithSpaces.trc": (96.5, 0.9),
+    "pyCGM_Movement_trial.c3d": (95.8, 0.45),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (97.0, 0.3),
 }
 
 

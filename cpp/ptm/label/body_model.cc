@@ -1,5 +1,6 @@
 #include "ptm/label/body_model.h"
 
+#include <cmath>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -123,6 +124,15 @@ bool BodyModel::IsValid(std::string* why) const {
       if (!check_band(ctx + " band " + MarkerName(*this, band.marker_a) + "-" + MarkerName(*this, band.marker_b),
                       band.min_mm, band.max_mm))
         return false;
+    }
+    for (const LinkJoint& joint : link.joints) {
+      if (!(joint.local_a.allFinite() && joint.local_b.allFinite()))
+        return Fail(why, ctx + ": joint has non-finite coordinates");
+      if (!(std::isfinite(joint.tolerance_mm) && joint.tolerance_mm > 0.0)) {
+        std::ostringstream os;
+        os << ctx << ": joint tolerance_mm must be > 0, got " << joint.tolerance_mm;
+        return Fail(why, os.str());
+      }
     }
   }
   std::vector<int> is_extra(num_markers(), 0);

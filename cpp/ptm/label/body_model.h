@@ -9,7 +9,8 @@
 //
 // Invariants (checked by Check()): marker names unique and non-empty; every part has >= 3
 // distinct markers that are not collinear; a marker appears at most once per part; link and
-// extra references point to existing parts/markers; every band has 0 <= min <= max.
+// extra references point to existing parts/markers; every band has 0 <= min <= max; every
+// joint has finite coordinates and a tolerance > 0.
 #pragma once
 
 #include <string>
@@ -43,11 +44,23 @@ struct LinkBand {
   double max_mm = 0.0;
 };
 
+// A joint between two adjacent parts: a point fixed in both part frames (a ball joint's centre,
+// or the point of a hinge axis nearest both parts), at most tolerance_mm apart when the two
+// fitted poses are applied. Unlike a distance band it constrains the whole pose of each part,
+// so it tells apart orientations of a near-symmetric cluster and congruent clusters on
+// different segments.
+struct LinkJoint {
+  Eigen::Vector3d local_a = Eigen::Vector3d::Zero();  // in part_a's frame, mm
+  Eigen::Vector3d local_b = Eigen::Vector3d::Zero();  // in part_b's frame, mm
+  double tolerance_mm = 0.0;
+};
+
 // Labeling element model link between two adjacent parts.
 struct LinkModel {
   int part_a = -1;
   int part_b = -1;
   std::vector<LinkBand> bands;
+  std::vector<LinkJoint> joints;  // optional
 };
 
 // Distance band from an extra marker to a marker of a part, mm.

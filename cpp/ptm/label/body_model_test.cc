@@ -1,5 +1,6 @@
 #include "ptm/label/body_model.h"
 
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -13,7 +14,7 @@ BodyModel TwoParts() {
   m.marker_names = {"A", "B", "C", "D", "E", "F", "X"};
   m.parts.push_back({"upper", {0, 1, 2}, {{0, 0, 0}, {100, 0, 0}, {0, 70, 0}}, 4.0, {}});
   m.parts.push_back({"lower", {2, 3, 4, 5}, {{0, 0, 0}, {90, 10, 0}, {0, 120, 5}, {30, 40, 60}}, 4.0, {}});
-  m.links.push_back({0, 1, {{0, 3, 50.0, 80.0}}});
+  m.links.push_back({0, 1, {{0, 3, 50.0, 80.0}}, {}});
   m.extras.push_back({6, {{0, 1, 10.0, 20.0}, {1, 4, 30.0, 40.0}}});
   return m;
 }
@@ -80,6 +81,19 @@ TEST(BodyModel, InvalidBand) {
   BodyModel m = TwoParts();
   m.links[0].bands[0].min_mm = 90.0;
   EXPECT_NE(Why(m).find("invalid band"), std::string::npos);
+}
+
+TEST(BodyModel, InvalidJointNamesTheLink) {
+  BodyModel m = TwoParts();
+  m.links[0].joints.push_back({Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(4, 5, 6), 0.0});
+  std::string why = Why(m);
+  EXPECT_NE(why.find("link 'upper'-'lower'"), std::string::npos) << why;
+  EXPECT_NE(why.find("joint tolerance_mm must be > 0"), std::string::npos) << why;
+  m.links[0].joints[0].tolerance_mm = 5.0;
+  m.links[0].joints[0].local_b(1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(Why(m).find("non-finite"), std::string::npos);
+  m.links[0].joints[0].local_b(1) = 5.0;
+  EXPECT_TRUE(m.IsValid(&why)) << why;
 }
 
 TEST(BodyModel, SharedMarkerAllowed) {

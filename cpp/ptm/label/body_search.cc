@@ -15,6 +15,7 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
   body.part_markers.resize(np);
   body.shared.resize(np);
   body.links.resize(np);
+  body.joints.resize(np);
   for (int p = 0; p < np; ++p) {
     const PartModel& part = model.parts[p];
     CompiledPart& cp = body.parts[p];
@@ -55,8 +56,21 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
       body.links[link.part_a].push_back({link.part_b, va, vb, lo, hi});
       body.links[link.part_b].push_back({link.part_a, vb, va, lo, hi});
     }
+  for (const LinkModel& link : model.links)
+    for (const LinkJoint& joint : link.joints) {
+      body.joints[link.part_a].push_back({link.part_b, joint.local_a, joint.local_b, joint.tolerance_mm});
+      body.joints[link.part_b].push_back({link.part_a, joint.local_b, joint.local_a, joint.tolerance_mm});
+    }
+  body.neighbours.resize(np);
+  for (const LinkModel& link : model.links) {
+    if (link.bands.empty() && link.joints.empty()) continue;
+    for (auto [p, q] : {std::pair{link.part_a, link.part_b}, std::pair{link.part_b, link.part_a}}) {
+      auto& nb = body.neighbours[p];
+      if (std::find(nb.begin(), nb.end(), q) == nb.end()) nb.push_back(q);
+    }
+  }
   std::vector<char> free(np, 1);  // no links, shared markers or extras
-  for (int p = 0; p < np; ++p) free[p] = body.links[p].empty() && body.shared[p].empty();
+  for (int p = 0; p < np; ++p) free[p] = body.links[p].empty() && body.joints[p].empty() && body.shared[p].empty();
   for (const ExtraModel& extra : model.extras)
     for (const ExtraBand& band : extra.bands) free[band.part] = 0;
   auto identical = [&](int p, int q) {
@@ -98,14 +112,20 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
 
 namespace {
 
+// Bonus of a satisfied link between two chosen parts: a fifth of an observed marker
+// (kSupportWeight), far above the residual terms.
+constexpr double kLinkBonus = 200.0;
 // Weight of the link-band term in the score, per band (a candidate's own residual term is
-// rms / tol, at most about 1): enough to break ties between congruent or mirror candidates,
-// never enough to outweigh one observed marker (kSupportWeight).
+// rms / tol, at most about 1): enough to break ties between congruent or mirror candidates.
 constexpr double kLinkWeight = 0.25;
+// Weight of a joint's gap (0 when both parts put the joint on the same point, 1 at the joint's
+// tolerance): the strongest tie-breaker, since it sees the whole pose of both parts.
+constexpr double kJointWeight = 1.0;
 
-// Whether candidate c of part p fits the parts already chosen in ws->chosen.
+// Whether candidate c of part p fits the parts already chosen in ws->chosen; *link_gain is the
+// links' contribution to the score (a bonus per chosen neighbour, minus the soft terms).
 bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, const BodyWorkspace& ws,
-                double* link_penalty = nullptr) {
+                double* link_gain = nullptr) {
   double penalty = 0.0;
   const int* map = sets[p].mapping(c);
   const Eigen::Vector3d* pos = sets[p].position(c);
@@ -133,9 +153,23 @@ bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets,
     if (d < l.min_mm || d > l.max_mm) return false;
     // Soft term: distance from the band centre, 0 at the centre, 1 at the edge.
     const double half = 0.5 * (l.max_mm - l.min_mm) + 1e-6;
-    penalty += std::abs(d - 0.5 * (l.min_mm + l.max_mm)) / half;
+    penalty += kLinkWeight * std::abs(d - 0.5 * (l.min_mm + l.max_mm)) / half;
   }
-  if (link_penalty) *link_penalty = kLinkWeight * penalty;
+  if (!body.joints[p].empty()) {
+    const RigidTransform& pose = sets[p][c].world_from_part;
+    for (const CompiledBody::JointRef& j : body.joints[p]) {
+      const int cq = ws.chosen[j.other_part];
+      if (cq < 0) continue;
+      const double gap = (pose * j.local - sets[j.other_part][cq].world_from_part * j.other_local).norm();
+      if (gap > j.tolerance_mm) return false;
+      penalty += kJointWeight * gap / j.tolerance_mm;
+    }
+  }
+  if (link_gain) {
+    int linked = 0;
+    for (int q : body.neighbours[p]) linked += ws.chosen[q] >= 0;
+    *link_gain = kLinkBonus * linked - penalty;
+  }
   return true;
 }
 
@@ -210,14 +244,15 @@ struct Dfs {
     const CandidateSet& set = sets[p];
     const bool symmetric = has_symmetry[p];
     for (int c = 0; c < set.size() && !aborted; ++c) {
-      if (score + set[c].score + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted by score
+      const double link_bound = kLinkBonus * ws->links_at[depth];
+      if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted
       const int key = symmetric ? Key(set, c) : 0;
       if (symmetric && !KeyOrdered(body, p, key, *ws)) continue;
-      double penalty = 0.0;
-      if (!Compatible(body, sets, p, c, *ws, &penalty)) continue;
+      double gain = 0.0;
+      if (!Compatible(body, sets, p, c, *ws, &gain)) continue;
       Apply(body, sets, p, c, +1, ws);
       ws->key[p] = key;
-      Run(depth + 1, score + set[c].score - penalty);
+      Run(depth + 1, score + set[c].score + gain);
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
@@ -240,8 +275,18 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
     if (sets[p].size() > 0) ws->order.push_back(p);
   std::stable_sort(ws->order.begin(), ws->order.end(), [&](int a, int b) { return sets[a].size() < sets[b].size(); });
   const int num = static_cast<int>(ws->order.size());
+  // Upper bound of what depths d.. can add: their best candidates, plus the bonus of every link
+  // whose later endpoint (in search order) lies there.
+  ws->depth_of.assign(np, -1);
+  for (int d = 0; d < num; ++d) ws->depth_of[ws->order[d]] = d;
+  ws->links_at.assign(num, 0);
+  for (int d = 0; d < num; ++d)
+    for (int q : body.neighbours[ws->order[d]])
+      if (ws->depth_of[q] >= 0 && ws->depth_of[q] < d) ++ws->links_at[d];
   ws->suffix_bound.assign(num + 1, 0.0);
-  for (int d = num - 1; d >= 0; --d) ws->suffix_bound[d] = ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score);
+  for (int d = num - 1; d >= 0; --d)
+    ws->suffix_bound[d] =
+        ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score + kLinkBonus * ws->links_at[d]);
   ws->key.assign(np, kUndecided);
   std::vector<char> has_symmetry(np, 0);
   for (int p = 0; p < np; ++p)
@@ -270,15 +315,15 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
     if (c < 0) continue;
     const int* map = sets[p].mapping(c);
     Apply(body, sets, p, c, -1, ws);
-    double own_penalty = 0.0;
-    Compatible(body, sets, p, c, *ws, &own_penalty);
-    const double floor = sets[p][c].score - own_penalty - margin;
+    double own_gain = 0.0;
+    Compatible(body, sets, p, c, *ws, &own_gain);
+    const double floor = sets[p][c].score + own_gain - margin;
     std::vector<char>& amb = (*ambiguous)[p];
     // Same part, other mapping.
     for (int c2 = 0; c2 < sets[p].size(); ++c2) {
-      if (c2 == c || sets[p][c2].score < floor || sets[p][c2].num_found < sets[p][c].num_found) continue;
-      double pen2 = 0.0;
-      if (!Compatible(body, sets, p, c2, *ws, &pen2) || sets[p][c2].score - pen2 < floor) continue;
+      if (c2 == c || sets[p][c2].num_found < sets[p][c].num_found) continue;
+      double gain2 = 0.0;
+      if (!Compatible(body, sets, p, c2, *ws, &gain2) || sets[p][c2].score + gain2 < floor) continue;
       const int* map2 = sets[p].mapping(c2);
       for (int v = 0; v < body.parts[p].num_markers; ++v)
         if (map[v] != map2[v]) amb[v] = 1;
@@ -287,14 +332,14 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
     for (int q = 0; q < np; ++q) {
       if (q == p || choice.chosen[q] >= 0) continue;
       for (int c2 = 0; c2 < sets[q].size(); ++c2) {
-        if (sets[q][c2].score < floor || sets[q][c2].num_found < sets[p][c].num_found) continue;
+        if (sets[q][c2].num_found < sets[p][c].num_found) continue;
         const int* map2 = sets[q].mapping(c2);
         bool overlap = false;
         for (int w = 0; w < body.parts[q].num_markers && !overlap; ++w)
           for (int v = 0; v < body.parts[p].num_markers && !overlap; ++v)
             overlap = map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v];
-        double pen2 = 0.0;
-        if (!overlap || !Compatible(body, sets, q, c2, *ws, &pen2) || sets[q][c2].score - pen2 < floor) continue;
+        double gain2 = 0.0;
+        if (!overlap || !Compatible(body, sets, q, c2, *ws, &gain2) || sets[q][c2].score + gain2 < floor) continue;
         for (int w = 0; w < body.parts[q].num_markers; ++w)
           for (int v = 0; v < body.parts[p].num_markers; ++v)
             if (map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v]) amb[v] = 1;
@@ -323,13 +368,13 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
     double score = 0;
     for (int p = 0; p < np && ok; ++p) {
       if (combo[p] < 0) continue;
-      double penalty = 0.0;
-      if (!Compatible(body, sets, p, combo[p], *ws, &penalty)) {
+      double gain = 0.0;
+      if (!Compatible(body, sets, p, combo[p], *ws, &gain)) {
         ok = false;
         break;
       }
       Apply(body, sets, p, combo[p], +1, ws);
-      score += sets[p][combo[p]].score - penalty;
+      score += sets[p][combo[p]].score + gain;
     }
     if (ok && score > best.score + kEps) {
       best.score = score;

@@ -4,8 +4,14 @@
 //   - every point is used by at most one marker (a shared joint marker may be used by several
 //     parts, but then they must all put it on the same point, or, when one of them only
 //     estimates it, within the sum of their tolerances);
-//   - every link band between two chosen parts holds (observed or estimated positions);
-// maximising the summed candidate score (support = observed markers first, then -rms/tol).
+//   - every link band between two chosen parts holds (observed or estimated positions), and
+//     every joint of a link: the joint point mapped by both parts' fitted poses lies within the
+//     joint's tolerance;
+// maximising the summed candidate score (support = observed markers first, then -rms/tol) plus a
+// bonus for every satisfied link between two chosen parts (less than one observed marker, so
+// support still comes first; minus small penalties for link distances off their band centres
+// and joint gaps). The bonus is what makes a part held in place by its neighbours beat an
+// isolated look-alike built from the same points (a penalty alone would favour the isolated one).
 // SolveBody() is a depth-first branch and bound: parts with the fewest candidates first,
 // candidates best first, "part absent" last, pruned when the score so far plus the best score
 // of every remaining part cannot beat the incumbent. SolveBodyExhaustive() is the paper's
@@ -28,6 +34,11 @@ struct CompiledBody {
     int other_part, local, other_local;
     float min_mm, max_mm;
   };
+  struct JointRef {
+    int other_part;
+    Eigen::Vector3d local, other_local;  // the joint in this part's frame and in the other's
+    double tolerance_mm;
+  };
   struct ExtraRef {
     int part, local;
     float min_mm, max_mm;
@@ -36,6 +47,8 @@ struct CompiledBody {
   std::vector<std::vector<int>> part_markers;  // per part: global marker of each local vertex
   std::vector<std::vector<SharedRef>> shared;  // per part
   std::vector<std::vector<LinkRef>> links;  // per part, both directions
+  std::vector<std::vector<JointRef>> joints;  // per part, both directions
+  std::vector<std::vector<int>> neighbours;  // per part: the parts it is linked to (bands or joints)
   // Per part: the lowest-index part it is interchangeable with (identical rigid model and
   // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
   // requiring interchangeable parts to take candidates in increasing order of their first point.
@@ -60,7 +73,7 @@ struct BodyChoice {
 
 // Scratch for the solvers (one per thread).
 struct BodyWorkspace {
-  std::vector<int> point_count, point_marker, order, chosen, key;
+  std::vector<int> point_count, point_marker, order, chosen, key, depth_of, links_at;
   std::vector<double> suffix_bound;
 };
 

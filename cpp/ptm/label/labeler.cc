@@ -89,6 +89,26 @@ std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, 
   return out;
 }
 
+std::vector<std::vector<Labeler::CandidateInfo>> Labeler::LastCandidates() const {
+  const Workspace& ws = *workspaces_[0];
+  std::vector<std::vector<CandidateInfo>> out(ws.sets.size());
+  for (size_t p = 0; p < ws.sets.size(); ++p) {
+    const CandidateSet& set = ws.sets[p];
+    for (int c = 0; c < set.size(); ++c) {
+      CandidateInfo info;
+      info.num_found = set[c].num_found;
+      info.rms_mm = set[c].rms_mm;
+      info.score = set[c].score;
+      for (int v = 0; v < set.num_markers(); ++v) {
+        const int k = set.mapping(c)[v];
+        info.rows.push_back(k >= 0 && k < static_cast<int>(ws.rows.size()) ? ws.rows[k] : -1);
+      }
+      out[p].push_back(std::move(info));
+    }
+  }
+  return out;
+}
+
 LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws,
                                 bool parallel_parts) {
   const auto t0 = std::chrono::steady_clock::now();

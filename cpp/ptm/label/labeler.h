@@ -113,6 +113,15 @@ class Labeler {
   // num_frames frames of n rows each, contiguous. Frames run in parallel on the pool.
   std::vector<LabelResult> LabelBatch(const double* xyz, int num_frames, int n);
 
+  // Diagnostics: the candidates of every part in the last Label() call (not LabelBatch), best
+  // first, with point indices as input rows.
+  struct CandidateInfo {
+    std::vector<int> rows;  // per local vertex: input row or -1
+    int num_found = 0;
+    double rms_mm = 0, score = 0;
+  };
+  std::vector<std::vector<CandidateInfo>> LastCandidates() const;
+
  private:
   struct Workspace;
   LabelResult LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws, bool parallel_parts);

@@ -312,7 +312,7 @@ TEST(Labeler, SharedJointMarkerAndExtra) {
   world.push_back(Eigen::Vector3d(80, 20, -380));  // EXTRA
   const double d1 = (world[7] - world[1]).norm(), d2 = (world[7] - world[4]).norm();
   m.extras.push_back({7, {{0, 1, d1 - 5, d1 + 5}, {1, 4, d2 - 5, d2 + 5}}});
-  m.links.push_back({0, 1, {{2, 4, (world[2] - world[4]).norm() - 10, (world[2] - world[4]).norm() + 10}}});
+  m.links.push_back({0, 1, {{2, 4, (world[2] - world[4]).norm() - 10, (world[2] - world[4]).norm() + 10}}, {}});
   Labeler lab(m, {});
   for (int trial = 0; trial < 20; ++trial) {
     RigidTransform t;
@@ -353,7 +353,7 @@ TEST(Labeler, LinksRejectInconsistentCandidates) {
   RigidTransform decoy;
   decoy.translation = Eigen::Vector3d(900, 0, 0);
   for (int k = 0; k < 4; ++k) world.push_back(decoy * m.parts[1].local_mm[k]);
-  m.links.push_back({0, 1, {{3, 7, 90.0, 110.0}}});
+  m.links.push_back({0, 1, {{3, 7, 90.0, 110.0}}, {}});
   Labeler lab(m, {});
   std::mt19937_64 rng(14);
   const Scene s = MakeScene(world, rng, 0.0, 0, 0.2);
@@ -362,6 +362,81 @@ TEST(Labeler, LinksRejectInconsistentCandidates) {
   for (int k = 0; k < s.num_points(); ++k) {
     const int expect = s.truth[k] < 8 ? s.truth[k] : -1;
     EXPECT_EQ(r.assignment[k], expect);
+  }
+}
+
+// thigh (asymmetric, 4 markers) and an exactly isosceles 3-marker shank: turning the shank
+// round its symmetry axis keeps every distance, so without a joint its two symmetric markers
+// are ambiguous (left unlabeled). The knee joint, fixed in both frames, tells them apart.
+BodyModel ThighAndIsoscelesShank(bool with_joint) {
+  BodyModel m;
+  m.marker_names = {"T1", "T2", "T3", "T4", "SA", "SB", "SC"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -100}, {40, 0, -250}, {-40, 0, -250}}, 3.0, {}});
+  LinkModel link{0, 1, {}, {}};
+  if (with_joint) link.joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(0, 60, 0), 10.0});
+  m.links.push_back(link);
+  return m;
+}
+
+TEST(Labeler, JointResolvesANearSymmetricCluster) {
+  std::mt19937_64 rng(21);
+  // World: thigh at identity, shank rotated 30 deg about y at the knee (10, 60, -420) - (0, 60, 0).
+  RigidTransform shank;
+  shank.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  shank.translation = Eigen::Vector3d(10, 60, -420) - shank.rotation * Eigen::Vector3d(0, 60, 0);
+  const BodyModel with = ThighAndIsoscelesShank(true), without = ThighAndIsoscelesShank(false);
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(with.parts[0].local_mm[k]);
+  for (int k = 0; k < 3; ++k) world.push_back(shank * with.parts[1].local_mm[k]);
+  Labeler lab_with(with, {}), lab_without(without, {});
+  for (int trial = 0; trial < 20; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 0);
+    std::vector<Eigen::Vector3d> moved;
+    for (const auto& w : world) moved.push_back(t * w);
+    const Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
+    const LabelResult a = lab_with.Label(s.xyz.data(), s.num_points());
+    for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(a.assignment[k], s.truth[k]) << "trial " << trial;
+    const LabelResult b = lab_without.Label(s.xyz.data(), s.num_points());
+    for (int k = 0; k < s.num_points(); ++k) {
+      if (s.truth[k] == 5 || s.truth[k] == 6) EXPECT_EQ(b.assignment[k], -1) << "trial " << trial;
+      else EXPECT_EQ(b.assignment[k], s.truth[k]) << "trial " << trial;
+    }
+  }
+}
+
+TEST(Labeler, LinkedPartBeatsAnIsolatedLookAlike) {
+  // shank is linked to the thigh; "decoy" has the shank's exact shape but no links. The
+  // shank's points fit both; the part its neighbour confirms must win, even though its link
+  // distance sits off the band centre (a penalty-only score would prefer the unconstrained
+  // decoy).
+  BodyModel m = SharedAndExtraModel();
+  m.marker_names = {"HIP", "T1", "T2", "KNEE", "S0", "S1", "S2", "ANK", "D0", "D1", "D2", "D3"};
+  m.parts[1].markers = {4, 5, 6, 7};
+  PartModel decoy = m.parts[1];
+  decoy.name = "decoy";
+  decoy.markers = {8, 9, 10, 11};
+  m.parts.push_back(decoy);
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(10, 0, -520);
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 0; k < 4; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  const double d = (world[3] - world[4]).norm();  // KNEE - S0
+  m.links.push_back({0, 1, {{3, 4, d - 2.0, d + 18.0}}, {}});
+  Labeler lab(m, {});
+  std::mt19937_64 rng(22);
+  for (int trial = 0; trial < 10; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    std::vector<Eigen::Vector3d> moved;
+    for (const auto& w : world) moved.push_back(t * w);
+    const Scene s = MakeScene(moved, rng, 0.0, 1, 0.2);
+    const LabelResult r = lab.Label(s.xyz.data(), s.num_points());
+    EXPECT_FALSE(r.parts[2].found);
+    for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(r.assignment[k], s.truth[k]) << "trial " << trial;
   }
 }
 
