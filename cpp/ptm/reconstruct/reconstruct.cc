@@ -7,11 +7,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "ptm/reconstruct/triangulate.h"
+
 #ifdef __SSE2__
 #include <immintrin.h>
 #endif
-
-#include "ptm/reconstruct/triangulate.h"
 
 namespace ptm {
 
@@ -50,30 +50,6 @@ inline bool FastUndistort(const double* d, double xd, double yd, double* xo, dou
     y -= (-j10 * ex + j00 * ey) / det;
   }
   return false;
-}
-
-// Bit j set iff |d . n_j| < tol_j for j < n (n <= 64): the float epipolar pre-gate, four rays
-// per SSE instruction.
-inline uint64_t PreGate(float dx, float dy, float dz, const float* nx, const float* ny,
-                        const float* nz, const float* tol, int n) {
-  uint64_t mask = 0;
-  int j = 0;
-#ifdef __SSE2__
-  const __m128 vx = _mm_set1_ps(dx), vy = _mm_set1_ps(dy), vz = _mm_set1_ps(dz);
-  const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-  for (; j + 4 <= n; j += 4) {
-    __m128 s = _mm_mul_ps(vx, _mm_loadu_ps(nx + j));
-    s = _mm_add_ps(s, _mm_mul_ps(vy, _mm_loadu_ps(ny + j)));
-    s = _mm_add_ps(s, _mm_mul_ps(vz, _mm_loadu_ps(nz + j)));
-    const __m128 lt = _mm_cmplt_ps(_mm_and_ps(s, abs_mask), _mm_loadu_ps(tol + j));
-    mask |= static_cast<uint64_t>(_mm_movemask_ps(lt)) << j;
-  }
-#endif
-  for (; j < n; ++j) {
-    const float s = dx * nx[j] + dy * ny[j] + dz * nz[j];
-    mask |= static_cast<uint64_t>(std::fabs(s) < tol[j]) << j;
-  }
-  return mask;
 }
 
 std::string Fmt(double v) {
@@ -426,6 +402,230 @@ bool Reconstructor::Finish(RayList& rays, FrameResult* result) {
   return true;
 }
 
+namespace {
+// Pseudo-angle of the line through the origin along (x, y): a monotone function of the line's
+// angle in [0, pi) with values in [0, 2) (the "diamond angle" folded modulo pi). No trigonometry.
+inline double LineAngle(double x, double y) {
+  if (y < 0 || (y == 0 && x < 0)) {
+    x = -x;
+    y = -y;
+  }
+  const double s = std::abs(x) + y;
+  if (!(s > 0)) return 0;
+  return x >= 0 ? y / s : 1 + (-x) / s;
+}
+
+// Bit j set iff |d . N_j| < tol for j < n (n <= 64): the float epipolar pre-gate of the
+// all-pairs path, four rays per SSE instruction.
+inline uint64_t PreGate(float dx, float dy, float dz, const float* nx, const float* ny,
+                        const float* nz, float tol, int n) {
+  uint64_t mask = 0;
+  int j = 0;
+#ifdef __SSE2__
+  const __m128 vx = _mm_set1_ps(dx), vy = _mm_set1_ps(dy), vz = _mm_set1_ps(dz);
+  const __m128 vt = _mm_set1_ps(tol);
+  const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  for (; j + 4 <= n; j += 4) {
+    __m128 s = _mm_mul_ps(vx, _mm_loadu_ps(nx + j));
+    s = _mm_add_ps(s, _mm_mul_ps(vy, _mm_loadu_ps(ny + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(vz, _mm_loadu_ps(nz + j)));
+    const __m128 lt = _mm_cmplt_ps(_mm_and_ps(s, abs_mask), vt);
+    mask |= static_cast<uint64_t>(_mm_movemask_ps(lt)) << j;
+  }
+#endif
+  for (; j < n; ++j) {
+    const float s = dx * nx[j] + dy * ny[j] + dz * nz[j];
+    mask |= static_cast<uint64_t>(std::fabs(s) < tol) << j;
+  }
+  return mask;
+}
+}  // namespace
+
+// Candidate ray pairs of cameras a < b (step 2), appended to the edge list in the order
+// (ray of a, ray of b) ascending.
+//
+// With the baseline B = C_b - C_a and N_j = d_j x B (normal of ray j's epipolar plane, length
+// |B| sin(angle(d_j, B))), the line distance of rays i, j is |d_i . N_j| / |d_i x d_j|, so a pair
+// within the gate has |d_i . N_j| <= gate (|d_i x d_j| <= 1). Two ways to find those pairs:
+//  * few rays: every pair, four at a time in float SSE (bound widened by the float rounding);
+//  * many rays: by plane angle. |d_i . N_j| = |d_i x B^| |N_j| |sin(theta_i - theta_j)|, theta the
+//    planes' angles around B, so ray i's partners have |sin(theta_i - theta_j)| <
+//    gate / (|d_i x B^| min_j |N_j|): an interval of plane angles (modulo pi). b's rays are
+//    counting-sorted into about one bin per ray by a pseudo-angle of their plane (monotone in
+//    theta, no trigonometry); ray i visits the bins that meet its interval. Rays nearly along the
+//    baseline (tiny |N_j|) are kept apart and checked against every ray of a.
+// Either way the survivors get the same exact test in ascending j, so the candidate set and its
+// order are exactly those of testing every pair.
+void Reconstructor::PairCandidates(int a, int b) {
+  const CamState& ca = cams_[a];
+  const CamState& cb = cams_[b];
+  const double gate = options_.gate_mm;
+  const Eigen::Vector3d B = cb.center - ca.center;
+  const double Bn = B.norm();
+  const int nb = cb.num_rays, fb = cb.first_ray;
+  const int fa = ca.first_ray, na_rays = ca.num_rays;
+  // |d_i . N_j| < tol_d in double is implied by an exact pass (rounding ~1e-16 |B|).
+  const double tol_d = gate * (1 + 1e-9) + 1e-9 * Bn;
+  pn_.resize(nb);
+  for (int j = 0; j < nb; ++j) pn_[j] = rays_[fb + j].dir.cross(B);
+  std::vector<int>& cand = pcand_;
+  cand.clear();
+  const bool binned = nb >= binned_min_rays_ && Bn > 1e-6;
+  if (!binned) {
+    pnf_.resize(3 * static_cast<size_t>(nb));
+    float* nx = pnf_.data();
+    float* ny = nx + nb;
+    float* nz = ny + nb;
+    for (int j = 0; j < nb; ++j) {
+      nx[j] = static_cast<float>(pn_[j].x());
+      ny[j] = static_cast<float>(pn_[j].y());
+      nz[j] = static_cast<float>(pn_[j].z());
+    }
+    // Float rounding of d and N_j and of the dot product: < 1e-6 |N_j| <= 1e-6 |B|.
+    const float tol_f = static_cast<float>(gate * (1 + 1e-6) + 1e-6 * Bn);
+    for (int i = fa; i < fa + na_rays; ++i) {
+      const Ray& ri = rays_[i];
+      const float dx = static_cast<float>(ri.dir.x()), dy = static_cast<float>(ri.dir.y()),
+                  dz = static_cast<float>(ri.dir.z());
+      cand.clear();
+      for (int j0 = 0; j0 < nb; j0 += 64) {
+        const uint64_t mask =
+            PreGate(dx, dy, dz, nx + j0, ny + j0, nz + j0, tol_f, std::min(64, nb - j0));
+        for (uint64_t m = mask; m != 0; m &= m - 1) cand.push_back(j0 + __builtin_ctzll(m));
+      }
+      ExactPairs(i, fb, B);
+    }
+    return;
+  }
+
+  // Plane basis (e1, e2) orthogonal to B, e2 along the mean plane of b's rays so that the
+  // planes' angles cluster around pi/2, away from the fold at 0 = pi.
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (int j = 0; j < nb; ++j) m += rays_[fb + j].dir;
+  Eigen::Vector3d e2 = m.cross(B);
+  if (!(e2.norm() > 1e-9 * Bn * std::max(1.0, m.norm()))) e2 = B.unitOrthogonal().cross(B);
+  e2.normalize();
+  const Eigen::Vector3d e1 = e2.cross(B / Bn).normalized();
+  // A ray with |N_j| below this (within ~3 deg of the baseline) is checked against all of a.
+  const double wide_len2 = 0.05 * 0.05 * Bn * Bn;
+  pwide_.clear();
+  pang_.resize(nb);
+  double len2_min = Bn * Bn, amin = 3, amax = -1;
+  for (int j = 0; j < nb; ++j) {
+    const double len2 = pn_[j].squaredNorm();
+    if (!(len2 > wide_len2)) {
+      pwide_.push_back(j);
+      pang_[j] = -1;
+      continue;
+    }
+    len2_min = std::min(len2_min, len2);
+    const double t = LineAngle(pn_[j].dot(e1), pn_[j].dot(e2));
+    pang_[j] = t;
+    amin = std::min(amin, t);
+    amax = std::max(amax, t);
+  }
+  // Counting sort of the binned rays by plane angle over [amin, amax].
+  const int num_binned = nb - static_cast<int>(pwide_.size());
+  const int K = std::max(1, num_binned);
+  const double scale = amax > amin ? K / (amax - amin) : 0.0;
+  auto bin_of = [&](double t) {
+    const double f = (t - amin) * scale;
+    return f <= 0 ? 0 : (f >= K - 1 ? K - 1 : static_cast<int>(f));
+  };
+  pbin_start_.assign(K + 1, 0);
+  pbin_item_.resize(std::max(1, num_binned));
+  if (num_binned > 0) {
+    for (int j = 0; j < nb; ++j)
+      if (pang_[j] >= 0) ++pbin_start_[bin_of(pang_[j]) + 1];
+    for (int k = 0; k < K; ++k) pbin_start_[k + 1] += pbin_start_[k];
+    pbin_fill_.assign(pbin_start_.begin(), pbin_start_.end() - 1);
+    for (int j = 0; j < nb; ++j)
+      if (pang_[j] >= 0) pbin_item_[pbin_fill_[bin_of(pang_[j])]++] = j;
+  }
+  // sin of the angular half-width for a ray of a with |d_i x B| = la: s_num / la.
+  const double s_num = num_binned > 0 ? tol_d * Bn / std::sqrt(len2_min) * (1 + 1e-9) : 0.0;
+  for (int i = fa; i < fa + na_rays; ++i) {
+    const Ray& ri = rays_[i];
+    cand.clear();
+    auto consider = [&](int j) {
+      if (std::abs(ri.dir.dot(pn_[j])) < tol_d) cand.push_back(j);
+    };
+    for (int j : pwide_) consider(j);
+    if (num_binned > 0) {
+      const Eigen::Vector3d na = ri.dir.cross(B);
+      const double la = na.norm();
+      const double s = la > 1e-9 * Bn ? s_num / la + 1e-12 : 2.0;
+      auto visit = [&](double lo, double hi) {  // bins meeting [lo, hi]
+        if (hi < amin || lo > amax) return;
+        const int k0 = bin_of(lo), k1 = bin_of(hi);
+        for (int q = pbin_start_[k0]; q < pbin_start_[k1 + 1]; ++q) consider(pbin_item_[q]);
+      };
+      if (s >= 1) {
+        visit(amin, amax);
+      } else {
+        const double xa = na.dot(e1) / la, ya = na.dot(e2) / la;
+        const double c = std::sqrt(1 - s * s);
+        // The plane of ray i rotated by -w and +w around B (sin w = s); the interval between
+        // them (less than pi) is where its partners' planes lie.
+        const double lo = LineAngle(xa * c + ya * s, ya * c - xa * s);
+        const double hi = LineAngle(xa * c - ya * s, ya * c + xa * s);
+        if (lo <= hi) {
+          visit(lo, hi);
+        } else {  // the interval crosses the fold at 0 = pi
+          visit(lo, 2.0);
+          visit(0.0, hi);
+        }
+      }
+      // Bins come in angle order (and the two halves of a folded interval may share a bin):
+      // restore ascending j, once each. Usually a handful: insertion sort.
+      for (size_t k = 1; k < cand.size(); ++k) {
+        const int v = cand[k];
+        size_t q = k;
+        for (; q > 0 && cand[q - 1] > v; --q) cand[q] = cand[q - 1];
+        cand[q] = v;
+      }
+      cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
+    }
+    ExactPairs(i, fb, B);
+  }
+}
+
+// The exact test of ray i of a against the candidate rays fb + pcand_[k] of b (ascending):
+// rays at least min_ray_angle apart whose closest points lie in front of both cameras within
+// [min_depth, max_depth] and within gate_mm of each other become edges.
+void Reconstructor::ExactPairs(int i, int fb, const Eigen::Vector3d& B) {
+  const double gate = options_.gate_mm;
+  const double gate2 = gate * gate * (1 + 1e-9);
+  const double min_sin2 = min_sin2_;
+  const Ray& ri = rays_[i];
+  const Eigen::Vector3d w0 = -B;  // C_a - C_b
+  const double d_ = ri.dir.dot(w0);
+  for (const int j : pcand_) {
+    const Ray& rj = rays_[fb + j];
+    const double bb = ri.dir.dot(rj.dir);
+    const double denom = 1.0 - bb * bb;
+    if (denom < min_sin2) continue;
+    // Line distance^2 = (d_i . N_j)^2 / |d_i x d_j|^2: rejects far pairs before the divisions
+    // (with a margin; the decision is the one on the closest points below).
+    const double t = ri.dir.dot(pn_[j]);
+    if (t * t > gate2 * denom) continue;
+    const double e = rj.dir.dot(w0);
+    const double ti = (bb * e - d_) / denom;
+    const double tj = (e - bb * d_) / denom;
+    if (ti < options_.min_depth_mm || tj < options_.min_depth_mm ||
+        ti > options_.max_depth_mm || tj > options_.max_depth_mm)
+      continue;
+    const Eigen::Vector3d P = ri.center + ti * ri.dir;
+    const Eigen::Vector3d Q = rj.center + tj * rj.dir;
+    const double dist = (P - Q).norm();
+    if (dist > gate) continue;
+    edge_u_.push_back(i);
+    edge_v_.push_back(fb + j);
+    edge_dist_.push_back(static_cast<float>(dist));
+    edge_mid_.push_back(0.5 * (P + Q));
+  }
+}
+
 void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   *result = FrameResult{};
   result->frame_index = frame.frame_index;
@@ -440,61 +640,12 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   edge_v_.clear();
   edge_dist_.clear();
   edge_mid_.clear();
-  soa_.resize(4 * static_cast<size_t>(num_rays) + 64);
-  const double gate = options_.gate_mm;
-  const double min_sin2 = std::pow(std::sin(options_.min_ray_angle_rad), 2);
+  min_sin2_ = std::pow(std::sin(options_.min_ray_angle_rad), 2);
   for (int a = 0; a < num_slots; ++a) {
     if (!cams_[a].ok || cams_[a].num_rays == 0) continue;
     for (int b = a + 1; b < num_slots; ++b) {
       if (!cams_[b].ok || cams_[b].num_rays == 0) continue;
-      const Eigen::Vector3d B = cams_[b].center - cams_[a].center;
-      const int nb = cams_[b].num_rays, fb = cams_[b].first_ray;
-      float* nx = soa_.data();
-      float* ny = nx + nb;
-      float* nz = ny + nb;
-      float* tol = nz + nb;
-      for (int j = 0; j < nb; ++j) {
-        const Eigen::Vector3d n = rays_[fb + j].dir.cross(B);
-        const double len = n.norm();
-        const double inv = len > 1e-9 ? 1.0 / len : 0.0;
-        nx[j] = static_cast<float>(n.x() * inv);
-        ny[j] = static_cast<float>(n.y() * inv);
-        nz[j] = static_cast<float>(n.z() * inv);
-        // Float rounding of the unit normal is ~1e-7; widen the bound by that much.
-        tol[j] = len > 1e-9 ? static_cast<float>(gate * inv + 1e-6) : 2.f;
-      }
-      const Eigen::Vector3d w0 = cams_[a].center - cams_[b].center;
-      for (int i = cams_[a].first_ray; i < cams_[a].first_ray + cams_[a].num_rays; ++i) {
-        const Ray& ri = rays_[i];
-        const float dx = static_cast<float>(ri.dir.x()), dy = static_cast<float>(ri.dir.y()),
-                    dz = static_cast<float>(ri.dir.z());
-        const double d_ = ri.dir.dot(w0);
-        for (int j0 = 0; j0 < nb; j0 += 64) {
-          const uint64_t mask = PreGate(dx, dy, dz, nx + j0, ny + j0, nz + j0, tol + j0,
-                                        std::min(64, nb - j0));
-          for (uint64_t m = mask; m != 0; m &= m - 1) {
-          const int j = j0 + __builtin_ctzll(m);
-          const Ray& rj = rays_[fb + j];
-          const double bb = ri.dir.dot(rj.dir);
-          const double denom = 1.0 - bb * bb;
-          if (denom < min_sin2) continue;
-          const double e = rj.dir.dot(w0);
-          const double ti = (bb * e - d_) / denom;
-          const double tj = (e - bb * d_) / denom;
-          if (ti < options_.min_depth_mm || tj < options_.min_depth_mm ||
-              ti > options_.max_depth_mm || tj > options_.max_depth_mm)
-            continue;
-          const Eigen::Vector3d P = ri.center + ti * ri.dir;
-          const Eigen::Vector3d Q = rj.center + tj * rj.dir;
-          const double dist = (P - Q).norm();
-          if (dist > gate) continue;
-          edge_u_.push_back(i);
-          edge_v_.push_back(fb + j);
-          edge_dist_.push_back(static_cast<float>(dist));
-          edge_mid_.push_back(0.5 * (P + Q));
-          }
-        }
-      }
+      PairCandidates(a, b);
     }
   }
   const int num_edges = static_cast<int>(edge_u_.size());
@@ -519,6 +670,7 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   // 3. Growth, best edges first; an edge whose rays already share a hypothesis adds nothing.
   // Bucket order by distance (kDistBuckets bins over [0, gate]): O(n), and the order within a
   // bin (raster order of the cameras) does not matter at this resolution.
+  const double gate = options_.gate_mm;
   auto dist_bucket = [&](double d) {
     return std::min(kDistBuckets - 1, static_cast<int>(d / gate * kDistBuckets));
   };

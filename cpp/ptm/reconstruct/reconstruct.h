@@ -164,6 +164,12 @@ class Reconstructor {
                         const std::vector<std::vector<std::pair<int, int>>>& tracks,
                         FrameResult* result);
 
+  // Camera pairs where the second camera has at least this many rays are paired through
+  // epipolar plane-angle bins, others by testing all ray pairs; both give the same candidates.
+  static constexpr int kBinnedMinRays = 64;
+  // For tests and tuning: 0 bins every pair, a huge value none.
+  void SetBinnedMinRaysForTesting(int n) { binned_min_rays_ = n; }
+
   struct Ray {
     Eigen::Vector3d center, dir;  // world, mm / unit
     Eigen::Vector2d pixel;        // observed centroid, px
@@ -202,6 +208,8 @@ class Reconstructor {
     double mean_dist_mm = 0;
   };
   bool PrepareRays(const FrameInput& frame, FrameResult* result);
+  void PairCandidates(int a, int b);
+  void ExactPairs(int i, int fb, const Eigen::Vector3d& B);
   bool Grow(int u, int v, Hypothesis* h);
   bool Evaluate(Hypothesis* h) const;
   bool Finish(RayList& rays, FrameResult* result);
@@ -215,7 +223,13 @@ class Reconstructor {
   // Per-frame scratch.
   std::vector<CamState> cams_;   // per input slot
   std::vector<Ray> rays_;
-  std::vector<float> soa_;       // dir x, y, z per ray (float pre-gate)
+  // Pair stage scratch (per camera pair): epipolar normals, bounds, plane angles and bins.
+  int binned_min_rays_ = kBinnedMinRays;
+  double min_sin2_ = 0;
+  std::vector<Eigen::Vector3d> pn_;
+  std::vector<float> pnf_;
+  std::vector<double> pang_;
+  std::vector<int> pwide_, pbin_start_, pbin_fill_, pbin_item_, pcand_;
   std::vector<int> edge_u_, edge_v_;
   std::vector<float> edge_dist_;
   std::vector<Eigen::Vector3d> edge_mid_;

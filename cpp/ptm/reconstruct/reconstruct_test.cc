@@ -351,3 +351,44 @@ TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
 
 }  // namespace
 }  // namespace ptm
+
+namespace ptm {
+namespace {
+
+TEST(Reconstructor, PlaneAngleBinsFindTheSameCandidatesAsAllPairs) {
+  // The pair stage bins rays by epipolar plane angle for large ray counts and tests all pairs
+  // for small ones; both must give the same candidates in the same order, hence identical
+  // frames. Dense and sparse frames, 0 to 0.5 px noise, 2 to 12 cameras (with opposite pairs).
+  for (const int cams : {2, 3, 6, 12}) {
+    std::vector<Eigen::Vector2d> angles;
+    auto rig = MakeRig(cams, &angles);
+    Reconstructor all_pairs(rig), binned(rig);
+    all_pairs.SetBinnedMinRaysForTesting(1 << 30);
+    binned.SetBinnedMinRaysForTesting(0);
+    for (const int m : {1, 7, 48, 150}) {
+      for (int k = 0; k < 3; ++k) {
+        std::vector<std::vector<int>> truth;
+        const FrameInput f =
+            MakeFrame(rig, angles, RandomMarkers(m, 900 + k), 0.25 * k, 950 + k + m, &truth, 0.1);
+        FrameResult a, b;
+        all_pairs.Reconstruct(f, &a);
+        binned.Reconstruct(f, &b);
+        ASSERT_EQ(a.num_candidate_pairs, b.num_candidate_pairs) << cams << " cams, " << m;
+        ASSERT_EQ(a.points.size(), b.points.size()) << cams << " cams, " << m;
+        ASSERT_EQ(a.observations.size(), b.observations.size());
+        for (size_t i = 0; i < a.points.size(); ++i)
+          EXPECT_EQ(a.points[i].position_mm, b.points[i].position_mm);
+        for (size_t i = 0; i < a.observations.size(); ++i) {
+          EXPECT_EQ(a.observations[i].camera, b.observations[i].camera);
+          EXPECT_EQ(a.observations[i].centroid, b.observations[i].centroid);
+        }
+        if (m >= 48) {
+          EXPECT_GT(a.num_candidate_pairs, 0);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace ptm
