@@ -1,9 +1,9 @@
 #include "ptm/reconstruct/triangulate.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Cholesky>
-#include <Eigen/LU>
 
 namespace ptm {
 
@@ -38,30 +38,80 @@ bool ProjectWithJacobian(const Rigidd& cam_from_world, const double* in,
 
 bool TriangulateRays(int n, const Eigen::Vector3d* c, const Eigen::Vector3d* d, const double* w,
                      Eigen::Vector3d* point) {
-  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  // A = sum w (I - d d^T) (symmetric: six sums), b = sum w (c - d (d . c)).
+  double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0, sw = 0;
   for (int i = 0; i < n; ++i) {
     const double wi = w ? w[i] : 1.0;
-    const Eigen::Matrix3d P = wi * (Eigen::Matrix3d::Identity() - d[i] * d[i].transpose());
-    A += P;
-    b += P * c[i];
+    const double x = d[i].x(), y = d[i].y(), z = d[i].z();
+    const double wx = wi * x, wy = wi * y, wz = wi * z;
+    sw += wi;
+    a00 += wx * x;
+    a01 += wx * y;
+    a02 += wx * z;
+    a11 += wy * y;
+    a12 += wy * z;
+    a22 += wz * z;
+    const double dc = x * c[i].x() + y * c[i].y() + z * c[i].z();
+    b0 += wi * c[i].x() - wx * dc;
+    b1 += wi * c[i].y() - wy * dc;
+    b2 += wi * c[i].z() - wz * dc;
   }
+  a00 = sw - a00;
+  a11 = sw - a11;
+  a22 = sw - a22;
+  a01 = -a01;
+  a02 = -a02;
+  a12 = -a12;
+  // Cofactors of the symmetric A; det = a00 c00 + a01 c01 + a02 c02.
+  const double c00 = a11 * a22 - a12 * a12;
+  const double c01 = a02 * a12 - a01 * a22;
+  const double c02 = a01 * a12 - a02 * a11;
+  const double c11 = a00 * a22 - a02 * a02;
+  const double c12 = a01 * a02 - a00 * a12;
+  const double c22 = a00 * a11 - a01 * a01;
+  const double det = a00 * c00 + a01 * c01 + a02 * c02;
   // Rays nearly parallel: the smallest eigenvalue of A ~ sum w sin^2(angle) vanishes.
-  const double det = A.determinant();
-  const double tr = A.trace();
+  const double tr = a00 + a11 + a22;
   if (!(std::abs(det) > 1e-12 * tr * tr * tr)) return false;
-  *point = A.inverse() * b;
+  const double inv = 1.0 / det;
+  *point << (c00 * b0 + c01 * b1 + c02 * b2) * inv, (c01 * b0 + c11 * b1 + c12 * b2) * inv,
+      (c02 * b0 + c12 * b1 + c22 * b2) * inv;
   return point->allFinite();
 }
+
+namespace {
+// Solves H x = r for the symmetric 3x3 H (six entries h00 h01 h02 h11 h12 h22) by Cholesky;
+// false if H is not (numerically) positive definite.
+inline bool SolveSpd3(const double* h, const double* r, double* x) {
+  const double l00 = h[0];
+  if (!(l00 > 0)) return false;
+  const double s0 = std::sqrt(l00);
+  const double l10 = h[1] / s0, l20 = h[2] / s0;
+  const double q11 = h[3] - l10 * l10;
+  if (!(q11 > 1e-14 * h[3])) return false;
+  const double s1 = std::sqrt(q11);
+  const double l21 = (h[4] - l20 * l10) / s1;
+  const double q22 = h[5] - l20 * l20 - l21 * l21;
+  if (!(q22 > 1e-14 * h[5])) return false;
+  const double s2 = std::sqrt(q22);
+  const double y0 = r[0] / s0;
+  const double y1 = (r[1] - l10 * y0) / s1;
+  const double y2 = (r[2] - l20 * y0 - l21 * y1) / s2;
+  x[2] = y2 / s2;
+  x[1] = (y1 - l21 * x[2]) / s1;
+  x[0] = (y0 - l10 * x[1] - l20 * x[2]) / s0;
+  return true;
+}
+}  // namespace
 
 RefineResult RefinePoint(int n, const TriangulationView* v, Eigen::Vector3d* X, double* residual_px,
                          int max_iterations, double step_tolerance_mm) {
   RefineResult res;
   Eigen::Vector2d px;
   Eigen::Matrix<double, 2, 3> J;
-  // Residuals, Jacobians and depths of the last linearisation; when the last step is below the
-  // tolerance, the residuals at the new point are r + J step (exact to second order in the
-  // step, ~1e-8 px at the tolerance), which saves a projection pass.
+  // Residuals, Jacobians and depths of the last linearisation. When the last step is small, the
+  // residuals at the new point are r + J step (exact to second order in the step, ~1e-8 px at
+  // 1 um), which saves a projection pass.
   constexpr int kMaxN = 64;
   Eigen::Vector2d r_last[kMaxN];
   Eigen::Matrix<double, 2, 3> J_last[kMaxN];
@@ -70,29 +120,60 @@ RefineResult RefinePoint(int n, const TriangulationView* v, Eigen::Vector3d* X, 
   bool linearised = false;
   Eigen::Vector3d last_step = Eigen::Vector3d::Zero();
   for (int it = 0; it < max_iterations; ++it) {
-    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    double h[6] = {0, 0, 0, 0, 0, 0}, g[3] = {0, 0, 0};
+    double min_depth = HUGE_VAL, min_alpha = HUGE_VAL;
     for (int i = 0; i < n; ++i) {
       double depth;
       if (!ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, *X, &px, &J, &depth)) {
         return res;  // behind a camera: not a valid point
       }
       const Eigen::Vector2d r = px - v[i].pixel;
-      H.noalias() += v[i].weight * J.transpose() * J;
-      g.noalias() += v[i].weight * J.transpose() * r;
+      const double wt = v[i].weight;
+      const double j00 = J(0, 0), j01 = J(0, 1), j02 = J(0, 2);
+      const double j10 = J(1, 0), j11 = J(1, 1), j12 = J(1, 2);
+      h[0] += wt * (j00 * j00 + j10 * j10);
+      h[1] += wt * (j00 * j01 + j10 * j11);
+      h[2] += wt * (j00 * j02 + j10 * j12);
+      h[3] += wt * (j01 * j01 + j11 * j11);
+      h[4] += wt * (j01 * j02 + j11 * j12);
+      h[5] += wt * (j02 * j02 + j12 * j12);
+      g[0] -= wt * (j00 * r.x() + j10 * r.y());
+      g[1] -= wt * (j01 * r.x() + j11 * r.y());
+      g[2] -= wt * (j02 * r.x() + j12 * r.y());
+      min_depth = std::min(min_depth, depth);
+      min_alpha = std::min(min_alpha, std::abs(v[i].intrinsics[0]));
       if (keep) {
         r_last[i] = r;
         J_last[i] = J;
         depth_last[i] = depth;
       }
     }
-    const Eigen::Vector3d step = H.ldlt().solve(-g);
+    double st[3];
+    Eigen::Vector3d step;
+    if (SolveSpd3(h, g, st)) {
+      step << st[0], st[1], st[2];
+    } else {  // (nearly) singular normal equations: the pivoting LDLT decides
+      Eigen::Matrix3d H;
+      H << h[0], h[1], h[2], h[1], h[3], h[4], h[2], h[4], h[5];
+      step = H.ldlt().solve(Eigen::Vector3d(g[0], g[1], g[2]));
+    }
     if (!step.allFinite()) return res;
     *X += step;
     res.iterations = it + 1;
     last_step = step;
-    linearised = keep && step.norm() < step_tolerance_mm;
-    if (step.norm() < step_tolerance_mm) break;
+    const double sn = step.norm();
+    bool converged = sn < step_tolerance_mm;
+    if (!converged && keep) {
+      // Gauss-Newton converges here at the rate ~ |step| (2 / depth) (the projection's
+      // curvature) + 2 |r| / alpha (the residuals' curvature term it neglects), so the next step
+      // would be about |step| times that. Below the tolerance with a factor 2 to spare, stop now.
+      double r2max = 0;
+      for (int i = 0; i < n; ++i) r2max = std::max(r2max, (r_last[i] + J_last[i] * step).squaredNorm());
+      const double rate = 16 * sn / min_depth + 16 * std::sqrt(r2max) / min_alpha;
+      converged = sn * rate < step_tolerance_mm;
+    }
+    linearised = keep && converged;
+    if (converged) break;
   }
   double s2 = 0, s2mm = 0;
   for (int i = 0; i < n; ++i) {

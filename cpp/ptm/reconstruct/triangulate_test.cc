@@ -1,5 +1,7 @@
 #include "ptm/reconstruct/triangulate.h"
 
+#include <algorithm>
+#include <array>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -91,6 +93,83 @@ TEST(RefinePoint, ConvergesToTheTruthAndReducesResidual) {
   // Reprojection-error refinement is the ML estimate for pixel noise: never worse on average.
   EXPECT_LE(err_gn, err_lin * 1.01);
   EXPECT_LT(std::sqrt(err_gn / 200), 2.0);  // ~0.2 px at ~4 m with alpha 600 -> ~1 mm
+}
+
+// Plain Gauss-Newton to convergence (30 iterations, pivoting LDLT), independent of RefinePoint.
+Eigen::Vector3d ReferenceOptimum(int n, const TriangulationView* v, Eigen::Vector3d X,
+                                 double* residual_px) {
+  for (int it = 0; it < 30; ++it) {
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector2d px;
+      Eigen::Matrix<double, 2, 3> J;
+      EXPECT_TRUE(ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, X, &px, &J, nullptr));
+      H += v[i].weight * J.transpose() * J;
+      g += v[i].weight * J.transpose() * (px - v[i].pixel);
+    }
+    X -= H.ldlt().solve(g);
+  }
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector2d px;
+    ProjectWithJacobian(*v[i].cam_from_world, v[i].intrinsics, X, &px, nullptr, nullptr);
+    residual_px[i] = (px - v[i].pixel).norm();
+  }
+  return X;
+}
+
+TEST(RefinePoint, StopsWithinTheStepToleranceOfTheOptimum) {
+  // The early stop (predicted next step below the tolerance) must land within the tolerance of
+  // the point Gauss-Newton converges to, for well (5 views) and
+  // poorly (2 opposite views) conditioned points, noise up to 1 px and down-weighted views.
+  for (const int cams : {2, 3, 5}) {
+    std::vector<Eigen::Vector2d> angles;
+    auto rig = testing::MakeRig(cams, &angles);
+    std::mt19937 rng(11 + cams);
+    std::uniform_real_distribution<double> u(-700, 700);
+    std::vector<std::array<double, 7>> intr(rig.size());
+    std::vector<Rigidd> poses(rig.size());
+    double worst = 0;
+    int early = 0, more = 0;
+    for (int k = 0; k < 300; ++k) {
+      const double sigma = (k % 3 == 0) ? 1.0 : 0.2;
+      std::normal_distribution<double> noise(0, sigma);
+      const Eigen::Vector3d X(u(rng), u(rng), 1000 + u(rng));
+      TriangulationView views[5];
+      Eigen::Vector3d c[5], d[5];
+      double w[5];
+      for (int i = 0; i < cams; ++i) {
+        rig[i].SetAngles(angles[i].x(), angles[i].y());
+        poses[i] = rig[i].cam_from_world();
+        intr[i] = rig[i].intrinsics().ToParams();
+        Eigen::Vector2d px;
+        ASSERT_TRUE(Project(rig[i].intrinsics(), poses[i] * X, &px));
+        px += Eigen::Vector2d(noise(rng), noise(rng));
+        w[i] = (i == 0 && k % 2) ? 0.25 : 1.0;
+        views[i] = {&poses[i], intr[i].data(), px, w[i]};
+        Eigen::Vector3d ray;
+        ASSERT_TRUE(Unproject(rig[i].intrinsics(), px, &ray));
+        c[i] = rig[i].Center();
+        d[i] = poses[i].R.transpose() * ray;
+      }
+      Eigen::Vector3d P;
+      ASSERT_TRUE(TriangulateRays(cams, c, d, w, &P));
+      // Also from starts 3 and 20 mm off the linear point (one step is then not enough).
+      const double off[3] = {0.0, 3.0, 20.0};
+      P += off[(k / 3) % 3] * Eigen::Vector3d(0.6, -0.48, 0.64);
+      double res[5], res_ref[5];
+      const Eigen::Vector3d Q = ReferenceOptimum(cams, views, P, res_ref);
+      const RefineResult r = RefinePoint(cams, views, &P, res);
+      ASSERT_TRUE(r.ok);
+      early += r.iterations == 1;
+      more += r.iterations >= 2;
+      worst = std::max(worst, (P - Q).norm());
+      for (int i = 0; i < cams; ++i) EXPECT_NEAR(res[i], res_ref[i], 1e-5);
+    }
+    EXPECT_LT(worst, 1e-3) << cams << " cameras";
+    EXPECT_GT(early, 0) << cams << " cameras";  // the early stop does happen ...
+    EXPECT_GT(more, 0) << cams << " cameras";   // ... and does not when it would be wrong
+  }
 }
 
 }  // namespace
