@@ -14,18 +14,25 @@ Columns
   est_rms   RMS error of estimated markers that we dropped (mm)
   us/frame  mean C++ time per frame
 
+--prior labels evenly spaced runs of 50 consecutive test frames as a stream with the temporal
+prior (the studio's mode) instead of isolated frames.
+
   PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_accuracy.py [--frames 400]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
+# Before numpy: idle OpenBLAS threads spin after the fit and would steal the labeler's core.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data"
@@ -146,18 +153,23 @@ def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
 
 
 def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
-             fit_options: dict | None = None):
+             fit_options: dict | None = None, prior: bool = False):
     from ptmocap.label import Labeler
     from ptmocap.model_fit import fit_model
 
     take, seg, pts = load(take_name)
     fit_frames, test_frames = split_frames(pts, take.rate)
     if len(test_frames) > max_frames:
-        test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
+        if prior:  # a stream: evenly spaced runs of consecutive test frames
+            runs = max(1, max_frames // 50)
+            starts = np.linspace(0, len(test_frames) - 50, runs).astype(int)
+            test_frames = np.concatenate([test_frames[s0:s0 + 50] for s0 in starts])[:max_frames]
+        else:
+            test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **(fit_options or {}))
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
-    lab = Labeler(model, threads=threads, **(options or {}))
+    lab = Labeler(model, threads=threads, use_prior=prior, **(options or {}))
     t0 = time.perf_counter()
     results = lab.label_batch(frames)
     wall = time.perf_counter() - t0
@@ -191,6 +203,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--take", action="append", help="only this take (repeatable)")
+    ap.add_argument("--prior", action="store_true",
+                    help="label runs of 50 consecutive test frames as a stream, with the temporal prior")
     ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="labeler option, e.g. ambiguity_margin=0.5 (repeatable)")
     ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
@@ -201,7 +215,7 @@ def main(argv=None) -> int:
           f"{'est_rms':>8s} {'us/frame':>9s}")
     ok = True
     for name in takes:
-        m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option))
+        m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option), args.prior)
         flag = "" if (m.findable >= 99.5 and m.wrong <= 0.2) else "  <- below goal"
         ok = ok and not flag
         print(f"{name:42s} {m.frames:6d} {m.findable:9.2f} {m.overall:9.2f} {m.wrong:7.3f} {m.ghosts:8.2f} "

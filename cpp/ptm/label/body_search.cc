@@ -1,6 +1,7 @@
 #include "ptm/label/body_search.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 
@@ -85,6 +86,28 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
   for (int p = 0; p < np; ++p)
     for (int q = 0; q < p && body.search_class[p] < 0; ++q)
       if (body.search_class[q] < 0 && identical(p, q)) body.search_class[p] = q;
+  // Look-alikes: a ranked triangle of part p that also fits three vertices of another part q
+  // (identical parts excepted: their searches are one and the same).
+  for (int p = 0; p < np; ++p) {
+    CompiledPart& cp = body.parts[p];
+    for (int q = 0; q < np && !cp.has_lookalike; ++q) {
+      const int cls_p = body.search_class[p] >= 0 ? body.search_class[p] : p;
+      const int cls_q = body.search_class[q] >= 0 ? body.search_class[q] : q;
+      if (q == p || cls_p == cls_q) continue;
+      const std::vector<Eigen::Vector3d>& lq = body.parts[q].local;
+      const int mq = static_cast<int>(lq.size());
+      for (const TriangleSpec& t : cp.triangles) {
+        for (int a = 0; a < mq && !cp.has_lookalike; ++a)
+          for (int b = 0; b < mq && !cp.has_lookalike; ++b) {
+            if (b == a || std::abs((lq[a] - lq[b]).norm() - t.d_ab) > t.t_ab) continue;
+            for (int c = 0; c < mq && !cp.has_lookalike; ++c)
+              cp.has_lookalike = c != a && c != b && std::abs((lq[a] - lq[c]).norm() - t.d_ac) <= t.t_ac &&
+                                 std::abs((lq[b] - lq[c]).norm() - t.d_bc) <= t.t_bc;
+          }
+        if (cp.has_lookalike) break;
+      }
+    }
+  }
   body.symmetry_class.assign(np, -1);
   for (int p = 0; p < np; ++p) {
     if (!free[p]) continue;

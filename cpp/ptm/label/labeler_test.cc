@@ -440,6 +440,44 @@ TEST(Labeler, LinkedPartBeatsAnIsolatedLookAlike) {
   }
 }
 
+TEST(Labeler, PartWithALookAlikeIsFoundWhenItsBestTriangleLostAMarker) {
+  // "plate" is a 4-marker cluster; "arm" carries a congruent plate plus a fifth marker. With the
+  // plate's best triangle broken by a missing marker, the first triangle finds a complete plate
+  // candidate on the arm's points; the search must go on to the plate's other triangles.
+  BodyModel m;
+  m.marker_names = {"P0", "P1", "P2", "P3", "A0", "A1", "A2", "A3", "A4"};
+  const std::vector<Eigen::Vector3d> plate = {{0, 0, 0}, {70, 5, 0}, {20, 50, 3}, {60, 45, 30}};
+  m.parts.push_back({"plate", {0, 1, 2, 3}, plate, 2.0, {}});
+  std::vector<Eigen::Vector3d> arm = plate;
+  arm.push_back({-30, 160, 20});
+  m.parts.push_back({"arm", {4, 5, 6, 7, 8}, arm, 2.0, {}});
+  Labeler lab(m, {});
+  ASSERT_TRUE(lab.compiled().parts[0].has_lookalike);
+  const int lost = lab.compiled().parts[0].triangles[0].a;
+  std::mt19937_64 rng(23);
+  for (int trial = 0; trial < 10; ++trial) {
+    RigidTransform arm_pose;
+    arm_pose.rotation = RandomRotation(rng);
+    arm_pose.translation = Eigen::Vector3d(400, 0, 0);
+    std::vector<Eigen::Vector3d> world;
+    std::vector<int> truth;
+    for (int k = 0; k < 4; ++k)
+      if (k != lost) {
+        world.push_back(plate[k]);
+        truth.push_back(k);
+      }
+    for (int k = 0; k < 5; ++k) {
+      world.push_back(arm_pose * arm[k]);
+      truth.push_back(4 + k);
+    }
+    std::vector<double> xyz;
+    for (const auto& w : world) xyz.insert(xyz.end(), {w(0), w(1), w(2)});
+    const LabelResult r = lab.Label(xyz.data(), static_cast<int>(world.size()));
+    EXPECT_EQ(r.assignment, truth) << "trial " << trial;
+    ASSERT_EQ(r.estimated_markers, std::vector<int>{lost});
+  }
+}
+
 TEST(LabelerOptions, CheckNamesField) {
   LabelerOptions o;
   o.min_found = 2;

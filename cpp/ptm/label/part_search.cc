@@ -230,7 +230,7 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
   out->Reset(part.num_markers);
   if (static_cast<int>(ws->match.size()) < n) ws->match.resize(n);
   for (const TriangleSpec& t : part.triangles) {
-    if (!options.all_triangles && out->HasFull()) break;
+    if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
     ++out->triangles_searched;
     const auto [first, last] = table.Range(t.d_ab - t.t_ab, t.d_ab + t.t_ab);
     for (int x = first; x < last; ++x) {
@@ -260,7 +260,7 @@ void SearchPartReference(const CompiledPart& part, const double* xyz, int n, con
   out->Reset(part.num_markers);
   const std::vector<DistanceTable::Pair>& pairs = table.unsorted_pairs();
   for (const TriangleSpec& t : part.triangles) {
-    if (!options.all_triangles && out->HasFull()) break;
+    if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
     ++out->triangles_searched;
     // Linear scan of the table for edge a-b.
     for (const DistanceTable::Pair& pr : pairs) {

@@ -5,7 +5,8 @@
 // For triangle (a, b, c) with edges d_ab, d_ac, d_bc, every pair at d_ab +- tol is read from the
 // sorted distance table (both orientations) and completed by every point k with
 // |ik| = d_ac +- tol and |jk| = d_bc +- tol. Further triangles are tried only while no candidate
-// with every marker found exists, which recovers parts whose best triangle lost a marker.
+// with every marker found exists (which recovers parts whose best triangle lost a marker), or
+// always when the part has a look-alike elsewhere in the body (CompiledPart::has_lookalike).
 //
 // Step 3, confirmation: the remaining vertices are predicted in the frame of the found triangle
 // with eq. 1, r = s p + t q + u (p x q), using the (s, t, u) of eq. 2, and taken from the nearest
@@ -53,6 +54,10 @@ struct CompiledPart {
   std::vector<float> vertex_tolerance;  // position tolerance per vertex, mm
   std::vector<Eigen::Vector3d> local;
   std::vector<TriangleSpec> triangles;
+  // Some triangle of this part also fits three markers of another part of the body (congruent
+  // cluster plates): a complete candidate may then lie on the other part's points, so every
+  // ranked triangle is searched (a triangle avoiding a marker missing here still finds the part).
+  bool has_lookalike = false;
 };
 
 struct Candidate {
