@@ -108,7 +108,7 @@ inline uint64_t ScalarMask(const uint8_t* row, const uint8_t* mask, int n, uint8
 // Each row scanner writes the runs of one row to x0[0..n), x1[0..n) (room for (width + 1) / 2
 // runs needed) and returns n.
 
-int ScanRowScalarImpl(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
+inline int ScanRowScalarImpl(const uint8_t* row, const uint8_t* mask, int width, uint8_t threshold,
                       int32_t* x0, int32_t* x1) {
   uint64_t carry = 0;
   int n0 = 0, n1 = 0;
@@ -240,52 +240,73 @@ struct RunTable {
   std::vector<int>* rows;
 };
 
-template <typename RowFn>
-inline __attribute__((always_inline)) int ScanImageWith(RowFn fn, const ImageView& img,
-                                                        const ImageView& roi, uint8_t thr,
-                                                        const RunTable& t) {
-  const int need = (img.width + 1) / 2 + 1;  // most runs a row can have
-  int n = 0, nr = 0;
-  int* row_start = t.row_start->data();
-  int* rows = t.rows->data();
-  for (int y = 0; y < img.height; ++y) {
-    if (static_cast<int>(t.x0->size()) < n + need) {
-      t.x0->resize(2 * (n + need));
-      t.x1->resize(2 * (n + need));
-    }
-    row_start[y] = n;
-    const int k = fn(img.Row(y), roi.data ? roi.Row(y) : nullptr, img.width, thr,
-                     t.x0->data() + n, t.x1->data() + n);
-    rows[nr] = y;
-    nr += k > 0;
-    n += k;
-  }
-  row_start[img.height] = n;
+// The whole-image loop; the row scanner is inlined into it (a call per row costs as much as
+// scanning a dark row) and the loop keeps its pointers in registers. A macro because the AVX2
+// instance must be compiled for AVX2 as a whole.
+#define PTM_SCAN_IMAGE_BODY(ROW_FN, MASK)                                                   \
+  const int need = (img.width + 1) / 2 + 1; /* most runs a row can have */                 \
+  int n = 0, nr = 0;                                                                        \
+  int* row_start = t.row_start->data();                                                     \
+  int* rows = t.rows->data();                                                               \
+  int32_t* x0 = t.x0->data();                                                               \
+  int32_t* x1 = t.x1->data();                                                               \
+  int cap = static_cast<int>(t.x0->size());                                                 \
+  const uint8_t* row = img.data;                                                            \
+  const uint8_t* mrow = roi.data;                                                           \
+  const int width = img.width;                                                              \
+  for (int y = 0; y < img.height; ++y) {                                                    \
+    if (__builtin_expect(n + need > cap, 0)) {                                              \
+      cap = 2 * (n + need);                                                                 \
+      t.x0->resize(cap);                                                                    \
+      t.x1->resize(cap);                                                                    \
+      x0 = t.x0->data();                                                                    \
+      x1 = t.x1->data();                                                                    \
+    }                                                                                       \
+    row_start[y] = n;                                                                       \
+    const int k = ROW_FN(row, MASK ? mrow : nullptr, width, thr, x0 + n, x1 + n);           \
+    rows[nr] = y;                                                                           \
+    nr += k > 0;                                                                            \
+    n += k;                                                                                 \
+    row += img.stride_bytes;                                                                \
+    if (MASK) mrow += roi.stride_bytes;                                                     \
+  }                                                                                         \
+  row_start[img.height] = n;                                                                \
   return nr;
-}
 
 #ifdef PTM_X86
+__attribute__((target("avx2"))) int ScanImageAvx2Masked(const ImageView& img,
+                                                        const ImageView& roi, uint8_t thr,
+                                                        const RunTable& t) {
+  PTM_SCAN_IMAGE_BODY(ScanRowAvx2Impl, true)
+}
 __attribute__((target("avx2"))) int ScanImageAvx2(const ImageView& img, const ImageView& roi,
                                                   uint8_t thr, const RunTable& t) {
-  return ScanImageWith(
-      [](const uint8_t* r, const uint8_t* m, int w, uint8_t th, int32_t* a, int32_t* b)
-          __attribute__((target("avx2"))) { return ScanRowAvx2Impl(r, m, w, th, a, b); },
-      img, roi, thr, t);
+  PTM_SCAN_IMAGE_BODY(ScanRowAvx2Impl, false)
 }
+template <bool kMask>
 int ScanImageSse2(const ImageView& img, const ImageView& roi, uint8_t thr, const RunTable& t) {
-  return ScanImageWith(ScanRowSse2Impl, img, roi, thr, t);
+  PTM_SCAN_IMAGE_BODY(ScanRowSse2Impl, kMask)
 }
 #endif
+
+#ifndef PTM_X86
+int ScanImageScalar(const ImageView& img, const ImageView& roi, uint8_t thr, const RunTable& t) {
+  PTM_SCAN_IMAGE_BODY(ScanRowScalarImpl, roi.data != nullptr)
+}
+#endif
+#undef PTM_SCAN_IMAGE_BODY
 
 // Returns the number of rows with runs (listed in *t.rows).
 int ScanImage(const ImageView& img, const ImageView& roi, uint8_t thr, const RunTable& t) {
   t.row_start->resize(img.height + 1);
   t.rows->resize(img.height);
 #ifdef PTM_X86
-  if (CpuHasAvx2Impl()) return ScanImageAvx2(img, roi, thr, t);
-  return ScanImageSse2(img, roi, thr, t);
+  if (CpuHasAvx2Impl()) {
+    return roi.data ? ScanImageAvx2Masked(img, roi, thr, t) : ScanImageAvx2(img, roi, thr, t);
+  }
+  return roi.data ? ScanImageSse2<true>(img, roi, thr, t) : ScanImageSse2<false>(img, roi, thr, t);
 #else
-  return ScanImageWith(ScanRowScalarImpl, img, roi, thr, t);
+  return ScanImageScalar(img, roi, thr, t);
 #endif
 }
 
@@ -381,11 +402,15 @@ MarkerExtractor::MarkerExtractor(ExtractOptions options) : options_(std::move(op
 void MarkerExtractor::Reset() { have_background_ = false; }
 
 namespace {
-// Sum of k^2 for k = 0..n (closed form, exact).
-inline int64_t SumSq(int64_t n) { return n * (n + 1) * (2 * n + 1) / 6; }
+// 6 times the sum of k^2 for k = 0..n (closed form, exact).
+inline int64_t SumSq6(int64_t n) { return n * (n + 1) * (2 * n + 1); }
 
-// Union-find root with path halving; parent[i] <= i throughout.
+// Union-find root with path halving; parent[i] <= i throughout. Sets are shallow (a run's
+// parent is set to a root when the run is linked), so two hops almost always reach the root
+// and the loop is the rare case.
 inline int Find(int* parent, int i) {
+  int r = parent[parent[i]];
+  if (__builtin_expect(parent[r] == r, 1)) return r;
   while (parent[i] != i) {
     parent[i] = parent[parent[i]];
     i = parent[i];
@@ -399,13 +424,13 @@ struct Shape {
   double ex = 1, ey = 0;  // major axis (only with `axis`)
 };
 
-Shape ShapeOf(const MarkerExtractor::Component& c, bool axis) {
+inline Shape ShapeOf(const MarkerExtractor::Component& c, bool axis) {
   Shape s;
   const double n = c.area;
   s.cx = 0.5 * static_cast<double>(c.sx2) / n;
   s.cy = static_cast<double>(c.sy) / n;
   // Pixels as unit squares: add 1/12 to each variance so a single pixel is round.
-  const double vxx = static_cast<double>(c.sxx) / n - s.cx * s.cx + 1.0 / 12;
+  const double vxx = static_cast<double>(c.sxx6 / 6) / n - s.cx * s.cx + 1.0 / 12;
   const double vyy = static_cast<double>(c.syy) / n - s.cy * s.cy + 1.0 / 12;
   const double vxy = 0.5 * static_cast<double>(c.sxy2) / n - s.cx * s.cy;
   const double tr = vxx + vyy, det = vxx * vyy - vxy * vxy;
@@ -732,10 +757,10 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   // run in raster order (parent[i] <= i).
   parent_.resize(num_runs);
   int* parent = parent_.data();
+  for (int i = 0; i < num_runs; ++i) parent[i] = i;
   for (int j = 0; j < num_rows; ++j) {
     const int y = rows[j];
     const int cur_begin = rs[y], cur_end = rs[y + 1];
-    for (int i = cur_begin; i < cur_end; ++i) parent[i] = i;
     if (j == 0 || rows[j - 1] != y - 1) continue;
     const int prev_end = cur_begin;
     int k0 = rs[y - 1];
@@ -786,7 +811,7 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       c.area += static_cast<int>(len);
       c.sx2 += sx2;
       c.sy += len * yy;
-      c.sxx += SumSq(b - 1) - SumSq(a - 1);
+      c.sxx6 += SumSq6(b - 1) - SumSq6(a - 1);
       c.syy += len * yy * yy;
       c.sxy2 += sx2 * yy;
       c.x_min = std::min(c.x_min, a);
@@ -811,13 +836,26 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
     }
     blobs->push_back(b);
   };
+  // Shapes first, in a loop of their own: the divisions and square roots of different
+  // components then overlap instead of each waiting for the previous one.
+  shape_.resize(3 * static_cast<size_t>(num_comp));
+  double* shape = shape_.data();
+  for (int ci = 0; ci < num_comp; ++ci) {
+    const Shape s = ShapeOf(components_[ci], false);
+    shape[3 * ci] = s.roundness;
+    shape[3 * ci + 1] = s.elongation;
+    shape[3 * ci + 2] = s.fill;
+  }
   for (int ci = 0; ci < num_comp; ++ci) {
     const Component& c = components_[ci];
     if (c.area < options_.min_area_px || c.area > options_.max_area_px) {
       ++sum.num_rejected_area;
       continue;
     }
-    const Shape s = ShapeOf(c, false);
+    Shape s;
+    s.roundness = shape[3 * ci];
+    s.elongation = shape[3 * ci + 1];
+    s.fill = shape[3 * ci + 2];
     Blob blob;
     blob.area_px = c.area;
     blob.x_min = c.x_min;

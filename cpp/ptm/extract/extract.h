@@ -147,7 +147,7 @@ class MarkerExtractor {
   struct Component {
     int area = 0;
     int64_t sx2 = 0, sy = 0;            // 2 sum x, sum y
-    int64_t sxx = 0, syy = 0, sxy2 = 0;  // sum x^2, sum y^2, 2 sum x y
+    int64_t sxx6 = 0, syy = 0, sxy2 = 0;  // 6 sum x^2, sum y^2, 2 sum x y
     int x_min = 0, y_min = 0, x_max = 0, y_max = 0;
   };
 
@@ -169,6 +169,7 @@ class MarkerExtractor {
   std::vector<int> parent_;  // union-find over runs, then the root run
   std::vector<int> comp_;    // component of each run
   std::vector<Component> components_;
+  std::vector<double> shape_;  // roundness, elongation, fill of each component
   std::vector<float> profile_, smooth_;
 };
 
