@@ -471,10 +471,28 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
   const int* rs = row_start_.data();
   if (roi == nullptr && line == nullptr) {
     const int n = x1 - x0 + 1, h = y1 - y0 + 1;
-    // Do other blobs' runs enter the window? (Rare; checked without branches.)
+    // Do other blobs' runs enter the window? (Rare; checked without branches, four runs at a
+    // time: the runs of the window's rows are contiguous.)
     bool intruded = false;
-    for (int k = rs[y0]; k < rs[y1 + 1]; ++k)
-      intruded |= (comp[k] != ci) & (rx0[k] <= x1) & (rx1[k] > x0);
+    int k = rs[y0];
+    const int k_end = rs[y1 + 1];
+#ifdef __SSE4_1__
+    {
+      const __m128i vci = _mm_set1_epi32(ci), vx0 = _mm_set1_epi32(x0), vx1 = _mm_set1_epi32(x1);
+      __m128i acc = _mm_setzero_si128();
+      for (; k + 4 <= k_end; k += 4) {
+        const __m128i c4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(comp + k));
+        const __m128i a4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rx0 + k));
+        const __m128i b4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rx1 + k));
+        // other component, x0 <= window x1, x1 > window x0
+        acc = _mm_or_si128(acc, _mm_andnot_si128(_mm_cmpeq_epi32(c4, vci),
+                                                 _mm_andnot_si128(_mm_cmpgt_epi32(a4, vx1),
+                                                                  _mm_cmpgt_epi32(b4, vx0))));
+      }
+      intruded = !_mm_testz_si128(acc, acc);
+    }
+#endif
+    for (; k < k_end; ++k) intruded |= (comp[k] != ci) & (rx0[k] <= x1) & (rx1[k] > x0);
     int64_t s = 0, sx = 0, sy = 0, cnt = 0, sum_i = 0, sum_j = 0;
     int peak = 0;
     bool done = false;
@@ -783,7 +801,9 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
 
   // Components in raster order of their first run, with closed-form binary moments. One pass in
   // raster order: parent[i] < i is final by the time run i is reached.
-  components_.clear();
+  if (components_.size() < static_cast<size_t>(num_runs)) components_.resize(num_runs);
+  Component* components = components_.data();
+  int num_comp = 0;
   comp_.resize(num_runs);
   int* comp = comp_.data();
   for (int j = 0; j < num_rows; ++j) {
@@ -795,17 +815,17 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       const int a = rx0[i], b = rx1[i];
       int ci;
       if (root == i) {
-        ci = static_cast<int>(components_.size());
-        Component nc;
+        ci = num_comp++;
+        Component& nc = components[ci];
+        nc = Component{};
         nc.x_min = a;
         nc.x_max = b - 1;
         nc.y_min = y;
-        components_.push_back(nc);
       } else {
         ci = comp[root];
       }
       comp[i] = ci;
-      Component& c = components_[ci];
+      Component& c = components[ci];
       const int64_t len = b - a;
       const int64_t sx2 = len * (a + b - 1);
       c.area += static_cast<int>(len);
@@ -819,7 +839,6 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       c.y_max = y;
     }
   }
-  const int num_comp = static_cast<int>(components_.size());
   sum.num_components = num_comp;
 
   // 4-5. Filters, centroids, merged markers.
@@ -841,13 +860,13 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   shape_.resize(3 * static_cast<size_t>(num_comp));
   double* shape = shape_.data();
   for (int ci = 0; ci < num_comp; ++ci) {
-    const Shape s = ShapeOf(components_[ci], false);
+    const Shape s = ShapeOf(components[ci], false);
     shape[3 * ci] = s.roundness;
     shape[3 * ci + 1] = s.elongation;
     shape[3 * ci + 2] = s.fill;
   }
   for (int ci = 0; ci < num_comp; ++ci) {
-    const Component& c = components_[ci];
+    const Component& c = components[ci];
     if (c.area < options_.min_area_px || c.area > options_.max_area_px) {
       ++sum.num_rejected_area;
       continue;
