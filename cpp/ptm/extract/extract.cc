@@ -191,17 +191,13 @@ __attribute__((target("avx2"), always_inline)) inline int ScanRowAvx2Impl(
   int n0 = 0, n1 = 0;
   int base = 0;
   if (mask == nullptr) {
-    // Dark-span skip: max-reduce 256 pixels before building any mask; the masks of a block
-    // that is not dark come from the same registers.
-    for (; base + 256 <= width; base += 256) {
+    // Dark-span skip: max-reduce 128 pixels before building any mask; the masks of a block
+    // that is not dark come from the same registers. (128 measured faster than 64 or 256.)
+    for (; base + 128 <= width; base += 128) {
       const __m256i* p = reinterpret_cast<const __m256i*>(row + base);
       const __m256i v0 = _mm256_loadu_si256(p), v1 = _mm256_loadu_si256(p + 1);
       const __m256i v2 = _mm256_loadu_si256(p + 2), v3 = _mm256_loadu_si256(p + 3);
-      const __m256i v4 = _mm256_loadu_si256(p + 4), v5 = _mm256_loadu_si256(p + 5);
-      const __m256i v6 = _mm256_loadu_si256(p + 6), v7 = _mm256_loadu_si256(p + 7);
-      const __m256i mx = _mm256_max_epu8(
-          _mm256_max_epu8(_mm256_max_epu8(v0, v1), _mm256_max_epu8(v2, v3)),
-          _mm256_max_epu8(_mm256_max_epu8(v4, v5), _mm256_max_epu8(v6, v7)));
+      const __m256i mx = _mm256_max_epu8(_mm256_max_epu8(v0, v1), _mm256_max_epu8(v2, v3));
       const __m256i over = _mm256_subs_epu8(mx, thr1);
       if (_mm256_testz_si256(over, over)) {
         if (carry) {
@@ -211,11 +207,8 @@ __attribute__((target("avx2"), always_inline)) inline int ScanRowAvx2Impl(
         continue;
       }
       const uint64_t m0 = Mask2x32(v0, v1, thr), m1 = Mask2x32(v2, v3, thr);
-      const uint64_t m2 = Mask2x32(v4, v5, thr), m3 = Mask2x32(v6, v7, thr);
       if (m0 | carry) EmitWord(m0, base, &carry, x0, x1, &n0, &n1);
       if (m1 | carry) EmitWord(m1, base + 64, &carry, x0, x1, &n0, &n1);
-      if (m2 | carry) EmitWord(m2, base + 128, &carry, x0, x1, &n0, &n1);
-      if (m3 | carry) EmitWord(m3, base + 192, &carry, x0, x1, &n0, &n1);
     }
   }
   for (; base + 64 <= width; base += 64) {
