@@ -12,6 +12,7 @@
 // other load on a shared machine does not distort them).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -134,21 +135,31 @@ void BM_d_OpenCvMinMaxLoc(benchmark::State& state) {
   }
 }
 
-BENCHMARK(BM_a_Ours)->Arg(kCachedFrames)->Arg(kFrames);
-BENCHMARK(BM_b_OpenCvThresholdContoursMoments)->Arg(kCachedFrames)->Arg(kFrames);
-BENCHMARK(BM_b2_OpenCvThresholdContoursGreyMoments)->Arg(kCachedFrames)->Arg(kFrames);
-BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault)->Arg(kCachedFrames)->Arg(kFrames);
-BENCHMARK(BM_d_OpenCvMinMaxLoc)->Arg(kCachedFrames)->Arg(kFrames);
+// Each contender is repeated and judged by its fastest repetition (CPU time): on a shared machine
+// the minimum is the figure least disturbed by other load, and all four get the same treatment.
+constexpr int kRepetitions = 5;
+double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+#define PTM_EXTRACT_BENCHMARK(fn)                                                     \
+  BENCHMARK(fn)->Arg(kCachedFrames)->Arg(kFrames)->Repetitions(kRepetitions)->        \
+      ComputeStatistics("min", MinOf)->DisplayAggregatesOnly(true)
+PTM_EXTRACT_BENCHMARK(BM_a_Ours);
+PTM_EXTRACT_BENCHMARK(BM_b_OpenCvThresholdContoursMoments);
+PTM_EXTRACT_BENCHMARK(BM_b2_OpenCvThresholdContoursGreyMoments);
+PTM_EXTRACT_BENCHMARK(BM_c_OpenCvSimpleBlobDetectorDefault);
+PTM_EXTRACT_BENCHMARK(BM_d_OpenCvMinMaxLoc);
 
-// Records the CPU time per iteration of each benchmark for the ratio table.
+// Records the CPU time per iteration of each benchmark (the fastest repetition; a single run
+// if repetitions are turned off) for the ratio table.
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
   std::map<std::string, double> us;
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& r : runs) {
-      if (r.run_type != Run::RT_Iteration || r.iterations == 0) continue;
-      us[r.benchmark_name()] = r.GetAdjustedCPUTime() *
-                               (r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0);
+      const bool single = r.run_type == Run::RT_Iteration && r.repetitions <= 1;
+      const bool min = r.run_type == Run::RT_Aggregate && r.aggregate_name == "min";
+      if (!(single || min) || r.iterations == 0) continue;
+      us[r.run_name.function_name + "/" + r.run_name.args] = r.GetAdjustedCPUTime() *
+                             (r.time_unit == benchmark::kNanosecond ? 1e-3 : 1.0);
     }
     ConsoleReporter::ReportRuns(runs);
   }
@@ -165,8 +176,9 @@ int main(int argc, char** argv) {
     auto it = rep.us.find(name);
     return it == rep.us.end() ? 0.0 : it->second;
   };
-  std::printf("\nExtraction, 512x512 frame, 48 markers, one core, CPU time (AVX2 path: %s)\n",
-              ptm::CpuHasAvx2() ? "yes" : "no");
+  std::printf("\nExtraction, 512x512 frame, 48 markers, one core, CPU time, fastest of %d "
+              "repetitions (AVX2 path: %s)\n",
+              kRepetitions, ptm::CpuHasAvx2() ? "yes" : "no");
   for (const int nf : {kCachedFrames, kFrames}) {
     const std::string suffix = "/" + std::to_string(nf);
     auto at = [&](const char* name) { return get((std::string(name) + suffix).c_str()); };
