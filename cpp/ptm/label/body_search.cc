@@ -247,6 +247,30 @@ struct Dfs {
   BodyChoice best;
   int64_t nodes = 0;
   bool aborted = false;
+  // Collect mode (FindAmbiguities): every complete solution scoring above `threshold` is passed
+  // to on_leaf() instead of raising the incumbent; pruning uses the fixed threshold.
+  bool collect = false;
+  double threshold = 0.0;
+  std::vector<std::vector<char>>* ambiguous = nullptr;
+  const BodyChoice* choice = nullptr;
+
+  double Floor() const { return collect ? threshold : best.score; }
+
+  // Marks the vertices of the chosen solution whose point this solution labels differently.
+  void OnLeaf() {
+    const int np = static_cast<int>(body.parts.size());
+    for (int p = 0; p < np; ++p) {
+      const int c = choice->chosen[p];
+      if (c < 0) continue;
+      const int* map = sets[p].mapping(c);
+      for (int v = 0; v < body.parts[p].num_markers; ++v) {
+        const int pt = map[v];
+        if (pt < 0) continue;
+        const int label = ws->point_count[pt] > 0 ? ws->point_marker[pt] : -1;
+        if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
+      }
+    }
+  }
 
   void Run(int depth, double score) {
     if (aborted) return;
@@ -256,19 +280,21 @@ struct Dfs {
     }
     const int num = static_cast<int>(ws->order.size());
     if (depth == num) {
-      if (score > best.score + kEps) {
+      if (collect) {
+        if (score > threshold + kEps) OnLeaf();
+      } else if (score > best.score + kEps) {
         best.score = score;
         best.chosen = ws->chosen;
       }
       return;
     }
-    if (score + ws->suffix_bound[depth] <= best.score + kEps) return;
+    if (score + ws->suffix_bound[depth] <= Floor() + kEps) return;
     const int p = ws->order[depth];
     const CandidateSet& set = sets[p];
     const bool symmetric = has_symmetry[p];
     for (int c = 0; c < set.size() && !aborted; ++c) {
       const double link_bound = kLinkBonus * ws->links_at[depth];
-      if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= best.score + kEps) break;  // sorted
+      if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= Floor() + kEps) break;  // sorted
       const int key = symmetric ? Key(set, c) : 0;
       if (symmetric && !KeyOrdered(body, p, key, *ws)) continue;
       double gain = 0.0;
@@ -286,6 +312,14 @@ struct Dfs {
     }
   }
 };
+
+std::vector<char> HasSymmetry(const CompiledBody& body) {
+  const int np = static_cast<int>(body.parts.size());
+  std::vector<char> has_symmetry(np, 0);
+  for (int p = 0; p < np; ++p)
+    if (body.symmetry_class[p] >= 0) has_symmetry[p] = has_symmetry[body.symmetry_class[p]] = 1;
+  return has_symmetry;
+}
 
 }  // namespace
 
@@ -311,10 +345,7 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
     ws->suffix_bound[d] =
         ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score + kLinkBonus * ws->links_at[d]);
   ws->key.assign(np, kUndecided);
-  std::vector<char> has_symmetry(np, 0);
-  for (int p = 0; p < np; ++p)
-    if (body.symmetry_class[p] >= 0) has_symmetry[p] = has_symmetry[body.symmetry_class[p]] = 1;
-  Dfs dfs{body, sets, ws, max_nodes, std::move(has_symmetry), {}, 0, false};
+  Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};
   dfs.best.chosen.assign(np, -1);
   dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
   dfs.Run(0, 0.0);
@@ -324,68 +355,39 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
 }
 
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                     const BodyChoice& choice, double margin, BodyWorkspace* ws,
+                     const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
                      std::vector<std::vector<char>>* ambiguous) {
   const int np = static_cast<int>(body.parts.size());
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
-  if (margin < 0) return;
+  if (margin < 0 || ws->order.empty()) return;
+  // One more branch and bound over the same order, visiting every solution within the margin.
   ResetWorkspace(body, num_points, ws);
-  for (int p = 0; p < np; ++p)
-    if (choice.chosen[p] >= 0) Apply(body, sets, p, choice.chosen[p], +1, ws);
-  for (int p = 0; p < np; ++p) {
-    const int c = choice.chosen[p];
-    if (c < 0) continue;
-    const int* map = sets[p].mapping(c);
-    Apply(body, sets, p, c, -1, ws);
-    double own_gain = 0.0;
-    Compatible(body, sets, p, c, *ws, &own_gain);
-    const double floor = sets[p][c].score + own_gain - margin;
-    std::vector<char>& amb = (*ambiguous)[p];
-    // Same part, other mapping.
-    for (int c2 = 0; c2 < sets[p].size(); ++c2) {
-      if (c2 == c || sets[p][c2].num_found < sets[p][c].num_found) continue;
-      double gain2 = 0.0;
-      if (!Compatible(body, sets, p, c2, *ws, &gain2) || sets[p][c2].score + gain2 < floor) continue;
-      const int* map2 = sets[p].mapping(c2);
-      for (int v = 0; v < body.parts[p].num_markers; ++v)
-        if (map[v] != map2[v]) amb[v] = 1;
-    }
-    // Another, unchosen part on the same points.
-    for (int q = 0; q < np; ++q) {
-      if (q == p || choice.chosen[q] >= 0) continue;
-      for (int c2 = 0; c2 < sets[q].size(); ++c2) {
-        if (sets[q][c2].num_found < sets[p][c].num_found) continue;
-        const int* map2 = sets[q].mapping(c2);
-        bool overlap = false;
-        for (int w = 0; w < body.parts[q].num_markers && !overlap; ++w)
-          for (int v = 0; v < body.parts[p].num_markers && !overlap; ++v)
-            overlap = map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v];
-        double gain2 = 0.0;
-        if (!overlap || !Compatible(body, sets, q, c2, *ws, &gain2) || sets[q][c2].score + gain2 < floor) continue;
-        for (int w = 0; w < body.parts[q].num_markers; ++w)
-          for (int v = 0; v < body.parts[p].num_markers; ++v)
-            if (map2[w] >= 0 && map2[w] == map[v] && body.part_markers[q][w] != body.part_markers[p][v]) amb[v] = 1;
-      }
-    }
-    Apply(body, sets, p, c, +1, ws);
-  }
+  Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};
+  dfs.collect = true;
+  dfs.threshold = choice.score - margin;
+  dfs.ambiguous = ambiguous;
+  dfs.choice = &choice;
+  dfs.Run(0, 0.0);
 }
 
-BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                               int64_t max_combinations, BodyWorkspace* ws) {
+namespace {
+
+// Every combination (part -> candidate or absent), checked from scratch: visit(combo, score) for
+// each consistent one. Returns the number of combinations tried; *complete = false if the budget
+// ran out.
+template <typename Visit>
+int64_t EnumerateCombinations(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                              int64_t max_combinations, BodyWorkspace* ws, bool* complete, Visit visit) {
   const int np = static_cast<int>(body.parts.size());
-  BodyChoice best;
-  best.chosen.assign(np, -1);
-  best.score = 0.0;
   std::vector<int> combo(np, -1);  // odometer: -1 (absent) .. size-1
   int64_t count = 0;
+  *complete = true;
   while (true) {
     if (++count > max_combinations) {
-      best.complete = false;
+      *complete = false;
       break;
     }
-    // Check the whole combination from scratch.
     ResetWorkspace(body, num_points, ws);
     bool ok = true;
     double score = 0;
@@ -399,10 +401,7 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
       Apply(body, sets, p, combo[p], +1, ws);
       score += sets[p][combo[p]].score + gain;
     }
-    if (ok && score > best.score + kEps) {
-      best.score = score;
-      best.chosen = combo;
-    }
+    if (ok) visit(combo, score);
     int p = 0;
     while (p < np) {
       if (++combo[p] < sets[p].size()) break;
@@ -411,8 +410,67 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
     }
     if (p == np) break;
   }
-  best.nodes = count;
+  return count;
+}
+
+// Interchangeable parts (symmetry_class) take candidates in increasing key order, as in
+// SolveBody: their permutations are one labeling.
+bool KeysOrdered(const CompiledBody& body, const std::vector<CandidateSet>& sets, const std::vector<int>& combo) {
+  const int np = static_cast<int>(body.parts.size());
+  for (int p = 0; p < np; ++p) {
+    const int q = body.symmetry_class[p];
+    if (q < 0) continue;
+    const int kp = combo[p] >= 0 ? Key(sets[p], combo[p]) : kAbsent;
+    for (int r = q; r < p; ++r) {
+      if (r != q && body.symmetry_class[r] != q) continue;
+      if ((combo[r] >= 0 ? Key(sets[r], combo[r]) : kAbsent) > kp) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                               int64_t max_combinations, BodyWorkspace* ws) {
+  const int np = static_cast<int>(body.parts.size());
+  BodyChoice best;
+  best.chosen.assign(np, -1);
+  best.score = 0.0;
+  best.nodes = EnumerateCombinations(body, sets, num_points, max_combinations, ws, &best.complete,
+                                     [&](const std::vector<int>& combo, double score) {
+                                       if (score > best.score + kEps && KeysOrdered(body, sets, combo)) {
+                                         best.score = score;
+                                         best.chosen = combo;
+                                       }
+                                     });
   return best;
+}
+
+void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                               const BodyChoice& choice, double margin, int64_t max_combinations, BodyWorkspace* ws,
+                               std::vector<std::vector<char>>* ambiguous) {
+  const int np = static_cast<int>(body.parts.size());
+  ambiguous->resize(np);
+  for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
+  if (margin < 0) return;
+  // Per part: the best combination not using its chosen candidate (as FindAmbiguities).
+  bool complete = true;
+  const double threshold = choice.score - margin;
+  EnumerateCombinations(body, sets, num_points, max_combinations, ws, &complete,
+                        [&](const std::vector<int>& combo, double score) {
+                          if (score <= threshold + kEps || !KeysOrdered(body, sets, combo)) return;
+                          for (int p = 0; p < np; ++p) {
+                            if (choice.chosen[p] < 0) continue;
+                            const int* map = sets[p].mapping(choice.chosen[p]);
+                            for (int v = 0; v < body.parts[p].num_markers; ++v) {
+                              const int pt = map[v];
+                              if (pt < 0) continue;
+                              const int label = ws->point_count[pt] > 0 ? ws->point_marker[pt] : -1;
+                              if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
+                            }
+                          }
+                        });
 }
 
 }  // namespace ptm::label

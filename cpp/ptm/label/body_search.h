@@ -80,16 +80,23 @@ struct BodyWorkspace {
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      int64_t max_nodes, BodyWorkspace* ws);
 
-// Marks, per chosen part, the vertices whose label is ambiguous: another candidate of the same
-// part, or a candidate of an unchosen part on the same points, with the same support and a
-// residual score within `margin` (units of rms / tolerance) fits the rest of the solution just
-// as well. Such vertices should be left unlabeled (a wrong label is worse than none).
-// ambiguous[p][v] = 1 for those vertices.
+// Marks, per chosen part, the vertices whose label is ambiguous: some whole-body solution scoring
+// within `margin` of the chosen one (units of rms / tolerance; support and link bonuses count as
+// in SolveBody) labels the vertex's point differently (another mapping of the part, another part on the same points, or
+// a whole chain of parts swapped, such as a left leg taken for the right one when the pelvis is
+// not seen). Such vertices should be left unlabeled (a wrong label is worse than none).
+// Call right after SolveBody() with the same workspace. ambiguous[p][v] = 1 for those vertices.
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                     const BodyChoice& choice, double margin, BodyWorkspace* ws,
+                     const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
                      std::vector<std::vector<char>>* ambiguous);
 
 BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                int64_t max_combinations, BodyWorkspace* ws);
+
+// FindAmbiguities for the reference method: the same test over every combination. Both exhaustive
+// functions take interchangeable parts (symmetry_class) in increasing key order, as SolveBody does.
+void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                               const BodyChoice& choice, double margin, int64_t max_combinations, BodyWorkspace* ws,
+                               std::vector<std::vector<char>>* ambiguous);
 
 }  // namespace ptm::label

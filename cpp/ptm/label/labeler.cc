@@ -145,7 +145,8 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     for (int p = 0; p < np; ++p) {
       CandidateSet& set = ws->sets[p];
       set.Reset(body_.parts[p].num_markers);
-      if (!prior->parts[p].found) continue;
+      // A part whose labels were left ambiguous is no prior: its pose may be the turned-round one.
+      if (!prior->parts[p].found || prior->parts[p].num_ambiguous > 0) continue;
       const int need = std::max(3, body_.parts[p].num_markers - 1);
       if (TrackPart(body_.parts[p], prior->parts[p].world_from_part, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
           set[0].num_found >= need) {
@@ -229,7 +230,12 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   result->search_complete = choice.complete;
   for (int p = 0; p < np; ++p)
     if (ws->pruned[p] && choice.chosen[p] < 0) return false;
-  FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, &ws->body_ws, &ws->ambiguous);
+  if (options_.method == Method::kFast)
+    FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes, &ws->body_ws,
+                    &ws->ambiguous);
+  else
+    FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
+                              &ws->body_ws, &ws->ambiguous);
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});

@@ -478,6 +478,63 @@ TEST(Labeler, PartWithALookAlikeIsFoundWhenItsBestTriangleLostAMarker) {
   }
 }
 
+TEST(Labeler, ALegWithoutItsPelvisIsAmbiguousAsAWhole) {
+  // Congruent left and right legs (thigh and shank clusters of identical shape, knee joints);
+  // only the pelvis' hip joints tell the sides apart. Without the pelvis, the left leg labeled
+  // as the right one scores exactly as well: the whole chain must stay unlabeled, not only parts
+  // whose single-part rival ties (a rival thigh alone lacks the knee link bonus).
+  BodyModel m;
+  m.marker_names = {"P0", "P1", "P2", "P3", "LT0", "LT1", "LT2", "LS0", "LS1", "LS2",
+                    "RT0", "RT1", "RT2", "RS0", "RS1", "RS2"};
+  const std::vector<Eigen::Vector3d> pelvis = {{80, 120, 20}, {90, -110, 10}, {-60, 50, 40}, {-70, -40, 30}};
+  const std::vector<Eigen::Vector3d> thigh = {{30, 10, -100}, {-20, 35, -200}, {25, -15, -310}};
+  const std::vector<Eigen::Vector3d> shank = {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}};
+  m.parts.push_back({"pelvis", {0, 1, 2, 3}, pelvis, 3.0, {}});
+  m.parts.push_back({"lthigh", {4, 5, 6}, thigh, 3.0, {}});
+  m.parts.push_back({"lshank", {7, 8, 9}, shank, 3.0, {}});
+  m.parts.push_back({"rthigh", {10, 11, 12}, thigh, 3.0, {}});
+  m.parts.push_back({"rshank", {13, 14, 15}, shank, 3.0, {}});
+  const Eigen::Vector3d hip_l(0, 100, -50), hip_r(0, -100, -50), knee(0, 0, -400);
+  m.links.push_back({0, 1, {}, {{hip_l, Eigen::Vector3d::Zero(), 10.0}}});
+  m.links.push_back({0, 3, {}, {{hip_r, Eigen::Vector3d::Zero(), 10.0}}});
+  m.links.push_back({1, 2, {}, {{knee, Eigen::Vector3d::Zero(), 10.0}}});
+  m.links.push_back({3, 4, {}, {{knee, Eigen::Vector3d::Zero(), 10.0}}});
+  LabelerOptions ref_opts;
+  ref_opts.method = Method::kReference;
+  Labeler fast(m, {}), ref(m, ref_opts);
+  std::mt19937_64 rng(24);
+  RigidTransform lthigh, lshank;
+  lthigh.rotation = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lthigh.translation = hip_l;
+  lshank.rotation = Eigen::AngleAxisd(-0.6, Eigen::Vector3d::UnitY()).toRotationMatrix() * lthigh.rotation;
+  lshank.translation = lthigh * knee;
+  for (int with_pelvis = 0; with_pelvis < 2; ++with_pelvis) {
+    std::vector<Eigen::Vector3d> world;
+    std::vector<int> truth;
+    if (with_pelvis)
+      for (int k = 0; k < 4; ++k) {
+        world.push_back(pelvis[k]);
+        truth.push_back(k);
+      }
+    for (int k = 0; k < 3; ++k) {
+      world.push_back(lthigh * thigh[k]);
+      truth.push_back(4 + k);
+    }
+    for (int k = 0; k < 3; ++k) {
+      world.push_back(lshank * shank[k]);
+      truth.push_back(7 + k);
+    }
+    std::vector<double> xyz;
+    for (const auto& w : world) xyz.insert(xyz.end(), {w(0), w(1), w(2)});
+    for (Labeler* lab : {&fast, &ref}) {
+      const LabelResult r = lab->Label(xyz.data(), static_cast<int>(world.size()));
+      for (size_t k = 0; k < world.size(); ++k)
+        EXPECT_EQ(r.assignment[k], with_pelvis ? truth[k] : -1)
+            << (lab == &fast ? "fast" : "reference") << ", pelvis " << with_pelvis << ", point " << k;
+    }
+  }
+}
+
 TEST(LabelerOptions, CheckNamesField) {
   LabelerOptions o;
   o.min_found = 2;
