@@ -451,7 +451,7 @@ inline Shape ShapeOf(const MarkerExtractor::Component& c, bool axis) {
 // above the threshold that belong to another blob (or lie outside the ROI) are excluded. With a
 // dividing line (nx, ny, d), only pixels with side * (nx x + ny y - d) >= 0 count, and the area,
 // bounding box and peak of this side's own bright pixels are recomputed. Sets the peak.
-void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& c,
+void MarkerExtractor::Centroid(const ImageView& image, int label, const Component& c,
                                double background, int threshold, const double* line, int side,
                                Blob* blob) const {
   const int m = options_.centroid_margin_px;
@@ -460,7 +460,7 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
   const uint8_t* roi = options_.roi_mask.data;
   const int32_t* rx0 = run_x0_.data();
   const int32_t* rx1 = run_x1_.data();
-  const int* comp = comp_.data();
+  const int* comp = parent_.data();  // the root run of each run
   const int* rs = row_start_.data();
   if (roi == nullptr && line == nullptr) {
     const int n = x1 - x0 + 1, h = y1 - y0 + 1;
@@ -471,21 +471,21 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
     const int k_end = rs[y1 + 1];
 #ifdef __SSE4_1__
     {
-      const __m128i vci = _mm_set1_epi32(ci), vx0 = _mm_set1_epi32(x0), vx1 = _mm_set1_epi32(x1);
+      const __m128i vlabel = _mm_set1_epi32(label), vx0 = _mm_set1_epi32(x0), vx1 = _mm_set1_epi32(x1);
       __m128i acc = _mm_setzero_si128();
       for (; k + 4 <= k_end; k += 4) {
         const __m128i c4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(comp + k));
         const __m128i a4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rx0 + k));
         const __m128i b4 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(rx1 + k));
         // other component, x0 <= window x1, x1 > window x0
-        acc = _mm_or_si128(acc, _mm_andnot_si128(_mm_cmpeq_epi32(c4, vci),
+        acc = _mm_or_si128(acc, _mm_andnot_si128(_mm_cmpeq_epi32(c4, vlabel),
                                                  _mm_andnot_si128(_mm_cmpgt_epi32(a4, vx1),
                                                                   _mm_cmpgt_epi32(b4, vx0))));
       }
       intruded = !_mm_testz_si128(acc, acc);
     }
 #endif
-    for (; k < k_end; ++k) intruded |= (comp[k] != ci) & (rx0[k] <= x1) & (rx1[k] > x0);
+    for (; k < k_end; ++k) intruded |= (comp[k] != label) & (rx0[k] <= x1) & (rx1[k] > x0);
     int64_t s = 0, sx = 0, sy = 0, cnt = 0, sum_i = 0, sum_j = 0;
     int peak = 0;
     bool done = false;
@@ -557,7 +557,7 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
         }
         int64_t rcnt = n, rsum_i = static_cast<int64_t>(n) * (n - 1) / 2;
         for (int k = rs[y]; k < rs[y + 1]; ++k) {
-          if (comp[k] == ci) {
+          if (comp[k] == label) {
             for (int x = rx0[k]; x < rx1[k]; ++x) peak = std::max(peak, static_cast<int>(r[x - x0]));
             continue;
           }
@@ -609,7 +609,7 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
       if (v >= threshold) {
         // The run holding x, if any, is the first of the row that ends after x.
         while (k < k_end && rx1[k] <= x) ++k;
-        const bool mine = k < k_end && rx0[k] <= x && comp[k] == ci;
+        const bool mine = k < k_end && rx0[k] <= x && comp[k] == label;
         if (!mine) continue;
       }
       if (line && side * (line[0] * x + line[1] * y - line[2]) < 0) continue;
@@ -652,7 +652,7 @@ void MarkerExtractor::Centroid(const ImageView& image, int ci, const Component& 
 
 // Splits a merged blob at the deepest valley of its background-subtracted intensity profile along
 // the major axis, if the profile has two peaks with a valley below 75% of the lower one.
-bool MarkerExtractor::TrySplit(const ImageView& image, int ci, const Component& c,
+bool MarkerExtractor::TrySplit(const ImageView& image, int label, const Component& c,
                                double background, int threshold, Blob* a, Blob* b) {
   const Shape s = ShapeOf(c, true);
   const double half = 0.5 * std::hypot(c.x_max - c.x_min + 1, c.y_max - c.y_min + 1) + 1;
@@ -662,7 +662,7 @@ bool MarkerExtractor::TrySplit(const ImageView& image, int ci, const Component& 
   for (int y = c.y_min; y <= c.y_max; ++y) {
     const uint8_t* row = image.Row(y);
     for (int k = row_start_[y]; k < row_start_[y + 1]; ++k) {
-      if (comp_[k] != ci) continue;
+      if (parent_[k] != label) continue;
       for (int x = run_x0_[k]; x < run_x1_[k]; ++x) {
         const double t = (x - s.cx) * s.ex + (y - s.cy) * s.ey + half;
         const int bin = std::clamp(static_cast<int>(t), 0, nbins - 1);
@@ -701,8 +701,8 @@ bool MarkerExtractor::TrySplit(const ImageView& image, int ci, const Component& 
   const double line[3] = {s.ex, s.ey, s.ex * s.cx + s.ey * s.cy + tv};
   *a = Blob{};
   *b = Blob{};
-  Centroid(image, ci, c, background, threshold, line, +1, a);
-  Centroid(image, ci, c, background, threshold, line, -1, b);
+  Centroid(image, label, c, background, threshold, line, +1, a);
+  Centroid(image, label, c, background, threshold, line, -1, b);
   if (a->area_px == 0 || b->area_px == 0) return false;
   return true;
 }
@@ -769,12 +769,17 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   parent_.resize(num_runs);
   int* parent = parent_.data();
   for (int i = 0; i < num_runs; ++i) parent[i] = i;
+  // The moments are accumulated at the root run of each set as the runs are linked; a union
+  // adds the absorbed root's sums to the other's.
+  if (components_.size() < static_cast<size_t>(num_runs)) components_.resize(num_runs);
+  Component* acc = components_.data();
   for (int j = 0; j < num_rows; ++j) {
     const int y = rows[j];
+    const int64_t yy = y;
     const int cur_begin = rs[y], cur_end = rs[y + 1];
-    if (j == 0 || rows[j - 1] != y - 1) continue;
+    const bool linked = j > 0 && rows[j - 1] == y - 1;
     const int prev_end = cur_begin;
-    int k0 = rs[y - 1];
+    int k0 = linked ? rs[y - 1] : prev_end;
     for (int i = cur_begin; i < cur_end; ++i) {
       // 8-connectivity: prev [a, b) touches cur [c, d) iff a <= d and b >= c.
       const int c0 = rx0[i], c1 = rx1[i];
@@ -784,53 +789,45 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
         const int rk = Find(parent, k);
         if (rk < root) {
           parent[root] = rk;
+          if (root != i) acc[rk].Absorb(acc[root]);
           root = rk;
         } else if (rk > root) {
           parent[rk] = root;
+          acc[root].Absorb(acc[rk]);
         }
       }
-    }
-  }
-
-  // Components in raster order of their first run, with closed-form binary moments. One pass in
-  // raster order: parent[i] < i is final by the time run i is reached.
-  if (components_.size() < static_cast<size_t>(num_runs)) components_.resize(num_runs);
-  Component* components = components_.data();
-  int num_comp = 0;
-  comp_.resize(num_runs);
-  int* comp = comp_.data();
-  for (int j = 0; j < num_rows; ++j) {
-    const int y = rows[j];
-    const int64_t yy = y;
-    for (int i = rs[y]; i < rs[y + 1]; ++i) {
-      const int root = parent[parent[i]];
-      parent[i] = root;
-      const int a = rx0[i], b = rx1[i];
-      int ci;
-      if (root == i) {
-        ci = num_comp++;
-        Component& nc = components[ci];
-        nc = Component{};
-        nc.x_min = a;
-        nc.x_max = b - 1;
-        nc.y_min = y;
-      } else {
-        ci = comp[root];
+      Component& c = acc[root];
+      if (root == i) {  // a new set
+        c = Component{};
+        c.x_min = c0;
+        c.x_max = c1 - 1;
+        c.y_min = y;
       }
-      comp[i] = ci;
-      Component& c = components[ci];
-      const int64_t len = b - a;
-      const int64_t sx2 = len * (a + b - 1);
+      const int64_t len = c1 - c0;
+      const int64_t sx2 = len * (c0 + c1 - 1);
       c.area += static_cast<int>(len);
       c.sx2 += sx2;
       c.sy += len * yy;
-      c.sxx6 += SumSq6(b - 1) - SumSq6(a - 1);
+      c.sxx6 += SumSq6(c1 - 1) - SumSq6(c0 - 1);
       c.syy += len * yy * yy;
       c.sxy2 += sx2 * yy;
-      c.x_min = std::min(c.x_min, a);
-      c.x_max = std::max(c.x_max, b - 1);
+      c.x_min = std::min(c.x_min, c0);
+      c.x_max = std::max(c.x_max, c1 - 1);
       c.y_max = y;
     }
+  }
+
+  // Every run's label becomes its root (one pass in raster order: parent[i] < i is final by the
+  // time run i is reached), and the roots, in raster order of their first run, are the
+  // components; no branch.
+  roots_.resize(num_runs);
+  int* roots = roots_.data();
+  int num_comp = 0;
+  for (int i = 0; i < num_runs; ++i) {
+    const int r = parent[parent[i]];
+    parent[i] = r;
+    roots[num_comp] = i;
+    num_comp += r == i;
   }
   sum.num_components = num_comp;
 
@@ -853,13 +850,14 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
   shape_.resize(3 * static_cast<size_t>(num_comp));
   double* shape = shape_.data();
   for (int ci = 0; ci < num_comp; ++ci) {
-    const Shape s = ShapeOf(components[ci], false);
+    const Shape s = ShapeOf(acc[roots[ci]], false);
     shape[3 * ci] = s.roundness;
     shape[3 * ci + 1] = s.elongation;
     shape[3 * ci + 2] = s.fill;
   }
   for (int ci = 0; ci < num_comp; ++ci) {
-    const Component& c = components[ci];
+    const int label = roots[ci];
+    const Component& c = acc[label];
     if (c.area < options_.min_area_px || c.area > options_.max_area_px) {
       ++sum.num_rejected_area;
       continue;
@@ -882,7 +880,7 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       ++sum.num_merged;
       blob.flags |= kBlobMerged;
       Blob a, b;
-      if (options_.split_merged && TrySplit(image, ci, c, background, threshold, &a, &b)) {
+      if (options_.split_merged && TrySplit(image, label, c, background, threshold, &a, &b)) {
         ++sum.num_split;
         for (Blob* h : {&a, &b}) {
           h->flags |= kBlobMerged | kBlobSplit;
@@ -904,7 +902,7 @@ ExtractSummary MarkerExtractor::Extract(const ImageView& image, std::vector<Blob
       ++sum.num_rejected_elongation;
       continue;
     }
-    Centroid(image, ci, c, background, threshold, nullptr, 0, &blob);
+    Centroid(image, label, c, background, threshold, nullptr, 0, &blob);
     finish(&blob);
     push(blob);
   }

@@ -149,12 +149,25 @@ class MarkerExtractor {
     int64_t sx2 = 0, sy = 0;            // 2 sum x, sum y
     int64_t sxx6 = 0, syy = 0, sxy2 = 0;  // 6 sum x^2, sum y^2, 2 sum x y
     int x_min = 0, y_min = 0, x_max = 0, y_max = 0;
+    void Absorb(const Component& o) {
+      area += o.area;
+      sx2 += o.sx2;
+      sy += o.sy;
+      sxx6 += o.sxx6;
+      syy += o.syy;
+      sxy2 += o.sxy2;
+      x_min = x_min < o.x_min ? x_min : o.x_min;
+      y_min = y_min < o.y_min ? y_min : o.y_min;
+      x_max = x_max > o.x_max ? x_max : o.x_max;
+      y_max = y_max > o.y_max ? y_max : o.y_max;
+    }
   };
 
  private:
-  void Centroid(const ImageView& image, int ci, const Component& c, double background,
+  // `label`: the component's root run (parent_[k] == label for its runs k).
+  void Centroid(const ImageView& image, int label, const Component& c, double background,
                 int threshold, const double* line, int side, Blob* blob) const;
-  bool TrySplit(const ImageView& image, int ci, const Component& c, double background,
+  bool TrySplit(const ImageView& image, int label, const Component& c, double background,
                 int threshold, Blob* a, Blob* b);
 
   ExtractOptions options_;
@@ -166,9 +179,9 @@ class MarkerExtractor {
   std::vector<int32_t> run_x0_, run_x1_;
   std::vector<int> row_start_;
   std::vector<int> rows_;
-  std::vector<int> parent_;  // union-find over runs, then the root run
-  std::vector<int> comp_;    // component of each run
-  std::vector<Component> components_;
+  std::vector<int> parent_;  // union-find over runs, then the root run of each run
+  std::vector<int> roots_;   // the root runs, one per component, in raster order
+  std::vector<Component> components_;  // indexed by root run
   std::vector<double> shape_;  // roundness, elongation, fill of each component
   std::vector<float> profile_, smooth_;
 };
