@@ -420,19 +420,22 @@ struct Shape {
 inline Shape ShapeOf(const MarkerExtractor::Component& c, bool axis) {
   Shape s;
   const double n = c.area;
-  s.cx = 0.5 * static_cast<double>(c.sx2) / n;
-  s.cy = static_cast<double>(c.sy) / n;
+  const double inv_n = 1.0 / n;
+  s.cx = 0.5 * static_cast<double>(c.sx2) * inv_n;
+  s.cy = static_cast<double>(c.sy) * inv_n;
   // Pixels as unit squares: add 1/12 to each variance so a single pixel is round.
-  const double vxx = static_cast<double>(c.sxx6 / 6) / n - s.cx * s.cx + 1.0 / 12;
-  const double vyy = static_cast<double>(c.syy) / n - s.cy * s.cy + 1.0 / 12;
-  const double vxy = 0.5 * static_cast<double>(c.sxy2) / n - s.cx * s.cy;
+  const double vxx = static_cast<double>(c.sxx6 / 6) * inv_n - s.cx * s.cx + 1.0 / 12;
+  const double vyy = static_cast<double>(c.syy) * inv_n - s.cy * s.cy + 1.0 / 12;
+  const double vxy = 0.5 * static_cast<double>(c.sxy2) * inv_n - s.cx * s.cy;
   const double tr = vxx + vyy, det = vxx * vyy - vxy * vxy;
   const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
   const double l1 = 0.5 * tr + disc, l2 = std::max(1e-12, 0.5 * tr - disc);
-  s.roundness = std::sqrt(l2 / l1);
-  s.elongation = 1.0 / s.roundness;
+  // Two square roots and two divisions: q = sqrt(l1 l2), roundness = sqrt(l2 / l1) = q / l1.
+  const double q = std::sqrt(l1 * l2), inv_q = 1.0 / q;
+  s.roundness = q / l1;
+  s.elongation = l1 * inv_q;
   // A uniform ellipse with these moments has area 4 pi sqrt(l1 l2).
-  s.fill = n / (4.0 * M_PI * std::sqrt(l1 * l2));
+  s.fill = n * inv_q * (1.0 / (4.0 * M_PI));
   if (!axis) return s;
   // Major-axis eigenvector of [[vxx vxy] [vxy vyy]].
   double ex = vxy, ey = l1 - vxx;
