@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <queue>
 #include <sstream>
@@ -335,7 +336,7 @@ int Reconstructor::Unexplained(const Eigen::Vector3d& X, const RayList& rays) co
 
 // Refines the point of `rays`, drops views beyond max_residual_px, runs the ghost check for
 // two-view points, and appends the point to the result. False if rejected.
-bool Reconstructor::Finish(RayList& rays, FrameResult* result) {
+bool Reconstructor::Finish(RayList& rays, FrameResult* result, const Eigen::Vector3d* linear) {
   TriangulationView views[kMaxViews];
   Eigen::Vector3d c[kMaxViews], d[kMaxViews];
   double w[kMaxViews], res[kMaxViews];
@@ -357,7 +358,10 @@ bool Reconstructor::Finish(RayList& rays, FrameResult* result) {
       views[i].pixel = r.pixel;
       views[i].weight = r.weight;
     }
-    if (!TriangulateRays(n, c, d, w, &X)) {
+    if (linear) {  // the linear point of these rays is known
+      X = *linear;
+      linear = nullptr;
+    } else if (!TriangulateRays(n, c, d, w, &X)) {
       ++result->num_rejected_residual;
       return false;
     }
@@ -397,7 +401,7 @@ bool Reconstructor::Finish(RayList& rays, FrameResult* result) {
   }
   if (merged) p.flags |= kPointFromMerged;
   const double e = rr.rms_residual_px / options_.expected_residual_px;
-  p.quality = (1.0 - std::pow(0.5, n - 1)) * std::exp(-0.5 * e * e) * (merged ? 0.5 : 1.0);
+  p.quality = (1.0 - std::ldexp(1.0, 1 - n)) * std::exp(-0.5 * e * e) * (merged ? 0.5 : 1.0);
   result->points.push_back(p);
   return true;
 }
@@ -415,30 +419,78 @@ inline double LineAngle(double x, double y) {
   return x >= 0 ? y / s : 1 + (-x) / s;
 }
 
-// Bit j set iff |d . N_j| < tol for j < n (n <= 64): the float epipolar pre-gate of the
-// all-pairs path, four rays per SSE instruction.
-inline uint64_t PreGate(float dx, float dy, float dz, const float* nx, const float* ny,
-                        const float* nz, float tol, int n) {
-  uint64_t mask = 0;
-  int j = 0;
+// The float pre-gate of the all-pairs path: appends to cand every j < n with
+// |d . m_j + m . d_j| < tol (the reciprocal product of the lines (d, m) and (d_j, m_j)). q holds
+// the six float arrays dx dy dz mx my mz (stride `stride`) from the first ray of b on, readable
+// to a multiple of 8 past n.
+void PreGate(const float* l, const float* q, size_t stride, float tol, int n,
+             std::vector<int>* cand) {
 #ifdef __SSE2__
-  const __m128 vx = _mm_set1_ps(dx), vy = _mm_set1_ps(dy), vz = _mm_set1_ps(dz);
+  __m128 v[6];
+  for (int k = 0; k < 6; ++k) v[k] = _mm_set1_ps(l[k]);
   const __m128 vt = _mm_set1_ps(tol);
   const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
-  for (; j + 4 <= n; j += 4) {
-    __m128 s = _mm_mul_ps(vx, _mm_loadu_ps(nx + j));
-    s = _mm_add_ps(s, _mm_mul_ps(vy, _mm_loadu_ps(ny + j)));
-    s = _mm_add_ps(s, _mm_mul_ps(vz, _mm_loadu_ps(nz + j)));
-    const __m128 lt = _mm_cmplt_ps(_mm_and_ps(s, abs_mask), vt);
-    mask |= static_cast<uint64_t>(_mm_movemask_ps(lt)) << j;
+  for (int j = 0; j < n; j += 4) {
+    // d . m_j + m . d_j: pair each component of d with m_j's and of m with d_j's.
+    __m128 s = _mm_mul_ps(v[0], _mm_loadu_ps(q + 3 * stride + j));
+    s = _mm_add_ps(s, _mm_mul_ps(v[1], _mm_loadu_ps(q + 4 * stride + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(v[2], _mm_loadu_ps(q + 5 * stride + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(v[3], _mm_loadu_ps(q + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(v[4], _mm_loadu_ps(q + stride + j)));
+    s = _mm_add_ps(s, _mm_mul_ps(v[5], _mm_loadu_ps(q + 2 * stride + j)));
+    for (unsigned m = _mm_movemask_ps(_mm_cmplt_ps(_mm_and_ps(s, abs_mask), vt)); m != 0;
+         m &= m - 1) {
+      const int jj = j + __builtin_ctz(m);
+      if (jj < n) cand->push_back(jj);
+    }
+  }
+#else
+  for (int j = 0; j < n; ++j) {
+    const float s = l[0] * q[3 * stride + j] + l[1] * q[4 * stride + j] + l[2] * q[5 * stride + j] +
+                    l[3] * q[j] + l[4] * q[stride + j] + l[5] * q[2 * stride + j];
+    if (std::fabs(s) < tol) cand->push_back(j);
   }
 #endif
-  for (; j < n; ++j) {
-    const float s = dx * nx[j] + dy * ny[j] + dz * nz[j];
-    mask |= static_cast<uint64_t>(std::fabs(s) < tol) << j;
-  }
-  return mask;
 }
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define PTM_RECONSTRUCT_AVX2 1
+// The same test eight rays of b per instruction (chosen at run time), for the rays i in
+// [i0, i1) of a whose float lines are at l (stride `stride`): writes the candidates (i, j) to
+// ci / cj (room for n per ray) and returns their number.
+__attribute__((target("avx2,fma"))) int PreGateAvx2(const float* l, int i0, int i1,
+                                                    const float* q, size_t stride, float tol,
+                                                    int n, int* ci, int* cj) {
+  const __m256 vt = _mm256_set1_ps(tol);
+  const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  int cnt = 0;
+  for (int i = i0; i < i1; ++i) {
+    __m256 v[6];
+    for (int k = 0; k < 6; ++k) v[k] = _mm256_set1_ps(l[k * stride + i]);
+    for (int j = 0; j < n; j += 8) {
+      __m256 s = _mm256_mul_ps(v[0], _mm256_loadu_ps(q + 3 * stride + j));
+      s = _mm256_fmadd_ps(v[1], _mm256_loadu_ps(q + 4 * stride + j), s);
+      s = _mm256_fmadd_ps(v[2], _mm256_loadu_ps(q + 5 * stride + j), s);
+      s = _mm256_fmadd_ps(v[3], _mm256_loadu_ps(q + j), s);
+      s = _mm256_fmadd_ps(v[4], _mm256_loadu_ps(q + stride + j), s);
+      s = _mm256_fmadd_ps(v[5], _mm256_loadu_ps(q + 2 * stride + j), s);
+      const __m256 lt = _mm256_cmp_ps(_mm256_and_ps(s, abs_mask), vt, _CMP_LT_OQ);
+      for (unsigned m = _mm256_movemask_ps(lt); m != 0; m &= m - 1) {
+        const int jj = j + __builtin_ctz(m);
+        if (jj < n) {
+          ci[cnt] = i;
+          cj[cnt++] = jj;
+        }
+      }
+    }
+  }
+  return cnt;
+}
+bool HasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+}
+#endif
 }  // namespace
 
 // Candidate ray pairs of cameras a < b (step 2), appended to the edge list in the order
@@ -446,16 +498,19 @@ inline uint64_t PreGate(float dx, float dy, float dz, const float* nx, const flo
 //
 // With the baseline B = C_b - C_a and N_j = d_j x B (normal of ray j's epipolar plane, length
 // |B| sin(angle(d_j, B))), the line distance of rays i, j is |d_i . N_j| / |d_i x d_j|, so a pair
-// within the gate has |d_i . N_j| <= gate (|d_i x d_j| <= 1). Two ways to find those pairs:
-//  * few rays: every pair, four at a time in float SSE (bound widened by the float rounding);
+// within the gate has |d_i . N_j| <= gate (|d_i x d_j| <= 1). d_i . N_j is also the reciprocal
+// product d_i . m_j + m_i . d_j of the rays' Plücker lines (d, m = (C - O) x d, computed once per
+// frame), which needs no per-pair set-up. Two ways to find those pairs:
+//  * few rays: every pair, in float (eight at a time with AVX2 where the CPU has it, else four
+//    with SSE), the bound widened by the float rounding;
 //  * many rays: by plane angle. |d_i . N_j| = |d_i x B^| |N_j| |sin(theta_i - theta_j)|, theta the
 //    planes' angles around B, so ray i's partners have |sin(theta_i - theta_j)| <
 //    gate / (|d_i x B^| min_j |N_j|): an interval of plane angles (modulo pi). b's rays are
 //    counting-sorted into about one bin per ray by a pseudo-angle of their plane (monotone in
 //    theta, no trigonometry); ray i visits the bins that meet its interval. Rays nearly along the
 //    baseline (tiny |N_j|) are kept apart and checked against every ray of a.
-// Either way the survivors get the same exact test in ascending j, so the candidate set and its
-// order are exactly those of testing every pair.
+// Either way the survivors, listed (i, j) ascending, get the same exact test (ExactPairs), so the
+// candidate set and its order are exactly those of testing every pair.
 void Reconstructor::PairCandidates(int a, int b) {
   const CamState& ca = cams_[a];
   const CamState& cb = cams_[b];
@@ -466,37 +521,42 @@ void Reconstructor::PairCandidates(int a, int b) {
   const int fa = ca.first_ray, na_rays = ca.num_rays;
   // |d_i . N_j| < tol_d in double is implied by an exact pass (rounding ~1e-16 |B|).
   const double tol_d = gate * (1 + 1e-9) + 1e-9 * Bn;
-  pn_.resize(nb);
-  for (int j = 0; j < nb; ++j) pn_[j] = rays_[fb + j].dir.cross(B);
   std::vector<int>& cand = pcand_;
   cand.clear();
   const bool binned = nb >= binned_min_rays_ && Bn > 1e-6;
   if (!binned) {
-    pnf_.resize(3 * static_cast<size_t>(nb));
-    float* nx = pnf_.data();
-    float* ny = nx + nb;
-    float* nz = ny + nb;
-    for (int j = 0; j < nb; ++j) {
-      nx[j] = static_cast<float>(pn_[j].x());
-      ny[j] = static_cast<float>(pn_[j].y());
-      nz[j] = static_cast<float>(pn_[j].z());
-    }
-    // Float rounding of d and N_j and of the dot product: < 1e-6 |N_j| <= 1e-6 |B|.
-    const float tol_f = static_cast<float>(gate * (1 + 1e-6) + 1e-6 * Bn);
-    for (int i = fa; i < fa + na_rays; ++i) {
-      const Ray& ri = rays_[i];
-      const float dx = static_cast<float>(ri.dir.x()), dy = static_cast<float>(ri.dir.y()),
-                  dz = static_cast<float>(ri.dir.z());
-      cand.clear();
-      for (int j0 = 0; j0 < nb; j0 += 64) {
-        const uint64_t mask =
-            PreGate(dx, dy, dz, nx + j0, ny + j0, nz + j0, tol_f, std::min(64, nb - j0));
-        for (uint64_t m = mask; m != 0; m &= m - 1) cand.push_back(j0 + __builtin_ctzll(m));
+    // Float rounding of d, m and of the six-term sum: < 1e-6 (|C_a - O| + |C_b - O|).
+    const float tol_f = static_cast<float>(
+        gate * (1 + 1e-6) + 1e-6 * ((ca.center - plucker_origin_).norm() +
+                                    (cb.center - plucker_origin_).norm() + 1.0));
+    const size_t stride = plf_stride_;
+    const float* q = plf_.data() + fb;
+    pci_.resize(static_cast<size_t>(na_rays) * nb);
+    pcj_.resize(pci_.size());
+    int nc = 0;
+#ifdef PTM_RECONSTRUCT_AVX2
+    if (HasAvx2()) {
+      nc = PreGateAvx2(plf_.data(), fa, fa + na_rays, q, stride, tol_f, nb, pci_.data(),
+                       pcj_.data());
+    } else
+#endif
+    {
+      for (int i = fa; i < fa + na_rays; ++i) {
+        const float l[6] = {plf_[i], plf_[stride + i], plf_[2 * stride + i],
+                            plf_[3 * stride + i], plf_[4 * stride + i], plf_[5 * stride + i]};
+        cand.clear();
+        PreGate(l, q, stride, tol_f, nb, &cand);
+        for (const int j : cand) {
+          pci_[nc] = i;
+          pcj_[nc++] = j;
+        }
       }
-      ExactPairs(i, fb, B);
     }
+    ExactPairs(nc, fb, B);
     return;
   }
+  pn_.resize(nb);
+  for (int j = 0; j < nb; ++j) pn_[j] = rays_[fb + j].dir.cross(B);
 
   // Plane basis (e1, e2) orthogonal to B, e2 along the mean plane of b's rays so that the
   // planes' angles cluster around pi/2, away from the fold at 0 = pi.
@@ -542,13 +602,16 @@ void Reconstructor::PairCandidates(int a, int b) {
     for (int j = 0; j < nb; ++j)
       if (pang_[j] >= 0) pbin_item_[pbin_fill_[bin_of(pang_[j])]++] = j;
   }
+  pci_.clear();
+  pcj_.clear();
   // sin of the angular half-width for a ray of a with |d_i x B| = la: s_num / la.
   const double s_num = num_binned > 0 ? tol_d * Bn / std::sqrt(len2_min) * (1 + 1e-9) : 0.0;
   for (int i = fa; i < fa + na_rays; ++i) {
     const Ray& ri = rays_[i];
     cand.clear();
     auto consider = [&](int j) {
-      if (std::abs(ri.dir.dot(pn_[j])) < tol_d) cand.push_back(j);
+      if (std::abs(ri.dir.dot(pm_[fb + j]) + pm_[i].dot(rays_[fb + j].dir)) < tol_d)
+        cand.push_back(j);
     };
     for (int j : pwide_) consider(j);
     if (num_binned > 0) {
@@ -586,43 +649,47 @@ void Reconstructor::PairCandidates(int a, int b) {
       }
       cand.erase(std::unique(cand.begin(), cand.end()), cand.end());
     }
-    ExactPairs(i, fb, B);
+    for (const int j : cand) {
+      pci_.push_back(i);
+      pcj_.push_back(j);
+    }
   }
+  ExactPairs(static_cast<int>(pci_.size()), fb, B);
 }
 
-// The exact test of ray i of a against the candidate rays fb + pcand_[k] of b (ascending):
+// The exact test of the nc candidate pairs (rays pci_[k] of a, fb + pcj_[k] of b):
 // rays at least min_ray_angle apart whose closest points lie in front of both cameras within
-// [min_depth, max_depth] and within gate_mm of each other become edges.
-void Reconstructor::ExactPairs(int i, int fb, const Eigen::Vector3d& B) {
+// [min_depth, max_depth] and within gate_mm of each other become edges. With bb = d_i . d_j and
+// denom = 1 - bb^2 = |d_i x d_j|^2, the closest points are at depths t = (.) / denom and the
+// line distance is |d_i . N_j| / sqrt(denom): every test is done multiplied through by denom,
+// without a division or square root, which only the accepted pairs need.
+void Reconstructor::ExactPairs(int nc, int fb, const Eigen::Vector3d& B) {
   const double gate = options_.gate_mm;
-  const double gate2 = gate * gate * (1 + 1e-9);
+  const double gate2 = gate * gate;
   const double min_sin2 = min_sin2_;
-  const Ray& ri = rays_[i];
+  const double dmin = options_.min_depth_mm, dmax = options_.max_depth_mm;
   const Eigen::Vector3d w0 = -B;  // C_a - C_b
-  const double d_ = ri.dir.dot(w0);
-  for (const int j : pcand_) {
+  const int* ci = pci_.data();
+  const int* cj = pcj_.data();
+  for (int k = 0; k < nc; ++k) {
+    const int i = ci[k], j = cj[k];
+    const Ray& ri = rays_[i];
     const Ray& rj = rays_[fb + j];
     const double bb = ri.dir.dot(rj.dir);
     const double denom = 1.0 - bb * bb;
-    if (denom < min_sin2) continue;
-    // Line distance^2 = (d_i . N_j)^2 / |d_i x d_j|^2: rejects far pairs before the divisions
-    // (with a margin; the decision is the one on the closest points below).
-    const double t = ri.dir.dot(pn_[j]);
-    if (t * t > gate2 * denom) continue;
+    const double t = ri.dir.dot(pm_[fb + j]) + pm_[i].dot(rj.dir);  // -B . (d_i x d_j)
+    const double d_ = ri.dir.dot(w0);
     const double e = rj.dir.dot(w0);
-    const double ti = (bb * e - d_) / denom;
-    const double tj = (e - bb * d_) / denom;
-    if (ti < options_.min_depth_mm || tj < options_.min_depth_mm ||
-        ti > options_.max_depth_mm || tj > options_.max_depth_mm)
-      continue;
-    const Eigen::Vector3d P = ri.center + ti * ri.dir;
-    const Eigen::Vector3d Q = rj.center + tj * rj.dir;
-    const double dist = (P - Q).norm();
-    if (dist > gate) continue;
-    edge_u_.push_back(i);
-    edge_v_.push_back(fb + j);
-    edge_dist_.push_back(static_cast<float>(dist));
-    edge_mid_.push_back(0.5 * (P + Q));
+    const double ti_d = bb * e - d_;  // ti * denom
+    const double tj_d = e - bb * d_;  // tj * denom
+    const bool reject = (denom < min_sin2) | (t * t > gate2 * denom) | (ti_d < dmin * denom) |
+                        (tj_d < dmin * denom) | (ti_d > dmax * denom) | (tj_d > dmax * denom);
+    if (reject) continue;
+    const double inv = 1.0 / denom;
+    const Eigen::Vector3d P = ri.center + (ti_d * inv) * ri.dir;
+    const Eigen::Vector3d Q = rj.center + (tj_d * inv) * rj.dir;
+    edges_.push_back(Edge{i, fb + j, static_cast<float>(std::min(gate, (P - Q).norm())),
+                          0.5 * (P + Q)});
   }
 }
 
@@ -636,11 +703,33 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   const int num_slots = static_cast<int>(cams_.size());
 
   // 2. Pair candidates.
-  edge_u_.clear();
-  edge_v_.clear();
-  edge_dist_.clear();
-  edge_mid_.clear();
+  edges_.clear();
   min_sin2_ = std::pow(std::sin(options_.min_ray_angle_rad), 2);
+  // Plücker moments m = (C - O) x d of the rays about the mean camera centre O: the line distance
+  // of rays i, j is |d_i . m_j + m_i . d_j| / |d_i x d_j|, with no per-pair set-up.
+  {
+    plucker_origin_.setZero();
+    int n_ok = 0;
+    for (const CamState& cs : cams_)
+      if (cs.ok) {
+        plucker_origin_ += cs.center;
+        ++n_ok;
+      }
+    if (n_ok > 0) plucker_origin_ /= n_ok;
+    pm_.resize(num_rays);
+    plf_stride_ = static_cast<size_t>(num_rays) + 8;
+    plf_.resize(6 * plf_stride_);
+    for (int r = 0; r < num_rays; ++r) {
+      pm_[r] = (rays_[r].center - plucker_origin_).cross(rays_[r].dir);
+      for (int k = 0; k < 3; ++k) {
+        plf_[k * plf_stride_ + r] = static_cast<float>(rays_[r].dir[k]);
+        plf_[(3 + k) * plf_stride_ + r] = static_cast<float>(pm_[r][k]);
+      }
+    }
+    for (int k = 0; k < 6; ++k)
+      for (size_t r = num_rays; r < plf_stride_; ++r)
+        plf_[k * plf_stride_ + r] = std::numeric_limits<float>::quiet_NaN();
+  }
   for (int a = 0; a < num_slots; ++a) {
     if (!cams_[a].ok || cams_[a].num_rays == 0) continue;
     for (int b = a + 1; b < num_slots; ++b) {
@@ -648,22 +737,22 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
       PairCandidates(a, b);
     }
   }
-  const int num_edges = static_cast<int>(edge_u_.size());
+  const int num_edges = static_cast<int>(edges_.size());
   result->num_candidate_pairs = num_edges;
 
   // Adjacency (CSR).
   adj_start_.assign(num_rays + 1, 0);
   for (int e = 0; e < num_edges; ++e) {
-    ++adj_start_[edge_u_[e] + 1];
-    ++adj_start_[edge_v_[e] + 1];
+    ++adj_start_[edges_[e].u + 1];
+    ++adj_start_[edges_[e].v + 1];
   }
   for (int r = 0; r < num_rays; ++r) adj_start_[r + 1] += adj_start_[r];
   adj_.resize(2 * num_edges);
   {
     std::vector<int> fill(adj_start_.begin(), adj_start_.end() - 1);
     for (int e = 0; e < num_edges; ++e) {
-      adj_[fill[edge_u_[e]]++] = edge_v_[e];
-      adj_[fill[edge_v_[e]]++] = edge_u_[e];
+      adj_[fill[edges_[e].u]++] = edges_[e].v;
+      adj_[fill[edges_[e].v]++] = edges_[e].u;
     }
   }
 
@@ -678,9 +767,9 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   order.resize(num_edges);
   {
     int count[kDistBuckets + 1] = {0};
-    for (int e = 0; e < num_edges; ++e) ++count[dist_bucket(edge_dist_[e]) + 1];
+    for (int e = 0; e < num_edges; ++e) ++count[dist_bucket(edges_[e].dist) + 1];
     for (int b = 0; b < kDistBuckets; ++b) count[b + 1] += count[b];
-    for (int e = 0; e < num_edges; ++e) order[count[dist_bucket(edge_dist_[e])]++] = e;
+    for (int e = 0; e < num_edges; ++e) order[count[dist_bucket(edges_[e].dist)]++] = e;
   }
   ray_hyp_.assign(num_rays, -1);
   if (mark_.size() < static_cast<size_t>(num_rays)) mark_.assign(num_rays, 0);
@@ -691,7 +780,7 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   std::vector<Hypothesis>& hyps = hyps_;
   hyps.clear();
   for (const int e : order) {
-    const int u = edge_u_[e], v = edge_v_[e];
+    const int u = edges_[e].u, v = edges_[e].v;
     if (ray_hyp_[u] >= 0 && ray_hyp_[u] == ray_hyp_[v]) continue;
     // Both rays already in (different) points of >= 3 cameras: this pair is a ghost candidate
     // that could only win by taking rays from better-supported points; skip it early.
@@ -699,9 +788,9 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
         hyps[ray_hyp_[v]].rays.size() >= 3)
       continue;
     Hypothesis h;
-    h.point = edge_mid_[e];
+    h.point = edges_[e].mid;
     if (!Grow(u, v, &h)) continue;
-    if (h.mean_dist_mm < 0) h.mean_dist_mm = 0.5 * edge_dist_[e];
+    if (h.mean_dist_mm < 0) h.mean_dist_mm = 0.5 * edges_[e].dist;
     const int id = static_cast<int>(hyps.size());
     for (int r : h.rays) {
       if (ray_hyp_[r] < 0 || hyps[ray_hyp_[r]].rays.size() < h.rays.size()) ray_hyp_[r] = id;
@@ -714,13 +803,25 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   // the current one.
   ray_used_.assign(num_rays, 0);
   const int num_buckets = (kMaxViews + 1) * kDistBuckets;
-  buckets_.resize(num_buckets);
-  for (auto& b : buckets_) b.clear();
+  buckets_.resize(num_buckets);  // all empty: every bucket used is emptied after its turn
+  constexpr int kWords = ((kMaxViews + 1) * kDistBuckets + 63) / 64;
+  uint64_t nonempty[kWords] = {0};
+  auto push = [&](int bk, int id) {
+    buckets_[bk].push_back(id);
+    nonempty[bk >> 6] |= 1ull << (bk & 63);
+  };
+  auto next_bucket = [&](int from) {  // first non-empty bucket >= from, or num_buckets
+    for (int w = from >> 6; w < kWords; ++w) {
+      const uint64_t m = w == (from >> 6) ? nonempty[w] & (~0ull << (from & 63)) : nonempty[w];
+      if (m) return std::min(num_buckets, (w << 6) + __builtin_ctzll(m));
+    }
+    return num_buckets;
+  };
   auto bucket_of = [&](const Hypothesis& h) {
     return (kMaxViews - h.rays.size()) * kDistBuckets + dist_bucket(h.mean_dist_mm);
   };
-  for (int id = 0; id < static_cast<int>(hyps.size()); ++id) buckets_[bucket_of(hyps[id])].push_back(id);
-  for (int b = 0; b < num_buckets; ++b) {
+  for (int id = 0; id < static_cast<int>(hyps.size()); ++id) push(bucket_of(hyps[id]), id);
+  for (int b = next_bucket(0); b < num_buckets; b = next_bucket(b + 1)) {
     for (size_t k = 0; k < buckets_[b].size(); ++k) {
       Hypothesis& h = hyps[buckets_[b][k]];
       const int before = h.rays.size();
@@ -731,12 +832,14 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
       if (h.rays.size() < 2) continue;
       if (h.rays.size() != before) {
         if (!Evaluate(&h)) continue;
-        buckets_[std::max(b + 1, bucket_of(h))].push_back(buckets_[b][k]);
+        push(std::max(b + 1, bucket_of(h)), buckets_[b][k]);
         continue;
       }
+      // h.point is the linear point of exactly these rays (Grow / Evaluate).
       RayList rays = h.rays;
-      Finish(rays, result);
+      Finish(rays, result, &h.point);
     }
+    buckets_[b].clear();
   }
 }
 

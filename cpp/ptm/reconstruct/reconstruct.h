@@ -209,10 +209,10 @@ class Reconstructor {
   };
   bool PrepareRays(const FrameInput& frame, FrameResult* result);
   void PairCandidates(int a, int b);
-  void ExactPairs(int i, int fb, const Eigen::Vector3d& B);
+  void ExactPairs(int nc, int fb, const Eigen::Vector3d& B);
   bool Grow(int u, int v, Hypothesis* h);
   bool Evaluate(Hypothesis* h) const;
-  bool Finish(RayList& rays, FrameResult* result);
+  bool Finish(RayList& rays, FrameResult* result, const Eigen::Vector3d* linear = nullptr);
   int Unexplained(const Eigen::Vector3d& X, const RayList& rays) const;
 
   std::vector<Camera> cameras_;
@@ -227,12 +227,18 @@ class Reconstructor {
   int binned_min_rays_ = kBinnedMinRays;
   double min_sin2_ = 0;
   std::vector<Eigen::Vector3d> pn_;
-  std::vector<float> pnf_;
+  Eigen::Vector3d plucker_origin_ = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> pm_;  // per ray: Plücker moment (C - O) x d
+  std::vector<float> plf_;           // per ray, float: dx dy dz mx my mz (stride plf_stride_)
+  size_t plf_stride_ = 0;
   std::vector<double> pang_;
-  std::vector<int> pwide_, pbin_start_, pbin_fill_, pbin_item_, pcand_;
-  std::vector<int> edge_u_, edge_v_;
-  std::vector<float> edge_dist_;
-  std::vector<Eigen::Vector3d> edge_mid_;
+  std::vector<int> pwide_, pbin_start_, pbin_fill_, pbin_item_, pcand_, pci_, pcj_;
+  struct Edge {
+    int u, v;          // rays (u of the lower slot)
+    float dist;        // distance of the closest points, mm
+    Eigen::Vector3d mid;  // their midpoint
+  };
+  std::vector<Edge> edges_;  // candidate pairs
   std::vector<int> adj_start_, adj_;
   std::vector<int> ray_hyp_;
   std::vector<Hypothesis> hyps_;

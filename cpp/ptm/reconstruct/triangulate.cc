@@ -80,26 +80,22 @@ bool TriangulateRays(int n, const Eigen::Vector3d* c, const Eigen::Vector3d* d, 
 }
 
 namespace {
-// Solves H x = r for the symmetric 3x3 H (six entries h00 h01 h02 h11 h12 h22) by Cholesky;
-// false if H is not (numerically) positive definite.
+// Solves H x = r for the symmetric 3x3 H (six entries h00 h01 h02 h11 h12 h22) by its cofactors;
+// false if H is (nearly) singular or not positive definite.
 inline bool SolveSpd3(const double* h, const double* r, double* x) {
-  const double l00 = h[0];
-  if (!(l00 > 0)) return false;
-  const double s0 = std::sqrt(l00);
-  const double l10 = h[1] / s0, l20 = h[2] / s0;
-  const double q11 = h[3] - l10 * l10;
-  if (!(q11 > 1e-14 * h[3])) return false;
-  const double s1 = std::sqrt(q11);
-  const double l21 = (h[4] - l20 * l10) / s1;
-  const double q22 = h[5] - l20 * l20 - l21 * l21;
-  if (!(q22 > 1e-14 * h[5])) return false;
-  const double s2 = std::sqrt(q22);
-  const double y0 = r[0] / s0;
-  const double y1 = (r[1] - l10 * y0) / s1;
-  const double y2 = (r[2] - l20 * y0 - l21 * y1) / s2;
-  x[2] = y2 / s2;
-  x[1] = (y1 - l21 * x[2]) / s1;
-  x[0] = (y0 - l10 * x[1] - l20 * x[2]) / s0;
+  const double c00 = h[3] * h[5] - h[4] * h[4];
+  const double c01 = h[2] * h[4] - h[1] * h[5];
+  const double c02 = h[1] * h[4] - h[2] * h[3];
+  const double c11 = h[0] * h[5] - h[2] * h[2];
+  const double c12 = h[1] * h[2] - h[0] * h[4];
+  const double c22 = h[0] * h[3] - h[1] * h[1];
+  const double det = h[0] * c00 + h[1] * c01 + h[2] * c02;
+  const double tr = h[0] + h[3] + h[5];
+  if (!(det > 1e-12 * tr * tr * tr) || !(c00 > 0) || !(c11 > 0)) return false;
+  const double inv = 1.0 / det;
+  x[0] = (c00 * r[0] + c01 * r[1] + c02 * r[2]) * inv;
+  x[1] = (c01 * r[0] + c11 * r[1] + c12 * r[2]) * inv;
+  x[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv;
   return true;
 }
 }  // namespace
