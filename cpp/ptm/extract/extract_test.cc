@@ -129,6 +129,100 @@ TEST(MarkerExtractor, LabellingMatchesFloodFill) {
   }
 }
 
+// Label map by flood fill (8-connectivity): -1 below the threshold, else the index of the
+// component in raster order of its first pixel.
+std::vector<int> FloodFillLabels(const std::vector<uint8_t>& img, int w, int h, int thr) {
+  std::vector<int> label(w * h, -1);
+  int next = 0;
+  for (int i = 0; i < w * h; ++i) {
+    if (img[i] < thr || label[i] >= 0) continue;
+    std::vector<int> stack{i};
+    label[i] = next;
+    while (!stack.empty()) {
+      const int p = stack.back();
+      stack.pop_back();
+      const int px = p % w, py = p / w;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = px + dx, qy = py + dy;
+          if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+          const int q = qy * w + qx;
+          if (img[q] >= thr && label[q] < 0) {
+            label[q] = next;
+            stack.push_back(q);
+          }
+        }
+    }
+    ++next;
+  }
+  return label;
+}
+
+TEST(MarkerExtractor, CentroidAndPeakMatchBruteForceWithNeighboursInTheWindow) {
+  // Pairs of markers 0.5-3 px apart, so that each one's centroid window (bounding box + 1 px)
+  // holds pixels of the other, which must be left out; diameters up to 24 px so that both the
+  // SIMD window (<= 16 px) and the general one are used. Reference: the definition, pixel by
+  // pixel, on a flood-fill label map.
+  std::mt19937 rng(21);
+  for (int t = 0; t < 60; ++t) {
+    const double r1 = 1.5 + (rng() % 1000) / 1000.0 * (t % 3 == 0 ? 10.0 : 4.0);
+    const double r2 = 1.5 + (rng() % 1000) / 1000.0 * 4.0;
+    const double gap = 0.5 + (rng() % 1000) / 1000.0 * 2.5;
+    const double ang = (rng() % 1000) / 1000.0 * M_PI;
+    const double cx = 100 + (rng() % 100) / 100.0, cy = 60 + (rng() % 100) / 100.0;
+    const double d = r1 + r2 + gap;
+    const std::vector<Disk> disks{{cx, cy, r1, 120}, {cx + d * std::cos(ang), cy + d * std::sin(ang), r2, 160}};
+    const int w = 200, h = 120 + t % 3;  // the last row's loads: rows of 200 px, blobs far from it
+    const auto img = RenderDisks(w, h, w, disks, 10, 2, 300 + t);
+    ExtractOptions opt;
+    opt.threshold_mode = ExtractOptions::ThresholdMode::kFixed;
+    opt.threshold_dn = 40;
+    opt.background_dn = 10;
+    opt.split_merged = false;
+    opt.max_elongation = 100;
+    std::vector<Blob> blobs;
+    MarkerExtractor ex(opt);
+    ASSERT_TRUE(ex.Extract(View(img, w, h, w), &blobs).ok);
+    const std::vector<int> label = FloodFillLabels(img, w, h, 40);
+    for (const Blob& b : blobs) {
+      // This blob's flood-fill component: the one with its bounding box and area.
+      int own = -1;
+      for (int l = 0; own < 0; ++l) {
+        int area = 0, x0 = w, x1 = -1, y0 = h, y1 = -1;
+        bool any = false;
+        for (int i = 0; i < w * h; ++i) {
+          if (label[i] != l) continue;
+          any = true;
+          ++area;
+          x0 = std::min(x0, i % w);
+          x1 = std::max(x1, i % w);
+          y0 = std::min(y0, i / w);
+          y1 = std::max(y1, i / w);
+        }
+        ASSERT_TRUE(any) << "no component for the blob at " << b.x << ", " << b.y;
+        if (area == b.area_px && x0 == b.x_min && x1 == b.x_max && y0 == b.y_min && y1 == b.y_max)
+          own = l;
+      }
+      double sw = 0, swx = 0, swy = 0;
+      int peak = 0;
+      for (int y = std::max(0, b.y_min - 1); y <= std::min(h - 1, b.y_max + 1); ++y)
+        for (int x = std::max(0, b.x_min - 1); x <= std::min(w - 1, b.x_max + 1); ++x) {
+          const int l = label[y * w + x];
+          if (l >= 0 && l != own) continue;  // another blob's pixel
+          const double v = img[y * w + x] - 10.0;
+          sw += v;
+          swx += v * x;
+          swy += v * y;
+          if (l == own) peak = std::max(peak, static_cast<int>(img[y * w + x]));
+        }
+      EXPECT_NEAR(b.x, swx / sw, 1e-9) << "trial " << t;
+      EXPECT_NEAR(b.y, swy / sw, 1e-9) << "trial " << t;
+      EXPECT_NEAR(b.sum_dn, sw, 1e-6) << "trial " << t;
+      EXPECT_EQ(b.peak_dn, peak) << "trial " << t;
+    }
+  }
+}
+
 struct AccuracyStats {
   double rms = 0, bias_x = 0, bias_y = 0;
   int missed = 0, n = 0;
