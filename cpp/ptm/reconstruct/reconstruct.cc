@@ -112,7 +112,8 @@ bool Reconstructor::PrepareRays(const FrameInput& frame, FrameResult* result) {
   cams_.assign(num_slots, CamState{});
   rays_.clear();
   result->cameras.assign(num_slots, CameraStatus{});
-  std::vector<char> seen(cameras_.size(), 0);
+  std::vector<char>& seen = seen_;
+  seen.assign(cameras_.size(), 0);
   int num_ok = 0;
   for (int s = 0; s < num_slots; ++s) {
     const CameraFrame& cf = frame.cameras[s];
@@ -120,10 +121,10 @@ bool Reconstructor::PrepareRays(const FrameInput& frame, FrameResult* result) {
     st.camera = cf.camera;
     st.num_centroids = static_cast<int>(cf.centroids_px.rows());
     const bool known = cf.camera >= 0 && cf.camera < num_cameras();
-    const std::string name =
-        known ? "'" + cameras_[cf.camera].id() + "' (#" + std::to_string(cf.camera) + ")"
-              : "#" + std::to_string(cf.camera);
     auto report = [&](uint32_t flag, const std::string& m) {
+      const std::string name =
+          known ? "'" + cameras_[cf.camera].id() + "' (#" + std::to_string(cf.camera) + ")"
+                : "#" + std::to_string(cf.camera);
       st.flags |= flag;
       result->flags |= flag;
       result->messages.push_back("frame " + std::to_string(frame.frame_index) + ", camera " +
@@ -693,8 +694,24 @@ void Reconstructor::ExactPairs(int nc, int fb, const Eigen::Vector3d& B) {
   }
 }
 
+namespace {
+// Resets a result for a new frame, keeping the vectors' storage (no allocation per frame once
+// warm).
+void ResetResult(FrameResult* r) {
+  r->frame_index = 0;
+  r->flags = 0;
+  r->messages.clear();
+  r->points.clear();
+  r->observations.clear();
+  r->cameras.clear();
+  r->num_candidate_pairs = 0;
+  r->num_rejected_ghosts = 0;
+  r->num_rejected_residual = 0;
+}
+}  // namespace
+
 void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
-  *result = FrameResult{};
+  ResetResult(result);
   result->frame_index = frame.frame_index;
   result_camera_of_slot_.resize(frame.cameras.size());
   for (size_t s = 0; s < frame.cameras.size(); ++s) result_camera_of_slot_[s] = frame.cameras[s].camera;
@@ -749,7 +766,8 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   for (int r = 0; r < num_rays; ++r) adj_start_[r + 1] += adj_start_[r];
   adj_.resize(2 * num_edges);
   {
-    std::vector<int> fill(adj_start_.begin(), adj_start_.end() - 1);
+    std::vector<int>& fill = adj_fill_;
+    fill.assign(adj_start_.begin(), adj_start_.end() - 1);
     for (int e = 0; e < num_edges; ++e) {
       adj_[fill[edges_[e].u]++] = edges_[e].v;
       adj_[fill[edges_[e].v]++] = edges_[e].u;

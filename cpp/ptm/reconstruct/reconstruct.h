@@ -131,6 +131,7 @@ struct CameraStatus {
   uint32_t flags = 0;         // FrameFlag bits that concern this camera
 };
 
+// (Reconstruct resets every field, keeping the vectors' storage: see ResetResult.)
 struct FrameResult {
   int64_t frame_index = 0;
   uint32_t flags = 0;                   // FrameFlag bits
@@ -239,7 +240,8 @@ class Reconstructor {
     Eigen::Vector3d mid;  // their midpoint
   };
   std::vector<Edge> edges_;  // candidate pairs
-  std::vector<int> adj_start_, adj_;
+  std::vector<int> adj_start_, adj_, adj_fill_;
+  std::vector<char> seen_;
   std::vector<int> ray_hyp_;
   std::vector<Hypothesis> hyps_;
   std::vector<int> order_;
