@@ -399,11 +399,11 @@ namespace {
 inline int64_t SumSq6(int64_t n) { return n * (n + 1) * (2 * n + 1); }
 
 // Union-find root with path halving; parent[i] <= i throughout. Sets are shallow (a run's
-// parent is set to a root when the run is linked), so two hops almost always reach the root
-// and the loop is the rare case.
+// parent is set to a root when the run is linked, and unions are rare), so the parent is almost
+// always the root and the loop is the rare case.
 inline int Find(int* parent, int i) {
-  int r = parent[parent[i]];
-  if (__builtin_expect(parent[r] == r, 1)) return r;
+  const int p = parent[i];
+  if (__builtin_expect(parent[p] == p, 1)) return p;
   while (parent[i] != i) {
     parent[i] = parent[parent[i]];
     i = parent[i];
