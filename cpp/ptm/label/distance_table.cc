@@ -42,38 +42,28 @@ void DistanceTable::Build(const double* xyz, int n) {
     k += n - i - 1;
   }
   pairs_.resize(num_pairs);
-  sorted_d_.resize(num_pairs);
+  num_buckets_ = std::max(1, num_pairs / 2);
+  scale_ = max_d > 0 ? (num_buckets_ - 1) / max_d : 0.0f;
+  bucket_end_.assign(num_buckets_ + 1, 0);
   if (num_pairs == 0) return;
-  // Counting sort into buckets, then insertion sort inside each bucket (about 2 pairs each).
-  const int num_buckets = std::max(1, num_pairs / 2);
-  const float scale = max_d > 0 ? (num_buckets - 1) / max_d : 0.0f;
-  bucket_start_.assign(num_buckets + 1, 0);
-  for (const Pair& p : scratch_) ++bucket_start_[static_cast<int>(p.d * scale) + 1];
-  for (int b = 0; b < num_buckets; ++b) bucket_start_[b + 1] += bucket_start_[b];
-  for (const Pair& p : scratch_) pairs_[bucket_start_[static_cast<int>(p.d * scale)]++] = p;
-  // bucket_start_[b] now holds the end of bucket b; sort each bucket.
-  uint32_t begin = 0;
-  for (int b = 0; b < num_buckets; ++b) {
-    const uint32_t end = bucket_start_[b];
-    for (uint32_t x = begin + 1; x < end; ++x) {
-      const Pair v = pairs_[x];
-      uint32_t y = x;
-      // Pairs were generated in (i, j) order, so a stable insertion sort keeps ties by pair index.
-      while (y > begin && pairs_[y - 1].d > v.d) {
-        pairs_[y] = pairs_[y - 1];
-        --y;
-      }
-      pairs_[y] = v;
-    }
-    begin = end;
-  }
-  for (int x = 0; x < num_pairs; ++x) sorted_d_[x] = pairs_[x].d;
+  // One counting sort into n^2/4 buckets of equal width over [0, max distance] (about two pairs
+  // each), stable, so pairs keep the (i, j) generation order inside a bucket.
+  uint32_t* count = bucket_end_.data() + 1;
+  for (const Pair& p : scratch_) ++count[static_cast<int>(p.d * scale_)];
+  for (int b = 0; b < num_buckets_; ++b) bucket_end_[b + 1] += bucket_end_[b];
+  // bucket_end_[b] is now the start of bucket b; advance it to its end while scattering.
+  for (const Pair& p : scratch_) pairs_[bucket_end_[static_cast<int>(p.d * scale_)]++] = p;
+  // Shift so that bucket_end_[b + 1] is the end of bucket b and bucket_end_[0] = 0.
+  for (int b = num_buckets_; b > 0; --b) bucket_end_[b] = bucket_end_[b - 1];
+  bucket_end_[0] = 0;
 }
 
 std::pair<int, int> DistanceTable::Range(float lo, float hi) const {
-  const auto first = std::lower_bound(sorted_d_.begin(), sorted_d_.end(), lo);
-  const auto last = std::upper_bound(first, sorted_d_.end(), hi);
-  return {static_cast<int>(first - sorted_d_.begin()), static_cast<int>(last - sorted_d_.begin())};
+  if (pairs_.empty() || hi < lo || hi < 0.0f) return {0, 0};
+  const float top = static_cast<float>(num_buckets_ - 1);
+  const int b0 = static_cast<int>(std::clamp(lo * scale_, 0.0f, top));
+  const int b1 = static_cast<int>(std::clamp(hi * scale_, 0.0f, top));
+  return {static_cast<int>(bucket_end_[b0]), static_cast<int>(bucket_end_[b1 + 1])};
 }
 
 }  // namespace ptm::label

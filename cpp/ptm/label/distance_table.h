@@ -1,12 +1,15 @@
 // Distance table of all point pairs (Kurihara et al. 2002, section 3.1, step 1), kept sorted by
-// distance so that "every pair at distance d +- tol" is a range query (binary search) instead of
-// the paper's linear scan. Also keeps the dense n x n matrix for O(1) pair lookups.
+// distance into buckets so that "every pair at distance d +- tol" is a range query instead of the
+// paper's linear scan. Also keeps the dense n x n matrix for O(1) pair lookups.
 //
-// Build() is O(n^2): distances are bucketed by a counting sort over n^2/2 buckets spanning
-// [0, max distance] and each bucket is finished by insertion sort, so the order is exact
-// (ties broken by pair index, hence deterministic). Distances are float, in the input unit (mm).
+// Build() is O(n^2): one stable counting sort into n^2/4 buckets of equal width over
+// [0, max distance] (about two pairs per bucket; pairs keep their (i, j) order inside a bucket,
+// so everything is deterministic). Sorting inside the buckets is not worth its cost: Range()
+// returns the pairs of the buckets that overlap [lo, hi], and callers check each pair's d.
+// Distances are float, in the input unit (mm).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -34,16 +37,20 @@ class DistanceTable {
   // The same pairs unsorted, in generation order (i, j) with i < j: the paper's plain table.
   const std::vector<Pair>& unsorted_pairs() const { return scratch_; }
 
-  // Index range [first, last) of the sorted pairs with lo <= d <= hi.
+  // Index range [first, last) of the bucketed pairs holding every pair with lo <= d <= hi; the
+  // pairs of the two end buckets may lie outside [lo, hi] (check pair(k).d).
   std::pair<int, int> Range(float lo, float hi) const;
+  // Bucket of distance d (pairs are ordered by bucket).
+  int Bucket(float d) const { return static_cast<int>(std::min(d * scale_, static_cast<float>(num_buckets_ - 1))); }
 
  private:
   int n_ = 0;
   std::vector<float> matrix_;
   std::vector<Pair> pairs_;
   std::vector<Pair> scratch_;
-  std::vector<uint32_t> bucket_start_;
-  std::vector<float> sorted_d_;
+  std::vector<uint32_t> bucket_end_;  // bucket_end_[b + 1]: end of bucket b
+  int num_buckets_ = 1;
+  float scale_ = 0.0f;
   std::vector<float> soa_;
 };
 

@@ -28,7 +28,7 @@ TEST(DistanceTable, SortedAndComplete) {
       const auto& p = t.pair(k);
       ASSERT_LT(p.i, p.j);
       if (k > 0) {
-        ASSERT_LE(t.pair(k - 1).d, p.d);
+        ASSERT_LE(t.Bucket(t.pair(k - 1).d), t.Bucket(p.d));
       }
       const double dx = xyz[3 * p.i] - xyz[3 * p.j], dy = xyz[3 * p.i + 1] - xyz[3 * p.j + 1],
                    dz = xyz[3 * p.i + 2] - xyz[3 * p.j + 2];
@@ -52,13 +52,20 @@ TEST(DistanceTable, RangeMatchesBruteForce) {
   for (int trial = 0; trial < 200; ++trial) {
     const float c = u(rng), tol = 5.0f * (trial % 4);
     const auto [first, last] = t.Range(c - tol, c + tol);
-    int brute = 0;
+    int brute = 0, in_range = 0;
     for (const auto& p : t.pairs()) brute += (p.d >= c - tol && p.d <= c + tol);
-    ASSERT_EQ(last - first, brute);
     for (int k = first; k < last; ++k) {
-      ASSERT_GE(t.pair(k).d, c - tol);
-      ASSERT_LE(t.pair(k).d, c + tol);
+      const float d = t.pair(k).d;
+      in_range += d >= c - tol && d <= c + tol;
+      // Only the end buckets may hold pairs outside [lo, hi].
+      if (d < c - tol) {
+        ASSERT_EQ(t.Bucket(d), t.Bucket(c - tol));
+      }
+      if (d > c + tol) {
+        ASSERT_EQ(t.Bucket(d), t.Bucket(c + tol));
+      }
     }
+    ASSERT_EQ(in_range, brute);
   }
 }
 
@@ -66,10 +73,15 @@ TEST(DistanceTable, DuplicatePointsAndTies) {
   std::vector<double> xyz = {0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0};
   DistanceTable t;
   t.Build(xyz.data(), 4);
-  const auto [first, last] = t.Range(0.0f, 0.0f);
-  EXPECT_EQ(last - first, 1);
-  const auto [f1, l1] = t.Range(0.999f, 1.001f);
-  EXPECT_EQ(l1 - f1, 4);
+  auto count = [&](float lo, float hi) {
+    const auto [first, last] = t.Range(lo, hi);
+    int c = 0;
+    for (int k = first; k < last; ++k) c += t.pair(k).d >= lo && t.pair(k).d <= hi;
+    return c;
+  };
+  EXPECT_EQ(count(0.0f, 0.0f), 1);
+  EXPECT_EQ(count(0.999f, 1.001f), 4);
+  EXPECT_EQ(count(5.0f, 6.0f), 0);
 }
 
 }  // namespace

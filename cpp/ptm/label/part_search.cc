@@ -232,9 +232,11 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
     ++out->triangles_searched;
-    const auto [first, last] = table.Range(t.d_ab - t.t_ab, t.d_ab + t.t_ab);
+    const float lo = t.d_ab - t.t_ab, hi = t.d_ab + t.t_ab;
+    const auto [first, last] = table.Range(lo, hi);
     for (int x = first; x < last; ++x) {
       const DistanceTable::Pair pr = table.pair(x);
+      if (pr.d < lo || pr.d > hi) continue;  // end buckets
       for (int orient = 0; orient < 2; ++orient) {
         const int i = orient ? pr.j : pr.i;
         const int j = orient ? pr.i : pr.j;
