@@ -132,6 +132,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
       .def_readwrite("extra_min_bands", &label::LabelerOptions::extra_min_bands)
       .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
+      .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")

@@ -167,6 +167,15 @@ def test_cli_fit_and_label(tmp_path):
                 correct += model.marker_names[lab] == names[perm[f, i]]
     assert total > 0.8 * np.isfinite(sub[..., 0]).sum()
     assert correct >= 0.98 * total
+    # Conservative mode: a subset of the same labels.
+    npz4 = tmp_path / "a4.npz"
+    r = _run_cli("label", "--model", str(model_path), str(src), "-o", str(tmp_path / "out4.c3d"), "--assignments",
+                 str(npz4), "--quiet", "--isolated-min-found", "4")
+    assert r.returncode == 0, r.stderr
+    a4 = np.load(npz4)["assignment"]
+    kept = a4 >= 0
+    assert kept.sum() <= (a["assignment"] >= 0).sum()
+    assert np.all(a4[kept] == a["assignment"][kept])
 
 
 def test_cli_errors(tmp_path):
@@ -189,6 +198,16 @@ def test_accuracy_does_not_regress(take_name):
     assert m.findable >= floor_findable, m
     assert m.wrong <= ceil_wrong, m
     assert m.ghosts <= 3.0, m
+
+
+def test_isolated_min_found_trades_labels_for_certainty():
+    # On the real takes nearly every wrong label is on a part none of whose neighbours is found.
+    base = la.evaluate("opensim-core_constraintTest.trc", max_frames=150, seed=0)
+    strict = la.evaluate("opensim-core_constraintTest.trc", max_frames=150, seed=0,
+                         options={"isolated_min_found": 4})
+    assert strict.wrong <= 0.05 and strict.wrong <= base.wrong, (base, strict)
+    assert strict.findable < base.findable
+    assert strict.counts["labeled"] < base.counts["labeled"]
 
 
 @pytest.mark.xfail(reason="issue 5 section 7 goal (>= 99.5 % findable correct, <= 0.2 % wrong) not reached yet",

@@ -24,6 +24,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
   if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
+  if (isolated_min_found < 3)
+    return fail("isolated_min_found must be >= 3, got " + std::to_string(isolated_min_found));
   return true;
 }
 
@@ -236,6 +238,17 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   else
     FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
                               &ws->body_ws, &ws->ambiguous);
+  if (options_.isolated_min_found > 3)
+    for (int p = 0; p < np; ++p) {
+      const int c = choice.chosen[p];
+      // A tracked part is corroborated by the previous frame.
+      if (c < 0 || ws->pruned[p] || ws->sets[p][c].num_found >= options_.isolated_min_found ||
+          body_.neighbours[p].empty())
+        continue;
+      bool linked = false;
+      for (int q : body_.neighbours[p]) linked = linked || choice.chosen[q] >= 0;
+      if (!linked) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
+    }
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});

@@ -70,6 +70,13 @@ struct LabelerOptions {
   // A chosen part's vertices stay unlabeled when a rival candidate (same support) scores within
   // this margin, in units of rms / tolerance; < 0 disables the check.
   double ambiguity_margin = 0.3;
+  // A chosen part with no chosen linked neighbour (isolated: nothing corroborates it; a part
+  // tracked from the previous frame counts as corroborated) keeps its vertices unlabeled unless
+  // it has at least this many observed markers. 3 labels every found
+  // part; 4 leaves isolated single triangles unlabeled, which on real takes removes nearly every
+  // wrong label (a lone 3-marker match is often a congruent cluster of another segment, or a
+  // triangle of unrelated points) at the price of those parts' correct labels.
+  int isolated_min_found = 3;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

@@ -535,6 +535,33 @@ TEST(Labeler, ALegWithoutItsPelvisIsAmbiguousAsAWhole) {
   }
 }
 
+TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
+  BodyModel m;
+  m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back({"shank", {4, 5, 6}, {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}}, 3.0, {}});
+  m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
+  LabelerOptions strict;
+  strict.isolated_min_found = 4;
+  Labeler lab(m, {}), lab_strict(m, strict);
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(0, 0, -420);
+  std::vector<double> both, alone;
+  for (int k = 0; k < 4; ++k) both.insert(both.end(), {m.parts[0].local_mm[k](0), m.parts[0].local_mm[k](1), m.parts[0].local_mm[k](2)});
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d w = shank * m.parts[1].local_mm[k];
+    both.insert(both.end(), {w(0), w(1), w(2)});
+    alone.insert(alone.end(), {w(0), w(1), w(2)});
+  }
+  EXPECT_EQ(lab.Label(both.data(), 7).assignment, (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(lab_strict.Label(both.data(), 7).assignment, (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(lab.Label(alone.data(), 3).assignment, (std::vector<int>{4, 5, 6}));
+  EXPECT_EQ(lab_strict.Label(alone.data(), 3).assignment, (std::vector<int>{-1, -1, -1}));
+  LabelerOptions bad;
+  bad.isolated_min_found = 2;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 TEST(LabelerOptions, CheckNamesField) {
   LabelerOptions o;
   o.min_found = 2;
