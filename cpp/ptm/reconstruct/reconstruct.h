@@ -5,11 +5,15 @@
 //   1. Rays. cam_from_world_i = CamFromWorld(head_i, pan_i, tilt_i); each valid centroid is
 //      undistorted (Newton, ptm::UndistortNormalized) and turned into a world ray C_i + s d_ij.
 //   2. Pair candidates. For every camera pair (a, b) and ray pair (i, j), the distance between
-//      the two lines is dist = |B . (d_i x d_j)| / |d_i x d_j| with B = C_b - C_a. A cheap float
-//      pre-gate |d_i . n_j| < gate / |d_j x B| (n_j the unit normal of ray j's epipolar plane;
-//      exact upper bound since |d_i x d_j| <= 1) runs over all pairs; survivors get the exact
-//      closest points, which must lie within `gate_mm`, in front of both cameras and within
-//      [min_depth_mm, max_depth_mm], with rays at least `min_ray_angle_rad` apart.
+//      the two lines is dist = |B . (d_i x d_j)| / |d_i x d_j| with B = C_b - C_a; the numerator is
+//      the reciprocal product |d_i . m_j + m_i . d_j| of the rays' Plücker lines (m = (C - O) x d,
+//      once per frame), and dist <= gate implies it is <= gate. A float pre-gate on it runs over
+//      all pairs (8 at a time with AVX2, chosen at run time, else SSE), or, for cameras with many
+//      rays, only over the pairs whose epipolar planes (angle around B) are close enough, found
+//      by counting-sorting b's rays by plane angle (same candidates, see PairCandidates).
+//      Survivors get the exact closest points, which must lie within `gate_mm`, in front of
+//      both cameras and within [min_depth_mm, max_depth_mm], with rays at least
+//      `min_ray_angle_rad` apart.
 //   3. Growth. Each candidate pair (processed best first, skipped if both rays already sit in one
 //      hypothesis) is grown with the rays of the other cameras that are candidates with both of
 //      its rays and pass within gate of the current point (best per camera); the point is the
@@ -23,8 +27,10 @@
 //      (in front, inside the image by `visibility_margin_px`) but which has no centroid within
 //      `consistency_px` of it is an unexplained view; points with more than
 //      `max_unexplained_views` of them are rejected as ghosts.
-//   6. Refinement. Gauss-Newton on the reprojection error (pixels, with distortion); views whose
-//      residual exceeds `max_residual_px` are dropped one at a time (worst first) while >= 2 stay.
+//   6. Refinement. Gauss-Newton on the reprojection error (pixels, with distortion), from the
+//      linear point, stopped when the next step is predicted below 1 um (usually after one);
+//      views whose residual exceeds `max_residual_px` are dropped one at a time (worst first)
+//      while >= 2 stay.
 // Output per point: position (world, mm), RMS reprojection residual (px) and its size in mm at
 // the point's depth, the contributing (camera, centroid) pairs and a quality score in (0, 1]:
 //   quality = (1 - 2^-(n-1)) * exp(-rms_px^2 / (2 expected_residual_px^2)) * m,
@@ -166,8 +172,10 @@ class Reconstructor {
                         FrameResult* result);
 
   // Camera pairs where the second camera has at least this many rays are paired through
-  // epipolar plane-angle bins, others by testing all ray pairs; both give the same candidates.
-  static constexpr int kBinnedMinRays = 64;
+  // epipolar plane-angle bins, others by testing all ray pairs (vectorised); both give the same
+  // candidates. Measured crossover (6 cameras): ~300 rays per camera; below it the bins'
+  // per-ray overhead costs more than the all-pairs pre-gate saves.
+  static constexpr int kBinnedMinRays = 384;
   // For tests and tuning: 0 bins every pair, a huge value none.
   void SetBinnedMinRaysForTesting(int n) { binned_min_rays_ = n; }
 

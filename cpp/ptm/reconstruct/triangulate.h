@@ -43,6 +43,9 @@ struct RefineResult {
 };
 
 // Gauss-Newton refinement of *point; per-view residuals in residual_px (size n) if non-null.
+// Stops when a step is below step_tolerance_mm, or when the next one is predicted below it
+// (|step| times 8x the convergence rate 2 |step| / depth + 2 max|r| / alpha; usually after one
+// step from the linear point); the final residuals are then the linearised r + J step.
 RefineResult RefinePoint(int n, const TriangulationView* views, Eigen::Vector3d* point,
                          double* residual_px = nullptr, int max_iterations = 6,
                          double step_tolerance_mm = 1e-3);
