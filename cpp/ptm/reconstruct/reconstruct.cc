@@ -686,11 +686,11 @@ void Reconstructor::ExactPairs(int nc, int fb, const Eigen::Vector3d& B) {
     const bool reject = (denom < min_sin2) | (t * t > gate2 * denom) | (ti_d < dmin * denom) |
                         (tj_d < dmin * denom) | (ti_d > dmax * denom) | (tj_d > dmax * denom);
     if (reject) continue;
+    // Line distance |t| / |d_i x d_j|; the closest points' midpoint (a hypothesis' seed) is only
+    // formed for the edges that seed one.
     const double inv = 1.0 / denom;
-    const Eigen::Vector3d P = ri.center + (ti_d * inv) * ri.dir;
-    const Eigen::Vector3d Q = rj.center + (tj_d * inv) * rj.dir;
-    edges_.push_back(Edge{i, fb + j, static_cast<float>(std::min(gate, (P - Q).norm())),
-                          0.5 * (P + Q)});
+    edges_.push_back(Edge{i, fb + j, static_cast<float>(std::min(gate, std::sqrt(t * t * inv))),
+                          ti_d * inv, tj_d * inv});
   }
 }
 
@@ -806,7 +806,11 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
         hyps[ray_hyp_[v]].rays.size() >= 3)
       continue;
     Hypothesis h;
-    h.point = edges_[e].mid;
+    {
+      const Edge& ed = edges_[e];
+      h.point = 0.5 * (rays_[u].center + ed.ti * rays_[u].dir + rays_[v].center +
+                       ed.tj * rays_[v].dir);
+    }
     if (!Grow(u, v, &h)) continue;
     if (h.mean_dist_mm < 0) h.mean_dist_mm = 0.5 * edges_[e].dist;
     const int id = static_cast<int>(hyps.size());

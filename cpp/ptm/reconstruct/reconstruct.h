@@ -243,9 +243,9 @@ class Reconstructor {
   std::vector<double> pang_;
   std::vector<int> pwide_, pbin_start_, pbin_fill_, pbin_item_, pcand_, pci_, pcj_;
   struct Edge {
-    int u, v;          // rays (u of the lower slot)
-    float dist;        // distance of the closest points, mm
-    Eigen::Vector3d mid;  // their midpoint
+    int u, v;        // rays (u of the lower slot)
+    float dist;      // line distance, mm
+    double ti, tj;   // depths of the closest points along u and v, mm
   };
   std::vector<Edge> edges_;  // candidate pairs
   std::vector<int> adj_start_, adj_, adj_fill_;
