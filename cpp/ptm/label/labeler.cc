@@ -269,6 +269,9 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     pr.world_from_part = set[c].world_from_part;
     const int* map = set.mapping(c);
     const Eigen::Vector3d* pos = set.position(c);
+    // A part with an ambiguous vertex may be turned round: its pose does not estimate markers.
+    const bool any_ambiguous =
+        std::find(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1) != ws->ambiguous[p].end();
     for (int v = 0; v < set.num_markers(); ++v) {
       const int gm = body_.part_markers[p][v];
       if (ws->ambiguous[p][v]) {
@@ -280,7 +283,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
         result->assignment[map[v]] = gm;
         ws->marker_point[gm] = map[v];
         ws->point_used[map[v]] = 1;
-      } else {
+      } else if (!any_ambiguous) {
         ws->estimate_sum[gm] += pos[v];
         ++ws->estimate_count[gm];
       }

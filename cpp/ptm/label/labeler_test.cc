@@ -562,6 +562,21 @@ TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
   EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
+TEST(Labeler, AmbiguousPartEstimatesNothing) {
+  // Observed: an isosceles triangle of a 4-marker part (the fourth marker, which would tell the
+  // two orientations apart, is missing). The apex is labeled; the symmetric pair is not, and the
+  // missing marker is not estimated (its position depends on the orientation).
+  BodyModel m;
+  m.marker_names = {"A", "B", "C", "D"};
+  m.parts.push_back({"p", {0, 1, 2, 3}, {{0, 0, 0}, {60, 0, 100}, {-60, 0, 100}, {30, 50, 40}}, 2.0, {}});
+  Labeler lab(m, {});
+  const std::vector<double> xyz = {0, 0, 0, 60, 0, 100, -60, 0, 100};
+  const LabelResult r = lab.Label(xyz.data(), 3);
+  EXPECT_EQ(r.assignment, (std::vector<int>{0, -1, -1}));
+  EXPECT_TRUE(r.estimated_markers.empty());
+  EXPECT_EQ(r.parts[0].num_ambiguous, 2);
+}
+
 TEST(LabelerOptions, CheckNamesField) {
   LabelerOptions o;
   o.min_found = 2;
