@@ -6,19 +6,23 @@
 //      the background level b and noise sigma come from a sparse histogram of the frame (median
 //      and the 84-50 percentile spread, robust to the few bright pixels), optionally smoothed over
 //      frames by the per-camera extractor.
-//   2. Runs. Each row is scanned 64 pixels at a time: a SIMD compare builds a 64-bit "bright and
-//      inside the ROI" mask; an all-zero mask (the common case: the image is almost all dark) is
-//      skipped without further work, otherwise runs are read off the mask with count-trailing-zeros.
+//   2. Runs. Each row is scanned with SIMD compares into 64-bit "bright and inside the ROI"
+//      masks; without a ROI, 128-pixel blocks are first max-reduced and skipped when dark (the
+//      common case: the image is almost all dark). Run starts and ends are read off a mask with
+//      bit tricks (m & ~(m << 1), ~m & (m << 1)) and count-trailing-zeros, into flat arrays.
 //      SSE2 at the x86-64-v2 baseline; AVX2 is chosen at run time (__builtin_cpu_supports).
 //   3. Labelling. Runs of consecutive rows that touch (8-connectivity) are joined by union-find
 //      (Rosenfeld & Pfaltz 1966, the run-based variant of He et al. 2008). Shape moments of a run
-//      are closed-form, so area, bounding box and binary second moments need no pixel access.
+//      are closed-form integers, summed at the root run of its set while the runs are linked, so
+//      area, bounding box and binary second moments need no pixel access and no second pass.
 //   4. Per blob: filters (area, elongation), then the sub-pixel centroid
 //         c = sum_p (I(p) - b) p / sum_p (I(p) - b)
 //      over the blob's bounding box grown by `centroid_margin_px`, with pixels of other blobs
 //      excluded. The window catches the anti-aliased fringe below the threshold, which a
 //      centroid over the thresholded pixels alone would cut off (a bias of up to ~0.1 px for a
 //      3 px marker); noise in the window is zero-mean because the weights are not clipped.
+//      Windows up to 16 x 16 px with no other blob in them take one SSE4.1 pass that also gives
+//      the peak (integer sums; the background is subtracted once per window).
 //   5. Merged markers: a blob whose binary shape is elongated (sqrt(l_max / l_min) of its second
 //      moments above `merged_elongation`) or not filled like an ellipse is flagged kMerged; if the
 //      intensity profile along its major axis has two peaks it is split at the valley into two
