@@ -53,6 +53,69 @@ inline bool FastUndistort(const double* d, double xd, double yd, double* xo, dou
   return false;
 }
 
+// FastUndistort for four points at once (GCC vector extensions): two Newton steps from the
+// first-order radial inverse (error ~(k1 r^2)^2 r, squared by each step), then the residual. The
+// undistortion is arithmetic-bound (~200 flops a point), so four lanes (AVX2 + FMA where the CPU
+// has it, chosen at run time; else SSE2 pairs) do it in about a quarter of the time. A point is
+// written back (ok = 1) only if |distort(x) - xd| < 1e-12, FastUndistort's own tolerance; the
+// others are left untouched for it.
+#define PTM_UNDISTORT_BATCH4_BODY                                                      \
+  typedef double v4d __attribute__((vector_size(32)));                                \
+  const double k1 = d[0], k2 = d[1], p1 = d[2], p2 = d[3];                            \
+  v4d xd, yd;                                                                         \
+  for (int i = 0; i < 4; ++i) {                                                       \
+    xd[i] = xs[i];                                                                    \
+    yd[i] = ys[i];                                                                    \
+  }                                                                                   \
+  const v4d rd2 = xd * xd + yd * yd;                                                  \
+  const v4d s0 = 1 + k1 * rd2 + k2 * rd2 * rd2;                                       \
+  v4d x = xd / s0, y = yd / s0, ex, ey;                                               \
+  for (int it = 0; it < 3; ++it) {                                                    \
+    const v4d x2 = x * x, y2 = y * y, xy = x * y, r2 = x2 + y2;                       \
+    const v4d radial = 1 + k1 * r2 + k2 * r2 * r2;                                    \
+    ex = x * radial + 2 * p1 * xy + p2 * (r2 + 2 * x2) - xd;                          \
+    ey = y * radial + p1 * (r2 + 2 * y2) + 2 * p2 * xy - yd;                          \
+    if (it == 2) break;                                                               \
+    const v4d dr = 2 * k1 + 4 * k2 * r2;                                              \
+    const v4d j00 = radial + x * dr * x + 2 * p1 * y + 6 * p2 * x;                    \
+    const v4d j01 = x * dr * y + 2 * p1 * x + 2 * p2 * y; /* symmetric Jacobian */    \
+    const v4d j11 = radial + y * dr * y + 6 * p1 * y + 2 * p2 * x;                    \
+    const v4d inv = 1 / (j00 * j11 - j01 * j01);                                      \
+    x -= (j11 * ex - j01 * ey) * inv;                                                 \
+    y -= (j00 * ey - j01 * ex) * inv;                                                 \
+  }                                                                                   \
+  const v4d e2 = ex * ex + ey * ey;                                                   \
+  for (int i = 0; i < 4; ++i) {                                                       \
+    if (e2[i] < 1e-24) { /* false for NaN */                                          \
+      xs[i] = x[i];                                                                   \
+      ys[i] = y[i];                                                                   \
+      ok[i] = 1;                                                                      \
+    }                                                                                 \
+  }
+
+__attribute__((noinline)) void UndistortBatch4Sse(const double* d, double* xs, double* ys,
+                                                  char* ok) {
+  PTM_UNDISTORT_BATCH4_BODY
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((noinline, target("avx2,fma"))) void UndistortBatch4Avx2(const double* d,
+                                                                       double* xs, double* ys,
+                                                                       char* ok) {
+  PTM_UNDISTORT_BATCH4_BODY
+}
+#endif
+#undef PTM_UNDISTORT_BATCH4_BODY
+
+void UndistortBatch4(const double* d, double* xs, double* ys, char* ok) {
+  if (d[0] == 0 && d[1] == 0 && d[2] == 0 && d[3] == 0) return;  // FastUndistort: identity
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) return UndistortBatch4Avx2(d, xs, ys, ok);
+#endif
+  UndistortBatch4Sse(d, xs, ys, ok);
+}
+
 std::string Fmt(double v) {
   std::ostringstream os;
   os.precision(4);
@@ -177,19 +240,37 @@ bool Reconstructor::PrepareRays(const FrameInput& frame, FrameResult* result) {
     cs.first_ray = static_cast<int>(rays_.size());
     const Intrinsics& in = cam.intrinsics();
     const Eigen::Matrix3d world_from_cam_R = cs.cam_from_world.R.transpose();
+    // Valid centroids, normalised; undistorted four at a time (UndistortBatch4), the rest and
+    // any that do not converge there by FastUndistort.
+    const double* dist = cs.intr.data() + 3;
+    und_j_.clear();
+    und_x_.clear();
+    und_y_.clear();
     for (int j = 0; j < st.num_centroids; ++j) {
       const Eigen::Vector2d px(cf.centroids_px(j, 0), cf.centroids_px(j, 1));
-      double x, y;
-      if (!px.allFinite() || !in.InImage(px) ||
-          !FastUndistort(cs.intr.data() + 3, (px.x() - in.cx) / in.alpha,
-                         (px.y() - in.cy) / in.alpha, &x, &y)) {
+      if (!px.allFinite() || !in.InImage(px)) {
+        ++st.num_invalid_centroids;
+        continue;
+      }
+      und_j_.push_back(j);
+      und_x_.push_back((px.x() - in.cx) / in.alpha);
+      und_y_.push_back((px.y() - in.cy) / in.alpha);
+    }
+    const int nu = static_cast<int>(und_j_.size());
+    und_ok_.assign(nu, 0);
+    for (int k = 0; k + 4 <= nu; k += 4)
+      UndistortBatch4(dist, und_x_.data() + k, und_y_.data() + k, und_ok_.data() + k);
+    for (int k = 0; k < nu; ++k) {
+      const int j = und_j_[k];
+      double x = und_x_[k], y = und_y_[k];
+      if (!und_ok_[k] && !FastUndistort(dist, x, y, &x, &y)) {
         ++st.num_invalid_centroids;
         continue;
       }
       Ray r;
       r.center = cs.center;
       r.dir = (world_from_cam_R * Eigen::Vector3d(x, y, 1.0)).normalized();
-      r.pixel = px;
+      r.pixel << cf.centroids_px(j, 0), cf.centroids_px(j, 1);
       r.slot = s;
       r.camera = cf.camera;
       r.centroid = j;

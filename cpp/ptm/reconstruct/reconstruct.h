@@ -232,6 +232,9 @@ class Reconstructor {
   // Per-frame scratch.
   std::vector<CamState> cams_;   // per input slot
   std::vector<Ray> rays_;
+  std::vector<int> und_j_;  // one camera's valid centroids, normalised, for the undistortion
+  std::vector<double> und_x_, und_y_;
+  std::vector<char> und_ok_;
   // Pair stage scratch (per camera pair): epipolar normals, bounds, plane angles and bins.
   int binned_min_rays_ = kBinnedMinRays;
   double min_sin2_ = 0;
