@@ -127,6 +127,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("all_triangles", &label::LabelerOptions::all_triangles)
       .def_readwrite("share_searches", &label::LabelerOptions::share_searches)
       .def_readwrite("track_radius_mm", &label::LabelerOptions::track_radius_mm)
+      .def_readwrite("track_tolerance_factor", &label::LabelerOptions::track_tolerance_factor)
       .def_readwrite("max_nodes", &label::LabelerOptions::max_nodes)
       .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
       .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
@@ -144,7 +145,8 @@ void BindLabel(py::module_& m) {
       .def_readonly("num_candidates", &label::PartResult::num_candidates)
       .def_readonly("triangle_hits", &label::PartResult::triangle_hits)
       .def_readonly("tracked", &label::PartResult::tracked)
-      .def_readonly("num_ambiguous", &label::PartResult::num_ambiguous);
+      .def_readonly("num_ambiguous", &label::PartResult::num_ambiguous)
+      .def_readonly("isolated", &label::PartResult::isolated);
   py::class_<LabelResult>(m, "LabelResult")
       .def_property_readonly("assignment", [](const LabelResult& r) { return ToIntArray(r.assignment); })
       .def_property_readonly("estimated_markers", [](const LabelResult& r) { return ToIntArray(r.estimated_markers); })

@@ -1416,9 +1416,18 @@ class LabelerOptions:
     @track_radius_mm.setter
     def track_radius_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    @property
+    def track_tolerance_factor(self) -> float:
+        ...
+    @track_tolerance_factor.setter
+    def track_tolerance_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class PartResult:
     @property
     def found(self) -> bool:
+        ...
+    @property
+    def isolated(self) -> bool:
         ...
     @property
     def num_ambiguous(self) -> int:

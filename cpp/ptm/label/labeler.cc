@@ -24,6 +24,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
   if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
+  if (!(track_tolerance_factor >= 1.0))
+    return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
   if (isolated_min_found < 3)
     return fail("isolated_min_found must be >= 3, got " + std::to_string(isolated_min_found));
   return true;
@@ -55,6 +57,13 @@ struct Labeler::Workspace {
 Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(model)), options_(options) {
   options_.Check();
   body_ = CompileBody(model_, options_.max_triangles);
+  // Tracking re-confirms a part near its predicted pose, where a chance match is unlikely: its
+  // tolerances may be looser than the search's (skin motion beyond what the fit saw).
+  tracked_parts_ = body_.parts;
+  for (CompiledPart& part : tracked_parts_) {
+    part.tolerance *= static_cast<float>(options_.track_tolerance_factor);
+    for (float& t : part.vertex_tolerance) t *= static_cast<float>(options_.track_tolerance_factor);
+  }
   pool_ = std::make_unique<ThreadPool>(options_.num_threads);
   const int nt = pool_->num_threads();
   for (int w = 0; w < nt; ++w) {
@@ -148,9 +157,12 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
       CandidateSet& set = ws->sets[p];
       set.Reset(body_.parts[p].num_markers);
       // A part whose labels were left ambiguous is no prior: its pose may be the turned-round one.
-      if (!prior->parts[p].found || prior->parts[p].num_ambiguous > 0) continue;
+      // Nor is a lone triangle (three markers, no neighbour found): nothing corroborated it, and
+      // tracking would carry a chance match on for as long as it stays alone.
+      const PartResult& pp = prior->parts[p];
+      if (!pp.found || pp.num_ambiguous > 0 || (pp.isolated && pp.num_found < 4 && !pp.tracked)) continue;
       const int need = std::max(3, body_.parts[p].num_markers - 1);
-      if (TrackPart(body_.parts[p], prior->parts[p].world_from_part, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
+      if (TrackPart(tracked_parts_[p], prior->parts[p].world_from_part, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
           set[0].num_found >= need) {
         ws->pruned[p] = 1;
         ++num_pruned;
@@ -264,6 +276,10 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     const int c = choice.chosen[p];
     if (c < 0) continue;
     pr.found = true;
+    if (!body_.neighbours[p].empty()) {
+      pr.isolated = true;
+      for (int q : body_.neighbours[p]) pr.isolated = pr.isolated && choice.chosen[q] < 0;
+    }
     pr.num_found = set[c].num_found;
     pr.rms_mm = set[c].rms_mm;
     pr.world_from_part = set[c].world_from_part;

@@ -62,6 +62,8 @@ struct LabelerOptions {
   // Temporal prior: vertices are first looked up within this radius of their position in the
   // previous pose, mm (then confirmed by the rigid fit within the part tolerance).
   double track_radius_mm = 25.0;
+  // Temporal prior: the part and marker tolerances of the re-confirmation, in search tolerances.
+  double track_tolerance_factor = 1.0;
   // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
   // parallel with results independent of the pool size.
   int prior_chunk = 64;
@@ -91,6 +93,7 @@ struct PartResult {
   int triangle_hits = 0;  // matched triangles before confirmation
   bool tracked = false;  // found through the temporal prior
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
+  bool isolated = false;  // none of its linked neighbours was found (and it has links)
 };
 
 struct LabelResult {
@@ -137,6 +140,7 @@ class Labeler {
   BodyModel model_;
   LabelerOptions options_;
   CompiledBody body_;
+  std::vector<CompiledPart> tracked_parts_;  // body_.parts with track_tolerance_factor applied
   std::unique_ptr<ThreadPool> pool_;
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
 };

@@ -560,6 +560,15 @@ TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
   LabelerOptions bad;
   bad.isolated_min_found = 2;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  // A lone triangle does not seed the temporal prior; a part with a found neighbour does.
+  const LabelResult lone = lab.Label(alone.data(), 3);
+  ASSERT_TRUE(lone.parts[1].found && lone.parts[1].isolated);
+  EXPECT_FALSE(lab.Label(alone.data(), 3, &lone).parts[1].tracked);
+  const LabelResult full = lab.Label(both.data(), 7);
+  ASSERT_FALSE(full.parts[1].isolated);
+  const LabelResult next = lab.Label(both.data(), 7, &full);
+  EXPECT_TRUE(next.parts[1].tracked);
+  EXPECT_TRUE(lab.Label(alone.data(), 3, &next).parts[1].tracked);  // tracked, then alone: kept
 }
 
 TEST(Labeler, AmbiguousPartEstimatesNothing) {
