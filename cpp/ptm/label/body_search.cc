@@ -361,6 +361,20 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
   if (margin < 0 || ws->order.empty()) return;
+  // With one candidate per part and no point claimed by two parts, the only other solutions drop
+  // parts, which costs at least one part's support (far beyond any margin): nothing is
+  // ambiguous (the common tracked frame).
+  bool single = margin < 0.5 * kSupportWeight;
+  for (int p : ws->order) single = single && sets[p].size() <= 1;
+  if (single) {
+    ResetWorkspace(body, num_points, ws);
+    for (int p : ws->order) {
+      const int* map = sets[p].mapping(0);
+      for (int v = 0; v < body.parts[p].num_markers && single; ++v)
+        if (map[v] >= 0) single = ws->point_count[map[v]]++ == 0;
+    }
+    if (single) return;
+  }
   // One more branch and bound over the same order, visiting every solution within the margin.
   ResetWorkspace(body, num_points, ws);
   Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};

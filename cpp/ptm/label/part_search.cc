@@ -120,15 +120,36 @@ void MarkUsed(PartWorkspace* ws, int n, int m) {
     if (ws->mapping[k] >= 0) ws->stamp[ws->mapping[k]] = ws->current;
 }
 
-// Nearest point to `pred` not stamped as used, within radius; -1 if none.
-int Nearest(const double* xyz, int n, const Eigen::Vector3d& pred, double radius, const PartWorkspace& ws) {
-  double best = radius * radius;
+// The frame's points as float columns, once per search call.
+void LoadPoints(PartWorkspace* ws, const double* xyz, int n) {
+  ws->sx.resize(n);
+  ws->sy.resize(n);
+  ws->sz.resize(n);
+  ws->d2.resize(n);
+  for (int i = 0; i < n; ++i) {
+    ws->sx[i] = static_cast<float>(xyz[3 * i]);
+    ws->sy[i] = static_cast<float>(xyz[3 * i + 1]);
+    ws->sz[i] = static_cast<float>(xyz[3 * i + 2]);
+  }
+}
+
+// Nearest point to `pred` not stamped as used, within radius; -1 if none. Squared distances of
+// all points first (a vectorised pass over the float columns), then the few within the radius.
+int Nearest(const double* /*xyz*/, int n, const Eigen::Vector3d& pred, double radius, PartWorkspace& ws) {
+  const float px = static_cast<float>(pred(0)), py = static_cast<float>(pred(1)), pz = static_cast<float>(pred(2));
+  const float* __restrict x = ws.sx.data();
+  const float* __restrict y = ws.sy.data();
+  const float* __restrict z = ws.sz.data();
+  float* __restrict d2 = ws.d2.data();
+  for (int i = 0; i < n; ++i) {
+    const float dx = x[i] - px, dy = y[i] - py, dz = z[i] - pz;
+    d2[i] = dx * dx + dy * dy + dz * dz;
+  }
+  float best = static_cast<float>(radius * radius);
   int best_i = -1;
   for (int i = 0; i < n; ++i) {
-    const double dx = xyz[3 * i] - pred(0), dy = xyz[3 * i + 1] - pred(1), dz = xyz[3 * i + 2] - pred(2);
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 <= best && ws.stamp[i] != ws.current) {
-      best = d2;
+    if (d2[i] <= best && ws.stamp[i] != ws.current) {
+      best = d2[i];
       best_i = i;
     }
   }
@@ -228,6 +249,7 @@ void Confirm(const CompiledPart& part, const TriangleSpec& t, int i, int j, int 
 void SearchPart(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
                 const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   out->Reset(part.num_markers);
+  LoadPoints(ws, xyz, n);
   if (static_cast<int>(ws->match.size()) < n) ws->match.resize(n);
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
@@ -260,6 +282,7 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
 void SearchPartReference(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
                          const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   out->Reset(part.num_markers);
+  LoadPoints(ws, xyz, n);
   const std::vector<DistanceTable::Pair>& pairs = table.unsorted_pairs();
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
@@ -288,6 +311,7 @@ void SearchPartReference(const CompiledPart& part, const double* xyz, int n, con
 bool TrackPart(const CompiledPart& part, const RigidTransform& prior, double radius_mm, const double* xyz, int n,
                const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   const int m = part.num_markers;
+  LoadPoints(ws, xyz, n);
   ws->mapping.assign(m, -1);
   MarkUsed(ws, n, m);
   for (int v = 0; v < m; ++v) {

@@ -111,6 +111,7 @@ struct PartWorkspace {
   std::vector<char> dropped;
   std::vector<uint8_t> match;
   std::vector<Eigen::Vector3d> part_pts, world_pts, position;
+  std::vector<float> sx, sy, sz, d2;  // the points as float columns (nearest-point scans vectorise)
 };
 
 void SearchPart(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
