@@ -866,9 +866,13 @@ void Reconstructor::Reconstruct(const FrameInput& frame, FrameResult* result) {
   order.resize(num_edges);
   {
     int count[kDistBuckets + 1] = {0};
-    for (int e = 0; e < num_edges; ++e) ++count[dist_bucket(edges_[e].dist) + 1];
+    edge_bucket_.resize(num_edges);
+    for (int e = 0; e < num_edges; ++e) {
+      edge_bucket_[e] = static_cast<uint8_t>(dist_bucket(edges_[e].dist));
+      ++count[edge_bucket_[e] + 1];
+    }
     for (int b = 0; b < kDistBuckets; ++b) count[b + 1] += count[b];
-    for (int e = 0; e < num_edges; ++e) order[count[dist_bucket(edges_[e].dist)]++] = e;
+    for (int e = 0; e < num_edges; ++e) order[count[edge_bucket_[e]]++] = e;
   }
   ray_hyp_.assign(num_rays, -1);
   if (mark_.size() < static_cast<size_t>(num_rays)) mark_.assign(num_rays, 0);

@@ -251,6 +251,7 @@ class Reconstructor {
     double ti, tj;   // depths of the closest points along u and v, mm
   };
   std::vector<Edge> edges_;  // candidate pairs
+  std::vector<uint8_t> edge_bucket_;
   std::vector<int> adj_start_, adj_, adj_fill_;
   std::vector<char> seen_;
   std::vector<int> ray_hyp_;
