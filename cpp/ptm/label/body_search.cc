@@ -144,6 +144,10 @@ constexpr double kLinkWeight = 0.25;
 // Weight of a joint's gap (0 when both parts put the joint on the same point, 1 at the joint's
 // tolerance): the strongest tie-breaker, since it sees the whole pose of both parts.
 constexpr double kJointWeight = 1.0;
+// A joint gap is rejected beyond max(2 tol, tol + this), mm.
+constexpr double kJointSlackMm = 20.0;
+// A band distance is rejected beyond [min - slack, max + slack], slack = this + 25 % of the width.
+constexpr double kBandSlackMm = 10.0;
 
 // Whether candidate c of part p fits the parts already chosen in ws->chosen; *link_gain is the
 // links' contribution to the score (a bonus per chosen neighbour, minus the soft terms).
@@ -173,7 +177,10 @@ bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets,
     const int cq = ws.chosen[l.other_part];
     if (cq < 0) continue;
     const double d = (pos[l.local] - sets[l.other_part].position(cq)[l.other_local]).norm();
-    if (d < l.min_mm || d > l.max_mm) return false;
+    // Like joints, bands are what the fit saw: a distance a little outside is scored down, only
+    // one well outside (by kBandSlackMm + a quarter of the band's width) rejects the pair.
+    const double slack = kBandSlackMm + 0.25 * (l.max_mm - l.min_mm);
+    if (d < l.min_mm - slack || d > l.max_mm + slack) return false;
     // Soft term: distance from the band centre, 0 at the centre, 1 at the edge.
     const double half = 0.5 * (l.max_mm - l.min_mm) + 1e-6;
     penalty += kLinkWeight * std::abs(d - 0.5 * (l.min_mm + l.max_mm)) / half;
@@ -184,7 +191,10 @@ bool Compatible(const CompiledBody& body, const std::vector<CandidateSet>& sets,
       const int cq = ws.chosen[j.other_part];
       if (cq < 0) continue;
       const double gap = (pose * j.local - sets[j.other_part][cq].world_from_part * j.other_local).norm();
-      if (gap > j.tolerance_mm) return false;
+      // The joint's tolerance is what the fit saw; postures beyond the fit's range (a spine
+      // flexed further) stretch it, and are only scored down. The hard limit still rejects a
+      // cluster turned round (gaps of hundreds of millimetres).
+      if (gap > std::max(2.0 * j.tolerance_mm, j.tolerance_mm + kJointSlackMm)) return false;
       penalty += kJointWeight * gap / j.tolerance_mm;
     }
   }

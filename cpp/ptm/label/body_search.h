@@ -5,8 +5,8 @@
 //     parts, but then they must all put it on the same point, or, when one of them only
 //     estimates it, within the sum of their tolerances);
 //   - every link band between two chosen parts holds (observed or estimated positions), and
-//     every joint of a link: the joint point mapped by both parts' fitted poses lies within the
-//     joint's tolerance;
+//     every joint of a link: the joint point mapped by both parts' fitted poses lies within
+//     max(2 tol, tol + 20 mm) (gaps beyond the tolerance itself are scored down);
 // maximising the summed candidate score (support = observed markers first, then -rms/tol) plus a
 // bonus for every satisfied link between two chosen parts (less than one observed marker, so
 // support still comes first; minus small penalties for link distances off their band centres
