@@ -186,8 +186,8 @@ def test_cli_errors(tmp_path):
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
 FLOORS = {
-    "pyCGM_Movement_trial.c3d": (95.8, 0.45),
-    "opensim-core_dataWithNaNsWithSpaces.trc": (97.0, 0.3),
+    "pyCGM_Movement_trial.c3d": (96.8, 0.3),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (97.6, 0.25),
 }
 
 
@@ -198,6 +198,14 @@ def test_accuracy_does_not_regress(take_name):
     assert m.findable >= floor_findable, m
     assert m.wrong <= ceil_wrong, m
     assert m.ghosts <= 3.0, m
+
+
+def test_stream_meets_the_goal_on_constraint_test():
+    # Labeled as a stream (runs of 50 consecutive frames, temporal prior), the running take
+    # reaches the goal: >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
+    m = la.evaluate("opensim-core_constraintTest.trc", max_frames=400, seed=0, prior=True)
+    assert m.findable >= 99.5 and m.wrong <= 0.2, m
+    assert m.ghosts <= 1.0, m
 
 
 def test_isolated_min_found_trades_labels_for_certainty():
