@@ -264,7 +264,13 @@ struct Dfs {
   std::vector<std::vector<char>>* ambiguous = nullptr;
   const BodyChoice* choice = nullptr;
 
-  double Floor() const { return collect ? threshold : best.score; }
+  // Main mode keeping near solutions: prune against best - near_margin, store leaves above it.
+  double near_margin = -1.0;
+  std::vector<std::pair<double, std::vector<int>>>* near = nullptr;
+  bool near_overflow = false;
+  static constexpr size_t kMaxNear = 256;
+
+  double Floor() const { return collect ? threshold : (near ? best.score - near_margin : best.score); }
 
   // Marks the vertices of the chosen solution whose point this solution labels differently.
   void OnLeaf() {
@@ -292,7 +298,13 @@ struct Dfs {
     if (depth == num) {
       if (collect) {
         if (score > threshold + kEps) OnLeaf();
-      } else if (score > best.score + kEps) {
+        return;
+      }
+      if (near && score > best.score - near_margin + kEps) {
+        if (near->size() < kMaxNear) near->emplace_back(score, ws->chosen);
+        else near_overflow = true;
+      }
+      if (score > best.score + kEps) {
         best.score = score;
         best.chosen = ws->chosen;
       }
@@ -334,7 +346,7 @@ std::vector<char> HasSymmetry(const CompiledBody& body) {
 }  // namespace
 
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                     int64_t max_nodes, BodyWorkspace* ws) {
+                     int64_t max_nodes, BodyWorkspace* ws, double near_margin) {
   const int np = static_cast<int>(body.parts.size());
   ResetWorkspace(body, num_points, ws);
   ws->order.clear();
@@ -358,9 +370,21 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};
   dfs.best.chosen.assign(np, -1);
   dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
+  std::vector<std::pair<double, std::vector<int>>> near;
+  if (near_margin >= 0) {
+    dfs.near_margin = near_margin;
+    dfs.near = &near;
+  }
   dfs.Run(0, 0.0);
   dfs.best.nodes = dfs.nodes;
   dfs.best.complete = !dfs.aborted;
+  if (near_margin >= 0) {
+    dfs.best.near_margin = near_margin;
+    dfs.best.near_overflow = dfs.near_overflow;
+    for (auto& leaf : near)
+      if (leaf.first > dfs.best.score - near_margin + kEps && leaf.second != dfs.best.chosen)
+        dfs.best.near.push_back(std::move(leaf));
+  }
   return dfs.best;
 }
 
@@ -384,6 +408,28 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
         if (map[v] >= 0) single = ws->point_count[map[v]]++ == 0;
     }
     if (single) return;
+  }
+  if (choice.near_margin >= margin && !choice.near_overflow && choice.complete) {
+    // The solutions SolveBody met within the margin (a solution the bound pruned there scores
+    // below best - near_margin, so none is missing).
+    std::vector<int> alt_label(num_points);
+    for (const auto& [score, chosen] : choice.near) {
+      if (score <= choice.score - margin + kEps) continue;
+      std::fill(alt_label.begin(), alt_label.end(), -1);
+      for (int q = 0; q < np; ++q) {
+        if (chosen[q] < 0) continue;
+        const int* map = sets[q].mapping(chosen[q]);
+        for (int v = 0; v < body.parts[q].num_markers; ++v)
+          if (map[v] >= 0) alt_label[map[v]] = body.part_markers[q][v];
+      }
+      for (int p = 0; p < np; ++p) {
+        if (choice.chosen[p] < 0) continue;
+        const int* map = sets[p].mapping(choice.chosen[p]);
+        for (int v = 0; v < body.parts[p].num_markers; ++v)
+          if (map[v] >= 0 && alt_label[map[v]] != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
+      }
+    }
+    return;
   }
   // One more branch and bound over the same order, visiting every solution within the margin.
   ResetWorkspace(body, num_points, ws);

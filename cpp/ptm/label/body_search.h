@@ -69,6 +69,11 @@ struct BodyChoice {
   double score = 0;
   int64_t nodes = 0;  // search nodes (or combinations) visited
   bool complete = true;  // false if the node budget ran out (best found so far returned)
+  // With near_margin >= 0: the other complete solutions met within near_margin of the best
+  // (score, chosen), kept for FindAmbiguities; near_overflow if there were too many to keep.
+  double near_margin = -1.0;
+  std::vector<std::pair<double, std::vector<int>>> near;
+  bool near_overflow = false;
 };
 
 // Scratch for the solvers (one per thread).
@@ -77,15 +82,20 @@ struct BodyWorkspace {
   std::vector<double> suffix_bound;
 };
 
+// near_margin >= 0 also keeps the solutions within that margin of the best (BodyChoice::near):
+// the search then prunes against best - near_margin, which costs a few nodes, and spares
+// FindAmbiguities a second search.
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                     int64_t max_nodes, BodyWorkspace* ws);
+                     int64_t max_nodes, BodyWorkspace* ws, double near_margin = -1.0);
 
 // Marks, per chosen part, the vertices whose label is ambiguous: some whole-body solution scoring
 // within `margin` of the chosen one (units of rms / tolerance; support and link bonuses count as
 // in SolveBody) labels the vertex's point differently (another mapping of the part, another part on the same points, or
 // a whole chain of parts swapped, such as a left leg taken for the right one when the pelvis is
 // not seen). Such vertices should be left unlabeled (a wrong label is worse than none).
-// Call right after SolveBody() with the same workspace. ambiguous[p][v] = 1 for those vertices.
+// Call right after SolveBody() with the same workspace; if SolveBody kept the near solutions
+// (near_margin >= margin, no overflow), they are used instead of another search.
+// ambiguous[p][v] = 1 for those vertices.
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
                      std::vector<std::vector<char>>* ambiguous);

@@ -238,7 +238,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   const int np = model_.num_parts();
   const int nm = model_.num_markers();
   BodyChoice choice = options_.method == Method::kFast
-                          ? SolveBody(body_, ws->sets, m, options_.max_nodes, &ws->body_ws)
+                          ? SolveBody(body_, ws->sets, m, options_.max_nodes, &ws->body_ws, options_.ambiguity_margin)
                           : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws);
   result->nodes = choice.nodes;
   result->search_complete = choice.complete;
