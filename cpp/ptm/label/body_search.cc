@@ -235,19 +235,7 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
-// Symmetry breaking: interchangeable parts take candidates in increasing key order.
-bool KeyOrdered(const CompiledBody& body, int p, int key, const BodyWorkspace& ws) {
-  const int cls = body.symmetry_class[p] >= 0 ? body.symmetry_class[p] : p;
-  const int np = static_cast<int>(body.parts.size());
-  for (int q = 0; q < np; ++q) {
-    if (q == p || ws.key[q] == kUndecided) continue;
-    const int cq = body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q;
-    if (cq != cls) continue;
-    if (q < p ? ws.key[q] > key : key > ws.key[q]) return false;
-  }
-  return true;
-}
-
+// Symmetry breaking: interchangeable parts take candidates in increasing key order (Dfs::Ordered).
 struct Dfs {
   const CompiledBody& body;
   const std::vector<CandidateSet>& sets;
@@ -271,6 +259,30 @@ struct Dfs {
   static constexpr size_t kMaxNear = 256;
 
   double Floor() const { return collect ? threshold : (near ? best.score - near_margin : best.score); }
+
+  // Per symmetric part: its candidates' keys and its interchangeable peers (computed once).
+  std::vector<std::vector<int>> keys{}, peers{};
+  void Prepare() {
+    const int np = static_cast<int>(body.parts.size());
+    keys.assign(np, {});
+    peers.assign(np, {});
+    for (int p = 0; p < np; ++p) {
+      if (!has_symmetry[p]) continue;
+      for (int c = 0; c < sets[p].size(); ++c) keys[p].push_back(Key(sets[p], c));
+      const int cls = body.symmetry_class[p] >= 0 ? body.symmetry_class[p] : p;
+      for (int q = 0; q < np; ++q)
+        if (q != p && (body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q) == cls) peers[p].push_back(q);
+    }
+  }
+  // Whether part p may take key `key` given its decided peers (q < p: key[q] <= key).
+  bool Ordered(int p, int key) const {
+    for (int q : peers[p]) {
+      const int kq = ws->key[q];
+      if (kq == kUndecided) continue;
+      if (q < p ? kq > key : key > kq) return false;
+    }
+    return true;
+  }
 
   // Marks the vertices of the chosen solution whose point this solution labels differently.
   void OnLeaf() {
@@ -317,8 +329,8 @@ struct Dfs {
     for (int c = 0; c < set.size() && !aborted; ++c) {
       const double link_bound = kLinkBonus * ws->links_at[depth];
       if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= Floor() + kEps) break;  // sorted
-      const int key = symmetric ? Key(set, c) : 0;
-      if (symmetric && !KeyOrdered(body, p, key, *ws)) continue;
+      const int key = symmetric ? keys[p][c] : 0;
+      if (symmetric && !Ordered(p, key)) continue;
       double gain = 0.0;
       if (!Compatible(body, sets, p, c, *ws, &gain)) continue;
       Apply(body, sets, p, c, +1, ws);
@@ -327,7 +339,7 @@ struct Dfs {
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
-    if (!symmetric || KeyOrdered(body, p, kAbsent, *ws)) {
+    if (!symmetric || Ordered(p, kAbsent)) {
       ws->key[p] = kAbsent;
       Run(depth + 1, score);
       ws->key[p] = kUndecided;
@@ -375,6 +387,7 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
     dfs.near_margin = near_margin;
     dfs.near = &near;
   }
+  dfs.Prepare();
   dfs.Run(0, 0.0);
   dfs.best.nodes = dfs.nodes;
   dfs.best.complete = !dfs.aborted;
@@ -438,6 +451,7 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
   dfs.threshold = choice.score - margin;
   dfs.ambiguous = ambiguous;
   dfs.choice = &choice;
+  dfs.Prepare();
   dfs.Run(0, 0.0);
 }
 
