@@ -139,6 +139,8 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     ++m;
   }
   if (m > 65535) throw std::invalid_argument("Label: too many points (" + std::to_string(m) + " > 65535)");
+  // New points in the (reused) buffers: the part workspaces reload their float columns.
+  for (PartWorkspace& pw : ws->part_ws) pw.epoch = ++epoch_;
   const double* pts = ws->pts.data();
 
   PartSearchOptions pso;

@@ -18,6 +18,7 @@
 //     written by task index, so results are identical for any pool size.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -143,6 +144,7 @@ class Labeler {
   std::vector<CompiledPart> tracked_parts_;  // body_.parts with track_tolerance_factor applied
   std::unique_ptr<ThreadPool> pool_;
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
+  std::atomic<uint64_t> epoch_{0};  // frames labeled (PartWorkspace::epoch)
 };
 
 }  // namespace ptm::label

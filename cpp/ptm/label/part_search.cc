@@ -120,8 +120,12 @@ void MarkUsed(PartWorkspace* ws, int n, int m) {
     if (ws->mapping[k] >= 0) ws->stamp[ws->mapping[k]] = ws->current;
 }
 
-// The frame's points as float columns, once per search call.
+// The frame's points as float columns, once per point set and frame (see PartWorkspace::epoch).
 void LoadPoints(PartWorkspace* ws, const double* xyz, int n) {
+  if (ws->loaded_xyz == xyz && ws->loaded_n == n && ws->loaded_epoch == ws->epoch && ws->epoch != 0) return;
+  ws->loaded_xyz = xyz;
+  ws->loaded_n = n;
+  ws->loaded_epoch = ws->epoch;
   ws->sx.resize(n);
   ws->sy.resize(n);
   ws->sz.resize(n);

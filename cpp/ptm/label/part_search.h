@@ -112,6 +112,11 @@ struct PartWorkspace {
   std::vector<uint8_t> match;
   std::vector<Eigen::Vector3d> part_pts, world_pts, position;
   std::vector<float> sx, sy, sz, d2;  // the points as float columns (nearest-point scans vectorise)
+  // The columns are reloaded unless (points, n, epoch) match the last load. A caller that keeps
+  // the point buffer across frames bumps epoch per frame (0: always reload).
+  uint64_t epoch = 0, loaded_epoch = 0;
+  const double* loaded_xyz = nullptr;
+  int loaded_n = -1;
 };
 
 void SearchPart(const CompiledPart& part, const double* xyz, int n, const DistanceTable& table,
