@@ -235,6 +235,24 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
+// Marks the vertices of the chosen solution whose point another solution, applied to ws
+// (point_count / point_marker), labels differently.
+void MarkDifferent(const CompiledBody& body, const std::vector<CandidateSet>& sets, const BodyChoice& choice,
+                   const BodyWorkspace& ws, std::vector<std::vector<char>>* ambiguous) {
+  const int np = static_cast<int>(body.parts.size());
+  for (int p = 0; p < np; ++p) {
+    const int c = choice.chosen[p];
+    if (c < 0) continue;
+    const int* map = sets[p].mapping(c);
+    for (int v = 0; v < body.parts[p].num_markers; ++v) {
+      const int pt = map[v];
+      if (pt < 0) continue;
+      const int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
+      if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
+    }
+  }
+}
+
 // Symmetry breaking: interchangeable parts take candidates in increasing key order (Dfs::Ordered).
 struct Dfs {
   const CompiledBody& body;
@@ -285,20 +303,7 @@ struct Dfs {
   }
 
   // Marks the vertices of the chosen solution whose point this solution labels differently.
-  void OnLeaf() {
-    const int np = static_cast<int>(body.parts.size());
-    for (int p = 0; p < np; ++p) {
-      const int c = choice->chosen[p];
-      if (c < 0) continue;
-      const int* map = sets[p].mapping(c);
-      for (int v = 0; v < body.parts[p].num_markers; ++v) {
-        const int pt = map[v];
-        if (pt < 0) continue;
-        const int label = ws->point_count[pt] > 0 ? ws->point_marker[pt] : -1;
-        if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
-      }
-    }
-  }
+  void OnLeaf() { MarkDifferent(body, sets, *choice, *ws, ambiguous); }
 
   void Run(int depth, double score) {
     if (aborted) return;
@@ -425,22 +430,12 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
   if (choice.near_margin >= margin && !choice.near_overflow && choice.complete) {
     // The solutions SolveBody met within the margin (a solution the bound pruned there scores
     // below best - near_margin, so none is missing).
-    std::vector<int> alt_label(num_points);
     for (const auto& [score, chosen] : choice.near) {
       if (score <= choice.score - margin + kEps) continue;
-      std::fill(alt_label.begin(), alt_label.end(), -1);
-      for (int q = 0; q < np; ++q) {
-        if (chosen[q] < 0) continue;
-        const int* map = sets[q].mapping(chosen[q]);
-        for (int v = 0; v < body.parts[q].num_markers; ++v)
-          if (map[v] >= 0) alt_label[map[v]] = body.part_markers[q][v];
-      }
-      for (int p = 0; p < np; ++p) {
-        if (choice.chosen[p] < 0) continue;
-        const int* map = sets[p].mapping(choice.chosen[p]);
-        for (int v = 0; v < body.parts[p].num_markers; ++v)
-          if (map[v] >= 0 && alt_label[map[v]] != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
-      }
+      ResetWorkspace(body, num_points, ws);
+      for (int q = 0; q < np; ++q)
+        if (chosen[q] >= 0) Apply(body, sets, q, chosen[q], +1, ws);
+      MarkDifferent(body, sets, choice, *ws, ambiguous);
     }
     return;
   }
@@ -538,22 +533,13 @@ void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<Candi
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
   if (margin < 0) return;
-  // Per part: the best combination not using its chosen candidate (as FindAmbiguities).
+  // Every combination within the margin (the workspace holds it when visited), as FindAmbiguities.
   bool complete = true;
   const double threshold = choice.score - margin;
   EnumerateCombinations(body, sets, num_points, max_combinations, ws, &complete,
                         [&](const std::vector<int>& combo, double score) {
-                          if (score <= threshold + kEps || !KeysOrdered(body, sets, combo)) return;
-                          for (int p = 0; p < np; ++p) {
-                            if (choice.chosen[p] < 0) continue;
-                            const int* map = sets[p].mapping(choice.chosen[p]);
-                            for (int v = 0; v < body.parts[p].num_markers; ++v) {
-                              const int pt = map[v];
-                              if (pt < 0) continue;
-                              const int label = ws->point_count[pt] > 0 ? ws->point_marker[pt] : -1;
-                              if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
-                            }
-                          }
+                          if (score > threshold + kEps && KeysOrdered(body, sets, combo))
+                            MarkDifferent(body, sets, choice, *ws, ambiguous);
                         });
 }
 
