@@ -8,6 +8,7 @@
 // Table 3: 20 markers on 5 asymmetric parts (10% dropout, 2 ghosts, 0.5 mm noise).
 // Full body: 48 markers on 15 parts, 10% dropout, 2 ghosts, 0.5 mm noise, with and without the
 // temporal prior (a smooth motion sampled at 240 Hz, the paper's cameras run at 262 fps).
+#include <algorithm>
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -156,8 +157,11 @@ class Collector : public benchmark::ConsoleReporter {
       // Microseconds per frame: from items/s when the benchmark counts frames.
       const double sec_per_iter = r.GetAdjustedRealTime() / benchmark::GetTimeUnitMultiplier(r.time_unit);
       auto it = r.counters.find("items_per_second");
-      g_us[r.benchmark_name()] =
-          (it != r.counters.end() && it->second.value > 0) ? 1e6 / it->second.value : sec_per_iter * 1e6;
+      const double us = (it != r.counters.end() && it->second.value > 0) ? 1e6 / it->second.value : sec_per_iter * 1e6;
+      // With --benchmark_repetitions=N the tables use the fastest repetition: on a shared
+      // machine the minimum is the figure least disturbed by other load.
+      auto [pos, fresh] = g_us.emplace(r.benchmark_name(), us);
+      if (!fresh) pos->second = std::min(pos->second, us);
     }
     ConsoleReporter::ReportRuns(runs);
   }
