@@ -252,16 +252,19 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   else
     FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
                               &ws->body_ws, &ws->ambiguous);
+  // A chosen part with links none of which reaches a chosen neighbour.
+  auto isolated = [&](int p) {
+    if (body_.neighbours[p].empty()) return false;
+    for (int q : body_.neighbours[p])
+      if (choice.chosen[q] >= 0) return false;
+    return true;
+  };
   if (options_.isolated_min_found > 3)
     for (int p = 0; p < np; ++p) {
       const int c = choice.chosen[p];
       // A tracked part is corroborated by the previous frame.
-      if (c < 0 || ws->pruned[p] || ws->sets[p][c].num_found >= options_.isolated_min_found ||
-          body_.neighbours[p].empty())
-        continue;
-      bool linked = false;
-      for (int q : body_.neighbours[p]) linked = linked || choice.chosen[q] >= 0;
-      if (!linked) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
+      if (c >= 0 && !ws->pruned[p] && ws->sets[p][c].num_found < options_.isolated_min_found && isolated(p))
+        std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
     }
 
   result->assignment.assign(m, -1);
@@ -278,10 +281,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     const int c = choice.chosen[p];
     if (c < 0) continue;
     pr.found = true;
-    if (!body_.neighbours[p].empty()) {
-      pr.isolated = true;
-      for (int q : body_.neighbours[p]) pr.isolated = pr.isolated && choice.chosen[q] < 0;
-    }
+    pr.isolated = isolated(p);
     pr.num_found = set[c].num_found;
     pr.rms_mm = set[c].rms_mm;
     pr.world_from_part = set[c].world_from_part;
