@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE4_1__)
+#include <smmintrin.h>
+#endif
+
 namespace ptm::label {
 
 double EdgeTolerance(const PartModel& part, int a, int b) {
@@ -121,43 +125,69 @@ void MarkUsed(PartWorkspace* ws, int n, int m) {
 }
 
 // The frame's points as float columns, once per point set and frame (see PartWorkspace::epoch).
+// The columns are padded to a multiple of 4 with far-away points (the SIMD scan reads whole
+// lanes; a padding point is never within any radius).
 void LoadPoints(PartWorkspace* ws, const double* xyz, int n) {
   if (ws->loaded_xyz == xyz && ws->loaded_n == n && ws->loaded_epoch == ws->epoch && ws->epoch != 0) return;
   ws->loaded_xyz = xyz;
   ws->loaded_n = n;
   ws->loaded_epoch = ws->epoch;
-  ws->sx.resize(n);
-  ws->sy.resize(n);
-  ws->sz.resize(n);
-  ws->d2.resize(n);
+  const int padded = (n + 3) & ~3;
+  constexpr float kFar = 1e18f;
+  ws->sx.assign(padded, kFar);
+  ws->sy.assign(padded, kFar);
+  ws->sz.assign(padded, kFar);
+  ws->d2.resize(padded);
   for (int i = 0; i < n; ++i) {
     ws->sx[i] = static_cast<float>(xyz[3 * i]);
     ws->sy[i] = static_cast<float>(xyz[3 * i + 1]);
     ws->sz[i] = static_cast<float>(xyz[3 * i + 2]);
   }
+  if (static_cast<int>(ws->stamp.size()) < padded) ws->stamp.resize(padded, 0);
 }
 
-// Nearest point to `pred` not stamped as used, within radius; -1 if none. Squared distances of
-// all points first (a vectorised pass over the float columns), then the few within the radius.
-int Nearest(const double* /*xyz*/, int n, const Eigen::Vector3d& pred, double radius, PartWorkspace& ws) {
+// Nearest point to `pred` not stamped as used, within radius; -1 if none (of equally near
+// points, the last). One pass computes the squared distances with used points set to infinity
+// and their minimum; a second finds the index.
+int Nearest(int n, const Eigen::Vector3d& pred, double radius, PartWorkspace& ws) {
   const float px = static_cast<float>(pred(0)), py = static_cast<float>(pred(1)), pz = static_cast<float>(pred(2));
+  const float r2 = static_cast<float>(radius * radius);
   const float* __restrict x = ws.sx.data();
   const float* __restrict y = ws.sy.data();
   const float* __restrict z = ws.sz.data();
   float* __restrict d2 = ws.d2.data();
+  const uint32_t* __restrict stamp = ws.stamp.data();
+  float best = r2;
+#if defined(__SSE4_1__)
+  const int padded = (n + 3) & ~3;
+  const __m128 vx = _mm_set1_ps(px), vy = _mm_set1_ps(py), vz = _mm_set1_ps(pz);
+  const __m128 inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
+  const __m128i cur = _mm_set1_epi32(static_cast<int>(ws.current));
+  __m128 vbest = _mm_set1_ps(r2);
+  for (int i = 0; i < padded; i += 4) {
+    const __m128 dx = _mm_sub_ps(_mm_loadu_ps(x + i), vx);
+    const __m128 dy = _mm_sub_ps(_mm_loadu_ps(y + i), vy);
+    const __m128 dz = _mm_sub_ps(_mm_loadu_ps(z + i), vz);
+    __m128 d = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+    const __m128 used = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(stamp + i)), cur));
+    d = _mm_blendv_ps(d, inf, used);
+    _mm_storeu_ps(d2 + i, d);
+    vbest = _mm_min_ps(vbest, d);
+  }
+  vbest = _mm_min_ps(vbest, _mm_shuffle_ps(vbest, vbest, _MM_SHUFFLE(1, 0, 3, 2)));
+  vbest = _mm_min_ps(vbest, _mm_shuffle_ps(vbest, vbest, _MM_SHUFFLE(2, 3, 0, 1)));
+  best = _mm_cvtss_f32(vbest);
+#else
   for (int i = 0; i < n; ++i) {
     const float dx = x[i] - px, dy = y[i] - py, dz = z[i] - pz;
-    d2[i] = dx * dx + dy * dy + dz * dz;
+    const float d = stamp[i] == ws.current ? std::numeric_limits<float>::infinity() : dx * dx + dy * dy + dz * dz;
+    d2[i] = d;
+    best = std::min(best, d);
   }
-  float best = static_cast<float>(radius * radius);
-  int best_i = -1;
-  for (int i = 0; i < n; ++i) {
-    if (d2[i] <= best && ws.stamp[i] != ws.current) {
-      best = d2[i];
-      best_i = i;
-    }
-  }
-  return best_i;
+#endif
+  for (int i = n - 1; i >= 0; --i)
+    if (d2[i] == best) return i;  // best <= r2 by construction; no equal entry: none within
+  return -1;
 }
 
 // Least-squares refinement of ws->mapping into a candidate (see header). Returns true if added.
@@ -206,7 +236,7 @@ bool Finish(const CompiledPart& part, const double* xyz, int n, const PartSearch
       MarkUsed(ws, n, m);
       for (int k = 0; k < m; ++k)
         if (ws->mapping[k] < 0 && !ws->dropped[k]) {
-          const int i = Nearest(xyz, n, pose * part.local[k], part.vertex_tolerance[k], *ws);
+          const int i = Nearest(n, pose * part.local[k], part.vertex_tolerance[k], *ws);
           if (i >= 0) {
             ws->mapping[k] = i;
             ws->stamp[i] = ws->current;
@@ -239,7 +269,7 @@ void Confirm(const CompiledPart& part, const TriangleSpec& t, int i, int j, int 
   const double radius = options.confirm_factor * part.tolerance;
   for (int v = 0; v < m; ++v) {
     if (v == t.a || v == t.b || v == t.c) continue;
-    const int x = Nearest(xyz, n, FromTriangle(A, B, C, t.stu[v]), radius, *ws);  // eq. 1
+    const int x = Nearest(n, FromTriangle(A, B, C, t.stu[v]), radius, *ws);  // eq. 1
     if (x >= 0) {
       ws->mapping[v] = x;
       ws->stamp[x] = ws->current;
@@ -319,7 +349,7 @@ bool TrackPart(const CompiledPart& part, const RigidTransform& prior, double rad
   ws->mapping.assign(m, -1);
   MarkUsed(ws, n, m);
   for (int v = 0; v < m; ++v) {
-    const int x = Nearest(xyz, n, prior * part.local[v], std::max<double>(radius_mm, part.vertex_tolerance[v]), *ws);
+    const int x = Nearest(n, prior * part.local[v], std::max<double>(radius_mm, part.vertex_tolerance[v]), *ws);
     if (x >= 0) {
       ws->mapping[v] = x;
       ws->stamp[x] = ws->current;

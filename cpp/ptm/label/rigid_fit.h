@@ -15,7 +15,10 @@ struct RigidTransform {
 
 // Minimises sum_k |world_k - (R part_k + t)|^2 over proper rotations R (det = +1).
 // part, world: n >= 3 points each (pointers to n Vector3d). Returns the RMS residual, mm.
+// Quaternion (QCP) solver; falls back to FitRigidEigen() when the rotation is undetermined.
 double FitRigid(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, RigidTransform* world_from_part);
+// The same minimiser by a closed-form 3x3 eigen-decomposition (the fallback, and the test's reference).
+double FitRigidEigen(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, RigidTransform* world_from_part);
 
 // Eq. 2: coefficients (s, t, u) with r = s p + t q + u (p x q), for p = b - a, q = c - a,
 // r = x - a. Requires a, b, c not collinear.
