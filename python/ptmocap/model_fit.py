@@ -35,6 +35,10 @@ Method
   ``1.25 * q99.9 gap + margin_mm + 2 mm``. The gap of a wrong candidate (a near-symmetric
   cluster turned round, or a congruent cluster of another segment) is typically hundreds of mm.
 * Extras: the same, between the extra and the markers of its listed parts (``bands_per_extra``).
+* Noise (``noise_mm``, ``--noise-mm``): the take shows its own system's noise; if the system that
+  will label is noisier (another lab's cameras, or a benchmark that adds noise), give the extra
+  noise per axis, and the part and marker tolerances widen by ``4 * noise_mm`` (the 99.9 % point
+  of a 3D Gaussian's norm) in quadrature.
 The take may hold other points: only the markers named in the segments file are used.
 """
 
@@ -269,6 +273,7 @@ def fit_model(
     bands_per_extra: int = 4,
     per_marker_tolerance: bool = True,
     joints: bool = True,
+    noise_mm: float = 0.0,
 ) -> tuple[BodyModel, dict]:
     """Fits a :class:`BodyModel` to a labeled take.
 
@@ -281,6 +286,8 @@ def fit_model(
 
     Returns (model, report) where report holds per part the frames used and the tolerance.
     """
+    if not (noise_mm >= 0.0):
+        raise ConfigError("noise_mm", f"expected a number >= 0, got {noise_mm}")
     index = {n: i for i, n in enumerate(labels)}
     missing = [m for m in segments.markers if m not in index]
     if missing:
@@ -293,6 +300,11 @@ def fit_model(
     for name, ms in segments.parts.items():
         sub = pts[:, [index[m] for m in ms]]
         local, tol, marker_tol, used, complete = _fit_part(name, sub, margin_mm, min_tolerance_mm)
+        if noise_mm > 0:
+            # Measurement noise the take does not show (see the docstring): 4 sigma, the 99.9 %
+            # point of a 3D Gaussian's norm, added in quadrature.
+            tol = float(np.hypot(tol, 4.0 * noise_mm))
+            marker_tol = np.minimum(np.hypot(marker_tol, 4.0 * noise_mm), tol)
         parts[name] = Part(list(ms), local, tol, marker_tol if per_marker_tolerance else None)
         report["parts"][name] = {"frames": used, "complete_frames": complete, "tolerance_mm": tol}
     links = []

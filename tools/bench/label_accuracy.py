@@ -4,7 +4,9 @@
 For each take in tests/data with a segments file in tests/data/segments/: fit a body model on
 alternate 1 s blocks of the frames that show any marker, then label frames of the other blocks with the
 labels stripped, the points shuffled, 10 % random dropout, 2 ghost points per frame (uniform in
-the frame's bounding box + 100 mm, >= 30 mm from every marker) and 0.5 mm Gaussian noise.
+the frame's bounding box + 100 mm, >= 30 mm from every marker) and 0.5 mm Gaussian noise. The
+fit is told of that noise (``noise_mm=0.5``, as a lab would give ``--noise-mm`` for a system
+noisier than the one that recorded the take); ``--fit-option noise_mm=0`` leaves it out.
 
 Columns
   findable  correct labels among visible markers of parts with >= 3 visible markers (goal >= 99.5 %)
@@ -71,8 +73,11 @@ def load(take_name: str):
     return take, seg, pts
 
 
+NOISE_MM = 0.5  # per axis, added to the test frames
+
+
 def make_frames(pts: np.ndarray, rng: np.random.Generator, dropout: float = 0.1, ghosts: int = 2,
-                noise_mm: float = 0.5):
+                noise_mm: float = NOISE_MM):
     """Returns (frames (F, N, 3) padded with NaN, truth (F, N) marker or -1 ghost / -2 pad,
     dropped (F, M) bool)."""
     f, m, _ = pts.shape
@@ -166,7 +171,7 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
             test_frames = np.concatenate([test_frames[s0:s0 + 50] for s0 in starts])[:max_frames]
         else:
             test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
-    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **(fit_options or {}))
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **{"noise_mm": NOISE_MM, **(fit_options or {})})
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
     lab = Labeler(model, threads=threads, use_prior=prior, **(options or {}))

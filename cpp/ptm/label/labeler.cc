@@ -26,6 +26,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
   if (!(track_tolerance_factor >= 1.0))
     return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
+  if (!(isolated_max_rms > 0.0))
+    return fail("isolated_max_rms must be > 0, got " + std::to_string(isolated_max_rms));
   if (isolated_min_found < 3)
     return fail("isolated_min_found must be >= 3, got " + std::to_string(isolated_min_found));
   return true;
@@ -259,13 +261,16 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
       if (choice.chosen[q] >= 0) return false;
     return true;
   };
-  if (options_.isolated_min_found > 3)
-    for (int p = 0; p < np; ++p) {
-      const int c = choice.chosen[p];
-      // A tracked part is corroborated by the previous frame.
-      if (c >= 0 && !ws->pruned[p] && ws->sets[p][c].num_found < options_.isolated_min_found && isolated(p))
-        std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
-    }
+  for (int p = 0; p < np; ++p) {
+    const int c = choice.chosen[p];
+    // A tracked part is corroborated by the previous frame.
+    if (c < 0 || ws->pruned[p] || !isolated(p)) continue;
+    const Candidate& cand = ws->sets[p][c];
+    const bool too_few = cand.num_found < options_.isolated_min_found;
+    const bool loose_triangle =
+        cand.num_found == 3 && cand.rms_mm > options_.isolated_max_rms * body_.parts[p].tolerance;
+    if (too_few || loose_triangle) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
+  }
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});

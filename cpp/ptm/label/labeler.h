@@ -64,7 +64,10 @@ struct LabelerOptions {
   // previous pose, mm (then confirmed by the rigid fit within the part tolerance).
   double track_radius_mm = 25.0;
   // Temporal prior: the part and marker tolerances of the re-confirmation, in search tolerances.
-  double track_tolerance_factor = 1.0;
+  // A part re-found within track_radius_mm of its previous pose is no chance match, so its
+  // markers may deform beyond what the fit saw (skin motion in poses the fit frames lack): 2
+  // raised the stream's findable labels on all five real takes and lowered its wrong labels.
+  double track_tolerance_factor = 2.0;
   // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
   // parallel with results independent of the pool size.
   int prior_chunk = 64;
@@ -80,6 +83,13 @@ struct LabelerOptions {
   // wrong label (a lone 3-marker match is often a congruent cluster of another segment, or a
   // triangle of unrelated points) at the price of those parts' correct labels.
   int isolated_min_found = 3;
+  // An isolated part found from exactly three markers (a lone triangle, not tracked) has only
+  // its own shape as evidence: its vertices stay unlabeled unless its rms residual is at most
+  // this fraction of the part tolerance (the search accepts a triangle anywhere inside the
+  // tolerance). In the five real takes labeled as streams, 346 lone triangles were labeled
+  // right and 37 wrong (a chance triangle of other segments' markers); above 0.3 lay 4 of the
+  // right ones and 22 of the wrong. >= 1 disables the check.
+  double isolated_max_rms = 0.3;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

@@ -571,6 +571,46 @@ TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
   EXPECT_TRUE(lab.Label(alone.data(), 3, &next).parts[1].tracked);  // tracked, then alone: kept
 }
 
+TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
+  // The shank alone (no neighbour found, three markers) with one marker pushed 2.5 mm out along
+  // the triangle: still inside the search's tolerance, but a loose fit for a lone triangle.
+  BodyModel m;
+  m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back({"shank", {4, 5, 6}, {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}}, 3.0, {}});
+  m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
+  LabelerOptions off;
+  off.isolated_max_rms = 1.0;
+  Labeler lab(m, {}), lab_off(m, off);
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(0, 0, -420);
+  std::vector<Eigen::Vector3d> w;
+  for (const Eigen::Vector3d& x : m.parts[1].local_mm) w.push_back(shank * x);
+  const Eigen::Vector3d centroid = (w[0] + w[1] + w[2]) / 3.0;
+  std::vector<double> exact, loose;
+  for (int k = 0; k < 3; ++k) exact.insert(exact.end(), {w[k](0), w[k](1), w[k](2)});
+  w[0] += 2.5 * (w[0] - centroid).normalized();
+  for (int k = 0; k < 3; ++k) loose.insert(loose.end(), {w[k](0), w[k](1), w[k](2)});
+  const LabelResult found = lab_off.Label(loose.data(), 3);
+  ASSERT_TRUE(found.parts[1].found && found.parts[1].isolated);
+  ASSERT_GT(found.parts[1].rms_mm, 0.3 * 3.0);  // the case under test: loose, yet found
+  EXPECT_EQ(found.assignment, (std::vector<int>{4, 5, 6}));
+  EXPECT_EQ(lab.Label(loose.data(), 3).assignment, (std::vector<int>{-1, -1, -1}));
+  EXPECT_EQ(lab.Label(exact.data(), 3).assignment, (std::vector<int>{4, 5, 6}));
+  // Tracked from a frame where the shank had its thigh, the same loose triangle is corroborated.
+  std::vector<double> both;
+  for (int k = 0; k < 4; ++k) both.insert(both.end(), {m.parts[0].local_mm[k](0), m.parts[0].local_mm[k](1), m.parts[0].local_mm[k](2)});
+  both.insert(both.end(), exact.begin(), exact.end());
+  const LabelResult full = lab.Label(both.data(), 7);
+  ASSERT_FALSE(full.parts[1].isolated);
+  const LabelResult tracked = lab.Label(loose.data(), 3, &full);
+  EXPECT_TRUE(tracked.parts[1].tracked);
+  EXPECT_EQ(tracked.assignment, (std::vector<int>{4, 5, 6}));
+  LabelerOptions bad;
+  bad.isolated_max_rms = 0.0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 TEST(Labeler, AmbiguousPartEstimatesNothing) {
   // Observed: an isosceles triangle of a 4-marker part (the fourth marker, which would tell the
   // two orientations apart, is missing). The apex is labeled; the symmetric pair is not, and the

@@ -18,6 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("-o", "--output", required=True, help="body model YAML to write")
     f.add_argument("--frames", help="frame range to fit on, 'start:stop' (0-based, default all)")
     f.add_argument("--margin-mm", type=float, default=2.0, help="added to tolerances and bands (default 2)")
+    f.add_argument("--noise-mm", type=float, default=0.0,
+                   help="measurement noise (per axis, mm) of the system that will label, beyond the "
+                        "take's own: tolerances widen by 4x it in quadrature (default 0)")
     f.set_defaults(func=run_fit)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -33,6 +36,8 @@ def run_fit(args: argparse.Namespace) -> int:
     take = read_take(args.take)
     pts = take.points.copy()
     pts[np.all(pts == 0.0, axis=2)] = np.nan
+    if not (args.noise_mm >= 0.0):
+        raise ConfigError("--noise-mm", f"expected a number >= 0, got {args.noise_mm}")
     frames = None
     if args.frames:
         try:
@@ -40,7 +45,8 @@ def run_fit(args: argparse.Namespace) -> int:
             frames = np.arange(take.num_frames)[slice(int(a) if a else None, int(b) if b else None)]
         except ValueError:
             raise ConfigError("--frames", f"expected 'start:stop', got {args.frames!r}") from None
-    model, report = fit_model(seg, pts, take.labels, frames=frames, margin_mm=args.margin_mm)
+    model, report = fit_model(seg, pts, take.labels, frames=frames, margin_mm=args.margin_mm,
+                               noise_mm=args.noise_mm)
     model.save(args.output)
     print(f"ptmocap model fit: {model} -> {args.output}")
     for name, r in report["parts"].items():
