@@ -131,6 +131,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("max_nodes", &label::LabelerOptions::max_nodes)
       .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
       .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
+      .def_readwrite("bidirectional", &label::LabelerOptions::bidirectional)
       .def_readwrite("extra_min_bands", &label::LabelerOptions::extra_min_bands)
       .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
       .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)

@@ -1343,6 +1343,7 @@ class LabelMethod:
         ...
 class LabelerOptions:
     all_triangles: bool
+    bidirectional: bool
     method: LabelMethod
     share_searches: bool
     use_prior: bool

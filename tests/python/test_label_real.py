@@ -190,12 +190,25 @@ def test_cli_fit_and_label(tmp_path):
     kept = a4 >= 0
     assert kept.sum() <= (a["assignment"] >= 0).sum()
     assert np.all(a4[kept] == a["assignment"][kept])
+    # Both directions with the prior: at least as many right labels, as right.
+    npzb = tmp_path / "ab.npz"
+    r = _run_cli("label", "--model", str(model_path), str(src), "-o", str(tmp_path / "outb.trc"), "--assignments",
+                 str(npzb), "--quiet", "--bidirectional")
+    assert r.returncode == 0, r.stderr
+    ab = np.load(npzb)["assignment"]
+    right_b = sum(model.marker_names[lab] == names[perm[f, i]] for f in range(len(sub))
+                  for i, lab in enumerate(ab[f]) if lab >= 0)
+    assert right_b >= correct and right_b >= 0.98 * (ab >= 0).sum()
 
 
 def test_cli_errors(tmp_path):
     r = _run_cli("label", "--model", str(tmp_path / "none.yaml"), str(tmp_path / "x.c3d"), "-o", str(tmp_path / "y.c3d"))
     assert r.returncode != 0
     assert "none.yaml" in r.stderr
+    r = _run_cli("model", "fit", "--segments", str(DATA / "segments" / "pyCGM_Movement_trial.yaml"), "--take",
+                 str(DATA / "pyCGM_Movement_trial.c3d"), "-o", str(tmp_path / "m.yaml"), "--noise-mm", "-1")
+    assert r.returncode == 1, r.stderr
+    assert "--noise-mm" in r.stderr and not (tmp_path / "m.yaml").exists()
 
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
@@ -214,10 +227,11 @@ def test_accuracy_does_not_regress(take_name):
     assert m.ghosts <= 3.0, m
 
 
-def test_stream_meets_the_goal_on_pycgm():
-    # Labeled as a stream (temporal prior), the Plug-in Gait take reaches the goal:
-    # >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
-    m = la.evaluate("pyCGM_Movement_trial.c3d", max_frames=400, seed=0, prior=True)
+@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d"])
+def test_stream_meets_the_goal(take_name):
+    # Labeled as a stream (temporal prior), the Plug-in Gait and the kneel-to-prone takes reach
+    # the goal: >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
+    m = la.evaluate(take_name, max_frames=400, seed=0, prior=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
 
@@ -225,6 +239,16 @@ def test_stream_meets_the_goal_on_pycgm():
 @pytest.fixture(scope="module")
 def walking2_stream():
     return la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True)
+
+
+@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "opensim-core_constraintTest.trc",
+                                       "auto-marker-label_KneeltoProne01.c3d"])
+def test_offline_meets_the_goal(take_name):
+    # A recorded take labeled forward and backward with the prior (ptmocap label
+    # --bidirectional) reaches the goal on three of the five takes.
+    m = la.evaluate(take_name, max_frames=400, seed=0, offline=True)
+    assert m.findable >= 99.5 and m.wrong <= 0.2, m
+    assert m.ghosts <= 1.0, m
 
 
 def test_lone_triangles_must_fit_tightly(walking2_stream):

@@ -17,7 +17,9 @@ Columns
   us/frame  mean C++ time per frame
 
 --prior labels evenly spaced runs of 50 consecutive test frames as a stream with the temporal
-prior (the studio's mode) instead of isolated frames.
+prior (the studio's mode) instead of isolated frames. --offline labels the same runs forward and
+backward and merges the two (``bidirectional``, ``ptmocap label --bidirectional``: recorded
+takes, not realtime).
 
   PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_accuracy.py [--frames 400]
 """
@@ -158,10 +160,11 @@ def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
 
 
 def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
-             fit_options: dict | None = None, prior: bool = False):
+             fit_options: dict | None = None, prior: bool = False, offline: bool = False):
     from ptmocap.label import Labeler
     from ptmocap.model_fit import fit_model
 
+    prior = prior or offline
     take, seg, pts = load(take_name)
     fit_frames, test_frames = split_frames(pts, take.rate)
     if len(test_frames) > max_frames:
@@ -174,7 +177,8 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **{"noise_mm": NOISE_MM, **(fit_options or {})})
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
-    lab = Labeler(model, threads=threads, use_prior=prior, **(options or {}))
+    lab = Labeler(model, threads=threads, use_prior=prior, **({"bidirectional": True} if offline else {}),
+                  **(options or {}))
     t0 = time.perf_counter()
     results = lab.label_batch(frames)
     wall = time.perf_counter() - t0
@@ -210,6 +214,8 @@ def main(argv=None) -> int:
     ap.add_argument("--take", action="append", help="only this take (repeatable)")
     ap.add_argument("--prior", action="store_true",
                     help="label runs of 50 consecutive test frames as a stream, with the temporal prior")
+    ap.add_argument("--offline", action="store_true",
+                    help="as --prior, labeled forward and backward and merged (recorded takes)")
     ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="labeler option, e.g. ambiguity_margin=0.5 (repeatable)")
     ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
@@ -220,7 +226,8 @@ def main(argv=None) -> int:
           f"{'est_rms':>8s} {'us/frame':>9s}")
     ok = True
     for name in takes:
-        m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option), args.prior)
+        m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option), args.prior,
+                     args.offline)
         flag = "" if (m.findable >= 99.5 and m.wrong <= 0.2) else "  <- below goal"
         ok = ok and not flag
         print(f"{name:42s} {m.frames:6d} {m.findable:9.2f} {m.overall:9.2f} {m.wrong:7.3f} {m.ghosts:8.2f} "

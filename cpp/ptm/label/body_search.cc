@@ -144,8 +144,11 @@ constexpr double kLinkWeight = 0.25;
 // Weight of a joint's gap (0 when both parts put the joint on the same point, 1 at the joint's
 // tolerance): the strongest tie-breaker, since it sees the whole pose of both parts.
 constexpr double kJointWeight = 1.0;
-// A joint gap is rejected beyond max(2 tol, tol + this), mm.
-constexpr double kJointSlackMm = 20.0;
+// A joint gap is rejected beyond max(2 tol, tol + this), mm. A cluster turned round or one of
+// another segment puts the joint hundreds of mm off; a back plate over a spine flexed further
+// than the fit saw (KneeltoProne01's kneel to prone) stretches its joint to the pelvis by 20-25
+// mm beyond the tolerance, and 20 here had rejected the pelvis in those frames.
+constexpr double kJointSlackMm = 40.0;
 // A band distance is rejected beyond [min - slack, max + slack], slack = this + 25 % of the width.
 constexpr double kBandSlackMm = 10.0;
 

@@ -6,7 +6,7 @@
 //     estimates it, within the sum of their tolerances);
 //   - every link band between two chosen parts holds (observed or estimated positions), and
 //     every joint of a link: the joint point mapped by both parts' fitted poses lies within
-//     max(2 tol, tol + 20 mm) (gaps beyond the tolerance itself are scored down);
+//     max(2 tol, tol + 40 mm) (gaps beyond the tolerance itself are scored down);
 // maximising the summed candidate score (support = observed markers first, then -rms/tol) plus a
 // bonus for every satisfied link between two chosen parts (less than one observed marker, so
 // support still comes first; minus small penalties for link distances off their band centres

@@ -95,11 +95,57 @@ std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, 
     const int num_chunks = (num_frames + chunk - 1) / chunk;
     pool_->ParallelFor(num_chunks, [&](int c, int worker) {
       const int begin = c * chunk, end = std::min(num_frames, begin + chunk);
+      Workspace* ws = workspaces_[worker].get();
       for (int f = begin; f < end; ++f)
-        out[f] = LabelFrame(xyz + stride * f, n, f > begin ? &out[f - 1] : nullptr, workspaces_[worker].get(), false);
+        out[f] = LabelFrame(xyz + stride * f, n, f > begin ? &out[f - 1] : nullptr, ws, false);
+      if (!options_.bidirectional) return;
+      std::vector<LabelResult> back(end - begin);
+      for (int f = end - 1; f >= begin; --f)
+        back[f - begin] = LabelFrame(xyz + stride * f, n, f < end - 1 ? &back[f - begin + 1] : nullptr, ws, false);
+      for (int f = begin; f < end; ++f) out[f] = MergeDirections(out[f], back[f - begin], model_.num_markers());
     });
   }
   return out;
+}
+
+LabelResult Labeler::MergeDirections(const LabelResult& fwd, const LabelResult& bwd, int num_markers) {
+  const int nm = num_markers;
+  const int np = static_cast<int>(std::max(fwd.parts.size(), bwd.parts.size()));
+  LabelResult r;
+  const size_t n = fwd.assignment.size();
+  r.assignment.assign(n, -1);
+  std::vector<int> uses(nm, 0);
+  for (size_t k = 0; k < n; ++k) {
+    const int a = fwd.assignment[k], b = bwd.assignment[k];
+    const int v = a == b ? a : (a < 0 ? b : (b < 0 ? a : -1));
+    r.assignment[k] = v;
+    if (v >= 0) ++uses[v];
+  }
+  for (size_t k = 0; k < n; ++k)
+    if (r.assignment[k] >= 0 && uses[r.assignment[k]] > 1) r.assignment[k] = -1;
+  std::vector<char> observed(nm, 0);
+  for (int v : r.assignment)
+    if (v >= 0) observed[v] = 1;
+  r.parts.resize(np);
+  for (int p = 0; p < np; ++p) {
+    const bool f_ok = p < static_cast<int>(fwd.parts.size()) && fwd.parts[p].found && fwd.parts[p].num_ambiguous == 0;
+    const bool b_ok = p < static_cast<int>(bwd.parts.size()) && bwd.parts[p].found && bwd.parts[p].num_ambiguous == 0;
+    r.parts[p] = (!f_ok && b_ok) || p >= static_cast<int>(fwd.parts.size()) ? bwd.parts[p] : fwd.parts[p];
+  }
+  std::vector<char> estimated(nm, 0);
+  for (const LabelResult* pass : {&fwd, &bwd})
+    for (size_t e = 0; e < pass->estimated_markers.size(); ++e) {
+      const int m = pass->estimated_markers[e];
+      if (observed[m] || estimated[m]) continue;
+      estimated[m] = 1;
+      r.estimated_markers.push_back(m);
+      r.estimated_positions.push_back(pass->estimated_positions[e]);
+    }
+  r.nodes = fwd.nodes + bwd.nodes;
+  r.search_complete = fwd.search_complete && bwd.search_complete;
+  r.used_prior = fwd.used_prior || bwd.used_prior;
+  r.time_us = fwd.time_us + bwd.time_us;
+  return r;
 }
 
 std::vector<std::vector<Labeler::CandidateInfo>> Labeler::LastCandidates() const {

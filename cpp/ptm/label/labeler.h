@@ -71,6 +71,14 @@ struct LabelerOptions {
   // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
   // parallel with results independent of the pool size.
   int prior_chunk = 64;
+  // LabelBatch with use_prior, offline (a recorded take, not realtime): each chunk is labeled
+  // forward and backward (the prior then comes from the next frame) and the two are merged. A
+  // part that only becomes unambiguous later (a lone near-symmetric cluster whose neighbour
+  // comes into view) is then labeled from its first frame. Merge, per input point: the label
+  // both passes agree on, or the one pass that labeled it; two different labels leave it
+  // unlabeled, and so does a marker given to two points. Per part, the pass that found it
+  // unambiguously (forward first); estimates only for markers left unobserved.
+  bool bidirectional = false;
   // Extras need at least this many of their bands checkable (parts found).
   int extra_min_bands = 2;
   // A chosen part's vertices stay unlabeled when a rival candidate (same support) scores within
@@ -131,7 +139,8 @@ class Labeler {
 
   // One frame; xyz holds n rows of 3 doubles (mm). prior may be null.
   LabelResult Label(const double* xyz, int n, const LabelResult* prior = nullptr);
-  // num_frames frames of n rows each, contiguous. Frames run in parallel on the pool.
+  // num_frames frames of n rows each, contiguous. Frames (with use_prior: chunks of prior_chunk
+  // frames) run in parallel on the pool; with bidirectional, each chunk also backward.
   std::vector<LabelResult> LabelBatch(const double* xyz, int num_frames, int n);
 
   // Diagnostics: the candidates of every part in the last Label() call (not LabelBatch), best
@@ -142,6 +151,10 @@ class Labeler {
     double rms_mm = 0, score = 0;
   };
   std::vector<std::vector<CandidateInfo>> LastCandidates() const;
+
+  // Offline LabelBatch: the merge of a forward and a backward pass over the same frame (see
+  // LabelerOptions::bidirectional).
+  static LabelResult MergeDirections(const LabelResult& fwd, const LabelResult& bwd, int num_markers);
 
  private:
   struct Workspace;

@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=0, help="worker threads (default: all cores)")
     p.add_argument("--method", choices=["fast", "reference"], default="fast")
     p.add_argument("--prior", action="store_true", help="use the previous frame as a temporal prior (pruning only)")
+    p.add_argument("--bidirectional", action="store_true",
+                   help="with the prior, label forward and backward and merge the two (the most labels for a "
+                        "recorded take; implies --prior)")
     p.add_argument("--isolated-min-found", type=int, default=3, metavar="N",
                    help="a part none of whose linked neighbours is found keeps its markers unlabeled unless "
                         "N of them are observed (default 3: label it; 4: conservative, nearly no wrong labels)")
@@ -41,12 +44,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def label_points(model, points: np.ndarray, threads: int = 0, method: str = "fast", prior: bool = False,
-                 chunk: int = 256, progress: bool = False, isolated_min_found: int = 3):
+                 chunk: int = 256, progress: bool = False, isolated_min_found: int = 3, bidirectional: bool = False):
     """Labels (F, N, 3) points; returns (markers (F, M, 3) with NaN, estimated (F, M) bool,
     assignment (F, N) int32, results)."""
     from ..label import Labeler
 
-    lab = Labeler(model, threads=threads, method=method, use_prior=prior, isolated_min_found=isolated_min_found)
+    lab = Labeler(model, threads=threads, method=method, use_prior=prior or bidirectional,
+                  isolated_min_found=isolated_min_found, bidirectional=bidirectional)
     f, n, _ = points.shape
     m = len(model.marker_names)
     out = np.full((f, m, 3), np.nan)
@@ -93,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     out, est, assignment, results = label_points(
         model, pts, args.threads, args.method, args.prior, max(1, args.chunk),
-        progress=not args.quiet and take.num_frames > 500, isolated_min_found=args.isolated_min_found)
+        progress=not args.quiet and take.num_frames > 500, isolated_min_found=args.isolated_min_found,
+        bidirectional=args.bidirectional)
     wall = time.perf_counter() - t0
     names = model.marker_names
     residuals = np.where(np.isfinite(out[..., 0]), 1.0, np.nan)
