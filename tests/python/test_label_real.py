@@ -227,10 +227,11 @@ def test_accuracy_does_not_regress(take_name):
     assert m.ghosts <= 3.0, m
 
 
-@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d"])
+@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d",
+                                       "opensim-core_constraintTest.trc"])
 def test_stream_meets_the_goal(take_name):
-    # Labeled as a stream (temporal prior), the Plug-in Gait and the kneel-to-prone takes reach
-    # the goal: >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
+    # Labeled as streams (temporal prior), three of the five takes reach the goal:
+    # >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
     m = la.evaluate(take_name, max_frames=400, seed=0, prior=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m

@@ -16,8 +16,8 @@ Columns
   est_rms   RMS error of estimated markers that we dropped (mm)
   us/frame  mean C++ time per frame
 
---prior labels evenly spaced runs of 50 consecutive test frames as a stream with the temporal
-prior (the studio's mode) instead of isolated frames. --offline labels the same runs forward and
+--prior labels evenly spaced runs of 50 consecutive test frames as streams with the temporal
+prior (the studio's mode; one stream per run, prior_chunk = 50) instead of isolated frames. --offline labels the same runs forward and
 backward and merges the two (``bidirectional``, ``ptmocap label --bidirectional``: recorded
 takes, not realtime).
 
@@ -76,6 +76,7 @@ def load(take_name: str):
 
 
 NOISE_MM = 0.5  # per axis, added to the test frames
+RUN = 50  # --prior / --offline: frames per run of consecutive test frames
 
 
 def make_frames(pts: np.ndarray, rng: np.random.Generator, dropout: float = 0.1, ghosts: int = 2,
@@ -169,16 +170,17 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     fit_frames, test_frames = split_frames(pts, take.rate)
     if len(test_frames) > max_frames:
         if prior:  # a stream: evenly spaced runs of consecutive test frames
-            runs = max(1, max_frames // 50)
-            starts = np.linspace(0, len(test_frames) - 50, runs).astype(int)
-            test_frames = np.concatenate([test_frames[s0:s0 + 50] for s0 in starts])[:max_frames]
+            runs = max(1, max_frames // RUN)
+            starts = np.linspace(0, len(test_frames) - RUN, runs).astype(int)
+            test_frames = np.concatenate([test_frames[s0:s0 + RUN] for s0 in starts])[:max_frames]
         else:
             test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **{"noise_mm": NOISE_MM, **(fit_options or {})})
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
-    lab = Labeler(model, threads=threads, use_prior=prior, **({"bidirectional": True} if offline else {}),
-                  **(options or {}))
+    # One stream per run: the prior restarts where the runs do (time jumps there), not elsewhere.
+    opts = {"prior_chunk": RUN, **({"bidirectional": True} if offline else {}), **(options or {})}
+    lab = Labeler(model, threads=threads, use_prior=prior, **opts)
     t0 = time.perf_counter()
     results = lab.label_batch(frames)
     wall = time.perf_counter() - t0
