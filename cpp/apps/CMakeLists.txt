@@ -18,3 +18,11 @@ if(TARGET ptm_studio AND PTM_BUILD_PYTHON)
     install(TARGETS ptmocap-studio RUNTIME DESTINATION bin)
   endif()
 endif()
+if(TARGET ptmocap-studio AND PTM_BUILD_TESTS)
+  # Run from the build tree with no ptmocap on the path: a clear error naming the fix, exit 2
+  # (it used to crash while finalising the interpreter).
+  add_test(NAME StudioWithoutPackageSaysWhatToDo COMMAND ptmocap-studio --help)
+  set_tests_properties(StudioWithoutPackageSaysWhatToDo PROPERTIES
+    ENVIRONMENT "PYTHONPATH=;PYTHONNOUSERSITE=1;PYTHONSAFEPATH=1"
+    PASS_REGULAR_EXPRESSION "cannot import the ptmocap package.*tools/run.sh")
+endif()

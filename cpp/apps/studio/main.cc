@@ -522,21 +522,42 @@ int main(int argc, char** argv) {
   int code = 0;
   try {
     py::scoped_interpreter guard(&config, argc, const_cast<const char* const*>(argv), false);
-    py::dict spec;
+    // Every Python error is turned into a message while the interpreter is alive: a
+    // py::error_already_set that outlived `guard` would release its references after
+    // finalisation (a crash instead of an error message).
     try {
-      py::list args;
-      for (int i = 1; i < argc; ++i) args.append(argv[i]);
-      spec = py::module_::import("ptmocap.studio_app").attr("prepare")(args);
-    } catch (py::error_already_set& e) {
-      if (e.matches(PyExc_SystemExit)) {
-        const py::object c = e.value().attr("code");
-        return c.is_none() ? 0 : (py::isinstance<py::int_>(c) ? c.cast<int>() : 2);
+      py::dict spec;
+      try {
+        py::list args;
+        for (int i = 1; i < argc; ++i) args.append(argv[i]);
+        spec = py::module_::import("ptmocap.studio_app").attr("prepare")(args);
+      } catch (py::error_already_set& e) {
+        if (e.matches(PyExc_SystemExit)) {
+          const py::object c = e.value().attr("code");
+          return c.is_none() ? 0 : (py::isinstance<py::int_>(c) ? c.cast<int>() : 2);
+        }
+        if (e.matches(PyExc_ImportError)) {
+          std::fprintf(stderr,
+                       "ptmocap-studio: error: cannot import the ptmocap package (%s). Run the copy installed in "
+                       "the project's environment (bash tools/run.sh, or .venv/bin/ptmocap-studio), or put the "
+                       "package on PYTHONPATH.\n",
+                       e.what());
+          return 2;
+        }
+        std::string msg;
+        try {
+          msg = py::module_::import("ptmocap.studio_app").attr("format_error")(e.value()).cast<std::string>();
+        } catch (py::error_already_set& inner) {
+          msg = e.what();
+        }
+        std::fprintf(stderr, "ptmocap-studio: error: %s\n", msg.c_str());
+        return 2;
       }
-      const std::string msg = py::module_::import("ptmocap.studio_app").attr("format_error")(e.value()).cast<std::string>();
-      std::fprintf(stderr, "ptmocap-studio: error: %s\n", msg.c_str());
-      return 2;
+      code = Run(spec);
+    } catch (py::error_already_set& e) {
+      std::fprintf(stderr, "ptmocap-studio: error: %s\n", e.what());
+      return 1;
     }
-    code = Run(spec);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "ptmocap-studio: error: %s\n", e.what());
     return 1;
