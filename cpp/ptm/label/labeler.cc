@@ -26,6 +26,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
   if (!(track_tolerance_factor >= 1.0))
     return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
+  if (bidirectional && !use_prior)
+    return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(isolated_max_rms > 0.0))
     return fail("isolated_max_rms must be > 0, got " + std::to_string(isolated_max_rms));
   if (isolated_min_found < 3)

@@ -705,6 +705,9 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   LabelerOptions bad;
   bad.isolated_max_rms = 0.0;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  LabelerOptions lone_bidirectional;
+  lone_bidirectional.bidirectional = true;  // without use_prior
+  EXPECT_THROW(lone_bidirectional.Check(), std::invalid_argument);
 }
 
 TEST(Labeler, AmbiguousPartEstimatesNothing) {
