@@ -511,6 +511,10 @@ int Run(const py::dict& spec) {
 int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  // numpy (set-up only: configuration, model fit) must not start BLAS worker threads: idle,
+  // they spin, and on a small machine they steal the realtime threads' cores. A user's own
+  // setting wins.
+  for (const char* var : {"OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"}) ::setenv(var, "1", 0);
   // Run the interpreter of the environment this binary was installed into (its bin/python), so
   // that the ptmocap package and its dependencies are found.
   PyConfig config;
