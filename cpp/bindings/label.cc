@@ -136,6 +136,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
       .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)
       .def_readwrite("isolated_max_rms", &label::LabelerOptions::isolated_max_rms)
+      .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")

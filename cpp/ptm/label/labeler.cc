@@ -26,6 +26,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
   if (!(track_tolerance_factor >= 1.0))
     return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
+  if (!(isolated_max_rms_mm > 0.0))
+    return fail("isolated_max_rms_mm must be > 0, got " + std::to_string(isolated_max_rms_mm));
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(isolated_max_rms > 0.0))
@@ -316,7 +318,8 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     const Candidate& cand = ws->sets[p][c];
     const bool too_few = cand.num_found < options_.isolated_min_found;
     const bool loose_triangle =
-        cand.num_found == 3 && cand.rms_mm > options_.isolated_max_rms * body_.parts[p].tolerance;
+        cand.num_found == 3 && (cand.rms_mm > options_.isolated_max_rms * body_.parts[p].tolerance ||
+                                cand.rms_mm > options_.isolated_max_rms_mm);
     if (too_few || loose_triangle) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
   }
 

@@ -98,6 +98,13 @@ struct LabelerOptions {
   // right and 37 wrong (a chance triangle of other segments' markers); above 0.3 lay 4 of the
   // right ones and 22 of the wrong. >= 1 disables the check.
   double isolated_max_rms = 0.3;
+  // ... and at most this many mm. A lone triangle of the right part fits about as well as the
+  // system's noise and the part's skin motion allow; a chance triangle fits anywhere inside the
+  // tolerance, which for a trunk or a thigh cluster is 13-20 mm. On the five real takes (with
+  // the benchmark's 0.5 mm noise), of the lone triangles within 0.3 of their tolerance, 675
+  // were right and 19 wrong per frame (338 and 14 as streams); also within 3 mm, 614 and 6 (319
+  // and 2). Scale it with the labeling system's noise.
+  double isolated_max_rms_mm = 3.0;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

@@ -705,9 +705,37 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   LabelerOptions bad;
   bad.isolated_max_rms = 0.0;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = LabelerOptions{};
+  bad.isolated_max_rms_mm = -1.0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
   LabelerOptions lone_bidirectional;
   lone_bidirectional.bidirectional = true;  // without use_prior
   EXPECT_THROW(lone_bidirectional.Check(), std::invalid_argument);
+}
+
+TEST(Labeler, LoneTrianglesOfLooseClustersMustFitWithinMillimetres) {
+  // A thigh cluster with a 20 mm tolerance (skin motion), alone: 4 mm rms is a fifth of its
+  // tolerance, but more than a right triangle shows; the absolute cap leaves it unlabeled.
+  BodyModel m;
+  m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  // Edges 100, 277 and 333 mm: no two within twice the tolerance, so no rival labeling.
+  m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -60}, {100, 0, -60}, {-120, 250, -60}}, 20.0, {}});
+  m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
+  std::vector<Eigen::Vector3d> w(m.parts[1].local_mm.begin(), m.parts[1].local_mm.end());
+  const Eigen::Vector3d centroid = (w[0] + w[1] + w[2]) / 3.0;
+  w[0] += 8.0 * (w[0] - centroid).normalized();
+  std::vector<double> xyz;
+  for (int k = 0; k < 3; ++k) xyz.insert(xyz.end(), {w[k](0), w[k](1), w[k](2)});
+  LabelerOptions wide;
+  wide.isolated_max_rms_mm = 10.0;
+  Labeler lab(m, {}), lab_wide(m, wide);
+  const LabelResult r = lab_wide.Label(xyz.data(), 3);
+  ASSERT_TRUE(r.parts[1].found && r.parts[1].isolated);
+  ASSERT_GT(r.parts[1].rms_mm, 3.0);  // the case under test
+  ASSERT_LT(r.parts[1].rms_mm, 0.3 * 20.0);
+  EXPECT_EQ(r.assignment, (std::vector<int>{4, 5, 6}));
+  EXPECT_EQ(lab.Label(xyz.data(), 3).assignment, (std::vector<int>{-1, -1, -1}));
 }
 
 TEST(Labeler, AmbiguousPartEstimatesNothing) {
