@@ -136,6 +136,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
       .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)
       .def_readwrite("isolated_max_rms", &label::LabelerOptions::isolated_max_rms)
+      .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def("check", &label::LabelerOptions::Check);
 
@@ -158,6 +159,7 @@ void BindLabel(py::module_& m) {
       .def_readonly("nodes", &LabelResult::nodes)
       .def_readonly("search_complete", &LabelResult::search_complete)
       .def_readonly("used_prior", &LabelResult::used_prior)
+      .def_readonly("parallel_parts", &LabelResult::parallel_parts)
       .def_readonly("time_us", &LabelResult::time_us);
 
   py::class_<label::Labeler>(m, "Labeler")

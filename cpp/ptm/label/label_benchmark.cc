@@ -93,6 +93,9 @@ void RegisterAll() {
     auto ref = std::make_shared<Labeler>(base.model, ro);
     LabelerOptions two;
     two.num_threads = 2;
+    LabelerOptions two_forced = two;
+    two_forced.parallel_min_us = 0;  // the pool for every frame
+    auto fast2_forced = std::make_shared<Labeler>(base.model, two_forced);
     LabelerOptions unshared;
     unshared.share_searches = false;
     auto fast_unshared = std::make_shared<Labeler>(base.model, unshared);
@@ -110,6 +113,9 @@ void RegisterAll() {
     // Two threads inside one frame (part searches on the pool) and across frames (batch).
     benchmark::RegisterBenchmark(("Table1/fast_2threads_parts/" + cell).c_str(), [=](benchmark::State& st) {
       RunFrames(st, *fast2, *frames, false);
+    });
+    benchmark::RegisterBenchmark(("Table1/fast_2threads_forced/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *fast2_forced, *frames, false);
     });
     std::vector<Scene> many(64, base.scene);
     auto batch = std::make_shared<Frames>(Pack(many));
@@ -175,18 +181,21 @@ double Get(const std::string& name) {
 void PrintTables() {
   std::printf("\nTable 1 (serial, one frame, microseconds; paper: Pentium III 1 GHz). unshared: the six identical\n"
               "parts searched six times (share_searches = false); x_paper and x_ref use fast_us.\n");
-  std::printf("%-8s %10s %10s %12s %12s %10s %10s %14s %14s\n", "cell", "paper_us", "fast_us", "unshared_us",
-              "reference_us", "x_paper", "x_ref", "2thr_parts_x", "2thr_batch_x");
+  std::printf("2thr_parts_x: Label() with 2 threads (the pool only for frames of >= parallel_min_us, 60 us);\n"
+              "2thr_forced_x: the pool for every frame (parallel_min_us = 0); 2thr_batch_x: LabelBatch, frames on 2 threads.\n");
+  std::printf("%-8s %10s %10s %12s %12s %10s %10s %14s %14s %14s\n", "cell", "paper_us", "fast_us", "unshared_us",
+              "reference_us", "x_paper", "x_ref", "2thr_parts_x", "2thr_forced_x", "2thr_batch_x");
   for (int c = 0; c < 10; ++c) {
     const std::string cell = CellName(kCells[c][0], kCells[c][1]);
     const double fast = Get("Table1/fast/" + cell), ref = Get("Table1/reference/" + cell);
     const double par = Get("Table1/fast_2threads_parts/" + cell);
+    const double forced = Get("Table1/fast_2threads_forced/" + cell);
     const double uns = Get("Table1/fast_unshared/" + cell);
     const double b1 = Get("Table1/batch_1thread/" + cell), b2 = Get("Table1/batch_2threads/" + cell);
     if (fast <= 0) continue;
-    std::printf("%-8s %10.0f %10.2f %12.2f %12.1f %10.0f %10.1f %14.2f %14.2f\n", cell.c_str(), kPaperMs[c] * 1e3, fast, uns, ref,
-                kPaperMs[c] * 1e3 / fast, ref > 0 ? ref / fast : 0.0, par > 0 ? fast / par : 0.0,
-                b2 > 0 ? b1 / b2 : 0.0);
+    std::printf("%-8s %10.0f %10.2f %12.2f %12.1f %10.0f %10.1f %14.2f %14.2f %14.2f\n", cell.c_str(), kPaperMs[c] * 1e3, fast, uns,
+                ref, kPaperMs[c] * 1e3 / fast, ref > 0 ? ref / fast : 0.0, par > 0 ? fast / par : 0.0,
+                forced > 0 ? fast / forced : 0.0, b2 > 0 ? b1 / b2 : 0.0);
   }
   const double t3 = Get("Table3/fast"), t3r = Get("Table3/reference");
   if (t3 > 0)

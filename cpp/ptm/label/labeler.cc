@@ -30,6 +30,7 @@ bool LabelerOptions::IsValid(std::string* why) const {
     return fail("isolated_max_rms_mm must be > 0, got " + std::to_string(isolated_max_rms_mm));
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
+  if (!(parallel_min_us >= 0.0)) return fail("parallel_min_us must be >= 0, got " + std::to_string(parallel_min_us));
   if (!(isolated_max_rms > 0.0))
     return fail("isolated_max_rms must be > 0, got " + std::to_string(isolated_max_rms));
   if (isolated_min_found < 3)
@@ -83,7 +84,17 @@ Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(mod
 Labeler::~Labeler() = default;
 
 LabelResult Labeler::Label(const double* xyz, int n, const LabelResult* prior) {
-  return LabelFrame(xyz, n, prior, workspaces_[0].get(), pool_->num_threads() > 1);
+  const bool can = pool_->num_threads() > 1;
+  const bool adaptive = can && options_.parallel_min_us > 0.0;
+  const bool parallel = can && (!adaptive || parallel_now_);
+  LabelResult r = LabelFrame(xyz, n, prior, workspaces_[0].get(), parallel);
+  if (adaptive) {
+    frame_us_avg_ = frame_us_avg_ < 0.0 ? r.time_us : 0.8 * frame_us_avg_ + 0.2 * r.time_us;
+    // Hysteresis: a parallel frame is faster than its serial time, so leave the pool only well
+    // below the threshold.
+    parallel_now_ = frame_us_avg_ >= (parallel ? 0.6 : 1.0) * options_.parallel_min_us;
+  }
+  return r;
 }
 
 std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, int n) {
@@ -279,6 +290,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     return LabelFrame(xyz, n, nullptr, ws, parallel_parts);
   }
   result.used_prior = num_pruned > 0;
+  result.parallel_parts = parallel_parts && num_pruned < np;
   for (int p = 0; p < np; ++p) result.parts[p].tracked = ws->pruned[p] && result.parts[p].found;
   // Map compact indices back to input rows.
   std::vector<int> assignment(n, -1);

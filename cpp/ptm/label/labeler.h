@@ -42,6 +42,11 @@ enum class Method {
 struct LabelerOptions {
   // Pool size including the calling thread; <= 0: hardware concurrency.
   int num_threads = 1;
+  // Label() with num_threads > 1: the part searches go to the pool only while the recent frames
+  // (a moving average) take at least this long, us. Waking the pool costs more than it saves
+  // on light frames: on 2 cores, part-parallel labeling ran 0.8x on the real takes' 17-43 us
+  // frames and 1.1-1.35x on their 90-430 us ones. 0: always. Labels are the same either way.
+  double parallel_min_us = 60.0;
   Method method = Method::kFast;
   // Triangles ranked per part (most distinctive first); 0 = all.
   int max_triangles = 12;
@@ -130,6 +135,7 @@ struct LabelResult {
   int64_t nodes = 0;  // whole-body search nodes (or combinations)
   bool search_complete = true;  // false if the node budget ran out
   bool used_prior = false;  // the prior pruned the search and was kept
+  bool parallel_parts = false;  // the part searches ran on the thread pool
   double time_us = 0;  // wall time of this frame inside C++
 };
 
@@ -173,6 +179,8 @@ class Labeler {
   CompiledBody body_;
   std::vector<CompiledPart> tracked_parts_;  // body_.parts with track_tolerance_factor applied
   std::unique_ptr<ThreadPool> pool_;
+  double frame_us_avg_ = -1.0;  // Label(): moving average of the frame time (parallel_min_us)
+  bool parallel_now_ = false;
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
   std::atomic<uint64_t> epoch_{0};  // frames labeled (PartWorkspace::epoch)
 };

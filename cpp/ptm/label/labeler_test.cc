@@ -120,6 +120,7 @@ TEST(Labeler, IdenticalForOneAndManyThreads) {
   const ArticulatedBody body = ArticulatedBody::FullBody48(4);
   LabelerOptions one, many;
   many.num_threads = 3;
+  many.parallel_min_us = 0;  // the pool for every frame, however light
   Labeler lab1(body.model(), one), lab3(body.model(), many);
   std::mt19937_64 rng(8);
   std::vector<double> batch;
@@ -138,9 +139,36 @@ TEST(Labeler, IdenticalForOneAndManyThreads) {
   for (int f = 0; f < num_frames; ++f) {
     ASSERT_EQ(r1[f].assignment, r3[f].assignment);
     const LabelResult single = lab3.Label(batch.data() + 3 * n * f, n);  // parallel part searches
+    ASSERT_TRUE(single.parallel_parts);
     ASSERT_EQ(single.assignment, r1[f].assignment);
     for (size_t p = 0; p < single.parts.size(); ++p) ASSERT_EQ(single.parts[p].num_candidates, r1[f].parts[p].num_candidates);
   }
+}
+
+TEST(Labeler, PoolOnlyForFramesHeavyEnough) {
+  // parallel_min_us: the part searches use the pool once the frames' moving average reaches it
+  // (thresholds far from any real frame time: the mechanism, not the machine, is under test).
+  const ArticulatedBody body = ArticulatedBody::FullBody48(4);
+  std::mt19937_64 rng(9);
+  const Scene s = body.Sample(rng, 0.0, 2, 0.5);
+  LabelerOptions never, soon, one;
+  never.num_threads = soon.num_threads = 2;
+  never.parallel_min_us = 1e12;
+  soon.parallel_min_us = 1e-6;
+  Labeler lab_never(body.model(), never), lab_soon(body.model(), soon), lab1(body.model(), one);
+  const LabelResult ref = lab1.Label(s.xyz.data(), s.num_points());
+  EXPECT_FALSE(ref.parallel_parts);
+  for (int f = 0; f < 5; ++f) {
+    const LabelResult a = lab_never.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = lab_soon.Label(s.xyz.data(), s.num_points());
+    EXPECT_FALSE(a.parallel_parts);
+    EXPECT_EQ(b.parallel_parts, f > 0);  // the first frame has no history: serial
+    EXPECT_EQ(a.assignment, ref.assignment);
+    EXPECT_EQ(b.assignment, ref.assignment);
+  }
+  LabelerOptions bad;
+  bad.parallel_min_us = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
 TEST(Labeler, NanRowsIgnored) {
