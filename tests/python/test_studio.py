@@ -67,6 +67,12 @@ def test_default_run_reports_and_records(short_run):
     assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out) >= 75.0
     assert _figure(r"([\d.]+)% of labeled points wrong", out) <= 5.0
     assert _figure(r"(\d+) recorded", out) == processed
+    # The wait for encoder samples is its own stage, not part of reconstruction; stages sum to
+    # no more than the compute latency's p50 by much (percentiles do not add exactly).
+    angles = _figure(r"head angles \(waits for encoders\)\s+([\d.]+) us", out)
+    recon = _figure(r"  reconstruction\s+([\d.]+) us", out)
+    compute = _figure(r"compute \(image available->labeled\)\s+([\d.]+) us", out)
+    assert angles >= 0 and 0 < recon < compute
     st = read_studio_take(d)
     assert len(st.frames) == processed and st.truncated_bytes == 0
     idx = [f.frame_index for f in st.frames]

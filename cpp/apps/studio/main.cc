@@ -240,10 +240,10 @@ void PrintStatus(const studio::StatusSnapshot& s, bool tty) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
                 "[%6.1f s] %6.1f fps | frames %lld dropped %lld | compute p50 %.0f us p99 %.0f us "
-                "(extract %.0f, recon %.0f, label %.0f) | points %.1f labeled %.1f | cams left out: "
+                "(extract %.0f, angles %.0f, recon %.0f, label %.0f) | points %.1f labeled %.1f | cams left out: "
                 "late %lld, no image %lld, pose unknown %lld | heads",
                 s.elapsed_s, s.fps, (long long)s.processed, (long long)s.dropped_input,
-                s.compute_p50_ns / 1e3, s.compute_p99_ns / 1e3, s.extract_p50_ns / 1e3,
+                s.compute_p50_ns / 1e3, s.compute_p99_ns / 1e3, s.extract_p50_ns / 1e3, s.head_angles_p50_ns / 1e3,
                 s.reconstruct_p50_ns / 1e3, s.label_p50_ns / 1e3, s.mean_points, s.mean_labeled,
                 (long long)s.late_camera_frames, (long long)s.missing_camera_frames,
                 (long long)s.pose_unknown_camera_frames);
@@ -493,6 +493,8 @@ int Run(const py::dict& spec) {
     js << "{\"processed\":" << st.processed() << ",\"dropped_input\":" << st.dropped_input()
        << ",\"recorded\":" << st.recorded() << ",\"compute_p50_us\":" << l.compute.PercentileNs(0.5) / 1e3
        << ",\"compute_p99_us\":" << l.compute.PercentileNs(0.99) / 1e3
+       << ",\"head_angles_p50_us\":" << l.head_angles.PercentileNs(0.5) / 1e3
+       << ",\"reconstruct_p50_us\":" << l.reconstruct.PercentileNs(0.5) / 1e3
        << ",\"marker_frames\":" << a.marker_frames << ",\"reconstructed\":" << a.reconstructed
        << ",\"marker_frames_2views\":" << a.marker_frames_2views
        << ",\"reconstructed_2views\":" << a.reconstructed_2views

@@ -214,6 +214,8 @@ void Studio::Process(Work& w, Output* out) {
     input.cameras.push_back(std::move(cf));
   }
 
+  const int64_t t_angles = NowNs();
+
   // 3. Reconstruction.
   FrameResult recon;
   reconstructor_->Reconstruct(input, &recon);
@@ -273,7 +275,8 @@ void Studio::Process(Work& w, Output* out) {
     std::lock_guard<std::mutex> lock(stats_mu_);
     latency_.queue_wait.Add(t_start - w.queued_ns);
     latency_.extract.Add(t_extract - t_start);
-    latency_.reconstruct.Add(t_recon - t_extract);
+    latency_.head_angles.Add(t_angles - t_extract);
+    latency_.reconstruct.Add(t_recon - t_angles);
     latency_.label.Add(t_label - t_recon);
     latency_.track.Add(t_track - t_label);
     latency_.compute.Add(t_label - f.available_ns);
@@ -409,11 +412,12 @@ StatusSnapshot Studio::Status() {
     s.compute_p50_ns = latency_.compute.WindowPercentileNs(0.5);
     s.compute_p99_ns = latency_.compute.WindowPercentileNs(0.99);
     s.extract_p50_ns = latency_.extract.WindowPercentileNs(0.5);
+    s.head_angles_p50_ns = latency_.head_angles.WindowPercentileNs(0.5);
     s.reconstruct_p50_ns = latency_.reconstruct.WindowPercentileNs(0.5);
     s.label_p50_ns = latency_.label.WindowPercentileNs(0.5);
     s.mean_points = window_frames_ ? double(window_points_) / window_frames_ : 0;
     s.mean_labeled = window_frames_ ? double(window_labeled_) / window_frames_ : 0;
-    for (LatencyStats* l : {&latency_.compute, &latency_.extract, &latency_.reconstruct,
+    for (LatencyStats* l : {&latency_.compute, &latency_.extract, &latency_.head_angles, &latency_.reconstruct,
                             &latency_.label, &latency_.track, &latency_.queue_wait,
                             &latency_.output})
       l->ResetWindow();
@@ -457,6 +461,7 @@ std::string Studio::Report() const {
   line("compute (image available->labeled)", latency_.compute);
   line("  queue wait", latency_.queue_wait);
   line("  extraction (all cameras)", latency_.extract);
+  line("  head angles (waits for encoders)", latency_.head_angles);
   line("  reconstruction", latency_.reconstruct);
   line("  labeling", latency_.label);
   line("tracking", latency_.track);

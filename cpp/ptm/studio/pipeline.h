@@ -77,7 +77,9 @@ struct StudioOptions {
 };
 
 struct StageLatency {
-  LatencyStats extract, reconstruct, label, track, compute, queue_wait, output;
+  // head_angles: the head poses at the exposure time, including the bounded wait for an encoder
+  // sample after it (max_encoder_wait_ms); reconstruct: the reconstruction itself.
+  LatencyStats extract, head_angles, reconstruct, label, track, compute, queue_wait, output;
 };
 
 // Accuracy against the simulator's ground truth (simulated sources only).
@@ -106,7 +108,7 @@ struct StatusSnapshot {
   int64_t late_camera_frames = 0, missing_camera_frames = 0, pose_unknown_camera_frames = 0;
   double fps = 0;  // processed frames per second over the last window
   int64_t compute_p50_ns = 0, compute_p99_ns = 0;  // last window
-  int64_t extract_p50_ns = 0, reconstruct_p50_ns = 0, label_p50_ns = 0;
+  int64_t extract_p50_ns = 0, head_angles_p50_ns = 0, reconstruct_p50_ns = 0, label_p50_ns = 0;
   double mean_points = 0, mean_labeled = 0;  // per frame, last window
   std::vector<std::string> head_states;
   int64_t head_faults = 0;
