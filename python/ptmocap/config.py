@@ -332,6 +332,9 @@ class PipelineConfig:
     queue_depth: int = field(default=8, metadata=_positive)  # frames per bounded queue
     late_frame_ms: float = field(default=20.0, metadata=_positive)  # a camera later than this is left out
     every_frame: bool = False  # process every frame late instead of dropping at the input
+    # Longest wait for a head-encoder sample after a frame's exposure, so that the head pose is
+    # interpolated; 0 extrapolates from the samples so far (lowest latency; error <= |q''| dt^2 / 2).
+    encoder_wait_ms: float = field(default=5.0, metadata=check(lambda v: 0 <= v <= 100, "must be in [0, 100]"))
 
 
 @dataclass

@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-prior", action="store_true", help="label without the temporal prior")
     p.add_argument("--label-threads", type=int, help="labeler threads (default: pipeline."
                    "label_threads, 0 = cores)")
+    p.add_argument("--encoder-wait-ms", type=float,
+                   help="longest wait for an encoder sample after the exposure (default: pipeline."
+                        "encoder_wait_ms, 5); 0 extrapolates the head pose: lower latency")
     p.add_argument("--extract-threads", type=int, default=2)
     p.add_argument("--queue-depth", type=int, help="input queue capacity (default: pipeline."
                    "queue_depth)")
@@ -144,6 +147,8 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     args = build_parser().parse_args(list(argv))
     if args.seconds < 0 or not math.isfinite(args.seconds):
         raise ConfigError("--seconds", f"must be >= 0, got {args.seconds}")
+    if args.encoder_wait_ms is not None and not (0 <= args.encoder_wait_ms <= 100):
+        raise ConfigError("--encoder-wait-ms", f"must be in [0, 100], got {args.encoder_wait_ms}")
     cfg = load_studio_config(args.config)
     from .sim import studio as simstudio
 
@@ -229,6 +234,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "every_frame": bool(args.every_frame or p.every_frame),
         "queue_depth": int(args.queue_depth or p.queue_depth),
         "late_frame_ms": float(p.late_frame_ms),
+        "encoder_wait_ms": float(args.encoder_wait_ms if args.encoder_wait_ms is not None else p.encoder_wait_ms),
         "extract_threads": int(args.extract_threads),
         "label_threads": int(args.label_threads if args.label_threads is not None
                              else p.label_threads),

@@ -171,6 +171,22 @@ def test_config_error_is_reported_before_anything_is_touched(tmp_path):
     assert "cameras[0].intrinsics.alpha" in r.stderr and "must be > 0" in r.stderr
     assert not d.exists()
     assert "Traceback" not in r.stderr
+    r = _run("--encoder-wait-ms", "-1", "--take-dir", str(d))
+    assert r.returncode == 2 and "--encoder-wait-ms" in r.stderr and not d.exists()
+    assert "encoder_wait_ms: 5.0" in text
+    bad.write_text(text.replace("encoder_wait_ms: 5.0", "encoder_wait_ms: -2", 1))
+    r = _run("--config", str(bad), "--take-dir", str(d))
+    assert r.returncode == 2 and "pipeline.encoder_wait_ms" in r.stderr and not d.exists()
+
+
+def test_extrapolated_head_angles_run(tmp_path):
+    # --encoder-wait-ms 0: no wait for an encoder sample after the exposure (lower latency, the
+    # pose extrapolated); the studio still reconstructs and labels (the first second, while
+    # the heads slew to the subject, is the hardest for extrapolation).
+    r = _run("--seconds", "1", "--no-record", "--encoder-wait-ms", "0")
+    assert r.returncode == 0, r.stderr
+    assert _figure(r"([\d.]+)% of those seen by >=2", r.stdout) >= 90.0
+    assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", r.stdout) >= 40.0
 
 
 def test_existing_take_is_not_overwritten_without_force(tmp_path):

@@ -394,6 +394,7 @@ int Run(const py::dict& spec) {
   so.slow_stage_us = opt["slow_stage_us"].cast<int64_t>();
   so.flush_every_frames = opt["flush_every_frames"].cast<int>();
   so.label.num_threads = opt["label_threads"].cast<int>();
+  so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
   so.take_metadata_json = spec["metadata_json"].cast<std::string>();
   const std::string take_dir = spec["take_dir"].cast<std::string>();
