@@ -22,6 +22,11 @@ Method
   ``min_tolerance_mm``; per marker (``per_marker_tolerance``), ``1.25 * q99.9`` of its own
   deviation ``+ margin_mm / 2``, so that a pair's distance band is only as wide as its two
   markers need (skin motion differs a lot between markers of one part).
+  With ``partial_frames`` (default), the frames where >= 3 but not all of the part's markers
+  are seen count too: each is aligned on its visible markers and gated like the complete
+  frames, and every pair's band (the sum of its two marker tolerances) is raised to cover that
+  pair's own deviation. A marker can move differently while another is hidden (walking2's head
+  band slips late in the take, where the head is never complete).
 * Links: for every marker pair across the two parts, the distance over the frames where both are
   seen; every marker of either part keeps its narrowest 0.1-99.9 % band (so mirror or rotated
   labelings of a part change some band), at most ``bands_per_link`` in all, each widened by
@@ -151,10 +156,11 @@ def _pair_dist(x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x[..., iu[0], :] - x[..., iu[1], :], axis=-1)
 
 
-def _fit_part(name: str, pts: np.ndarray, margin_mm: float,
-              min_tol: float) -> tuple[np.ndarray, float, np.ndarray, int, int]:
+def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float,
+              partial: bool = True) -> tuple[np.ndarray, float, np.ndarray, int, int]:
     """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, marker tolerances (m,), inlier frames,
     complete frames)."""
+    m = pts.shape[1]
     complete = np.all(np.isfinite(pts), axis=(1, 2))
     x = pts[complete]
     if len(x) < 5:
@@ -184,10 +190,51 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float,
     xi = x[inliers]
     _, _, aligned = kabsch_batch(local, xi)
     dev = np.linalg.norm(aligned - xi, axis=2)
-    ddev = np.abs(_pair_dist(xi) - _pair_dist(local[None])[0])
-    tol = 1.25 * max(float(np.quantile(dev, 0.999)), float(np.quantile(ddev, 0.999))) + margin_mm
-    marker_tol = np.maximum(1.25 * np.quantile(dev, 0.999, axis=0) + 0.5 * margin_mm, 0.5 * min_tol)
-    return local, max(tol, min_tol), np.minimum(marker_tol, max(tol, min_tol)), int(inliers.sum()), int(complete.sum())
+    ldist = _pair_dist(local[None])[0]
+    ddev = np.abs(_pair_dist(xi) - ldist)
+    dev_cols = [list(dev[:, k]) for k in range(m)]
+    pair_dev = [list(ddev[:, q]) for q in range(ddev.shape[1])]
+    used = int(inliers.sum())
+    if partial:
+        # Frames where >= 3 but not all markers are seen: the part is searched in those too, and
+        # a marker may move differently there (a head band that slipped late in the take, where
+        # the head is never complete). Each is aligned on its visible markers and gated like the
+        # complete frames.
+        gate = max(medr + 5 * 1.4826 * mad, 3.0 * medr, medr + 10.0)
+        vis = np.all(np.isfinite(pts), axis=2)
+        some = (vis.sum(axis=1) >= 3) & ~complete
+        iu = list(zip(*np.triu_indices(m, 1)))
+        for mask in np.unique(vis[some], axis=0):
+            idx = np.flatnonzero(mask)
+            xs = pts[some & np.all(vis == mask, axis=1)][:, idx]
+            _, _, al = kabsch_batch(local[idx], xs)
+            keep = np.sqrt(((al - xs) ** 2).sum(axis=2).mean(axis=1)) <= gate
+            xs, al = xs[keep], al[keep]
+            if len(xs) == 0:
+                continue
+            used += len(xs)
+            d = np.linalg.norm(al - xs, axis=2)
+            for j, k in enumerate(idx):
+                dev_cols[k].extend(d[:, j])
+            pos = {k: j for j, k in enumerate(idx)}
+            for q, (a, b) in enumerate(iu):
+                if mask[a] and mask[b]:
+                    pair_dev[q].extend(np.abs(np.linalg.norm(xs[:, pos[a]] - xs[:, pos[b]], axis=1) - ldist[q]))
+    q_dev = float(np.quantile(np.concatenate([np.asarray(c) for c in dev_cols]), 0.999))
+    q_ddev = float(np.quantile(np.concatenate([np.asarray(c) for c in pair_dev]), 0.999))
+    tol = max(1.25 * max(q_dev, q_ddev) + margin_mm, min_tol)
+    marker_tol = np.array([max(1.25 * float(np.quantile(np.asarray(c), 0.999)) + 0.5 * margin_mm, 0.5 * min_tol)
+                           for c in dev_cols])
+    if partial:
+        # Every pair's distance band (the sum of its two marker tolerances) covers the pair's own
+        # deviation: raise both markers of a pair that falls short, in proportion.
+        for q, (a, b) in enumerate(iu):
+            need = 1.25 * float(np.quantile(np.asarray(pair_dev[q]), 0.999)) + margin_mm
+            have = marker_tol[a] + marker_tol[b]
+            if have < need:
+                marker_tol[a] *= need / have
+                marker_tol[b] *= need / have
+    return local, tol, np.minimum(marker_tol, tol), used, int(complete.sum())
 
 
 def _part_poses(part: Part, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -274,6 +321,7 @@ def fit_model(
     per_marker_tolerance: bool = True,
     joints: bool = True,
     noise_mm: float = 0.0,
+    partial_frames: bool = True,
 ) -> tuple[BodyModel, dict]:
     """Fits a :class:`BodyModel` to a labeled take.
 
@@ -299,7 +347,7 @@ def fit_model(
     report: dict[str, Any] = {"parts": {}, "links": [], "extras": {}}
     for name, ms in segments.parts.items():
         sub = pts[:, [index[m] for m in ms]]
-        local, tol, marker_tol, used, complete = _fit_part(name, sub, margin_mm, min_tolerance_mm)
+        local, tol, marker_tol, used, complete = _fit_part(name, sub, margin_mm, min_tolerance_mm, partial_frames)
         if noise_mm > 0:
             # Measurement noise the take does not show (see the docstring): 4 sigma, the 99.9 %
             # point of a 3D Gaussian's norm, added in quadrature.

@@ -128,6 +128,32 @@ def test_fit_noise_widens_tolerances_in_quadrature():
         fit_model(seg, pts, seg.markers, noise_mm=-1.0)
 
 
+def test_fit_learns_tolerances_from_incomplete_frames():
+    # A 4-marker part, exact in the frames where it is complete; in the frames where D is hidden,
+    # A sits 8 mm further out (a band that slipped). Those frames are searched too, so with
+    # partial_frames (the default) the A-B and A-C bands cover the 8 mm; without, they do not.
+    from scipy.spatial.transform import Rotation
+
+    local = np.array([[0, 0, 0], [120, 0, 0], [10, 90, 0], [40, 30, 70]], float)
+    rng = np.random.default_rng(5)
+    frames = []
+    for f in range(200):
+        x = local.copy()
+        if f % 2:
+            x[0] += 8.0 * (x[0] - x[:3].mean(axis=0)) / np.linalg.norm(x[0] - x[:3].mean(axis=0))
+            x[3] = np.nan
+        r = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+        frames.append(x @ r.T + rng.uniform(-500, 500, 3))
+    pts = np.stack(frames)
+    seg = parse_segments({"parts": {"p": ["A", "B", "C", "D"]}})
+    with_partial, _ = fit_model(seg, pts, ["A", "B", "C", "D"])
+    without, _ = fit_model(seg, pts, ["A", "B", "C", "D"], partial_frames=False)
+    for model, covers in ((with_partial, True), (without, False)):
+        mt = model.parts["p"].marker_tolerance_mm
+        assert (mt[0] + mt[1] >= 1.25 * 8.0) == covers, mt
+        assert (mt[0] + mt[2] >= 1.25 * 7.0) == covers, mt
+
+
 def test_segments_errors():
     with pytest.raises(ConfigError, match=r"part 'p' has 2 marker"):
         parse_segments({"parts": {"p": ["A", "B"]}})
