@@ -659,19 +659,40 @@ TEST(Labeler, ALegWithoutItsPelvisIsAmbiguousAsAWhole) {
   }
 }
 
-TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
+// A 4-marker thigh and a 3-marker shank joined by a knee joint (the lone-triangle tests).
+BodyModel ThighAndShank(std::vector<Eigen::Vector3d> shank_local = {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}},
+                        double shank_tolerance_mm = 3.0) {
   BodyModel m;
   m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
   m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
-  m.parts.push_back({"shank", {4, 5, 6}, {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}}, 3.0, {}});
+  m.parts.push_back({"shank", {4, 5, 6}, std::move(shank_local), shank_tolerance_mm, {}});
   m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
+  return m;
+}
+
+std::vector<double> Flatten(const std::vector<Eigen::Vector3d>& pts) {
+  std::vector<double> xyz;
+  for (const Eigen::Vector3d& p : pts) xyz.insert(xyz.end(), {p(0), p(1), p(2)});
+  return xyz;
+}
+
+// The points with the first pushed `mm` further from their centroid (a loose fit, in the plane).
+std::vector<Eigen::Vector3d> PushedOut(std::vector<Eigen::Vector3d> pts, double mm) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : pts) centroid += p;
+  centroid /= static_cast<double>(pts.size());
+  pts[0] += mm * (pts[0] - centroid).normalized();
+  return pts;
+}
+
+TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
+  const BodyModel m = ThighAndShank();
   LabelerOptions strict;
   strict.isolated_min_found = 4;
   Labeler lab(m, {}), lab_strict(m, strict);
   RigidTransform shank;
   shank.translation = Eigen::Vector3d(0, 0, -420);
-  std::vector<double> both, alone;
-  for (int k = 0; k < 4; ++k) both.insert(both.end(), {m.parts[0].local_mm[k](0), m.parts[0].local_mm[k](1), m.parts[0].local_mm[k](2)});
+  std::vector<double> both = Flatten(m.parts[0].local_mm), alone;
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d w = shank * m.parts[1].local_mm[k];
     both.insert(both.end(), {w(0), w(1), w(2)});
@@ -698,11 +719,7 @@ TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
 TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   // The shank alone (no neighbour found, three markers) with one marker pushed 2.5 mm out along
   // the triangle: still inside the search's tolerance, but a loose fit for a lone triangle.
-  BodyModel m;
-  m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
-  m.parts.push_back({"shank", {4, 5, 6}, {{20, 20, -80}, {-30, 10, -180}, {10, -25, -300}}, 3.0, {}});
-  m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
+  const BodyModel m = ThighAndShank();
   LabelerOptions off;
   off.isolated_max_rms = 1.0;
   Labeler lab(m, {}), lab_off(m, off);
@@ -710,11 +727,7 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   shank.translation = Eigen::Vector3d(0, 0, -420);
   std::vector<Eigen::Vector3d> w;
   for (const Eigen::Vector3d& x : m.parts[1].local_mm) w.push_back(shank * x);
-  const Eigen::Vector3d centroid = (w[0] + w[1] + w[2]) / 3.0;
-  std::vector<double> exact, loose;
-  for (int k = 0; k < 3; ++k) exact.insert(exact.end(), {w[k](0), w[k](1), w[k](2)});
-  w[0] += 2.5 * (w[0] - centroid).normalized();
-  for (int k = 0; k < 3; ++k) loose.insert(loose.end(), {w[k](0), w[k](1), w[k](2)});
+  const std::vector<double> exact = Flatten(w), loose = Flatten(PushedOut(w, 2.5));
   const LabelResult found = lab_off.Label(loose.data(), 3);
   ASSERT_TRUE(found.parts[1].found && found.parts[1].isolated);
   ASSERT_GT(found.parts[1].rms_mm, 0.3 * 3.0);  // the case under test: loose, yet found
@@ -722,8 +735,7 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   EXPECT_EQ(lab.Label(loose.data(), 3).assignment, (std::vector<int>{-1, -1, -1}));
   EXPECT_EQ(lab.Label(exact.data(), 3).assignment, (std::vector<int>{4, 5, 6}));
   // Tracked from a frame where the shank had its thigh, the same loose triangle is corroborated.
-  std::vector<double> both;
-  for (int k = 0; k < 4; ++k) both.insert(both.end(), {m.parts[0].local_mm[k](0), m.parts[0].local_mm[k](1), m.parts[0].local_mm[k](2)});
+  std::vector<double> both = Flatten(m.parts[0].local_mm);
   both.insert(both.end(), exact.begin(), exact.end());
   const LabelResult full = lab.Label(both.data(), 7);
   ASSERT_FALSE(full.parts[1].isolated);
@@ -744,17 +756,9 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
 TEST(Labeler, LoneTrianglesOfLooseClustersMustFitWithinMillimetres) {
   // A thigh cluster with a 20 mm tolerance (skin motion), alone: 4 mm rms is a fifth of its
   // tolerance, but more than a right triangle shows; the absolute cap leaves it unlabeled.
-  BodyModel m;
-  m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
   // Edges 100, 277 and 333 mm: no two within twice the tolerance, so no rival labeling.
-  m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -60}, {100, 0, -60}, {-120, 250, -60}}, 20.0, {}});
-  m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
-  std::vector<Eigen::Vector3d> w(m.parts[1].local_mm.begin(), m.parts[1].local_mm.end());
-  const Eigen::Vector3d centroid = (w[0] + w[1] + w[2]) / 3.0;
-  w[0] += 8.0 * (w[0] - centroid).normalized();
-  std::vector<double> xyz;
-  for (int k = 0; k < 3; ++k) xyz.insert(xyz.end(), {w[k](0), w[k](1), w[k](2)});
+  const BodyModel m = ThighAndShank({{0, 0, -60}, {100, 0, -60}, {-120, 250, -60}}, 20.0);
+  const std::vector<double> xyz = Flatten(PushedOut(m.parts[1].local_mm, 8.0));
   LabelerOptions wide;
   wide.isolated_max_rms_mm = 10.0;
   Labeler lab(m, {}), lab_wide(m, wide);

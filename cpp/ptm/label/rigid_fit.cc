@@ -8,19 +8,40 @@
 
 namespace ptm::label {
 
+namespace {
+
+void Centroids(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, Eigen::Vector3d* cp,
+               Eigen::Vector3d* cw) {
+  cp->setZero();
+  cw->setZero();
+  for (int k = 0; k < n; ++k) {
+    *cp += part[k];
+    *cw += world[k];
+  }
+  *cp /= n;
+  *cw /= n;
+}
+
+// The pose with rotation r mapping centroid cp onto cw; returns the RMS residual.
+double SetPose(const Eigen::Matrix3d& r, const Eigen::Vector3d& cp, const Eigen::Vector3d& cw,
+               const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, RigidTransform* world_from_part) {
+  world_from_part->rotation = r;
+  world_from_part->translation = cw - r * cp;
+  double sum = 0.0;
+  for (int k = 0; k < n; ++k) sum += (r * part[k] + world_from_part->translation - world[k]).squaredNorm();
+  return std::sqrt(sum / n);
+}
+
+}  // namespace
+
 // Kabsch without an SVD: eigen-decompose M = H^T H = V diag(sigma^2) V^T in closed form
 // (Eigen's computeDirect), take u_i = H v_i / sigma_i for the two largest singular values and
 // complete both frames right-handed (v3 = v1 x v2, u3 = u1 x u2). R = sum u_i v_i^T is then the
 // proper rotation maximising tr(R^T H), i.e. U diag(1, 1, det) V^T, and it stays well defined
 // for planar point sets (rank-2 H, e.g. three markers).
 double FitRigidEigen(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, RigidTransform* world_from_part) {
-  Eigen::Vector3d cp = Eigen::Vector3d::Zero(), cw = Eigen::Vector3d::Zero();
-  for (int k = 0; k < n; ++k) {
-    cp += part[k];
-    cw += world[k];
-  }
-  cp /= n;
-  cw /= n;
+  Eigen::Vector3d cp, cw;
+  Centroids(part, world, n, &cp, &cw);
   Eigen::Matrix3d h = Eigen::Matrix3d::Zero();  // sum (world - cw)(part - cp)^T
   for (int k = 0; k < n; ++k) h.noalias() += (world[k] - cw) * (part[k] - cp).transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
@@ -36,11 +57,7 @@ double FitRigidEigen(const Eigen::Vector3d* part, const Eigen::Vector3d* world, 
   }
   u2.normalize();
   const Eigen::Matrix3d r = u1 * v1.transpose() + u2 * v2.transpose() + u1.cross(u2) * v1.cross(v2).transpose();
-  world_from_part->rotation = r;
-  world_from_part->translation = cw - r * cp;
-  double sum = 0.0;
-  for (int k = 0; k < n; ++k) sum += (r * part[k] + world_from_part->translation - world[k]).squaredNorm();
-  return std::sqrt(sum / n);
+  return SetPose(r, cp, cw, part, world, n, world_from_part);
 }
 
 namespace {
@@ -60,13 +77,8 @@ double Det3(double a, double b, double c, double d, double e, double f, double g
 // closed-form cost. When the largest root is (nearly) double (collinear points, where the
 // rotation about the line is undetermined) the adjugate vanishes and FitRigidEigen() decides.
 double FitRigid(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n, RigidTransform* world_from_part) {
-  Eigen::Vector3d cp = Eigen::Vector3d::Zero(), cw = Eigen::Vector3d::Zero();
-  for (int k = 0; k < n; ++k) {
-    cp += part[k];
-    cw += world[k];
-  }
-  cp /= n;
-  cw /= n;
+  Eigen::Vector3d cp, cw;
+  Centroids(part, world, n, &cp, &cw);
   double sxx = 0, sxy = 0, sxz = 0, syx = 0, syy = 0, syz = 0, szx = 0, szy = 0, szz = 0, g = 0;
   for (int k = 0; k < n; ++k) {
     const Eigen::Vector3d a = part[k] - cp, b = world[k] - cw;
@@ -135,11 +147,7 @@ double FitRigid(const Eigen::Vector3d* part, const Eigen::Vector3d* world, int n
   r << q0 * q0 + qx * qx - qy * qy - qz * qz, 2 * (qx * qy - q0 * qz), 2 * (qx * qz + q0 * qy),
       2 * (qy * qx + q0 * qz), q0 * q0 - qx * qx + qy * qy - qz * qz, 2 * (qy * qz - q0 * qx),
       2 * (qz * qx - q0 * qy), 2 * (qz * qy + q0 * qx), q0 * q0 - qx * qx - qy * qy + qz * qz;
-  world_from_part->rotation = r;
-  world_from_part->translation = cw - r * cp;
-  double sum = 0.0;
-  for (int k = 0; k < n; ++k) sum += (r * part[k] + world_from_part->translation - world[k]).squaredNorm();
-  return std::sqrt(sum / n);
+  return SetPose(r, cp, cw, part, world, n, world_from_part);
 }
 
 Eigen::Vector3d TriangleCoefficients(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
