@@ -138,6 +138,8 @@ void BindLabel(py::module_& m) {
       .def_readwrite("isolated_max_rms", &label::LabelerOptions::isolated_max_rms)
       .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
+      .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)
+      .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")
@@ -150,7 +152,14 @@ void BindLabel(py::module_& m) {
       .def_readonly("triangle_hits", &label::PartResult::triangle_hits)
       .def_readonly("tracked", &label::PartResult::tracked)
       .def_readonly("num_ambiguous", &label::PartResult::num_ambiguous)
-      .def_readonly("isolated", &label::PartResult::isolated);
+      .def_readonly("isolated", &label::PartResult::isolated)
+      .def_readonly("has_motion", &label::PartResult::has_motion)
+      .def_property_readonly("motion_rotation", [](const label::PartResult& p) { return p.motion.rotation; })
+      .def_property_readonly("motion_translation", [](const label::PartResult& p) { return p.motion.translation; })
+      .def_readonly("trackable", &label::PartResult::trackable)
+      .def_readonly("frames_lost", &label::PartResult::frames_lost)
+      .def_property_readonly("predicted_rotation", [](const label::PartResult& p) { return p.predicted.rotation; })
+      .def_property_readonly("predicted_translation", [](const label::PartResult& p) { return p.predicted.translation; });
   py::class_<LabelResult>(m, "LabelResult")
       .def_property_readonly("assignment", [](const LabelResult& r) { return ToIntArray(r.assignment); })
       .def_property_readonly("estimated_markers", [](const LabelResult& r) { return ToIntArray(r.estimated_markers); })

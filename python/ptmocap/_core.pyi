@@ -1345,6 +1345,7 @@ class LabelerOptions:
     all_triangles: bool
     bidirectional: bool
     method: LabelMethod
+    predict_motion: bool
     share_searches: bool
     use_prior: bool
     def __init__(self) -> None:
@@ -1430,6 +1431,12 @@ class LabelerOptions:
     def prior_chunk(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def track_coast_frames(self) -> int:
+        ...
+    @track_coast_frames.setter
+    def track_coast_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
     def track_radius_mm(self) -> float:
         ...
     @track_radius_mm.setter
@@ -1446,7 +1453,19 @@ class PartResult:
     def found(self) -> bool:
         ...
     @property
+    def frames_lost(self) -> int:
+        ...
+    @property
+    def has_motion(self) -> bool:
+        ...
+    @property
     def isolated(self) -> bool:
+        ...
+    @property
+    def motion_rotation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
+        ...
+    @property
+    def motion_translation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
         ...
     @property
     def num_ambiguous(self) -> int:
@@ -1458,10 +1477,19 @@ class PartResult:
     def num_found(self) -> int:
         ...
     @property
+    def predicted_rotation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
+        ...
+    @property
+    def predicted_translation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @property
     def rms_mm(self) -> float:
         ...
     @property
     def rotation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:
+        ...
+    @property
+    def trackable(self) -> bool:
         ...
     @property
     def tracked(self) -> bool:

@@ -253,9 +253,10 @@ def test_accuracy_does_not_regress(take_name):
     assert m.ghosts <= 3.0, m
 
 
-@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d"])
+@pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d",
+                                       "opensim-core_constraintTest.trc", "opensim-core_dataWithNaNsWithSpaces.trc"])
 def test_stream_meets_the_goal(take_name):
-    # Labeled as streams (temporal prior), two of the five takes reach the goal:
+    # Labeled as streams (temporal prior), four of the five takes reach the goal:
     # >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
     m = la.evaluate(take_name, max_frames=400, seed=0, prior=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
@@ -268,13 +269,36 @@ def walking2_stream():
 
 
 @pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "opensim-core_constraintTest.trc",
-                                       "auto-marker-label_KneeltoProne01.c3d"])
+                                       "auto-marker-label_KneeltoProne01.c3d",
+                                       "opensim-core_dataWithNaNsWithSpaces.trc"])
 def test_offline_meets_the_goal(take_name):
     # A recorded take labeled forward and backward with the prior (ptmocap label
-    # --bidirectional) reaches the goal on three of the five takes.
+    # --bidirectional) reaches the goal on four of the five takes.
     m = la.evaluate(take_name, max_frames=400, seed=0, offline=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
+
+
+def test_running_needs_predicted_and_coasting_tracks():
+    # dataWithNaNs is a run at 100 Hz: 23 % of marker steps exceed the 25 mm track radius. The
+    # stream reaches the goal only with both: tracks carried by each part's motion
+    # (predict_motion) and coasting through lost frames (track_coast_frames = 3).
+    take = "opensim-core_dataWithNaNsWithSpaces.trc"
+    both = la.evaluate(take, max_frames=400, seed=0, prior=True)
+    standing = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"predict_motion": 0})
+    no_coast = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"track_coast_frames": 0})
+    assert both.findable >= 99.5 and both.wrong <= 0.1, both
+    assert standing.findable < both.findable - 0.5, (both, standing)
+    assert no_coast.findable < both.findable - 0.25, (both, no_coast)
+    walking2 = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
+                           options={"track_coast_frames": 0})
+    assert walking2.findable < 93.0, walking2  # 95.0 with coasting (test_walking2_stream_floor)
+
+
+def test_walking2_stream_floor(walking2_stream):
+    # walking2 stays below the goal (lone clusters at the edge of the volume, a trunk that bends
+    # beyond the fit): a floor, not the goal.
+    assert walking2_stream.findable >= 94.5 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def test_lone_triangles_must_fit_tightly(walking2_stream):

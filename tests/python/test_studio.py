@@ -80,8 +80,9 @@ def test_default_run_reports_and_records(short_run):
     assert (d / "report.txt").read_text() == out.split("take: ")[0]
     assert {p.name for p in d.iterdir()} >= {"take.ptmt", "studio.yaml", "body.yaml",
                                              "report.txt", "command.json"}
-    # The raw inputs are in the take: centroids and encoder samples of every camera.
-    cams = st.frames[100].cameras
+    # The raw inputs are in the take: centroids and encoder samples of every camera. (Mid-take:
+    # in the first second the heads may still be slewing to the subject on a loaded machine.)
+    cams = st.frames[len(st.frames) // 2].cameras
     assert len(cams) == 6 and sum(len(c.centroids) for c in cams) > 20
     assert sum(len(c.encoder) for c in cams) > 0
 

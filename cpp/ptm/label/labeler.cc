@@ -26,6 +26,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
   if (!(track_tolerance_factor >= 1.0))
     return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
+  if (track_coast_frames < 0)
+    return fail("track_coast_frames must be >= 0, got " + std::to_string(track_coast_frames));
   if (!(isolated_max_rms_mm > 0.0))
     return fail("isolated_max_rms_mm must be > 0, got " + std::to_string(isolated_max_rms_mm));
   if (bidirectional && !use_prior)
@@ -50,7 +52,7 @@ struct Labeler::Workspace {
   BodyWorkspace body_ws;
   std::vector<double> pts;
   std::vector<int> rows;
-  std::vector<char> pruned;
+  std::vector<char> pruned, rejected;  // tracked parts; those the whole-body check dropped
   std::vector<int> marker_point, estimate_count;
   std::vector<Eigen::Vector3d> estimate_sum;
   std::vector<std::tuple<double, int, int>> extra_pairs;
@@ -145,7 +147,9 @@ LabelResult Labeler::MergeDirections(const LabelResult& fwd, const LabelResult& 
   for (int p = 0; p < np; ++p) {
     const bool f_ok = p < static_cast<int>(fwd.parts.size()) && fwd.parts[p].found && fwd.parts[p].num_ambiguous == 0;
     const bool b_ok = p < static_cast<int>(bwd.parts.size()) && bwd.parts[p].found && bwd.parts[p].num_ambiguous == 0;
-    r.parts[p] = (!f_ok && b_ok) || p >= static_cast<int>(fwd.parts.size()) ? bwd.parts[p] : fwd.parts[p];
+    const bool from_bwd = (!f_ok && b_ok) || p >= static_cast<int>(fwd.parts.size());
+    r.parts[p] = from_bwd ? bwd.parts[p] : fwd.parts[p];
+    if (from_bwd) r.parts[p].has_motion = r.parts[p].trackable = false;  // the backward pass runs back in time
   }
   std::vector<char> estimated(nm, 0);
   for (const LabelResult* pass : {&fwd, &bwd})
@@ -181,6 +185,64 @@ std::vector<std::vector<Labeler::CandidateInfo>> Labeler::LastCandidates() const
     }
   }
   return out;
+}
+
+void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const {
+  const bool have = prior != nullptr && prior->parts.size() == result->parts.size();
+  const int nm = model_.num_markers();
+  // Observed markers: 1 in the prior, 2 here. A pose fitted to another subset of a part's
+  // markers is biased by their skin motion (a head's 3 of 4 markers by degrees), so only a part
+  // seen through the same markers in both frames has a motion.
+  std::vector<char> seen;
+  if (have) {
+    seen.assign(nm, 0);
+    for (int a : prior->assignment)
+      if (a >= 0 && a < nm) seen[a] |= 1;
+    for (int a : result->assignment)
+      if (a >= 0 && a < nm) seen[a] |= 2;
+  }
+  auto carry = [&](const PartResult& part, const RigidTransform& pose) {
+    if (!options_.predict_motion || !part.has_motion) return pose;
+    RigidTransform next;
+    next.rotation = part.motion.rotation * pose.rotation;
+    next.translation = part.motion.rotation * pose.translation + part.motion.translation;
+    return next;
+  };
+  for (size_t p = 0; p < result->parts.size(); ++p) {
+    PartResult& now = result->parts[p];
+    now.has_motion = now.trackable = false;
+    now.frames_lost = 0;
+    // Nothing corroborates a lone triangle (three markers, no neighbour found) that was not
+    // itself tracked: tracking would carry a chance match on for as long as it stays alone.
+    const bool lone = now.isolated && now.num_found < 4 && !now.tracked;
+    if (now.found && now.num_ambiguous == 0 && !lone) {
+      if (have) {
+        const PartResult& before = prior->parts[p];
+        bool same = before.found && before.num_ambiguous == 0;
+        for (int gm : body_.part_markers[p]) same = same && (seen[gm] == 0 || seen[gm] == 3);
+        if (same) {
+          // motion = now * before^-1
+          now.motion.rotation = now.world_from_part.rotation * before.world_from_part.rotation.transpose();
+          now.motion.translation =
+              now.world_from_part.translation - now.motion.rotation * before.world_from_part.translation;
+          now.has_motion = true;
+        } else if (before.has_motion) {
+          // Seen through other markers than before: the motion so far carries on.
+          now.has_motion = true;
+          now.motion = before.motion;
+        }
+      }
+      now.trackable = true;
+      now.predicted = carry(now, now.world_from_part);
+    } else if (have && prior->parts[p].trackable && prior->parts[p].frames_lost < options_.track_coast_frames) {
+      const PartResult& before = prior->parts[p];
+      now.trackable = true;
+      now.frames_lost = before.frames_lost + 1;
+      now.has_motion = before.has_motion;
+      now.motion = before.motion;
+      now.predicted = carry(before, before.predicted);
+    }
+  }
 }
 
 LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws,
@@ -221,13 +283,12 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     for (int p = 0; p < np; ++p) {
       CandidateSet& set = ws->sets[p];
       set.Reset(body_.parts[p].num_markers);
-      // A part whose labels were left ambiguous is no prior: its pose may be the turned-round one.
-      // Nor is a lone triangle (three markers, no neighbour found): nothing corroborated it, and
-      // tracking would carry a chance match on for as long as it stays alone.
+      // Trackable (UpdateTracks): not an ambiguous part (its pose may be the turned-round one),
+      // nor a lone triangle; or a track coasting through a few lost frames.
       const PartResult& pp = prior->parts[p];
-      if (!pp.found || pp.num_ambiguous > 0 || (pp.isolated && pp.num_found < 4 && !pp.tracked)) continue;
+      if (!pp.trackable) continue;
       const int need = std::max(3, body_.parts[p].num_markers - 1);
-      if (TrackPart(tracked_parts_[p], prior->parts[p].world_from_part, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
+      if (TrackPart(tracked_parts_[p], pp.predicted, options_.track_radius_mm, pts, m, track, &ws->part_ws[0], &set) &&
           set[0].num_found >= need) {
         ws->pruned[p] = 1;
         ++num_pruned;
@@ -286,12 +347,21 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   LabelResult result;
   const bool ok = SolveAndFill(ws, pts, m, &result);
   if (num_pruned > 0 && !ok) {
-    // The prior's parts did not all survive the whole-body check: label this frame from scratch.
-    return LabelFrame(xyz, n, nullptr, ws, parallel_parts);
+    // Some tracked parts did not survive the whole-body check (their tracked candidate clashes
+    // with the rest): label the frame again without them as prior; the parts that did survive
+    // keep theirs. Each retry drops at least one part, so this ends, at worst with no prior.
+    LabelResult reduced;
+    reduced.parts = prior->parts;
+    for (int p = 0; p < np; ++p)
+      if (ws->pruned[p] && ws->rejected[p]) reduced.parts[p].trackable = false;
+    LabelResult fresh = LabelFrame(xyz, n, &reduced, ws, parallel_parts);
+    UpdateTracks(prior, &fresh);
+    return fresh;
   }
   result.used_prior = num_pruned > 0;
   result.parallel_parts = parallel_parts && num_pruned < np;
   for (int p = 0; p < np; ++p) result.parts[p].tracked = ws->pruned[p] && result.parts[p].found;
+  UpdateTracks(prior, &result);
   // Map compact indices back to input rows.
   std::vector<int> assignment(n, -1);
   for (int k = 0; k < m; ++k) assignment[ws->rows[k]] = result.assignment[k];
@@ -308,8 +378,11 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
                           : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws);
   result->nodes = choice.nodes;
   result->search_complete = choice.complete;
+  ws->rejected.assign(np, 0);
+  bool all_kept = true;
   for (int p = 0; p < np; ++p)
-    if (ws->pruned[p] && choice.chosen[p] < 0) return false;
+    if (ws->pruned[p] && choice.chosen[p] < 0) ws->rejected[p] = 1, all_kept = false;
+  if (!all_kept) return false;
   if (options_.method == Method::kFast)
     FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes, &ws->body_ws,
                     &ws->ambiguous);

@@ -73,6 +73,16 @@ struct LabelerOptions {
   // markers may deform beyond what the fit saw (skin motion in poses the fit frames lack): 2
   // raised the stream's findable labels on all five real takes and lowered its wrong labels.
   double track_tolerance_factor = 2.0;
+  // Temporal prior: a part found in the prior and in the prior's own prior is looked for where
+  // its motion between those two frames carries it next (constant velocity, rotation included;
+  // PartResult::motion), not where it was. A running foot moves up to 100 mm per frame at
+  // 100 Hz, four times track_radius_mm: on the real takes, 23 % of marker steps of
+  // dataWithNaNs (running, 100 Hz) and 2.4 % of constraintTest's exceed 25 mm, and 0.07 % and
+  // 0.03 % miss their constant-velocity prediction by that much.
+  bool predict_motion = true;
+  // Temporal prior: a part lost for up to this many frames (one marker too few for a frame,
+  // dropped by the whole-body check) is still looked for near its predicted pose.
+  int track_coast_frames = 3;
   // LabelBatch with use_prior: the prior restarts every prior_chunk frames, so chunks can run in
   // parallel with results independent of the pool size.
   int prior_chunk = 64;
@@ -125,6 +135,20 @@ struct PartResult {
   bool tracked = false;  // found through the temporal prior
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
+  // Found here and in the prior, unambiguous and through the same observed markers in both: the
+  // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
+  // Seen through other markers than in the prior (a pose fitted to another subset is biased by
+  // their skin motion), or lost: the prior's motion, carried on.
+  bool has_motion = false;
+  RigidTransform motion;
+  // The temporal prior this frame leaves for the next: trackable parts are looked for first near
+  // `predicted` (motion carried on when LabelerOptions::predict_motion, else where the part
+  // is). Found parts are trackable unless ambiguous, or a lone triangle not itself tracked; a
+  // part lost (not found, or not trackable) keeps its track coasting for up to
+  // LabelerOptions::track_coast_frames frames; frames_lost counts them (0: found here).
+  bool trackable = false;
+  int frames_lost = 0;
+  RigidTransform predicted;
 };
 
 struct LabelResult {
@@ -172,6 +196,9 @@ class Labeler {
  private:
   struct Workspace;
   LabelResult LabelFrame(const double* xyz, int n, const LabelResult* prior, Workspace* ws, bool parallel_parts);
+  // The track fields of *result's parts (PartResult::motion, trackable, predicted), from the
+  // prior and this frame's result.
+  void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
   bool SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult* result);
 
   BodyModel model_;

@@ -1,5 +1,6 @@
 #include "ptm/label/labeler.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -41,6 +42,12 @@ void Accumulate(const BodyModel& model, const Scene& s, const LabelResult& r, Sc
       ++score->ghosts_labeled;
     }
   }
+}
+
+std::vector<double> Flatten(const std::vector<Eigen::Vector3d>& pts) {
+  std::vector<double> xyz;
+  for (const Eigen::Vector3d& p : pts) xyz.insert(xyz.end(), {p(0), p(1), p(2)});
+  return xyz;
 }
 
 void RigidMove(std::vector<double>* xyz, const RigidTransform& t) {
@@ -304,6 +311,139 @@ TEST(Labeler, PriorOnMotionMatchesNoPrior) {
   EXPECT_GE(with.findable_correct, without.findable_correct - 5);
 }
 
+// The full body's motion at 100 Hz, carried along at 4 m/s more: 40-50 mm per frame, beyond
+// track_radius_mm (25 mm), as a runner's feet move at 100 Hz.
+std::vector<Eigen::Vector3d> FastPose(const ArticulatedBody& body, int f) {
+  std::vector<Eigen::Vector3d> w = body.Motion(f / 100.0);
+  for (Eigen::Vector3d& x : w) x += Eigen::Vector3d(40.0 * f, 0, 0);
+  return w;
+}
+
+std::vector<Scene> FastMotion(const ArticulatedBody& body, int num_frames, std::mt19937_64& rng) {
+  std::vector<Scene> scenes;
+  for (int f = 0; f < num_frames; ++f) scenes.push_back(MakeScene(FastPose(body, f), rng, 0.1, 2, 0.5));
+  return scenes;
+}
+
+TEST(Labeler, FastPartsAreTrackedWhereTheirMotionCarriesThem) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(9);
+  const BodyModel& model = body.model();
+  std::mt19937_64 rng(21);
+  const std::vector<Scene> scenes = FastMotion(body, 60, rng);
+  LabelerOptions still;
+  still.predict_motion = false;
+  Labeler predicting(model, {}), standing(model, still);
+  int tracked[2] = {0, 0}, found[2] = {0, 0}, with_motion = 0, checked = 0;
+  Score score[2];
+  for (int which = 0; which < 2; ++which) {
+    Labeler& lab = which == 0 ? predicting : standing;
+    LabelResult last;
+    for (size_t f = 0; f < scenes.size(); ++f) {
+      const Scene& s = scenes[f];
+      LabelResult r = lab.Label(s.xyz.data(), s.num_points(), f > 0 ? &last : nullptr);
+      Accumulate(model, s, r, &score[which]);
+      for (int p = 0; p < model.num_parts(); ++p) {
+        if (f < 2 || !r.parts[p].found) continue;
+        ++found[which];
+        tracked[which] += r.parts[p].tracked;
+      }
+      if (which == 0 && f > 0) {
+        // A motion only between poses fitted to the same observed markers.
+        std::vector<char> before(model.num_markers(), 0), now(model.num_markers(), 0);
+        for (int a : last.assignment)
+          if (a >= 0) before[a] = 1;
+        for (int a : r.assignment)
+          if (a >= 0) now[a] = 1;
+        for (int p = 0; p < model.num_parts(); ++p) {
+          const PartResult &a = last.parts[p], &b = r.parts[p];
+          // Lost, ambiguous or a lone triangle: the track coasts (TrackCoastsThroughLostFrames).
+          if (!b.found || b.frames_lost > 0 || !b.trackable) continue;
+          if (!a.found || a.num_ambiguous > 0) {
+            EXPECT_EQ(b.has_motion, a.has_motion);  // carried on from the coasting track
+            continue;
+          }
+          bool same = true;
+          for (int mk : model.parts[p].markers) same = same && before[mk] == now[mk];
+          // Seen through other markers: the motion before carries on.
+          EXPECT_EQ(b.has_motion, same || a.has_motion) << "frame " << f << " part " << p;
+          if (!same) {
+            if (a.has_motion) {
+              EXPECT_LT((b.motion.translation - a.motion.translation).norm(), 1e-12);
+            }
+            continue;
+          }
+          ++with_motion;
+          // world_from_part = motion * previous world_from_part
+          const Eigen::Matrix3d rot = b.motion.rotation * a.world_from_part.rotation;
+          const Eigen::Vector3d tr = b.motion.rotation * a.world_from_part.translation + b.motion.translation;
+          EXPECT_LT((rot - b.world_from_part.rotation).norm(), 1e-9);
+          EXPECT_LT((tr - b.world_from_part.translation).norm(), 1e-6);
+          ++checked;
+        }
+      }
+      last = std::move(r);
+    }
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_GT(with_motion, 100);
+  // Carried by their motion, nearly all parts are tracked; where they stood, few.
+  EXPECT_GT(tracked[0], found[0] * 8 / 10) << tracked[0] << " of " << found[0];
+  EXPECT_LT(tracked[1], found[1] * 3 / 10) << tracked[1] << " of " << found[1];
+  EXPECT_LE(score[0].wrong, score[1].wrong + 2);
+  EXPECT_GE(score[0].findable_correct, score[1].findable_correct);
+}
+
+TEST(Labeler, TrackCoastsThroughLostFrames) {
+  const ArticulatedBody body = ArticulatedBody::FullBody48(9);
+  const BodyModel& model = body.model();
+  std::mt19937_64 rng(22);
+  std::vector<Scene> scenes;
+  for (int f = 0; f < 7; ++f) scenes.push_back(MakeScene(FastPose(body, f), rng, 0.0, 0, 0.3));
+  // Part 0 loses all its markers in frames 4..5 (two lost frames), then comes back.
+  const int part = 0;
+  auto drop_part = [&](Scene* s) {
+    Scene kept;
+    for (int k = 0; k < s->num_points(); ++k) {
+      const int t = s->truth[k];
+      const auto& mk = model.parts[part].markers;
+      if (t >= 0 && std::find(mk.begin(), mk.end(), t) != mk.end()) continue;
+      kept.truth.push_back(t);
+      kept.xyz.insert(kept.xyz.end(), s->xyz.begin() + 3 * k, s->xyz.begin() + 3 * k + 3);
+    }
+    *s = kept;
+  };
+  drop_part(&scenes[4]);
+  drop_part(&scenes[5]);
+  for (int coast : {0, 2, 1}) {
+    LabelerOptions opt;
+    opt.track_coast_frames = coast;
+    Labeler lab(model, opt);
+    LabelResult last;
+    for (int f = 0; f < 7; ++f) {
+      const Scene& s = scenes[f];
+      LabelResult r = lab.Label(s.xyz.data(), s.num_points(), f > 0 ? &last : nullptr);
+      for (int k = 0; k < s.num_points(); ++k) ASSERT_EQ(r.assignment[k], s.truth[k]) << "coast " << coast << " frame " << f;
+      const PartResult& pr = r.parts[part];
+      if (f == 4 || f == 5) {
+        EXPECT_FALSE(pr.found);
+        EXPECT_EQ(pr.trackable, f - 3 <= coast) << "coast " << coast << " frame " << f;
+        if (pr.trackable) {
+          EXPECT_EQ(pr.frames_lost, f - 3);
+        }
+      }
+      if (f == 6) {
+        EXPECT_EQ(pr.tracked, coast >= 2) << "coast " << coast;
+      }
+      if (f == 5 && coast == 2) {
+        // Two frames on from frame 3's pose at frame 3's velocity: near where the part is now.
+        const RigidTransform truth_pose = lab.Label(scenes[6].xyz.data(), scenes[6].num_points()).parts[part].world_from_part;
+        EXPECT_LT((pr.predicted.translation - truth_pose.translation).norm(), 25.0);
+      }
+      last = std::move(r);
+    }
+  }
+}
+
 TEST(Labeler, WrongPriorDoesNotPropagate) {
   // A prior from a permuted labeling (every marker of the scene moved to the place of another
   // part) must not produce a wrong label.
@@ -325,6 +465,33 @@ BodyModel SharedAndExtraModel() {
   m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 0, -420}}, 3.0, {}});
   m.parts.push_back({"shank", {3, 4, 5, 6}, {{0, 0, 0}, {55, -20, -130}, {-35, 60, -240}, {5, 10, -400}}, 3.0, {}});
   return m;
+}
+
+TEST(Labeler, ATrackRejectedByTheWholeBodyCheckCostsOnlyThatPart) {
+  // Thigh and shank share the knee marker. The shank's prior is 5 mm off, towards a ghost 5 mm
+  // from the knee: tracked there, the shank takes the ghost for its knee and the thigh (tracked
+  // right) the knee itself. The whole-body check cannot keep both; the shank is searched again
+  // while the thigh keeps its track.
+  BodyModel m = SharedAndExtraModel();
+  m.marker_names.pop_back();  // no EXTRA
+  const Eigen::Vector3d knee(10, 0, -420);
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 1; k < 4; ++k) world.push_back(m.parts[1].local_mm[k] + knee);
+  world.push_back(world[3] + Eigen::Vector3d(5, 0, 0));  // the ghost
+  const std::vector<double> xyz = Flatten(world);
+  const std::vector<int> truth = {0, 1, 2, 3, 4, 5, 6, -1};
+  Labeler lab(m, {});
+  LabelResult prior = lab.Label(xyz.data(), 8);
+  ASSERT_EQ(prior.assignment, truth);
+  ASSERT_TRUE(prior.parts[0].trackable && prior.parts[1].trackable);
+  prior.parts[1].predicted.translation += Eigen::Vector3d(5, 0, 0);
+  const LabelResult r = lab.Label(xyz.data(), 8, &prior);
+  EXPECT_EQ(r.assignment, truth);
+  EXPECT_TRUE(r.used_prior);
+  EXPECT_TRUE(r.parts[0].tracked);
+  EXPECT_FALSE(r.parts[1].tracked);
+  EXPECT_TRUE(r.parts[1].found);
 }
 
 TEST(Labeler, SharedJointMarkerAndExtra) {
@@ -668,12 +835,6 @@ BodyModel ThighAndShank(std::vector<Eigen::Vector3d> shank_local = {{20, 20, -80
   m.parts.push_back({"shank", {4, 5, 6}, std::move(shank_local), shank_tolerance_mm, {}});
   m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
   return m;
-}
-
-std::vector<double> Flatten(const std::vector<Eigen::Vector3d>& pts) {
-  std::vector<double> xyz;
-  for (const Eigen::Vector3d& p : pts) xyz.insert(xyz.end(), {p(0), p(1), p(2)});
-  return xyz;
 }
 
 // The points with the first pushed `mm` further from their centroid (a loose fit, in the plane).
