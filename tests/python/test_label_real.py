@@ -216,15 +216,27 @@ def test_cli_fit_and_label(tmp_path):
     kept = a4 >= 0
     assert kept.sum() <= (a["assignment"] >= 0).sum()
     assert np.all(a4[kept] == a["assignment"][kept])
-    # Both directions with the prior: at least as many right labels, as right.
-    npzb = tmp_path / "ab.npz"
-    r = _run_cli("label", "--model", str(model_path), str(src), "-o", str(tmp_path / "outb.trc"), "--assignments",
-                 str(npzb), "--quiet", "--bidirectional")
-    assert r.returncode == 0, r.stderr
-    ab = np.load(npzb)["assignment"]
-    right_b = sum(model.marker_names[lab] == names[perm[f, i]] for f in range(len(sub))
-                  for i, lab in enumerate(ab[f]) if lab >= 0)
-    assert right_b >= correct and right_b >= 0.98 * (ab >= 0).sum()
+    # The default is offline (both directions with the prior, as --bidirectional); per frame
+    # and as a stream give fewer right labels, no more right.
+    assert "offline" in r.stdout
+
+    def right_labels(flags, name):
+        npzx = tmp_path / f"{name}.npz"
+        rx = _run_cli("label", "--model", str(model_path), str(src), "-o", str(tmp_path / f"{name}.trc"),
+                      "--assignments", str(npzx), "--quiet", *flags)
+        assert rx.returncode == 0, rx.stderr
+        ax = np.load(npzx)["assignment"]
+        right = sum(model.marker_names[lab] == names[perm[f, i]] for f in range(len(sub))
+                    for i, lab in enumerate(ax[f]) if lab >= 0)
+        assert right >= 0.98 * (ax >= 0).sum()
+        return right, ax, rx.stdout
+
+    right_b, ab, _ = right_labels(["--bidirectional"], "b")
+    np.testing.assert_array_equal(ab, a["assignment"])
+    right_f, _, out_f = right_labels(["--per-frame"], "f")
+    right_s, _, out_s = right_labels(["--mode", "stream"], "s")
+    assert "per-frame" in out_f and "stream" in out_s
+    assert right_f < right_s <= correct, (right_f, right_s, correct)
 
 
 def test_cli_errors(tmp_path):

@@ -7,6 +7,12 @@ fitted pose of their part) are written with the estimated flag: in C3D their res
 (the C3D convention for interpolated/filled data), in TRC they are written like observed values
 (TRC has no flag; use ``--assignments`` to tell them apart). Unlabeled frames/markers are NaN.
 
+Modes: ``offline`` (the default) labels with the temporal prior forward and backward through
+the take and merges the two passes, the most labels for a recorded take; ``stream`` (``--prior``)
+labels forward only, as the studio does live; ``per-frame`` labels every frame on its own.
+On the real takes (docs/labeling.md) offline reaches >= 99.5 % of findable markers with <= 0.2 %
+wrong labels on four of five takes, per frame on none.
+
 ``--assignments A.npz`` saves ``labels`` (marker names), ``assignment`` (int32, frames x input
 points: index into labels, -1 = unlabeled) and ``estimated`` (bool, frames x markers).
 """
@@ -31,10 +37,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--assignments", help="also write per-frame assignments to this .npz")
     p.add_argument("--threads", type=int, default=0, help="worker threads (default: all cores)")
     p.add_argument("--method", choices=["fast", "reference"], default="fast")
-    p.add_argument("--prior", action="store_true", help="use the previous frame as a temporal prior (pruning only)")
-    p.add_argument("--bidirectional", action="store_true",
-                   help="with the prior, label forward and backward and merge the two (the most labels for a "
-                        "recorded take; implies --prior)")
+    p.add_argument("--mode", choices=["offline", "stream", "per-frame"], default="offline",
+                   help="offline (default): the temporal prior forward and backward, merged (the most labels for "
+                        "a recorded take); stream: forward only, as live; per-frame: every frame on its own")
+    p.add_argument("--per-frame", dest="mode", action="store_const", const="per-frame", help="same as --mode per-frame")
+    p.add_argument("--prior", dest="mode", action="store_const", const="stream", help="same as --mode stream")
+    p.add_argument("--bidirectional", dest="mode", action="store_const", const="offline",
+                   help="same as --mode offline (the default)")
     p.add_argument("--isolated-min-found", type=int, default=3, metavar="N",
                    help="a part none of whose linked neighbours is found keeps its markers unlabeled unless "
                         "N of them are observed (default 3: label it; 4: conservative, nearly no wrong labels)")
@@ -96,9 +105,9 @@ def run(args: argparse.Namespace) -> int:
     pts[np.all(pts == 0.0, axis=2)] = np.nan  # x = y = z = 0 is "missing" in many C3D writers
     t0 = time.perf_counter()
     out, est, assignment, results = label_points(
-        model, pts, args.threads, args.method, args.prior, max(1, args.chunk),
+        model, pts, args.threads, args.method, args.mode != "per-frame", max(1, args.chunk),
         progress=not args.quiet and take.num_frames > 500, isolated_min_found=args.isolated_min_found,
-        bidirectional=args.bidirectional)
+        bidirectional=args.mode == "offline")
     wall = time.perf_counter() - t0
     names = model.marker_names
     residuals = np.where(np.isfinite(out[..., 0]), 1.0, np.nan)
@@ -113,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     full = int(np.sum(np.all(np.isfinite(out[..., 0]), axis=1)))
     unlabeled = int(np.sum(observed & (assignment < 0)))
     us = np.mean([r.time_us for r in results]) if results else 0.0
-    print(f"ptmocap label: {f} frames, {len(names)} markers -> {args.output}")
+    print(f"ptmocap label: {f} frames, {len(names)} markers, {args.mode} -> {args.output}")
     print(f"  frames fully labeled : {full} / {f} ({100.0 * full / max(1, f):.1f} %)")
     print(f"  markers estimated    : {int(est.sum())} ({100.0 * est.sum() / max(1, est.size):.2f} % of marker-frames)")
     print(f"  unlabeled points     : {unlabeled} of {int(observed.sum())} observed")
