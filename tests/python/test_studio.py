@@ -66,6 +66,9 @@ def test_default_run_reports_and_records(short_run):
     assert _figure(r"ghost points: ([\d.]+)%", out) < 3.0
     assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out) >= 75.0
     assert _figure(r"([\d.]+)% of labeled points wrong", out) <= 5.0
+    # Markers of parts with >= 3 of theirs reconstructed (the labeling goal's findable markers):
+    # 99.5 % on an idle machine (docs/studio.md).
+    assert _figure(r"parts with >= 3 reconstructed: ([\d.]+)% correctly labeled", out) >= 95.0
     assert _figure(r"(\d+) recorded", out) == processed
     # The wait for encoder samples is its own stage, not part of reconstruction; stages sum to
     # no more than the compute latency's p50 by much (percentiles do not add exactly).

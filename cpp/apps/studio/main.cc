@@ -504,7 +504,8 @@ int Run(const py::dict& spec) {
        << ",\"rms_error_mm\":" << (a.reconstructed ? std::sqrt(a.sum_sq_error_mm2 / a.reconstructed) : 0)
        << ",\"points\":" << a.points << ",\"ghost_points\":" << a.ghost_points
        << ",\"labeled_correct\":" << a.labeled_correct << ",\"labeled_wrong\":" << a.labeled_wrong
-       << ",\"unlabeled_matched\":" << a.unlabeled_matched << "}\n";
+       << ",\"unlabeled_matched\":" << a.unlabeled_matched << ",\"findable\":" << a.findable
+       << ",\"findable_correct\":" << a.findable_correct << "}\n";
   }
   return st.errors().empty() ? 0 : 1;
 }

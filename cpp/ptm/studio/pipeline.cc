@@ -360,6 +360,17 @@ void Studio::Evaluate(const Output& out) {
     a.reconstructed_3views += rec_ok && views[j] >= 3;
     if (rec_ok) a.sum_sq_error_mm2 += match_d[j];
   }
+  // Findable markers: of parts with >= 3 of their markers reconstructed.
+  std::vector<char> reconstructed_marker(model_.num_markers(), 0), findable(model_.num_markers(), 0);
+  for (int j = 0; j < M; ++j)
+    if (point_of_marker[j] >= 0 && j < static_cast<int>(truth_to_model_.size()) && truth_to_model_[j] >= 0)
+      reconstructed_marker[truth_to_model_[j]] = 1;
+  for (const label::PartModel& part : model_.parts) {
+    int seen = 0;
+    for (int mk : part.markers) seen += reconstructed_marker[mk];
+    if (seen >= 3)
+      for (int mk : part.markers) findable[mk] = 1;
+  }
   for (size_t i = 0; i < r.points.size(); ++i) {
     ++a.points;
     const int j = match_of_point[i];
@@ -370,6 +381,10 @@ void Studio::Evaluate(const Output& out) {
       continue;
     }
     const int truth_label = j < static_cast<int>(truth_to_model_.size()) ? truth_to_model_[j] : -1;
+    if (truth_label >= 0 && findable[truth_label]) {
+      ++a.findable;
+      a.findable_correct += label == truth_label;
+    }
     if (label < 0) {
       a.unlabeled_matched += truth_label >= 0;
     } else if (label == truth_label) {
@@ -498,6 +513,10 @@ std::string Studio::Report() const {
                   "wrong, %lld matched points unlabeled\n",
                   pct(a.labeled_correct, a.labeled_correct + a.unlabeled_matched + a.labeled_wrong),
                   pct(a.labeled_wrong, labeled), (long long)a.unlabeled_matched);
+    o << buf;
+    std::snprintf(buf, sizeof buf,
+                  "  labeling, markers of parts with >= 3 reconstructed: %.2f%% correctly labeled (of %lld)\n",
+                  pct(a.findable_correct, a.findable), (long long)a.findable);
     o << buf;
     if (a.estimated_with_truth > 0) {
       std::snprintf(buf, sizeof buf, "  estimated missing markers: %lld, RMS error %.2f mm\n",

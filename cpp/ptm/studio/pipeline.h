@@ -97,6 +97,9 @@ struct Accuracy {
   int64_t labeled_correct = 0;       // matched points with the right label
   int64_t labeled_wrong = 0;         // labeled points with a wrong label (incl. ghosts)
   int64_t unlabeled_matched = 0;     // matched points left unlabeled
+  // Matched points of markers whose part has >= 3 markers reconstructed (the labeling goal's
+  // "findable" markers), and those of them labeled right.
+  int64_t findable = 0, findable_correct = 0;
   int64_t estimated = 0;             // estimated missing markers
   double sum_sq_estimate_error_mm2 = 0.0;
   int64_t estimated_with_truth = 0;
