@@ -247,6 +247,8 @@ def test_cli_errors(tmp_path):
                  str(DATA / "pyCGM_Movement_trial.c3d"), "-o", str(tmp_path / "m.yaml"), "--noise-mm", "-1")
     assert r.returncode == 1, r.stderr
     assert "--noise-mm" in r.stderr and not (tmp_path / "m.yaml").exists()
+    r = _run_cli("label", "--model", "m.yaml", "x.c3d", "-o", "y.c3d", "--prior-chunk", "0")
+    assert r.returncode == 2 and "--prior-chunk" in r.stderr and ">= 1" in r.stderr and "Traceback" not in r.stderr
 
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
