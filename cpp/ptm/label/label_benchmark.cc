@@ -7,7 +7,8 @@
 // Table 1: six congruent polyhedra of 4..7 markers in scenes of 24..42 markers, no links.
 // Table 3: 20 markers on 5 asymmetric parts (10% dropout, 2 ghosts, 0.5 mm noise).
 // Full body: 48 markers on 15 parts, 10% dropout, 2 ghosts, 0.5 mm noise, with and without the
-// temporal prior (a smooth motion sampled at 240 Hz, the paper's cameras run at 262 fps).
+// temporal prior (a smooth motion sampled at 240 Hz, the paper's cameras run at 262 fps), and a
+// run (40-50 mm per frame) with the prior's tracks predicted by each part's motion or not.
 #include <algorithm>
 #include <benchmark/benchmark.h>
 
@@ -146,9 +147,25 @@ void RegisterAll() {
     std::vector<Scene> random_poses, motion;
     for (int f = 0; f < 200; ++f) random_poses.push_back(body.Sample(rng, 0.1, 2, 0.5));
     for (int f = 0; f < 240; ++f) motion.push_back(MakeScene(body.Motion(f / 240.0), rng, 0.1, 2, 0.5));
+    // A run: the same motion at 100 Hz carried along at 4 m/s more (40-50 mm per frame, beyond
+    // the 25 mm track radius), with tracks predicted by each part's motion or where they were.
+    std::vector<Scene> run;
+    for (int f = 0; f < 240; ++f) {
+      std::vector<Eigen::Vector3d> w = body.Motion(f / 100.0);
+      for (Eigen::Vector3d& x : w) x += Eigen::Vector3d(40.0 * f, 0, 0);
+      run.push_back(MakeScene(w, rng, 0.1, 2, 0.5));
+    }
     auto frames = std::make_shared<Frames>(Pack(random_poses));
     auto seq = std::make_shared<Frames>(Pack(motion));
+    auto running = std::make_shared<Frames>(Pack(run));
+    LabelerOptions standing_opt;
+    standing_opt.predict_motion = false;
+    auto standing = std::make_shared<Labeler>(body.model(), standing_opt);
     auto fast = std::make_shared<Labeler>(body.model(), LabelerOptions{});
+    benchmark::RegisterBenchmark("FullBody48/run_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *running, true); });
+    benchmark::RegisterBenchmark("FullBody48/run_prior_standing", [=](benchmark::State& st) {
+      RunFrames(st, *standing, *running, true);
+    });
     benchmark::RegisterBenchmark("FullBody48/no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *frames, false); });
     benchmark::RegisterBenchmark("FullBody48/motion_no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, false); });
     benchmark::RegisterBenchmark("FullBody48/motion_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, true); });
@@ -206,6 +223,11 @@ void PrintTables() {
     std::printf("Full body 48 markers, 10%% dropout, 2 ghosts: random poses %.2f us (goal <= 30), motion %.2f us, "
                 "motion with prior %.2f us (goal <= 10)\n",
                 fb, fbm, fbp);
+  const double run = Get("FullBody48/run_prior"), run_still = Get("FullBody48/run_prior_standing");
+  if (run > 0 && run_still > 0)
+    std::printf("Full body running (40-50 mm per frame) with prior: %.2f us with predicted tracks, %.2f us with tracks "
+                "where the parts were (x%.2f)\n",
+                run, run_still, run_still / run);
 }
 
 }  // namespace
