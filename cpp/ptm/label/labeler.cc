@@ -353,7 +353,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     LabelResult reduced;
     reduced.parts = prior->parts;
     for (int p = 0; p < np; ++p)
-      if (ws->pruned[p] && ws->rejected[p]) reduced.parts[p].trackable = false;
+      if (ws->rejected[p]) reduced.parts[p].trackable = false;  // rejected: tracked, not chosen
     LabelResult fresh = LabelFrame(xyz, n, &reduced, ws, parallel_parts);
     UpdateTracks(prior, &fresh);
     return fresh;

@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
     pts[np.all(pts == 0.0, axis=2)] = np.nan  # x = y = z = 0 is "missing" in many C3D writers
     t0 = time.perf_counter()
     out, est, assignment, results = label_points(
-        model, pts, args.threads, args.method, args.mode != "per-frame", max(1, args.chunk),
+        model, pts, args.threads, args.method, args.mode != "per-frame", args.chunk,
         progress=not args.quiet and take.num_frames > 500, isolated_min_found=args.isolated_min_found,
         bidirectional=args.mode == "offline", prior_chunk=args.prior_chunk)
     wall = time.perf_counter() - t0
