@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #if defined(__SSE4_1__)
@@ -284,7 +285,10 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
                 const PartSearchOptions& options, PartWorkspace* ws, CandidateSet* out) {
   out->Reset(part.num_markers);
   LoadPoints(ws, xyz, n);
-  if (static_cast<int>(ws->match.size()) < n) ws->match.resize(n);
+  // Whole words, so that the scan below reads 8 flags at a time; the tail stays 0.
+  const int words = (n + 7) / 8;
+  if (static_cast<int>(ws->match.size()) < 8 * words) ws->match.resize(8 * words);
+  std::fill(ws->match.begin() + n, ws->match.begin() + 8 * words, uint8_t{0});
   for (const TriangleSpec& t : part.triangles) {
     if (!options.all_triangles && !part.has_lookalike && out->HasFull()) break;
     ++out->triangles_searched;
@@ -302,11 +306,19 @@ void SearchPart(const CompiledPart& part, const double* xyz, int n, const Distan
         uint8_t* __restrict match = ws->match.data();
         for (int k = 0; k < n; ++k)
           match[k] = static_cast<uint8_t>((std::abs(ri[k] - t.d_ac) <= t.t_ac) & (std::abs(rj[k] - t.d_bc) <= t.t_bc));
-        for (int k = 0; k < n; ++k) {
-          if (!match[k] || k == i || k == j) continue;
-          ++out->triangle_hits;
-          if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
-          Confirm(part, t, i, j, k, xyz, n, options, ws, out);
+        // Most pairs match no third point (and a loose part's tolerances let many pairs
+        // through): skip 8 flags per word, then visit the set bytes.
+        for (int w = 0; w < words; ++w) {
+          uint64_t bits;
+          std::memcpy(&bits, match + 8 * w, sizeof bits);
+          while (bits) {
+            const int k = 8 * w + __builtin_ctzll(bits) / 8;
+            bits &= bits - 1;  // each flag is 0 or 1: its byte holds one set bit
+            if (k == i || k == j) continue;
+            ++out->triangle_hits;
+            if (out->HasTriangle(t.a, t.b, t.c, i, j, k)) continue;
+            Confirm(part, t, i, j, k, xyz, n, options, ws, out);
+          }
         }
       }
     }
