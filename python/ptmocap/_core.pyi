@@ -1345,6 +1345,7 @@ class LabelerOptions:
     all_triangles: bool
     bidirectional: bool
     method: LabelMethod
+    partial_neighbours: bool
     predict_motion: bool
     share_searches: bool
     use_prior: bool
@@ -1475,6 +1476,9 @@ class PartResult:
         ...
     @property
     def num_found(self) -> int:
+        ...
+    @property
+    def partly_seen_neighbour(self) -> bool:
         ...
     @property
     def predicted_rotation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]:

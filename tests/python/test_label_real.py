@@ -293,26 +293,47 @@ def test_offline_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
-def test_running_needs_predicted_and_coasting_tracks():
+def test_running_needs_predicted_and_coasting_tracks(walking2_stream):
     # dataWithNaNs is a run at 100 Hz: 23 % of marker steps exceed the 25 mm track radius. The
-    # stream reaches the goal only with both: tracks carried by each part's motion
-    # (predict_motion) and coasting through lost frames (track_coast_frames = 3).
+    # stream reaches the goal only with tracks carried by each part's motion (predict_motion);
+    # coasting through lost frames (track_coast_frames = 3) adds to it, and carries walking2's
+    # lone clusters through their dropouts.
     take = "opensim-core_dataWithNaNsWithSpaces.trc"
     both = la.evaluate(take, max_frames=400, seed=0, prior=True)
     standing = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"predict_motion": 0})
     no_coast = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"track_coast_frames": 0})
     assert both.findable >= 99.5 and both.wrong <= 0.1, both
-    assert standing.findable < both.findable - 0.5, (both, standing)
-    assert no_coast.findable < both.findable - 0.25, (both, no_coast)
+    assert standing.findable < 99.5 and standing.findable < both.findable - 0.3, (both, standing)
+    assert no_coast.findable < both.findable - 0.2, (both, no_coast)
     walking2 = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
                            options={"track_coast_frames": 0})
-    assert walking2.findable < 93.0, walking2  # 95.0 with coasting (test_walking2_stream_floor)
+    assert walking2.findable < walking2_stream.findable - 2.0, (walking2_stream, walking2)
 
 
 def test_walking2_stream_floor(walking2_stream):
-    # walking2 stays below the goal (lone clusters at the edge of the volume, a trunk that bends
-    # beyond the fit): a floor, not the goal.
-    assert walking2_stream.findable >= 94.5 and walking2_stream.wrong <= 0.05, walking2_stream
+    # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
+    # volume with no neighbour seen even in part, a trunk that bends beyond the fit): a floor,
+    # not the goal.
+    assert walking2_stream.findable >= 97.5 and walking2_stream.wrong <= 0.05, walking2_stream
+
+
+def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):
+    # A lone cluster beside two markers of its neighbour (too few to find it): where those two
+    # points lie against the link bands tells the cluster's turned-round labeling, or a
+    # congruent cluster of another segment, from the right one (partial_neighbours).
+    off = {"partial_neighbours": 0}
+    walking2_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
+    assert walking2_stream.findable > walking2_off.findable + 1.5, (walking2_stream, walking2_off)
+    assert walking2_stream.wrong <= walking2_off.wrong, (walking2_stream, walking2_off)
+    # Per frame, it lifts KneeltoProne01 over the goal, and walking2 labels more with fewer wrong.
+    kneel = la.evaluate("auto-marker-label_KneeltoProne01.c3d", max_frames=400, seed=0)
+    kneel_off = la.evaluate("auto-marker-label_KneeltoProne01.c3d", max_frames=400, seed=0, options=off)
+    assert kneel.findable >= 99.5 and kneel.wrong <= 0.2, kneel
+    assert kneel_off.findable < 99.5 and kneel.wrong <= kneel_off.wrong, kneel_off
+    per_frame = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0)
+    per_frame_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, options=off)
+    assert per_frame.findable > per_frame_off.findable + 3.0, (per_frame, per_frame_off)
+    assert per_frame.wrong <= per_frame_off.wrong, (per_frame, per_frame_off)
 
 
 def test_lone_triangles_must_fit_tightly(walking2_stream):

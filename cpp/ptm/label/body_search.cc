@@ -238,20 +238,50 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
+bool Isolated(const CompiledBody& body, int p, const std::vector<int>& chosen) {
+  if (body.neighbours[p].empty()) return false;
+  for (int q : body.neighbours[p])
+    if (chosen[q] >= 0) return false;
+  return true;
+}
+
+// Whether the solution applied to ws gives point pt only to parts that are isolated there and
+// have no partly seen neighbour (or to no part): a rival the partial evidence outweighs.
+bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, int pt, const BodyWorkspace& ws,
+               const PartialEvidence& evidence, int num_points) {
+  if (ws.point_count[pt] == 0) return true;
+  const int np = static_cast<int>(body.parts.size());
+  for (int r = 0; r < np; ++r) {
+    const int cr = ws.chosen[r];
+    if (cr < 0) continue;
+    const int* map = sets[r].mapping(cr);
+    if (std::find(map, map + body.parts[r].num_markers, pt) == map + body.parts[r].num_markers) continue;
+    if (!Isolated(body, r, ws.chosen) ||
+        PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen))
+      return false;
+  }
+  return true;
+}
+
 // Marks the vertices of the chosen solution whose point another solution, applied to ws
-// (point_count / point_marker), labels differently.
+// (point_count / point_marker / chosen), labels differently (unless the partial evidence
+// outweighs that solution there).
 void MarkDifferent(const CompiledBody& body, const std::vector<CandidateSet>& sets, const BodyChoice& choice,
-                   const BodyWorkspace& ws, std::vector<std::vector<char>>* ambiguous) {
+                   const BodyWorkspace& ws, std::vector<std::vector<char>>* ambiguous,
+                   const PartialEvidence* evidence = nullptr, int num_points = 0) {
   const int np = static_cast<int>(body.parts.size());
   for (int p = 0; p < np; ++p) {
     const int c = choice.chosen[p];
     if (c < 0) continue;
     const int* map = sets[p].mapping(c);
+    const bool supported = evidence && evidence->supported[p];
     for (int v = 0; v < body.parts[p].num_markers; ++v) {
       const int pt = map[v];
-      if (pt < 0) continue;
+      if (pt < 0 || (*ambiguous)[p][v]) continue;
       const int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
-      if (label != body.part_markers[p][v]) (*ambiguous)[p][v] = 1;
+      if (label == body.part_markers[p][v]) continue;
+      if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points)) continue;
+      (*ambiguous)[p][v] = 1;
     }
   }
 }
@@ -306,7 +336,9 @@ struct Dfs {
   }
 
   // Marks the vertices of the chosen solution whose point this solution labels differently.
-  void OnLeaf() { MarkDifferent(body, sets, *choice, *ws, ambiguous); }
+  const PartialEvidence* evidence = nullptr;
+  int num_points = 0;
+  void OnLeaf() { MarkDifferent(body, sets, *choice, *ws, ambiguous, evidence, num_points); }
 
   void Run(int depth, double score) {
     if (aborted) return;
@@ -409,9 +441,42 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   return dfs.best;
 }
 
+void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence) {
+  const int np = static_cast<int>(body.parts.size());
+  evidence->supported.assign(np, 0);
+  ResetWorkspace(body, num_points, ws);
+  for (int q = 0; q < np; ++q)
+    if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
+  for (int p = 0; p < np; ++p) {
+    const int c = choice->chosen[p];
+    if (c < 0 || !Isolated(body, p, choice->chosen)) continue;
+    if (PartlySeenNeighbour(body, sets, p, c, evidence->pts, num_points, ws->point_count, ws->chosen)) {
+      evidence->supported[p] = 1;
+      continue;
+    }
+    // The one other candidate within the margin that fits the rest of the solution and has the
+    // evidence (the search chose between near equals by their residuals alone).
+    Apply(body, sets, p, c, -1, ws);
+    int other = -1, count = 0;
+    for (int c2 = 0; c2 < sets[p].size() && count < 2; ++c2) {
+      if (c2 == c || sets[p][c2].score <= sets[p][c].score - margin + kEps) continue;
+      if (!Compatible(body, sets, p, c2, *ws)) continue;
+      if (PartlySeenNeighbour(body, sets, p, c2, evidence->pts, num_points, ws->point_count, ws->chosen)) {
+        other = c2;
+        ++count;
+      }
+    }
+    const int keep = count == 1 ? other : c;
+    Apply(body, sets, p, keep, +1, ws);
+    choice->chosen[p] = keep;
+    evidence->supported[p] = count == 1;
+  }
+}
+
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
-                     std::vector<std::vector<char>>* ambiguous) {
+                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence) {
   const int np = static_cast<int>(body.parts.size());
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
@@ -438,7 +503,7 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
       ResetWorkspace(body, num_points, ws);
       for (int q = 0; q < np; ++q)
         if (chosen[q] >= 0) Apply(body, sets, q, chosen[q], +1, ws);
-      MarkDifferent(body, sets, choice, *ws, ambiguous);
+      MarkDifferent(body, sets, choice, *ws, ambiguous, evidence, num_points);
     }
     return;
   }
@@ -449,6 +514,8 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
   dfs.threshold = choice.score - margin;
   dfs.ambiguous = ambiguous;
   dfs.choice = &choice;
+  dfs.evidence = evidence;
+  dfs.num_points = num_points;
   dfs.Prepare();
   dfs.Run(0, 0.0);
 }
@@ -531,7 +598,7 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
 
 void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                const BodyChoice& choice, double margin, int64_t max_combinations, BodyWorkspace* ws,
-                               std::vector<std::vector<char>>* ambiguous) {
+                               std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence) {
   const int np = static_cast<int>(body.parts.size());
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
@@ -542,8 +609,49 @@ void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<Candi
   EnumerateCombinations(body, sets, num_points, max_combinations, ws, &complete,
                         [&](const std::vector<int>& combo, double score) {
                           if (score > threshold + kEps && KeysOrdered(body, sets, combo))
-                            MarkDifferent(body, sets, choice, *ws, ambiguous);
+                            MarkDifferent(body, sets, choice, *ws, ambiguous, evidence, num_points);
                         });
+}
+
+bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                         const double* pts, int num_points, const std::vector<int>& point_count,
+                         const std::vector<int>& chosen) {
+  if (pts == nullptr) return false;
+  const int* map = sets[p].mapping(c);
+  const int m = body.parts[p].num_markers;
+  auto point = [pts](int i) { return Eigen::Vector3d(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]); };
+  auto is_free = [&](int i) { return point_count[i] == 0 && std::find(map, map + m, i) == map + m; };
+  // Whether point u satisfies every band from the candidate's observed vertices to q's marker a
+  // (and there is at least one).
+  auto in_bands = [&](int q, int a, int u) {
+    const Eigen::Vector3d x = point(u);
+    int bands = 0;
+    for (const CompiledBody::LinkRef& l : body.links[p]) {
+      if (l.other_part != q || l.other_local != a || map[l.local] < 0) continue;
+      const double d = (x - point(map[l.local])).norm();
+      if (d < l.min_mm || d > l.max_mm) return false;
+      ++bands;
+    }
+    return bands > 0;
+  };
+  for (int q : body.neighbours[p]) {
+    if (chosen[q] >= 0) continue;
+    const CompiledPart& part_q = body.parts[q];
+    for (int a = 0; a < part_q.num_markers; ++a)
+      for (int b = a + 1; b < part_q.num_markers; ++b) {
+        const double d_ab = (part_q.local[a] - part_q.local[b]).norm();
+        const double t_ab = part_q.vertex_tolerance[a] + part_q.vertex_tolerance[b];
+        for (int u = 0; u < num_points; ++u) {
+          if (!is_free(u) || !in_bands(q, a, u)) continue;
+          for (int w = 0; w < num_points; ++w) {
+            if (w == u || !is_free(w)) continue;
+            if (std::abs((point(u) - point(w)).norm() - d_ab) > t_ab) continue;
+            if (in_bands(q, b, w)) return true;
+          }
+        }
+      }
+  }
+  return false;
 }
 
 }  // namespace ptm::label

@@ -88,6 +88,35 @@ struct BodyWorkspace {
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      int64_t max_nodes, BodyWorkspace* ws, double near_margin = -1.0);
 
+// Evidence for a chosen part none of whose linked neighbours was found (isolated): a neighbour
+// seen through only two markers, too few to be found. A lone near-isosceles thigh cluster at the
+// edge of the volume fits its turned-round labeling almost as well as the right one, and a thigh
+// plate fits the congruent shank plate; two unlabeled points where the pelvis's or the shank's
+// markers must be (their own distance, and every link band to the part's observed markers, in
+// range) tell the hypotheses apart.
+struct PartialEvidence {
+  const double* pts = nullptr;  // the num_points points, xyz (mm)
+  // Per part: whether the chosen solution leaves it isolated with a partly seen neighbour
+  // (WeighPartialEvidence).
+  std::vector<char> supported;
+};
+
+// Whether candidate c of part p has a linked neighbour q that is not chosen (chosen[q] < 0) whose
+// markers a and b (each with at least one link band to an observed vertex of the candidate) two
+// free points (point_count 0, not the candidate's) match: |u - w| within q's a-b distance plus the
+// two vertex tolerances, every band from the candidate's observed vertices to a (to b) within
+// [min_mm, max_mm] at u (at w).
+bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                         const double* pts, int num_points, const std::vector<int>& point_count,
+                         const std::vector<int>& chosen);
+
+// Call after SolveBody (before FindAmbiguities): sets evidence->supported for every chosen part
+// isolated in *choice. An isolated part whose chosen candidate has no partly seen neighbour
+// while exactly one other of its candidates does (scoring within `margin` of it, and fitting
+// the rest of the solution) takes that one instead (choice->score is left as it was).
+void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence);
+
 // Marks, per chosen part, the vertices whose label is ambiguous: some whole-body solution scoring
 // within `margin` of the chosen one (units of rms / tolerance; support and link bonuses count as
 // in SolveBody) labels the vertex's point differently (another mapping of the part, another part on the same points, or
@@ -96,9 +125,12 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
 // Call right after SolveBody() with the same workspace; if SolveBody kept the near solutions
 // (near_margin >= margin, no overflow), they are used instead of another search.
 // ambiguous[p][v] = 1 for those vertices.
+// With evidence (from WeighPartialEvidence): a chosen isolated part with a partly seen neighbour is not
+// made ambiguous by a solution that gives its points to no part, or only to parts that are
+// isolated there and have no partly seen neighbour themselves (the evidence breaks the tie).
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
-                     std::vector<std::vector<char>>* ambiguous);
+                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr);
 
 BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                int64_t max_combinations, BodyWorkspace* ws);
@@ -107,6 +139,6 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
 // functions take interchangeable parts (symmetry_class) in increasing key order, as SolveBody does.
 void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                const BodyChoice& choice, double margin, int64_t max_combinations, BodyWorkspace* ws,
-                               std::vector<std::vector<char>>* ambiguous);
+                               std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr);
 
 }  // namespace ptm::label

@@ -58,6 +58,7 @@ struct Labeler::Workspace {
   std::vector<std::tuple<double, int, int>> extra_pairs;
   std::vector<char> point_used, extra_done;
   std::vector<std::vector<char>> ambiguous;
+  PartialEvidence evidence;
   std::vector<char> claimed;
   std::vector<int> sub_rows;
   std::vector<double> sub_pts;
@@ -212,8 +213,9 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
     PartResult& now = result->parts[p];
     now.has_motion = now.trackable = false;
     now.frames_lost = 0;
-    // Nothing corroborates a lone triangle (three markers, no neighbour found) that was not
-    // itself tracked: tracking would carry a chance match on for as long as it stays alone.
+    // Nothing corroborates a lone triangle (three markers, no neighbour found, none partly seen)
+    // that was not itself tracked: tracking would carry a chance match on for as long as it stays
+    // alone.
     const bool lone = now.isolated && now.num_found < 4 && !now.tracked;
     if (now.found && now.num_ambiguous == 0 && !lone) {
       if (have) {
@@ -383,12 +385,16 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   for (int p = 0; p < np; ++p)
     if (ws->pruned[p] && choice.chosen[p] < 0) ws->rejected[p] = 1, all_kept = false;
   if (!all_kept) return false;
+  ws->evidence.pts = pts;
+  PartialEvidence* evidence = options_.partial_neighbours ? &ws->evidence : nullptr;
+  if (evidence) WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence);
   if (options_.method == Method::kFast)
     FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes, &ws->body_ws,
-                    &ws->ambiguous);
+                    &ws->ambiguous, evidence);
   else
     FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
-                              &ws->body_ws, &ws->ambiguous);
+                              &ws->body_ws, &ws->ambiguous, evidence);
+  auto partly_seen = [&](int p) { return evidence != nullptr && evidence->supported[p] != 0; };
   // A chosen part with links none of which reaches a chosen neighbour.
   auto isolated = [&](int p) {
     if (body_.neighbours[p].empty()) return false;
@@ -423,6 +429,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     if (c < 0) continue;
     pr.found = true;
     pr.isolated = isolated(p);
+    pr.partly_seen_neighbour = partly_seen(p);
     pr.num_found = set[c].num_found;
     pr.rms_mm = set[c].rms_mm;
     pr.world_from_part = set[c].world_from_part;

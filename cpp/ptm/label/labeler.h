@@ -120,6 +120,14 @@ struct LabelerOptions {
   // were right and 19 wrong per frame (338 and 14 as streams); also within 3 mm, 614 and 6 (319
   // and 2). Scale it with the labeling system's noise.
   double isolated_max_rms_mm = 3.0;
+  // An isolated part (above) with a partly seen neighbour: two unlabeled points where a linked
+  // part's markers must be (their own distance and every link band in range), too few for that
+  // part to be found (PartialEvidence). That breaks its ties with rival solutions that have no
+  // such evidence for its points (its turned-round labeling, a congruent cluster of another
+  // segment). It is no exemption from the isolated rules above: exempted, the five real takes
+  // gained up to 0.8 % findable labels, but wrong labels rose (walking2 per frame 0.23 -> 0.33 %,
+  // pyCGM's stream 0 -> 0.08 %).
+  bool partial_neighbours = true;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value
@@ -135,6 +143,7 @@ struct PartResult {
   bool tracked = false;  // found through the temporal prior
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
+  bool partly_seen_neighbour = false;  // isolated, with a neighbour seen through two points
   // Found here and in the prior, unambiguous and through the same observed markers in both: the
   // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
   // Seen through other markers than in the prior (a pose fitted to another subset is biased by

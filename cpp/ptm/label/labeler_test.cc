@@ -603,6 +603,79 @@ TEST(Labeler, JointResolvesANearSymmetricCluster) {
   }
 }
 
+TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
+  // The isosceles shank alone (SB and SC swapped fit as well) beside two thigh markers, too few
+  // for the thigh to be found: where those two points lie against the link bands tells the
+  // shank's two labelings apart. No joint; bands of +-8 mm on every thigh-shank pair.
+  BodyModel m = ThighAndIsoscelesShank(false);
+  RigidTransform shank;
+  shank.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  shank.translation = Eigen::Vector3d(10, 60, -420) - shank.rotation * Eigen::Vector3d(0, 60, 0);
+  std::vector<Eigen::Vector3d> world;  // T1..T4, SA, SB, SC
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  for (int t = 0; t < 4; ++t)
+    for (int s = 4; s < 7; ++s) {
+      const double d = (world[t] - world[s]).norm();
+      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
+    }
+  // The swapped shank puts some band 8 mm or more out (else this scene could not tell them apart).
+  double swap_gap = 0;
+  for (int t : {2, 3}) swap_gap = std::max(swap_gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
+  ASSERT_GT(swap_gap, 16.0);
+  // Bands wide enough for both labelings: the evidence is there for either, and breaks no tie.
+  BodyModel wide = m;
+  for (LinkBand& b : wide.links[0].bands) b.min_mm -= swap_gap + 2.0, b.max_mm += swap_gap + 2.0;
+  LabelerOptions off;
+  off.partial_neighbours = false;
+  LabelerOptions ref;
+  ref.method = Method::kReference;
+  Labeler lab(m, {}), lab_off(m, off), lab_ref(m, ref), lab_wide(wide, {});
+  std::mt19937_64 rng(5);
+  for (int trial = 0; trial < 20; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 30.0 * trial);
+    // Seen: T3, T4 (the thigh's knee end) and the shank; in odd trials T3 and T4 are 30 mm off
+    // where the bands put them.
+    const Eigen::Vector3d off_bands = trial % 2 ? Eigen::Vector3d(0, 0, 30) : Eigen::Vector3d::Zero();
+    const std::vector<int> seen = {2, 3, 4, 5, 6};
+    std::vector<Eigen::Vector3d> moved;
+    for (int k : seen) moved.push_back(t * (world[k] + (k < 4 ? off_bands : Eigen::Vector3d::Zero())));
+    Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
+    for (int& id : s.truth)
+      if (id >= 0) id = seen[id];
+    const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points());
+    const LabelResult c = lab_ref.Label(s.xyz.data(), s.num_points());
+    const LabelResult w = lab_wide.Label(s.xyz.data(), s.num_points());
+    // Wide bands: with T3 and T4 where they belong, both labelings have the evidence (a tie left
+    // unlabeled); 30 mm off, only the right one may keep it.
+    if (trial % 2 == 0) {
+      EXPECT_EQ(w.assignment, b.assignment) << "trial " << trial;
+    }
+    for (int k = 0; k < s.num_points(); ++k) {
+      if (w.assignment[k] >= 0) {
+        EXPECT_EQ(w.assignment[k], s.truth[k]) << "trial " << trial << " point " << k;
+      }
+    }
+    EXPECT_FALSE(a.parts[0].found) << "trial " << trial;
+    ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated) << "trial " << trial;
+    EXPECT_EQ(a.parts[1].partly_seen_neighbour, trial % 2 == 0) << "trial " << trial;
+    EXPECT_FALSE(b.parts[1].partly_seen_neighbour) << "trial " << trial;
+    EXPECT_EQ(c.assignment, a.assignment) << "trial " << trial;
+    for (int k = 0; k < s.num_points(); ++k) {
+      const int id = s.truth[k];
+      EXPECT_EQ(b.assignment[k], id == 4 ? 4 : -1) << "trial " << trial << " point " << k;  // SB, SC ambiguous
+      if (trial % 2 == 0) {
+        EXPECT_EQ(a.assignment[k], id >= 4 ? id : -1) << "trial " << trial << " point " << k;
+      } else {
+        EXPECT_EQ(a.assignment[k], b.assignment[k]) << "trial " << trial << " point " << k;
+      }
+    }
+  }
+}
+
 TEST(Labeler, JointStretchedBeyondItsFitIsScoredNotRejected) {
   // A joint gap of 4 tolerances (40 mm; a spine flexed further than the fit saw) still holds
   // the near-symmetric shank; 8 (80 mm, a cluster of another segment) rejects it.
