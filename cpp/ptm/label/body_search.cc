@@ -313,16 +313,48 @@ struct Dfs {
 
   // Per symmetric part: its candidates' keys and its interchangeable peers (computed once).
   std::vector<std::vector<int>> keys{}, peers{};
+  // Per symmetric part searched before all its later-index peers, with the same candidates as
+  // each of them (the paper's congruent polyhedra): the peers after it can only take candidates
+  // of larger keys, one per key (candidates of one key share a point), so at most avail[p][c] of
+  // its `later[p]` later peers can be present once it takes candidate c, and none once it is
+  // absent. Each present one adds at most gain[p]. The suffix bound counts all of them.
+  std::vector<int> later{};
+  std::vector<std::vector<int>> avail{};
+  std::vector<double> gain{};
   void Prepare() {
     const int np = static_cast<int>(body.parts.size());
     keys.assign(np, {});
     peers.assign(np, {});
+    later.assign(np, 0);
+    avail.assign(np, {});
+    gain.assign(np, 0.0);
     for (int p = 0; p < np; ++p) {
       if (!has_symmetry[p]) continue;
       for (int c = 0; c < sets[p].size(); ++c) keys[p].push_back(Key(sets[p], c));
       const int cls = body.symmetry_class[p] >= 0 ? body.symmetry_class[p] : p;
       for (int q = 0; q < np; ++q)
         if (q != p && (body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q) == cls) peers[p].push_back(q);
+    }
+    for (int p = 0; p < np; ++p) {
+      if (!has_symmetry[p] || ws->depth_of[p] < 0) continue;
+      bool chain = true;
+      int n_later = 0;
+      for (int q : peers[p]) {
+        if (ws->depth_of[q] < 0) continue;  // no candidates: never present
+        if ((q > p) != (ws->depth_of[q] > ws->depth_of[p])) chain = false;
+        if (ws->depth_of[q] > ws->depth_of[p]) {
+          ++n_later;
+          chain = chain && keys[q] == keys[p] && sets[q][0].score == sets[p][0].score;
+        }
+      }
+      if (!chain || n_later == 0) continue;
+      later[p] = n_later;
+      gain[p] = std::max(0.0, sets[p][0].score);
+      std::vector<int> distinct = keys[p];
+      std::sort(distinct.begin(), distinct.end());
+      distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+      for (int c = 0; c < sets[p].size(); ++c)
+        avail[p].push_back(static_cast<int>(distinct.end() - std::upper_bound(distinct.begin(), distinct.end(), keys[p][c])));
     }
   }
   // Whether part p may take key `key` given its decided peers (q < p: key[q] <= key).
@@ -371,14 +403,19 @@ struct Dfs {
       if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= Floor() + kEps) break;  // sorted
       const int key = symmetric ? keys[p][c] : 0;
       if (symmetric && !Ordered(p, key)) continue;
-      double gain = 0.0;
-      if (!Compatible(body, sets, p, c, *ws, &gain)) continue;
+      if (later[p] > 0 && later[p] > avail[p][c] &&
+          score + set[c].score + link_bound + ws->suffix_bound[depth + 1] - (later[p] - avail[p][c]) * gain[p] <=
+              Floor() + kEps)
+        continue;
+      double link_gain = 0.0;
+      if (!Compatible(body, sets, p, c, *ws, &link_gain)) continue;
       Apply(body, sets, p, c, +1, ws);
       ws->key[p] = key;
-      Run(depth + 1, score + set[c].score + gain);
+      Run(depth + 1, score + set[c].score + link_gain);
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
+    if (later[p] > 0 && score + ws->suffix_bound[depth + 1] - later[p] * gain[p] <= Floor() + kEps) return;
     if (!symmetric || Ordered(p, kAbsent)) {
       ws->key[p] = kAbsent;
       Run(depth + 1, score);
@@ -445,6 +482,9 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
                           double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence) {
   const int np = static_cast<int>(body.parts.size());
   evidence->supported.assign(np, 0);
+  bool any = false;
+  for (int p = 0; p < np && !any; ++p) any = choice->chosen[p] >= 0 && Isolated(body, p, choice->chosen);
+  if (!any) return;  // the common frame: every chosen part has a chosen neighbour (or no links)
   ResetWorkspace(body, num_points, ws);
   for (int q = 0; q < np; ++q)
     if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);

@@ -240,6 +240,29 @@ TEST(Labeler, ReferenceAgreesOnTable1Scenes) {
   }
 }
 
+TEST(Labeler, CongruentPartsAreBoundedByTheCandidatesLeft) {
+  // Six interchangeable parts take candidates in increasing key order, one per key: once one
+  // takes candidate c, at most the candidates of larger keys are left for the parts after it.
+  // Bounding by that, the whole-body search of a Table 1 scene visits under 100 nodes (about
+  // 165 when every later part was assumed to take its best candidate), and finds what the
+  // exhaustive reference finds.
+  LabelerOptions ref;
+  ref.method = Method::kReference;
+  for (const auto& [m, n] : std::vector<std::pair<int, int>>{{4, 24}, {4, 42}, {5, 30}, {6, 36}, {7, 42}})
+    for (uint64_t seed = 0; seed < 3; ++seed) {
+      const Table1Case tc = MakeTable1Case(m, n, 900 + seed);
+      const LabelResult a = Labeler(tc.model, {}).Label(tc.scene.xyz.data(), tc.scene.num_points());
+      const LabelResult b = Labeler(tc.model, ref).Label(tc.scene.xyz.data(), tc.scene.num_points());
+      EXPECT_LT(a.nodes, 100) << m << "x6/" << n << " seed " << seed;
+      for (int k = 0; k < tc.scene.num_points(); ++k) {
+        ASSERT_EQ(a.assignment[k] >= 0, b.assignment[k] >= 0) << m << "x6/" << n << " seed " << seed;
+        if (a.assignment[k] >= 0) {
+          EXPECT_EQ(a.assignment[k] % m, b.assignment[k] % m);
+        }
+      }
+    }
+}
+
 TEST(Labeler, SharedSearchesOfIdenticalPartsChangeNothing) {
   for (int m : {4, 6}) {
     const Table1Case tc = MakeTable1Case(m, 42, 300 + m);
