@@ -389,3 +389,20 @@ def test_isolated_min_found_trades_labels_for_certainty():
 def test_accuracy_goal(take_name):
     m = la.evaluate(take_name, max_frames=150, seed=0)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
+
+
+def test_loose_parts_are_searched_last():
+    # KneeltoProne01's hands and feet are loose clusters (tolerances 16-35 mm, 20-60 candidates a
+    # frame). Placed early in the whole-body search because a neighbour was, their wide bands
+    # pruned little and they multiplied the nodes of every part after them: 35,522 nodes in the
+    # worst of these frames (a 5 ms frame). Searched last, the worst takes under 10,000, the
+    # median about a third; the labels did not change (docs/labeling.md, "Whole body").
+    take, seg, pts = la.load("auto-marker-label_KneeltoProne01.c3d")
+    fit_frames, test_frames = la.split_frames(pts, take.rate)
+    test_frames = test_frames[np.linspace(0, len(test_frames) - 1, 400).astype(int)]
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=la.NOISE_MM)
+    frames, _, _ = la.make_frames(pts[test_frames], np.random.default_rng(0))
+    results = Labeler(model, threads=1).label_batch(frames)
+    nodes = np.array([r._raw.nodes for r in results])
+    assert nodes.max() < 10_000 and np.median(nodes) < 200, (nodes.max(), np.median(nodes))
+    assert all(r._raw.search_complete for r in results)

@@ -228,6 +228,7 @@ void ResetWorkspace(const CompiledBody& body, int num_points, BodyWorkspace* ws)
 }
 
 constexpr double kEps = 1e-9;
+constexpr int kLooseCandidates = 16;
 constexpr int kUndecided = std::numeric_limits<int>::min();
 constexpr int kAbsent = std::numeric_limits<int>::max();
 
@@ -441,7 +442,30 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   ws->order.clear();
   for (int p = 0; p < np; ++p)
     if (sets[p].size() > 0) ws->order.push_back(p);
+  // Search order: after the part with the fewest candidates, the part with the most neighbours
+  // already placed (its links then prune its candidates as soon as it is reached), ties by
+  // fewest candidates. Loose parts (more than kLooseCandidates: KneeltoProne01's hands and feet
+  // have 20-60 per frame) come last, fewest first: placed early because a neighbour is, their
+  // wide bands prune little and they multiply the nodes of every part after them. On
+  // KneeltoProne01 per frame this took the search from 370 nodes (median) and 35,522 (max) to
+  // 110 and 4,877, with the same labels.
   std::stable_sort(ws->order.begin(), ws->order.end(), [&](int a, int b) { return sets[a].size() < sets[b].size(); });
+  {
+    const int num = static_cast<int>(ws->order.size());
+    std::vector<int>& placed_links = ws->depth_of;  // scratch: per part, its neighbours placed so far
+    placed_links.assign(np, 0);
+    for (int d = 0; d < num; ++d) {
+      int best = d;
+      long best_cost = std::numeric_limits<long>::max();
+      for (int i = d; i < num; ++i) {  // order[d..] is in size order: the first wins ties
+        const int size = sets[ws->order[i]].size();
+        const long cost = size > kLooseCandidates ? 1000000L + size : -placed_links[ws->order[i]];
+        if (cost < best_cost) best = i, best_cost = cost;
+      }
+      std::rotate(ws->order.begin() + d, ws->order.begin() + best, ws->order.begin() + best + 1);
+      for (int q : body.neighbours[ws->order[d]]) ++placed_links[q];
+    }
+  }
   const int num = static_cast<int>(ws->order.size());
   // Upper bound of what depths d.. can add: their best candidates, plus the bonus of every link
   // whose later endpoint (in search order) lies there.
@@ -482,9 +506,12 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
                           double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence) {
   const int np = static_cast<int>(body.parts.size());
   evidence->supported.assign(np, 0);
+  // No other solution within the margin (SolveBody kept them all): nothing for the evidence to
+  // decide (another candidate within the margin would be one). The common tracked frame.
+  if (choice->near_margin >= margin && !choice->near_overflow && choice->complete && choice->near.empty()) return;
   bool any = false;
   for (int p = 0; p < np && !any; ++p) any = choice->chosen[p] >= 0 && Isolated(body, p, choice->chosen);
-  if (!any) return;  // the common frame: every chosen part has a chosen neighbour (or no links)
+  if (!any) return;  // every chosen part has a chosen neighbour (or no links)
   ResetWorkspace(body, num_points, ws);
   for (int q = 0; q < np; ++q)
     if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
@@ -660,35 +687,58 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
   const int* map = sets[p].mapping(c);
   const int m = body.parts[p].num_markers;
   auto point = [pts](int i) { return Eigen::Vector3d(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]); };
-  auto is_free = [&](int i) { return point_count[i] == 0 && std::find(map, map + m, i) == map + m; };
-  // Whether point u satisfies every band from the candidate's observed vertices to q's marker a
-  // (and there is at least one).
-  auto in_bands = [&](int q, int a, int u) {
-    const Eigen::Vector3d x = point(u);
-    int bands = 0;
-    for (const CompiledBody::LinkRef& l : body.links[p]) {
-      if (l.other_part != q || l.other_local != a || map[l.local] < 0) continue;
-      const double d = (x - point(map[l.local])).norm();
-      if (d < l.min_mm || d > l.max_mm) return false;
-      ++bands;
-    }
-    return bands > 0;
-  };
+  constexpr int kMaxMarkers = 64;
   for (int q : body.neighbours[p]) {
     if (chosen[q] >= 0) continue;
     const CompiledPart& part_q = body.parts[q];
-    for (int a = 0; a < part_q.num_markers; ++a)
-      for (int b = a + 1; b < part_q.num_markers; ++b) {
+    const int mq = std::min(part_q.num_markers, kMaxMarkers);
+    // The bands from the candidate's observed vertices to q's markers (squared limits), and
+    // how many reach each marker.
+    struct Band {
+      Eigen::Vector3d from;
+      double lo2, hi2;
+      int a;
+    };
+    constexpr int kMaxBands = 256;
+    Band bands[kMaxBands];
+    int nb = 0, num_bands[kMaxMarkers] = {};
+    bool overflow = false;
+    for (const CompiledBody::LinkRef& l : body.links[p])
+      if (l.other_part == q && l.other_local < mq && map[l.local] >= 0) {
+        if (nb == kMaxBands) {
+          overflow = true;  // a band not checked: no evidence rather than weaker evidence
+          break;
+        }
+        const double lo = std::max(0.0f, l.min_mm);
+        bands[nb++] = {point(map[l.local]), lo * lo, double(l.max_mm) * l.max_mm, l.other_local};
+        ++num_bands[l.other_local];
+      }
+    if (overflow) continue;
+    int with_bands = 0;
+    for (int a = 0; a < mq; ++a) with_bands += num_bands[a] > 0;
+    if (with_bands < 2) continue;
+    // Free points (not used, not the candidate's) in every band of a, per marker a.
+    std::vector<std::pair<int, int>> in_bands;  // (marker a, point)
+    for (int u = 0; u < num_points; ++u) {
+      if (point_count[u] != 0 || std::find(map, map + m, u) != map + m) continue;
+      const Eigen::Vector3d x = point(u);
+      int held[kMaxMarkers] = {};
+      for (int k = 0; k < nb; ++k) {
+        const double d2 = (x - bands[k].from).squaredNorm();
+        held[bands[k].a] += d2 >= bands[k].lo2 && d2 <= bands[k].hi2;
+      }
+      for (int a = 0; a < mq; ++a)
+        if (num_bands[a] > 0 && held[a] == num_bands[a]) in_bands.emplace_back(a, u);
+    }
+    // Two of them on different markers a, b (and points) at q's a-b distance.
+    for (size_t i = 0; i < in_bands.size(); ++i)
+      for (size_t j = i + 1; j < in_bands.size(); ++j) {
+        const auto [a, u] = in_bands[i];
+        const auto [b, w] = in_bands[j];
+        if (a == b || u == w) continue;
         const double d_ab = (part_q.local[a] - part_q.local[b]).norm();
         const double t_ab = part_q.vertex_tolerance[a] + part_q.vertex_tolerance[b];
-        for (int u = 0; u < num_points; ++u) {
-          if (!is_free(u) || !in_bands(q, a, u)) continue;
-          for (int w = 0; w < num_points; ++w) {
-            if (w == u || !is_free(w)) continue;
-            if (std::abs((point(u) - point(w)).norm() - d_ab) > t_ab) continue;
-            if (in_bands(q, b, w)) return true;
-          }
-        }
+        if (std::abs((point(u) - point(w)).norm() - d_ab) <= t_ab) return true;
       }
   }
   return false;

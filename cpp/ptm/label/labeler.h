@@ -143,7 +143,9 @@ struct PartResult {
   bool tracked = false;  // found through the temporal prior
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
-  bool partly_seen_neighbour = false;  // isolated, with a neighbour seen through two points
+  // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
+  // looked for only when a rival solution came within the ambiguity margin).
+  bool partly_seen_neighbour = false;
   // Found here and in the prior, unambiguous and through the same observed markers in both: the
   // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
   // Seen through other markers than in the prior (a pose fitted to another subset is biased by
