@@ -327,6 +327,9 @@ struct Dfs {
     keys.assign(np, {});
     peers.assign(np, {});
     later.assign(np, 0);
+    bool any_symmetry = false;
+    for (int p = 0; p < np; ++p) any_symmetry = any_symmetry || has_symmetry[p];
+    if (!any_symmetry) return;
     avail.assign(np, {});
     gain.assign(np, 0.0);
     for (int p = 0; p < np; ++p) {
@@ -399,13 +402,14 @@ struct Dfs {
     const int p = ws->order[depth];
     const CandidateSet& set = sets[p];
     const bool symmetric = has_symmetry[p];
+    const int n_later = later[p];
     for (int c = 0; c < set.size() && !aborted; ++c) {
       const double link_bound = kLinkBonus * ws->links_at[depth];
       if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= Floor() + kEps) break;  // sorted
       const int key = symmetric ? keys[p][c] : 0;
       if (symmetric && !Ordered(p, key)) continue;
-      if (later[p] > 0 && later[p] > avail[p][c] &&
-          score + set[c].score + link_bound + ws->suffix_bound[depth + 1] - (later[p] - avail[p][c]) * gain[p] <=
+      if (n_later > 0 && n_later > avail[p][c] &&
+          score + set[c].score + link_bound + ws->suffix_bound[depth + 1] - (n_later - avail[p][c]) * gain[p] <=
               Floor() + kEps)
         continue;
       double link_gain = 0.0;
@@ -416,7 +420,7 @@ struct Dfs {
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
-    if (later[p] > 0 && score + ws->suffix_bound[depth + 1] - later[p] * gain[p] <= Floor() + kEps) return;
+    if (n_later > 0 && score + ws->suffix_bound[depth + 1] - n_later * gain[p] <= Floor() + kEps) return;
     if (!symmetric || Ordered(p, kAbsent)) {
       ws->key[p] = kAbsent;
       Run(depth + 1, score);
@@ -442,7 +446,7 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
   ws->order.clear();
   for (int p = 0; p < np; ++p)
     if (sets[p].size() > 0) ws->order.push_back(p);
-  // Search order: after the part with the fewest candidates, the part with the most neighbours
+  // Search order: after the parts with the fewest candidates, the part with the most neighbours
   // already placed (its links then prune its candidates as soon as it is reached), ties by
   // fewest candidates. Loose parts (more than kLooseCandidates: KneeltoProne01's hands and feet
   // have 20-60 per frame) come last, fewest first: placed early because a neighbour is, their
@@ -454,7 +458,14 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
     const int num = static_cast<int>(ws->order.size());
     std::vector<int>& placed_links = ws->depth_of;  // scratch: per part, its neighbours placed so far
     placed_links.assign(np, 0);
-    for (int d = 0; d < num; ++d) {
+    // Parts with a single candidate (tracked ones, mostly) stay first: they branch only on
+    // being absent, in any order.
+    int first = 0;
+    while (first < num && sets[ws->order[first]].size() <= 1) {
+      for (int q : body.neighbours[ws->order[first]]) ++placed_links[q];
+      ++first;
+    }
+    for (int d = first; d < num; ++d) {
       int best = d;
       long best_cost = std::numeric_limits<long>::max();
       for (int i = d; i < num; ++i) {  // order[d..] is in size order: the first wins ties
