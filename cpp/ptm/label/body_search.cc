@@ -248,8 +248,10 @@ bool Isolated(const CompiledBody& body, int p, const std::vector<int>& chosen) {
 
 // Whether the solution applied to ws gives point pt only to parts that are isolated there and
 // have no partly seen neighbour (or to no part): a rival the partial evidence outweighs.
+// weak[r] caches, per part r of that solution, whether it is isolated with no partly seen
+// neighbour (-1: not known yet).
 bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, int pt, const BodyWorkspace& ws,
-               const PartialEvidence& evidence, int num_points) {
+               const PartialEvidence& evidence, int num_points, std::vector<signed char>* weak) {
   if (ws.point_count[pt] == 0) return true;
   const int np = static_cast<int>(body.parts.size());
   for (int r = 0; r < np; ++r) {
@@ -257,9 +259,11 @@ bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, 
     if (cr < 0) continue;
     const int* map = sets[r].mapping(cr);
     if (std::find(map, map + body.parts[r].num_markers, pt) == map + body.parts[r].num_markers) continue;
-    if (!Isolated(body, r, ws.chosen) ||
-        PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen))
-      return false;
+    signed char& w = (*weak)[r];
+    if (w < 0)
+      w = Isolated(body, r, ws.chosen) &&
+          !PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen);
+    if (!w) return false;
   }
   return true;
 }
@@ -271,17 +275,19 @@ void MarkDifferent(const CompiledBody& body, const std::vector<CandidateSet>& se
                    const BodyWorkspace& ws, std::vector<std::vector<char>>* ambiguous,
                    const PartialEvidence* evidence = nullptr, int num_points = 0) {
   const int np = static_cast<int>(body.parts.size());
+  std::vector<signed char> weak;
   for (int p = 0; p < np; ++p) {
     const int c = choice.chosen[p];
     if (c < 0) continue;
     const int* map = sets[p].mapping(c);
     const bool supported = evidence && evidence->supported[p];
+    if (supported && weak.empty()) weak.assign(np, -1);
     for (int v = 0; v < body.parts[p].num_markers; ++v) {
       const int pt = map[v];
       if (pt < 0 || (*ambiguous)[p][v]) continue;
       const int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
       if (label == body.part_markers[p][v]) continue;
-      if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points)) continue;
+      if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points, &weak)) continue;
       (*ambiguous)[p][v] = 1;
     }
   }
@@ -520,15 +526,35 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   // No other solution within the margin (SolveBody kept them all): nothing for the evidence to
   // decide (another candidate within the margin would be one). The common tracked frame.
   if (choice->near_margin >= margin && !choice->near_overflow && choice->complete && choice->near.empty()) return;
+  // The isolated parts whose points some solution within the margin labels otherwise (all
+  // isolated parts when SolveBody could not keep every such solution).
+  std::vector<char> contested(np, 0);
   bool any = false;
-  for (int p = 0; p < np && !any; ++p) any = choice->chosen[p] >= 0 && Isolated(body, p, choice->chosen);
+  for (int p = 0; p < np; ++p) any = (contested[p] = choice->chosen[p] >= 0 && Isolated(body, p, choice->chosen)) || any;
   if (!any) return;  // every chosen part has a chosen neighbour (or no links)
+  if (choice->near_margin >= margin && !choice->near_overflow && choice->complete) {
+    std::vector<char> differs(np, 0);
+    for (const auto& [score, chosen] : choice->near) {
+      if (score <= choice->score - margin + kEps) continue;
+      ResetWorkspace(body, num_points, ws);
+      for (int q = 0; q < np; ++q)
+        if (chosen[q] >= 0) Apply(body, sets, q, chosen[q], +1, ws);
+      for (int p = 0; p < np; ++p) {
+        if (!contested[p] || differs[p]) continue;
+        const int* map = sets[p].mapping(choice->chosen[p]);
+        for (int v = 0; v < body.parts[p].num_markers && !differs[p]; ++v)
+          if (map[v] >= 0 && (ws->point_count[map[v]] == 0 || ws->point_marker[map[v]] != body.part_markers[p][v]))
+            differs[p] = 1;
+      }
+    }
+    contested = differs;
+  }
   ResetWorkspace(body, num_points, ws);
   for (int q = 0; q < np; ++q)
     if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
   for (int p = 0; p < np; ++p) {
     const int c = choice->chosen[p];
-    if (c < 0 || !Isolated(body, p, choice->chosen)) continue;
+    if (c < 0 || !contested[p]) continue;
     if (PartlySeenNeighbour(body, sets, p, c, evidence->pts, num_points, ws->point_count, ws->chosen)) {
       evidence->supported[p] = 1;
       continue;
@@ -730,10 +756,11 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
     if (with_bands < 2) continue;
     // Free points (not used, not the candidate's) in every band of a, per marker a.
     std::vector<std::pair<int, int>> in_bands;  // (marker a, point)
+    int held[kMaxMarkers];
     for (int u = 0; u < num_points; ++u) {
       if (point_count[u] != 0 || std::find(map, map + m, u) != map + m) continue;
       const Eigen::Vector3d x = point(u);
-      int held[kMaxMarkers] = {};
+      std::fill(held, held + mq, 0);
       for (int k = 0; k < nb; ++k) {
         const double d2 = (x - bands[k].from).squaredNorm();
         held[bands[k].a] += d2 >= bands[k].lo2 && d2 <= bands[k].hi2;
