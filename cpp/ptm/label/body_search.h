@@ -111,8 +111,8 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
                          const std::vector<int>& chosen);
 
 // Call after SolveBody (before FindAmbiguities): sets evidence->supported for every chosen part
-// isolated in *choice, when some other solution comes within `margin` (else nothing needs it:
-// all 0). An isolated part whose chosen candidate has no partly seen neighbour
+// isolated in *choice whose points some solution within `margin` labels otherwise (the others
+// need no evidence: 0). An isolated part whose chosen candidate has no partly seen neighbour
 // while exactly one other of its candidates does (scoring within `margin` of it, and fitting
 // the rest of the solution) takes that one instead (choice->score is left as it was).
 void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,

@@ -213,9 +213,11 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
     PartResult& now = result->parts[p];
     now.has_motion = now.trackable = false;
     now.frames_lost = 0;
-    // Nothing corroborates a lone triangle (three markers, no neighbour found, none partly seen)
-    // that was not itself tracked: tracking would carry a chance match on for as long as it stays
-    // alone.
+    // Nothing corroborates a lone triangle (three markers, no neighbour found) that was not
+    // itself tracked: tracking would carry a chance match on for as long as it stays alone. A
+    // partly seen neighbour does not change that: a left thigh cluster on the right thigh's
+    // markers beside the right half of the pelvis has the same (mirror) evidence, and tracked,
+    // walking2's backward pass carried one for frames (docs/labeling.md).
     const bool lone = now.isolated && now.num_found < 4 && !now.tracked;
     if (now.found && now.num_ambiguous == 0 && !lone) {
       if (have) {

@@ -144,7 +144,7 @@ struct PartResult {
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
   // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
-  // looked for only when a rival solution came within the ambiguity margin).
+  // looked for only when a solution within the ambiguity margin labels its points otherwise).
   bool partly_seen_neighbour = false;
   // Found here and in the prior, unambiguous and through the same observed markers in both: the
   // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
