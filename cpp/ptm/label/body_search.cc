@@ -239,13 +239,6 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
-bool Isolated(const CompiledBody& body, int p, const std::vector<int>& chosen) {
-  if (body.neighbours[p].empty()) return false;
-  for (int q : body.neighbours[p])
-    if (chosen[q] >= 0) return false;
-  return true;
-}
-
 // Whether the solution applied to ws gives point pt only to parts that are isolated there and
 // have no partly seen neighbour (or to no part): a rival the partial evidence outweighs.
 // weak[r] caches, per part r of that solution, whether it is isolated with no partly seen
@@ -261,7 +254,7 @@ bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, 
     if (std::find(map, map + body.parts[r].num_markers, pt) == map + body.parts[r].num_markers) continue;
     signed char& w = (*weak)[r];
     if (w < 0)
-      w = Isolated(body, r, ws.chosen) &&
+      w = IsIsolated(body, r, ws.chosen) &&
           !PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen);
     if (!w) return false;
   }
@@ -530,7 +523,7 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   // isolated parts when SolveBody could not keep every such solution).
   std::vector<char> contested(np, 0);
   bool any = false;
-  for (int p = 0; p < np; ++p) any = (contested[p] = choice->chosen[p] >= 0 && Isolated(body, p, choice->chosen)) || any;
+  for (int p = 0; p < np; ++p) any = (contested[p] = choice->chosen[p] >= 0 && IsIsolated(body, p, choice->chosen)) || any;
   if (!any) return;  // every chosen part has a chosen neighbour (or no links)
   if (choice->near_margin >= margin && !choice->near_overflow && choice->complete) {
     std::vector<char> differs(np, 0);
@@ -715,6 +708,13 @@ void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<Candi
                           if (score > threshold + kEps && KeysOrdered(body, sets, combo))
                             MarkDifferent(body, sets, choice, *ws, ambiguous, evidence, num_points);
                         });
+}
+
+bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen) {
+  if (body.neighbours[p].empty()) return false;
+  for (int q : body.neighbours[p])
+    if (chosen[q] >= 0) return false;
+  return true;
 }
 
 bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,

@@ -88,6 +88,10 @@ struct BodyWorkspace {
 BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      int64_t max_nodes, BodyWorkspace* ws, double near_margin = -1.0);
 
+// Whether part p has links and none of its linked neighbours is chosen (chosen: per part, a
+// candidate or -1).
+bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen);
+
 // Evidence for a chosen part none of whose linked neighbours was found (isolated): a neighbour
 // seen through only two markers, too few to be found. A lone near-isosceles thigh cluster at the
 // edge of the volume fits its turned-round labeling almost as well as the right one, and a thigh

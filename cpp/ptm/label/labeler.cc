@@ -398,12 +398,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
                               &ws->body_ws, &ws->ambiguous, evidence);
   auto partly_seen = [&](int p) { return evidence != nullptr && evidence->supported[p] != 0; };
   // A chosen part with links none of which reaches a chosen neighbour.
-  auto isolated = [&](int p) {
-    if (body_.neighbours[p].empty()) return false;
-    for (int q : body_.neighbours[p])
-      if (choice.chosen[q] >= 0) return false;
-    return true;
-  };
+  auto isolated = [&](int p) { return IsIsolated(body_, p, choice.chosen); };
   for (int p = 0; p < np; ++p) {
     const int c = choice.chosen[p];
     // A tracked part is corroborated by the previous frame.
