@@ -57,11 +57,15 @@ def test_default_run_reports_and_records(short_run):
     assert processed == pytest.approx(3 * 262, abs=1)
     assert _figure(r"(\d+) dropped at the input", out) == 0  # --every-frame
     assert "accuracy against the simulator's ground truth" in out
-    # With the packaged calibration, nearly every marker seen by >= 2 cameras is reconstructed,
+    # With the packaged calibration, nearly every marker seen by >= 2 cameras in use (image on
+    # time, head pose known; a starved machine leaves camera-frames out, counted apart) is reconstructed,
     # at millimetre-class error, with few ghosts. (Ghosts come mostly from head angles in the
     # first second, while the heads slew to the subject: the encoder samples' host timestamps
     # are only as good as the Modbus round trip; bounds leave room for a loaded machine.)
-    assert _figure(r"([\d.]+)% of those seen by >=2", out) >= 99.0
+    assert _figure(r"([\d.]+)% of those seen by >=2 cameras in use", out) >= 99.0
+    seen_all = _figure(r"seen by >=2 cameras: ([\d.]+)%", out)
+    seen_in_use = _figure(r"by >=2 in use: ([\d.]+)%", out)
+    assert 0 < seen_in_use <= seen_all
     assert _figure(r"3D RMS error: ([\d.]+) mm", out) < 2.0
     assert _figure(r"ghost points: ([\d.]+)%", out) < 3.0
     assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out) >= 75.0

@@ -316,10 +316,21 @@ void Studio::Evaluate(const Output& out) {
   const sim::FrameTruth& t = *out.truth;
   const FrameRecord& r = out.record;
   const int M = static_cast<int>(t.points.rows());
-  std::vector<int> views(M, 0);
-  for (const auto& ct : t.cameras)
-    for (int j = 0; j < M && j < static_cast<int>(ct.flags.size()); ++j)
-      views[j] += (ct.flags[j] & sim::kDrawn) ? 1 : 0;
+  // Views by the cameras whose frame reconstruction used (image on time, head pose known): what
+  // reconstruction could have seen. Views by all cameras are counted apart (left-out camera-frames
+  // are reported on their own line).
+  std::vector<char> in_use(t.cameras.size(), 0);
+  for (const CameraRecord& cr : r.cameras)
+    if (cr.camera < in_use.size() && cr.state == CameraState::kUsed) in_use[cr.camera] = 1;
+  std::vector<int> views(M, 0), views_all(M, 0);
+  for (size_t c = 0; c < t.cameras.size(); ++c) {
+    const auto& ct = t.cameras[c];
+    for (int j = 0; j < M && j < static_cast<int>(ct.flags.size()); ++j) {
+      const int drawn = (ct.flags[j] & sim::kDrawn) ? 1 : 0;
+      views_all[j] += drawn;
+      views[j] += in_use[c] ? drawn : 0;
+    }
+  }
   // Greedy nearest matching of reconstructed points to present true markers.
   std::vector<int> match_of_point(r.points.size(), -1);
   std::vector<double> match_d(M, std::numeric_limits<double>::infinity());
@@ -353,6 +364,7 @@ void Studio::Evaluate(const Output& out) {
     if (!in_model) continue;
     ++a.marker_frames;
     const bool rec_ok = point_of_marker[j] >= 0;
+    a.marker_frames_2views_all += views_all[j] >= 2;
     a.marker_frames_2views += views[j] >= 2;
     a.marker_frames_3views += views[j] >= 3;
     a.reconstructed += rec_ok;
@@ -495,13 +507,14 @@ std::string Studio::Report() const {
     o << "accuracy against the simulator's ground truth (" << a.frames << " frames):\n";
     std::snprintf(buf, sizeof buf,
                   "  marker-frames reconstructed: %.2f%% of all present, %.2f%% of those seen by >=2 "
-                  "cameras, %.2f%% of those seen by >=3\n",
+                  "cameras in use, %.2f%% of those seen by >=3 in use\n",
                   pct(a.reconstructed, a.marker_frames), pct(a.reconstructed_2views, a.marker_frames_2views),
                   pct(a.reconstructed_3views, a.marker_frames_3views));
     o << buf;
     std::snprintf(buf, sizeof buf,
-                  "  marker-frames seen by >=2 cameras: %.2f%%, by >=3: %.2f%%\n",
-                  pct(a.marker_frames_2views, a.marker_frames), pct(a.marker_frames_3views, a.marker_frames));
+                  "  marker-frames seen by >=2 cameras: %.2f%% (by >=2 in use: %.2f%%), by >=3 in use: %.2f%%\n",
+                  pct(a.marker_frames_2views_all, a.marker_frames), pct(a.marker_frames_2views, a.marker_frames),
+                  pct(a.marker_frames_3views, a.marker_frames));
     o << buf;
     std::snprintf(buf, sizeof buf, "  3D RMS error: %.3f mm; ghost points: %.3f%% of %lld points\n",
                   a.reconstructed ? std::sqrt(a.sum_sq_error_mm2 / a.reconstructed) : 0.0,

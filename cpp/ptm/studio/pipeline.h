@@ -86,10 +86,13 @@ struct StageLatency {
 struct Accuracy {
   int64_t frames = 0;
   int64_t marker_frames = 0;         // present markers (of the body model)
-  int64_t marker_frames_2views = 0;  // ... drawn in >= 2 cameras
-  int64_t marker_frames_3views = 0;  // ... drawn in >= 3 cameras
+  int64_t marker_frames_2views_all = 0;  // ... drawn in >= 2 cameras
+  // ... drawn in >= 2 (3) cameras in use: image on time and head pose known, so reconstruction
+  // used the camera-frame (a late or pose-unknown camera-frame is left out and counted apart).
+  int64_t marker_frames_2views = 0;
+  int64_t marker_frames_3views = 0;
   int64_t reconstructed = 0;         // present markers with a reconstructed point
-  int64_t reconstructed_2views = 0;  // ... among those drawn in >= 2 cameras
+  int64_t reconstructed_2views = 0;  // ... among those drawn in >= 2 cameras in use
   int64_t reconstructed_3views = 0;
   double sum_sq_error_mm2 = 0.0;
   int64_t points = 0;                // reconstructed points
