@@ -497,7 +497,8 @@ int Run(const py::dict& spec) {
        << ",\"head_angles_p50_us\":" << l.head_angles.PercentileNs(0.5) / 1e3
        << ",\"reconstruct_p50_us\":" << l.reconstruct.PercentileNs(0.5) / 1e3
        << ",\"marker_frames\":" << a.marker_frames << ",\"reconstructed\":" << a.reconstructed
-       << ",\"marker_frames_2views\":" << a.marker_frames_2views
+       << ",\"marker_frames_2views_all\":" << a.marker_frames_2views_all
+       << ",\"marker_frames_2views\":" << a.marker_frames_2views  // cameras in use
        << ",\"reconstructed_2views\":" << a.reconstructed_2views
        << ",\"marker_frames_3views\":" << a.marker_frames_3views
        << ",\"reconstructed_3views\":" << a.reconstructed_3views
