@@ -139,6 +139,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
+      .def_readwrite("continuity", &label::LabelerOptions::continuity)
       .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)
       .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
       .def("check", &label::LabelerOptions::Check);
@@ -155,6 +156,7 @@ void BindLabel(py::module_& m) {
       .def_readonly("num_ambiguous", &label::PartResult::num_ambiguous)
       .def_readonly("isolated", &label::PartResult::isolated)
       .def_readonly("partly_seen_neighbour", &label::PartResult::partly_seen_neighbour)
+      .def_readonly("continued", &label::PartResult::continued)
       .def_readonly("has_motion", &label::PartResult::has_motion)
       .def_property_readonly("motion_rotation", [](const label::PartResult& p) { return p.motion.rotation; })
       .def_property_readonly("motion_translation", [](const label::PartResult& p) { return p.motion.translation; })

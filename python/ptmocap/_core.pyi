@@ -1344,6 +1344,7 @@ class LabelMethod:
 class LabelerOptions:
     all_triangles: bool
     bidirectional: bool
+    continuity: bool
     method: LabelMethod
     partial_neighbours: bool
     predict_motion: bool
@@ -1450,6 +1451,9 @@ class LabelerOptions:
     def track_tolerance_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class PartResult:
+    @property
+    def continued(self) -> bool:
+        ...
     @property
     def found(self) -> bool:
         ...

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <tuple>
 
@@ -60,6 +61,7 @@ struct Labeler::Workspace {
   std::vector<std::vector<char>> ambiguous;
   PartialEvidence evidence;
   std::vector<char> claimed;
+  std::vector<char> continued;
   std::vector<int> sub_rows;
   std::vector<double> sub_pts;
 };
@@ -73,6 +75,14 @@ Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(mod
   for (CompiledPart& part : tracked_parts_) {
     part.tolerance *= static_cast<float>(options_.track_tolerance_factor);
     for (float& t : part.vertex_tolerance) t *= static_cast<float>(options_.track_tolerance_factor);
+  }
+  // A vertex within this distance of where the prior puts it is that vertex: no more than half
+  // the part's smallest marker spacing, so one mapping of the part at most agrees with the prior.
+  for (const CompiledPart& part : body_.parts) {
+    double spacing = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < part.num_markers; ++a)
+      for (int b = a + 1; b < part.num_markers; ++b) spacing = std::min(spacing, (part.local[a] - part.local[b]).norm());
+    continuity_gate_mm_.push_back(std::min(options_.track_radius_mm, 0.5 * spacing));
   }
   pool_ = std::make_unique<ThreadPool>(options_.num_threads);
   const int nt = pool_->num_threads();
@@ -213,6 +223,15 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
     PartResult& now = result->parts[p];
     now.has_motion = now.trackable = false;
     now.frames_lost = 0;
+    now.continuity_age = -1;
+    if (now.found && now.num_ambiguous == 0) {
+      now.continuity_age = 0;
+      now.continuity_pose = now.world_from_part;
+    } else if (have && prior->parts[p].continuity_age >= 0 &&
+               prior->parts[p].continuity_age < options_.track_coast_frames) {
+      now.continuity_age = prior->parts[p].continuity_age + 1;
+      now.continuity_pose = prior->parts[p].continuity_pose;
+    }
     // Nothing corroborates a lone triangle (three markers, no neighbour found) that was not
     // itself tracked: tracking would carry a chance match on for as long as it stays alone. A
     // partly seen neighbour does not change that: a left thigh cluster on the right thigh's
@@ -349,7 +368,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   }
 
   LabelResult result;
-  const bool ok = SolveAndFill(ws, pts, m, &result);
+  const bool ok = SolveAndFill(ws, pts, m, prior, &result);
   if (num_pruned > 0 && !ok) {
     // Some tracked parts did not survive the whole-body check (their tracked candidate clashes
     // with the rest): label the frame again without them as prior; the parts that did survive
@@ -374,7 +393,63 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   return result;
 }
 
-bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult* result) {
+void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice) {
+  const int np = model_.num_parts();
+  for (int p = 0; p < np; ++p) {
+    const int c = choice->chosen[p];
+    if (c < 0 || ws->pruned[p]) continue;
+    std::vector<char>& amb = ws->ambiguous[p];
+    if (std::find(amb.begin(), amb.end(), 1) == amb.end()) continue;
+    const PartResult& before = prior.parts[p];
+    if (before.continuity_age < 0) continue;
+    const CompiledPart& part = body_.parts[p];
+    const CandidateSet& set = ws->sets[p];
+    const int nv = part.num_markers;
+    // Where the prior puts each marker now (its motion carried on, as tracking does).
+    RigidTransform pose = before.continuity_pose;
+    if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
+      pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
+      pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
+    }
+    const double gate2 = continuity_gate_mm_[p] * continuity_gate_mm_[p];
+    auto agrees = [&](int cand) {
+      const int* map = set.mapping(cand);
+      for (int v = 0; v < nv; ++v) {
+        if (map[v] < 0) continue;
+        const Eigen::Vector3d x(pts[3 * map[v]], pts[3 * map[v] + 1], pts[3 * map[v] + 2]);
+        if ((x - pose * part.local[v]).squaredNorm() > gate2) return false;
+      }
+      return true;
+    };
+    auto same_points = [&](int a, int b) {
+      if (set[a].num_found != set[b].num_found) return false;
+      for (int v = 0; v < nv; ++v) {
+        const int k = set.mapping(a)[v];
+        if (k >= 0 && std::find(set.mapping(b), set.mapping(b) + nv, k) == set.mapping(b) + nv) return false;
+      }
+      return true;
+    };
+    int pick = agrees(c) ? c : -1;
+    if (pick < 0) {
+      // Another mapping of the same points (the part turned round): only where nothing else
+      // depends on the mapping, an isolated part sharing no marker with a chosen part.
+      bool free = IsIsolated(body_, p, choice->chosen);
+      for (const auto& sh : body_.shared[p]) free = free && choice->chosen[sh.other_part] < 0;
+      if (!free) continue;
+      for (int c2 = 0; c2 < set.size(); ++c2)
+        if (c2 != c && same_points(c, c2) && agrees(c2)) {
+          pick = c2;
+          break;
+        }
+      if (pick < 0) continue;
+    }
+    choice->chosen[p] = pick;
+    std::fill(amb.begin(), amb.end(), 0);
+    ws->continued[p] = 1;
+  }
+}
+
+bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result) {
   const int np = model_.num_parts();
   const int nm = model_.num_markers();
   BodyChoice choice = options_.method == Method::kFast
@@ -396,6 +471,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
   else
     FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
                               &ws->body_ws, &ws->ambiguous, evidence);
+  ws->continued.assign(np, 0);
   auto partly_seen = [&](int p) { return evidence != nullptr && evidence->supported[p] != 0; };
   // A chosen part with links none of which reaches a chosen neighbour.
   auto isolated = [&](int p) { return IsIsolated(body_, p, choice.chosen); };
@@ -410,6 +486,8 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
                                 cand.rms_mm > options_.isolated_max_rms_mm);
     if (too_few || loose_triangle) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
   }
+  if (options_.continuity && prior != nullptr && static_cast<int>(prior->parts.size()) == np)
+    ContinueFromPrior(ws, pts, *prior, &choice);
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});
@@ -427,6 +505,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult*
     pr.found = true;
     pr.isolated = isolated(p);
     pr.partly_seen_neighbour = partly_seen(p);
+    pr.continued = ws->continued[p] != 0;
     pr.num_found = set[c].num_found;
     pr.rms_mm = set[c].rms_mm;
     pr.world_from_part = set[c].world_from_part;

@@ -128,6 +128,19 @@ struct LabelerOptions {
   // gained up to 0.8 % findable labels, but wrong labels rose (walking2 per frame 0.23 -> 0.33 %,
   // pyCGM's stream 0 -> 0.08 %).
   bool partial_neighbours = true;
+  // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
+  // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
+  // one's prior, or up to track_coast_frames before it while the part was lost) labeled with no
+  // vertex ambiguous takes the mapping of its points whose every observed point lies where that
+  // frame put its marker (within track_radius_mm and half the part's smallest marker spacing, so
+  // at most one mapping agrees): the same points, the same labels, a few mm on. Which points the
+  // part is on stays this frame's own choice; the prior only settles what this frame cannot. A
+  // lone triangle labeled through a partly seen neighbour (so not tracked) keeps its labels when
+  // the neighbour's markers go out of view: walking2's stream 98.19 -> 98.63 % findable, offline
+  // 98.68 -> 98.79 %, and no wrong label more on any of the five takes (seeds 0-2). Applied
+  // after the isolated rules, not before: 98.52 against 98.42 % (measured with the prior frame
+  // only, before the lost frames were bridged).
+  bool continuity = true;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value
@@ -146,6 +159,13 @@ struct PartResult {
   // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
   // looked for only when a solution within the ambiguity margin labels its points otherwise).
   bool partly_seen_neighbour = false;
+  // Ambiguous in this frame alone, labeled as the prior had it (LabelerOptions::continuity).
+  bool continued = false;
+  // For the next frame's continuity: the pose of the last frame that labeled this part with no
+  // vertex ambiguous, continuity_age frames ago (0: this frame; -1: none within
+  // LabelerOptions::track_coast_frames).
+  int continuity_age = -1;
+  RigidTransform continuity_pose;
   // Found here and in the prior, unambiguous and through the same observed markers in both: the
   // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
   // Seen through other markers than in the prior (a pose fitted to another subset is biased by
@@ -210,7 +230,9 @@ class Labeler {
   // The track fields of *result's parts (PartResult::motion, trackable, predicted), from the
   // prior and this frame's result.
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
-  bool SolveAndFill(Workspace* ws, const double* pts, int m, LabelResult* result);
+  bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result);
+  // LabelerOptions::continuity: ambiguous chosen parts that the prior labeled unambiguously.
+  void ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
 
   BodyModel model_;
   LabelerOptions options_;
@@ -220,6 +242,7 @@ class Labeler {
   double frame_us_avg_ = -1.0;  // Label(): moving average of the frame time (parallel_min_us)
   bool parallel_now_ = false;
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
+  std::vector<double> continuity_gate_mm_;  // per part
   std::atomic<uint64_t> epoch_{0};  // frames labeled (PartWorkspace::epoch)
 };
 

@@ -699,6 +699,100 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   }
 }
 
+TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
+  // The isosceles shank, alone but for two thigh markers (a partly seen neighbour: labeled, yet
+  // a lone triangle, so not tracked), then walks on with no thigh marker in view: in a frame of
+  // its own, SB and SC swapped fit as well (left unlabeled); with the prior, the one mapping
+  // whose points lie where the prior put SA, SB and SC (within 25 mm) keeps the labels. Through a
+  // gap of up to track_coast_frames frames of too few markers, not after a longer one, nor after
+  // a jump beyond the gate. Which mapping the frame's own search picked varies with the pose:
+  // both cases (the prior agreeing, the prior turning the part round) are met.
+  BodyModel m = ThighAndIsoscelesShank(false);
+  RigidTransform shank0;
+  shank0.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  shank0.translation = Eigen::Vector3d(10, 60, -420) - shank0.rotation * Eigen::Vector3d(0, 60, 0);
+  for (int t = 0; t < 4; ++t)
+    for (int s = 4; s < 7; ++s) {
+      const double d = (m.parts[0].local_mm[t] - shank0 * m.parts[1].local_mm[s - 4]).norm();
+      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
+    }
+  LabelerOptions off;
+  off.continuity = 0;
+  Labeler lab(m, {}), lab_off(m, off);
+  std::mt19937_64 rng(9);
+  int agreed = 0, turned = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    RigidTransform world;
+    world.rotation = RandomRotation(rng);
+    world.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 30.0 * trial);
+    RigidTransform truth;  // the shank's pose in the last frame made
+    // Frame f: the leg 1 mm and 0.25 degree further on per frame (the shank 3-4 mm), extra_mm
+    // more at once; `seen` of the shank's markers, T3 and T4 if `thigh`, and 2 ghosts.
+    auto frame = [&](int f, const std::vector<int>& seen, bool thigh, double extra_mm) {
+      RigidTransform leg;
+      leg.rotation = world.rotation * Eigen::AngleAxisd(f * 0.0044, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      leg.translation = world.rotation * Eigen::Vector3d(0, 1.0 * f + extra_mm, 0) + world.translation;
+      truth.rotation = leg.rotation * shank0.rotation;
+      truth.translation = leg.rotation * shank0.translation + leg.translation;
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<int> ids;
+      if (thigh)
+        for (int k : {2, 3}) pts.push_back(leg * m.parts[0].local_mm[k]), ids.push_back(k);
+      for (int v : seen) pts.push_back(truth * m.parts[1].local_mm[v]), ids.push_back(4 + v);
+      Scene s = MakeScene(pts, rng, 0.0, 2, 0.2);
+      for (int& id : s.truth)
+        if (id >= 0) id = ids[id];
+      return s;
+    };
+    LabelResult prev, prev_off;
+    auto step = [&](const Scene& s, bool expect_continued, const char* what) {
+      const LabelResult a = lab.Label(s.xyz.data(), s.num_points(), &prev);
+      const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points(), &prev_off);
+      prev = a;
+      prev_off = b;
+      const bool thigh = std::count_if(s.truth.begin(), s.truth.end(), [](int id) { return id == 2; }) > 0;
+      const bool complete = std::count_if(s.truth.begin(), s.truth.end(), [](int id) { return id >= 4; }) == 3;
+      EXPECT_FALSE(a.parts[0].found || a.parts[1].tracked || b.parts[1].tracked) << what << " trial " << trial;
+      if (thigh) {
+        // Labeled through the partly seen thigh, not from the prior.
+        EXPECT_TRUE(a.parts[1].partly_seen_neighbour && !a.parts[1].continued) << what << " trial " << trial;
+        EXPECT_EQ(a.assignment, b.assignment) << what << " trial " << trial;
+        for (int k = 0; k < s.num_points(); ++k) {
+          EXPECT_EQ(a.assignment[k], s.truth[k] >= 4 ? s.truth[k] : -1) << what << " trial " << trial << " point " << k;
+        }
+        return;
+      }
+      if (!complete) return;
+      EXPECT_EQ(a.parts[1].continued, expect_continued) << what << " trial " << trial;
+      EXPECT_FALSE(b.parts[1].continued) << what << " trial " << trial;
+      for (int k = 0; k < s.num_points(); ++k) {
+        const int id = s.truth[k];
+        // Without the prior SB and SC stay unlabeled; with it, labeled right or not at all.
+        EXPECT_EQ(b.assignment[k], id == 4 ? 4 : -1) << what << " trial " << trial << " point " << k;
+        EXPECT_EQ(a.assignment[k], expect_continued ? (id >= 4 ? id : -1) : b.assignment[k])
+            << what << " trial " << trial << " point " << k;
+      }
+      if (expect_continued && b.parts[1].found) {
+        // The pose this frame's own search chose: the right mapping, or the turned-round one.
+        const double angle = Eigen::AngleAxisd(b.parts[1].world_from_part.rotation * truth.rotation.transpose()).angle();
+        ++(angle < 0.2 ? agreed : turned);
+      }
+    };
+    int f = 0;
+    step(frame(f++, {0, 1, 2}, true, 0), false, "beside T3 and T4");
+    for (int k = 0; k < 6; ++k) step(frame(f++, {0, 1, 2}, false, 0), true, "alone");
+    for (int k = 0; k < 3; ++k) step(frame(f++, {0, 1}, false, 0), false, "two markers");
+    step(frame(f++, {0, 1, 2}, false, 0), true, "after a gap of 3 frames");
+    for (int k = 0; k < 4; ++k) step(frame(f++, {0, 2}, false, 0), false, "two markers");
+    step(frame(f++, {0, 1, 2}, false, 0), false, "after a gap of 4 frames");
+    step(frame(f++, {0, 1, 2}, true, 0), false, "beside T3 and T4");
+    step(frame(f++, {0, 1, 2}, false, 0), true, "alone");
+    step(frame(f++, {0, 1, 2}, false, 60.0), false, "60 mm on at once");
+  }
+  EXPECT_GT(agreed, 0);
+  EXPECT_GT(turned, 0);
+}
+
 TEST(Labeler, JointStretchedBeyondItsFitIsScoredNotRejected) {
   // A joint gap of 4 tolerances (40 mm; a spine flexed further than the fit saw) still holds
   // the near-symmetric shank; 8 (80 mm, a cluster of another segment) rejects it.
