@@ -237,6 +237,10 @@ def test_cli_fit_and_label(tmp_path):
     right_s, _, out_s = right_labels(["--mode", "stream"], "s")
     assert "per-frame" in out_f and "stream" in out_s
     assert right_f < right_s <= correct, (right_f, right_s, correct)
+    # --option sets any labeler option: with min_found = 4 no 3-marker part (thighs, shanks,
+    # arms, feet: 36 of the 44 markers) is found, so far fewer labels, and those still right.
+    right_4, a_4, _ = right_labels(["--per-frame", "--option", "min_found=4"], "m4")
+    assert 0 < right_4 < 0.5 * right_f, (right_4, right_f)
 
 
 def test_cli_errors(tmp_path):
@@ -249,6 +253,15 @@ def test_cli_errors(tmp_path):
     assert "--noise-mm" in r.stderr and not (tmp_path / "m.yaml").exists()
     r = _run_cli("label", "--model", "m.yaml", "x.c3d", "-o", "y.c3d", "--prior-chunk", "0")
     assert r.returncode == 2 and "--prior-chunk" in r.stderr and ">= 1" in r.stderr and "Traceback" not in r.stderr
+    # --option: an unknown key names itself and lists the known ones; a bad value names the key.
+    r = _run_cli("label", "--model", "m.yaml", "x.c3d", "-o", "y.c3d", "--option", "continuty=0")
+    assert r.returncode == 2 and "'continuty'" in r.stderr and "continuity" in r.stderr.split("options:")[1]
+    r = _run_cli("label", "--model", "m.yaml", "x.c3d", "-o", "y.c3d", "--option", "continuity=yes")
+    assert r.returncode == 2 and "continuity" in r.stderr and "'yes'" in r.stderr and "Traceback" not in r.stderr
+    # The option's own range check (the C++ LabelerOptions) runs before anything is read.
+    r = _run_cli("label", "--model", "m.yaml", "x.c3d", "-o", str(tmp_path / "y.c3d"), "--option", "min_found=2")
+    assert r.returncode == 1 and "--option" in r.stderr and "min_found must be >= 3" in r.stderr, r.stderr
+    assert "m.yaml" not in r.stderr and "Traceback" not in r.stderr and not (tmp_path / "y.c3d").exists()
 
 
 # Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
@@ -314,7 +327,23 @@ def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
     # volume with no neighbour seen even in part, a trunk that bends beyond the fit): a floor,
     # not the goal.
-    assert walking2_stream.findable >= 97.5 and walking2_stream.wrong <= 0.05, walking2_stream
+    assert walking2_stream.findable >= 98.3 and walking2_stream.wrong <= 0.05, walking2_stream
+
+
+def test_continuity_keeps_lone_clusters_labeled(walking2_stream):
+    # A lone near-isosceles cluster labeled in one frame (through a partly seen neighbour), alone
+    # in the next: that frame cannot tell its two labelings apart, the prior can (continuity: the
+    # one mapping whose points lie where the prior put them). More labels, none of them wrong, in
+    # the stream and offline alike.
+    off = {"continuity": 0}
+    stream_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
+    assert walking2_stream.findable > stream_off.findable + 0.3, (walking2_stream, stream_off)
+    assert walking2_stream.wrong <= stream_off.wrong, (walking2_stream, stream_off)
+    offline = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=1, prior=True, offline=True)
+    offline_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=1, prior=True, offline=True,
+                              options=off)
+    assert offline.findable > offline_off.findable + 0.3, (offline, offline_off)
+    assert offline.wrong <= offline_off.wrong, (offline, offline_off)
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

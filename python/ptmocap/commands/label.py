@@ -11,7 +11,11 @@ Modes: ``offline`` (the default) labels with the temporal prior forward and back
 the take and merges the two passes, the most labels for a recorded take; ``stream`` (``--prior``)
 labels forward only, as the studio does live; ``per-frame`` labels every frame on its own.
 On the real takes (docs/labeling.md) offline reaches >= 99.5 % of findable markers with <= 0.2 %
-wrong labels on four of five takes, per frame on none.
+wrong labels on four of five takes, per frame on one.
+
+``--option KEY=VALUE`` sets any other labeler option (``LabelerOptions``), e.g.
+``continuity=0`` or ``ambiguity_margin=0.5``; an unknown key or a value out of range is an error
+before anything is read.
 
 ``--assignments A.npz`` saves ``labels`` (marker names), ``assignment`` (int32, frames x input
 points: index into labels, -1 = unlabeled) and ``estimated`` (bool, frames x markers).
@@ -61,19 +65,51 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prior-chunk", type=_positive, default=256, metavar="N",
                    help="with the prior, it restarts every N frames (chunks label in parallel; longer chunks "
                         "carry tracks further: walking2 offline 96.8 -> 97.4 %% findable from 50 to 250)")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE", type=_option,
+                   help="a labeler option (repeatable), e.g. continuity=0, partial_neighbours=0, "
+                        "ambiguity_margin=0.5, track_coast_frames=5 (docs/labeling.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
+# Set by the command itself (mode, threads, method, chunks): not through --option.
+_OWN = {"num_threads", "method", "use_prior", "bidirectional", "prior_chunk", "isolated_min_found"}
+
+
+def _option(text: str) -> tuple[str, float | int]:
+    from .. import _core
+
+    key, eq, value = text.partition("=")
+    key = key.strip()
+    known = sorted(k for k in dir(_core.LabelerOptions) if not k.startswith("_") and k != "check" and k not in _OWN)
+    if not eq or key not in known:
+        what = f"unknown labeler option {key!r}" if eq else f"expected KEY=VALUE, got {text!r}"
+        raise argparse.ArgumentTypeError(f"{what}; options: {', '.join(known)}")
+    try:
+        v = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{key}: expected a number, got {value!r}") from None
+    if isinstance(getattr(_core.LabelerOptions(), key), bool):
+        if v not in (0.0, 1.0):
+            raise argparse.ArgumentTypeError(f"{key}: expected 0 or 1, got {value!r}")
+        return key, bool(v)
+    if isinstance(getattr(_core.LabelerOptions(), key), int):
+        if v != int(v):
+            raise argparse.ArgumentTypeError(f"{key}: expected a whole number, got {value!r}")
+        return key, int(v)
+    return key, v
+
+
 def label_points(model, points: np.ndarray, threads: int = 0, method: str = "fast", prior: bool = False,
                  chunk: int = 1024, progress: bool = False, isolated_min_found: int = 3, bidirectional: bool = False,
-                 prior_chunk: int = 256):
+                 prior_chunk: int = 256, options: dict | None = None):
     """Labels (F, N, 3) points; returns (markers (F, M, 3) with NaN, estimated (F, M) bool,
-    assignment (F, N) int32, results)."""
+    assignment (F, N) int32, results). ``options``: more LabelerOptions fields."""
     from ..label import Labeler
 
     lab = Labeler(model, threads=threads, method=method, use_prior=prior or bidirectional,
-                  isolated_min_found=isolated_min_found, bidirectional=bidirectional, prior_chunk=prior_chunk)
+                  isolated_min_found=isolated_min_found, bidirectional=bidirectional, prior_chunk=prior_chunk,
+                  **(options or {}))
     f, n, _ = points.shape
     m = len(model.marker_names)
     out = np.full((f, m, 3), np.nan)
@@ -113,6 +149,18 @@ def run(args: argparse.Namespace) -> int:
     from ..io.take import FLAG_ESTIMATED
     from ..label import BodyModel
 
+    options = dict(args.option)
+    if options:  # their ranges, before anything is read
+        from .. import _core
+        from ..errors import ConfigError
+
+        opt = _core.LabelerOptions()
+        for k, v in options.items():
+            setattr(opt, k, v)
+        try:
+            opt.check()
+        except ValueError as e:
+            raise ConfigError("--option", str(e)) from None
     model = BodyModel.load(args.model)
     take = read_take(args.input)
     pts = take.points.copy()
@@ -121,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     out, est, assignment, results = label_points(
         model, pts, args.threads, args.method, args.mode != "per-frame", args.chunk,
         progress=not args.quiet and take.num_frames > 500, isolated_min_found=args.isolated_min_found,
-        bidirectional=args.mode == "offline", prior_chunk=args.prior_chunk)
+        bidirectional=args.mode == "offline", prior_chunk=args.prior_chunk, options=options)
     wall = time.perf_counter() - t0
     names = model.marker_names
     residuals = np.where(np.isfinite(out[..., 0]), 1.0, np.nan)
