@@ -394,7 +394,13 @@ class BodyModel:
 
 @dataclass
 class PartPose:
-    """A found part: world_from_part as rotation (3, 3) and translation (3,) mm; rms in mm."""
+    """A found part: world_from_part as rotation (3, 3) and translation (3,) mm; rms in mm.
+
+    How it was labeled: ``tracked`` (re-found near the prior's pose), ``num_ambiguous`` (markers
+    left unlabeled because a rival fits as well), ``isolated`` (no linked neighbour found),
+    ``partly_seen_neighbour`` (isolated, beside two markers of a neighbour) and ``continued``
+    (ambiguous in its own frame, labeled as a recent frame had it; ``continuity``).
+    """
 
     found: bool
     num_found: int
@@ -402,6 +408,10 @@ class PartPose:
     rotation: np.ndarray
     translation: np.ndarray
     tracked: bool = False
+    num_ambiguous: int = 0
+    isolated: bool = False
+    partly_seen_neighbour: bool = False
+    continued: bool = False
 
 
 class LabelResult:
@@ -423,7 +433,8 @@ class LabelResult:
     @property
     def parts(self) -> dict[str, PartPose]:
         return {
-            n: PartPose(p.found, p.num_found, p.rms_mm, np.asarray(p.rotation), np.asarray(p.translation), p.tracked)
+            n: PartPose(p.found, p.num_found, p.rms_mm, np.asarray(p.rotation), np.asarray(p.translation), p.tracked,
+                        p.num_ambiguous, p.isolated, p.partly_seen_neighbour, p.continued)
             for n, p in zip(self._parts, self._raw.parts)
         }
 

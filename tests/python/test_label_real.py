@@ -344,6 +344,25 @@ def test_continuity_keeps_lone_clusters_labeled(walking2_stream):
                               options=off)
     assert offline.findable > offline_off.findable + 0.3, (offline, offline_off)
     assert offline.wrong <= offline_off.wrong, (offline, offline_off)
+    # The parts it labeled say so (PartPose.continued), and every label they got is right.
+    take, seg, pts = la.load("opensim-core_walking2.c3d")
+    fit_frames, test_frames = la.split_frames(pts, take.rate)
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=0.5)
+    frames, truth, _ = la.make_frames(pts[test_frames[:100]], np.random.default_rng(0))
+    to_col = np.array([seg.markers.index(n) for n in model.marker_names])
+    continued = 0
+    for r, t in zip(Labeler(model, use_prior=True, prior_chunk=100).label_batch(frames), truth):
+        for name, part in r.parts.items():
+            if not part.continued:
+                continue
+            assert part.found and part.num_ambiguous == 0 and not part.tracked, (name, part)
+            cols = {seg.markers.index(mk) for mk in seg.parts[name]}
+            mine = [i for i in range(len(t)) if r.assignment[i] >= 0 and to_col[r.assignment[i]] in cols]
+            assert mine and all(to_col[r.assignment[i]] == t[i] for i in mine), name
+            continued += 1
+    assert continued >= 5, continued
+    off_runs = Labeler(model, use_prior=True, prior_chunk=100, continuity=False).label_batch(frames)
+    assert not any(p.continued for r in off_runs for p in r.parts.values())
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

@@ -101,6 +101,16 @@ void RegisterAll() {
     unshared.share_searches = false;
     auto fast_unshared = std::make_shared<Labeler>(base.model, unshared);
     auto fast2 = std::make_shared<Labeler>(base.model, two);
+    // The paper's design on 2 threads: every part searched on its own (unshared), or the paper's
+    // method itself (reference), the part searches on the pool.
+    LabelerOptions unshared2 = unshared;
+    unshared2.num_threads = 2;
+    unshared2.parallel_min_us = 0;
+    auto fast_unshared2 = std::make_shared<Labeler>(base.model, unshared2);
+    LabelerOptions ro2 = ro;
+    ro2.num_threads = 2;
+    ro2.parallel_min_us = 0;
+    auto ref2 = std::make_shared<Labeler>(base.model, ro2);
     const std::string cell = CellName(m, n);
     benchmark::RegisterBenchmark(("Table1/fast/" + cell).c_str(), [=](benchmark::State& st) {
       RunFrames(st, *fast, *frames, false);
@@ -117,6 +127,12 @@ void RegisterAll() {
     });
     benchmark::RegisterBenchmark(("Table1/fast_2threads_forced/" + cell).c_str(), [=](benchmark::State& st) {
       RunFrames(st, *fast2_forced, *frames, false);
+    });
+    benchmark::RegisterBenchmark(("Table1/fast_unshared_2threads/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *fast_unshared2, *frames, false);
+    });
+    benchmark::RegisterBenchmark(("Table1/reference_2threads/" + cell).c_str(), [=](benchmark::State& st) {
+      RunFrames(st, *ref2, *frames, false);
     });
     std::vector<Scene> many(64, base.scene);
     auto batch = std::make_shared<Frames>(Pack(many));
@@ -213,6 +229,19 @@ void PrintTables() {
     std::printf("%-8s %10.0f %10.2f %12.2f %12.1f %10.0f %10.1f %14.2f %14.2f %14.2f\n", cell.c_str(), kPaperMs[c] * 1e3, fast, uns,
                 ref, kPaperMs[c] * 1e3 / fast, ref > 0 ? ref / fast : 0.0, par > 0 ? fast / par : 0.0,
                 forced > 0 ? fast / forced : 0.0, b2 > 0 ? b1 / b2 : 0.0);
+  }
+  std::printf("\nTable 1 on 2 threads, one frame, the paper's way (each part searched on its own, the searches on\n"
+              "the pool): unshared_2thr_x = unshared_us / unshared on 2 threads; reference_2thr_x = reference_us /\n"
+              "reference on 2 threads. The fast method searches the six identical parts once, so it has no part\n"
+              "searches to split (2thr_forced_x above).\n");
+  std::printf("%-8s %12s %16s %12s %16s\n", "cell", "unshared_us", "unshared_2thr_x", "reference_us", "reference_2thr_x");
+  for (int c = 0; c < 10; ++c) {
+    const std::string cell = CellName(kCells[c][0], kCells[c][1]);
+    const double uns = Get("Table1/fast_unshared/" + cell), uns2 = Get("Table1/fast_unshared_2threads/" + cell);
+    const double ref = Get("Table1/reference/" + cell), ref2 = Get("Table1/reference_2threads/" + cell);
+    if (uns <= 0 && ref <= 0) continue;
+    std::printf("%-8s %12.2f %16.2f %12.1f %16.2f\n", cell.c_str(), uns, uns2 > 0 ? uns / uns2 : 0.0, ref,
+                ref2 > 0 ? ref / ref2 : 0.0);
   }
   const double t3 = Get("Table3/fast"), t3r = Get("Table3/reference");
   if (t3 > 0)
