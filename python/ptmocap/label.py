@@ -462,6 +462,44 @@ class LabelResult:
 _METHODS = {"fast": "FAST", "reference": "REFERENCE"}
 
 
+def labeler_option_names(exclude: Sequence[str] = ()) -> list[str]:
+    """The ``LabelerOptions`` fields that can be set by name, less ``exclude``."""
+    return sorted(k for k in dir(_core.LabelerOptions) if not k.startswith("_") and k != "check" and k not in exclude)
+
+
+def parse_labeler_option(text: str, exclude: Sequence[str] = ()) -> tuple[str, bool | int | float]:
+    """``KEY=VALUE`` -> (key, value typed as the field: bool from 0/1, int from a whole number).
+    ValueError naming the key (an unknown one with the list of known ones) otherwise."""
+    key, eq, value = text.partition("=")
+    key = key.strip()
+    known = labeler_option_names(exclude)
+    if not eq or key not in known:
+        what = f"unknown labeler option {key!r}" if eq else f"expected KEY=VALUE, got {text!r}"
+        raise ValueError(f"{what}; options: {', '.join(known)}")
+    try:
+        v = float(value)
+    except ValueError:
+        raise ValueError(f"{key}: expected a number, got {value!r}") from None
+    default = getattr(_core.LabelerOptions(), key)
+    if isinstance(default, bool):
+        if v not in (0.0, 1.0):
+            raise ValueError(f"{key}: expected 0 or 1, got {value!r}")
+        return key, bool(v)
+    if isinstance(default, int):
+        if not np.isfinite(v) or v != int(v):
+            raise ValueError(f"{key}: expected a whole number, got {value!r}")
+        return key, int(v)
+    return key, v
+
+
+def check_labeler_options(options: dict) -> None:
+    """Range-checks ``options`` (field -> value) as the C++ labeler will; ValueError naming it."""
+    opt = _core.LabelerOptions()
+    for k, v in options.items():
+        setattr(opt, k, v)
+    opt.check()
+
+
 class Labeler:
     """Per-frame labeler for a :class:`BodyModel`.
 

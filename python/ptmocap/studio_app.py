@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-prior", action="store_true", help="label without the temporal prior")
     p.add_argument("--label-threads", type=int, help="labeler threads (default: pipeline."
                    "label_threads, 0 = cores)")
+    p.add_argument("--label-option", action="append", default=[], metavar="KEY=VALUE", type=_label_option,
+                   help="a labeler option (repeatable), as ptmocap label --option: e.g. continuity=0, "
+                        "ambiguity_margin=0.5 (docs/labeling.md)")
     p.add_argument("--encoder-wait-ms", type=float,
                    help="longest wait for an encoder sample after the exposure (default: pipeline."
                         "encoder_wait_ms, 5); 0 extrapolates the head pose: lower latency")
@@ -95,6 +98,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--slow-stage-us", type=int, default=0,
                    help="testing: extra busy time in the processing stage per frame")
     return p
+
+
+# The studio sets these itself (--label-threads, --no-prior) or they are offline-only.
+_LABEL_OWN = {"num_threads", "method", "use_prior", "bidirectional", "prior_chunk"}
+
+
+def _label_option(text: str):
+    from .label import parse_labeler_option
+
+    try:
+        return parse_labeler_option(text, exclude=_LABEL_OWN)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _label_options(items) -> dict[str, float]:
+    """--label-option pairs, range-checked (ConfigError naming --label-option), as numbers for
+    the binary (SetLabelerOption)."""
+    from .label import check_labeler_options
+
+    options = dict(items)
+    try:
+        check_labeler_options(options)
+    except ValueError as e:
+        raise ConfigError("--label-option", str(e)) from None
+    return {k: float(v) for k, v in options.items()}
 
 
 def _camera_dict(cam: _core.Camera) -> dict:
@@ -238,6 +267,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "extract_threads": int(args.extract_threads),
         "label_threads": int(args.label_threads if args.label_threads is not None
                              else p.label_threads),
+        "label_options": _label_options(args.label_option),
         "use_prior": not args.no_prior,
         "tracking": not args.no_tracking and args.source in ("sim", "v4l2"),
         "modbus_heads": args.heads == "modbus" and args.source == "sim" and not args.unpaced,

@@ -187,6 +187,21 @@ def test_config_error_is_reported_before_anything_is_touched(tmp_path):
     assert r.returncode == 2 and "pipeline.encoder_wait_ms" in r.stderr and not d.exists()
 
 
+def test_label_options_reach_the_labeler(tmp_path):
+    # --label-option sets the studio's labeler as ptmocap label --option does: a whole-body
+    # search of one node labels nothing; errors name the option before anything is touched.
+    r = _run("--seconds", "1", "--no-record", "--label-option", "max_nodes=1")
+    assert r.returncode == 0, r.stderr
+    assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", r.stdout) == 0.0
+    assert _figure(r"(\d+) matched points unlabeled", r.stdout) > 1000
+    d = tmp_path / "never"
+    r = _run("--label-option", "continuty=0", "--take-dir", str(d))
+    assert r.returncode == 2 and "'continuty'" in r.stderr and "continuity" in r.stderr and not d.exists()
+    r = _run("--label-option", "min_found=2", "--take-dir", str(d))
+    assert r.returncode == 2 and "--label-option" in r.stderr and "min_found must be >= 3" in r.stderr
+    assert not d.exists() and "Traceback" not in r.stderr
+
+
 def test_extrapolated_head_angles_run(tmp_path):
     # --encoder-wait-ms 0: no wait for an encoder sample after the exposure (lower latency, the
     # pose extrapolated); the studio still reconstructs and labels (the first second, while

@@ -394,6 +394,12 @@ int Run(const py::dict& spec) {
   so.slow_stage_us = opt["slow_stage_us"].cast<int64_t>();
   so.flush_every_frames = opt["flush_every_frames"].cast<int>();
   so.label.num_threads = opt["label_threads"].cast<int>();
+  if (opt.contains("label_options"))
+    for (const auto& kv : opt["label_options"].cast<py::dict>()) {
+      std::string why;
+      if (!label::SetLabelerOption(&so.label, kv.first.cast<std::string>(), kv.second.cast<double>(), &why))
+        throw std::invalid_argument("--label-option: " + why);
+    }
   so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
   so.take_metadata_json = spec["metadata_json"].cast<std::string>();

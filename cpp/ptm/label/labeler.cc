@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstddef>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -11,6 +12,79 @@
 #include "ptm/label/thread_pool.h"
 
 namespace ptm::label {
+
+namespace {
+
+struct OptionField {
+  const char* name;
+  enum Kind { kBool, kInt, kInt64, kDouble } kind;
+  size_t offset;
+};
+
+#define PTM_OPTION(kind, field) OptionField{#field, OptionField::kind, offsetof(LabelerOptions, field)}
+const OptionField kOptionFields[] = {
+    PTM_OPTION(kInt, num_threads),          PTM_OPTION(kDouble, parallel_min_us),
+    PTM_OPTION(kInt, max_triangles),        PTM_OPTION(kInt, max_candidates),
+    PTM_OPTION(kInt, min_found),            PTM_OPTION(kDouble, confirm_factor),
+    PTM_OPTION(kBool, all_triangles),       PTM_OPTION(kBool, share_searches),
+    PTM_OPTION(kInt64, max_nodes),          PTM_OPTION(kBool, use_prior),
+    PTM_OPTION(kDouble, track_radius_mm),   PTM_OPTION(kDouble, track_tolerance_factor),
+    PTM_OPTION(kBool, predict_motion),      PTM_OPTION(kInt, track_coast_frames),
+    PTM_OPTION(kInt, prior_chunk),          PTM_OPTION(kBool, bidirectional),
+    PTM_OPTION(kInt, extra_min_bands),      PTM_OPTION(kDouble, ambiguity_margin),
+    PTM_OPTION(kInt, isolated_min_found),   PTM_OPTION(kDouble, isolated_max_rms),
+    PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
+    PTM_OPTION(kBool, continuity),
+};
+#undef PTM_OPTION
+
+}  // namespace
+
+std::vector<std::string> LabelerOptionNames() {
+  std::vector<std::string> out;
+  for (const OptionField& f : kOptionFields) out.emplace_back(f.name);
+  return out;
+}
+
+bool SetLabelerOption(LabelerOptions* options, const std::string& key, double value, std::string* why) {
+  for (const OptionField& f : kOptionFields) {
+    if (key != f.name) continue;
+    char* base = reinterpret_cast<char*>(options) + f.offset;
+    const bool whole = std::isfinite(value) && value == std::floor(value);
+    switch (f.kind) {
+      case OptionField::kBool:
+        if (value != 0.0 && value != 1.0) {
+          if (why) *why = key + ": expected 0 or 1, got " + std::to_string(value);
+          return false;
+        }
+        *reinterpret_cast<bool*>(base) = value != 0.0;
+        return true;
+      case OptionField::kInt:
+      case OptionField::kInt64:
+        if (!whole || std::abs(value) > (f.kind == OptionField::kInt ? 2147483647.0 : 9.0e18)) {
+          if (why) *why = key + ": expected a whole number, got " + std::to_string(value);
+          return false;
+        }
+        if (f.kind == OptionField::kInt)
+          *reinterpret_cast<int*>(base) = static_cast<int>(value);
+        else
+          *reinterpret_cast<int64_t*>(base) = static_cast<int64_t>(value);
+        return true;
+      case OptionField::kDouble:
+        if (!std::isfinite(value)) {
+          if (why) *why = key + ": expected a finite number";
+          return false;
+        }
+        *reinterpret_cast<double*>(base) = value;
+        return true;
+    }
+  }
+  if (why) {
+    *why = "unknown labeler option '" + key + "'; options:";
+    for (const OptionField& f : kOptionFields) *why += std::string(" ") + f.name;
+  }
+  return false;
+}
 
 bool LabelerOptions::IsValid(std::string* why) const {
   auto fail = [&](const std::string& m) {

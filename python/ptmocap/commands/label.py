@@ -76,28 +76,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 _OWN = {"num_threads", "method", "use_prior", "bidirectional", "prior_chunk", "isolated_min_found"}
 
 
-def _option(text: str) -> tuple[str, float | int]:
-    from .. import _core
+def _option(text: str) -> tuple[str, float | int | bool]:
+    from ..label import parse_labeler_option
 
-    key, eq, value = text.partition("=")
-    key = key.strip()
-    known = sorted(k for k in dir(_core.LabelerOptions) if not k.startswith("_") and k != "check" and k not in _OWN)
-    if not eq or key not in known:
-        what = f"unknown labeler option {key!r}" if eq else f"expected KEY=VALUE, got {text!r}"
-        raise argparse.ArgumentTypeError(f"{what}; options: {', '.join(known)}")
     try:
-        v = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{key}: expected a number, got {value!r}") from None
-    if isinstance(getattr(_core.LabelerOptions(), key), bool):
-        if v not in (0.0, 1.0):
-            raise argparse.ArgumentTypeError(f"{key}: expected 0 or 1, got {value!r}")
-        return key, bool(v)
-    if isinstance(getattr(_core.LabelerOptions(), key), int):
-        if v != int(v):
-            raise argparse.ArgumentTypeError(f"{key}: expected a whole number, got {value!r}")
-        return key, int(v)
-    return key, v
+        return parse_labeler_option(text, exclude=_OWN)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def label_points(model, points: np.ndarray, threads: int = 0, method: str = "fast", prior: bool = False,
@@ -151,14 +136,11 @@ def run(args: argparse.Namespace) -> int:
 
     options = dict(args.option)
     if options:  # their ranges, before anything is read
-        from .. import _core
         from ..errors import ConfigError
+        from ..label import check_labeler_options
 
-        opt = _core.LabelerOptions()
-        for k, v in options.items():
-            setattr(opt, k, v)
         try:
-            opt.check()
+            check_labeler_options(options)
         except ValueError as e:
             raise ConfigError("--option", str(e)) from None
     model = BodyModel.load(args.model)
