@@ -58,21 +58,33 @@ def test_default_run_reports_and_records(short_run):
     assert _figure(r"(\d+) dropped at the input", out) == 0  # --every-frame
     assert "accuracy against the simulator's ground truth" in out
     # With the packaged calibration, nearly every marker seen by >= 2 cameras in use (image on
-    # time, head pose known; a starved machine leaves camera-frames out, counted apart) is reconstructed,
-    # at millimetre-class error, with few ghosts. (Ghosts come mostly from head angles in the
-    # first second, while the heads slew to the subject: the encoder samples' host timestamps
-    # are only as good as the Modbus round trip; bounds leave room for a loaded machine.)
+    # time, head pose known; a starved machine leaves camera-frames out, counted apart) is
+    # reconstructed, at millimetre-class error, with few ghosts.
     assert _figure(r"([\d.]+)% of those seen by >=2 cameras in use", out) >= 99.0
     seen_all = _figure(r"seen by >=2 cameras: ([\d.]+)%", out)
     seen_in_use = _figure(r"by >=2 in use: ([\d.]+)%", out)
     assert 0 < seen_in_use <= seen_all
-    assert _figure(r"3D RMS error: ([\d.]+) mm", out) < 2.0
-    assert _figure(r"ghost points: ([\d.]+)%", out) < 3.0
-    assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out) >= 75.0
-    assert _figure(r"([\d.]+)% of labeled points wrong", out) <= 5.0
-    # Markers of parts with >= 3 of theirs reconstructed (the labeling goal's findable markers):
-    # 99.5 % on an idle machine (docs/studio.md).
-    assert _figure(r"parts with >= 3 reconstructed: ([\d.]+)% correctly labeled", out) >= 95.0
+    # A run the machine stalled in shows camera-frames of unknown head pose; around them the
+    # poses are off (the encoder samples' host timestamps are only as good as the Modbus round
+    # trip), which makes ghosts, and the ghosts wrong labels (docs/studio.md: 0.8-17 % ghosts and
+    # 0.3-5.1 % wrong labels in such 20 s runs), as does a compute p99 over 10 ms (idle: 1.5 ms;
+    # under two CPU hogs: 4-6 ms, still clean). Such a run is held to looser bounds.
+    compute_p99 = float(re.search(r"compute \(image available->labeled\)\s+[\d.]+ us\s+([\d.]+) us", out).group(1))
+    stalled = _figure(r"(\d+) with unknown pose", out) > 0 or compute_p99 > 10000.0
+    rms = _figure(r"3D RMS error: ([\d.]+) mm", out)
+    ghosts = _figure(r"ghost points: ([\d.]+)%", out)
+    matched = _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out)
+    wrong = _figure(r"([\d.]+)% of labeled points wrong", out)
+    # Markers of parts with >= 3 of theirs reconstructed (the labeling goal's findable markers);
+    # an idle machine gives 99.2 % and 0.36 % wrong in these 3 s (the first second, heads slewing
+    # to the subject, is the hardest).
+    findable = _figure(r"parts with >= 3 reconstructed: ([\d.]+)% correctly labeled", out)
+    if not stalled:
+        assert rms < 1.5 and ghosts < 1.5, out
+        assert matched >= 88.0 and wrong <= 1.0 and findable >= 98.5, out
+    else:
+        assert rms < 4.0 and ghosts < 20.0, out
+        assert matched >= 70.0 and wrong <= 8.0 and findable >= 90.0, out
     assert _figure(r"(\d+) recorded", out) == processed
     # The wait for encoder samples is its own stage, not part of reconstruction; stages sum to
     # no more than the compute latency's p50 by much (percentiles do not add exactly).
