@@ -27,7 +27,8 @@ def test_qtm_rt_client_streams_the_studio(tmp_path):
                             stderr=subprocess.DEVNULL, cwd=REPO)
     udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     udp.bind(("127.0.0.1", 0))
-    udp.settimeout(2.0)
+    # Generous: a loaded machine may stall the studio for seconds (the suite's CI shares 2 cores).
+    udp.settimeout(15.0)
 
     async def main():
         conn = None
@@ -40,22 +41,25 @@ def test_qtm_rt_client_streams_the_studio(tmp_path):
         root = ET.fromstring(await conn.get_parameters(["general", "3d", "6d"]))
         labels = [e.text for e in root.findall("The_3D/Label/Name")]
         bodies = [e.text for e in root.findall("The_6D/Body/Name")]
-        tcp = []
-        await conn.stream_frames(components=["3d", "6d"], on_packet=tcp.append)
-        await asyncio.sleep(1.5)
-        await conn.stream_frames_stop()
-        await asyncio.sleep(0.2)
-        await conn._protocol.send_command(
-            f"streamframes allframes udp:{udp.getsockname()[1]} 3d 6d", callback=False)
-        datagrams = []
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            data = await asyncio.get_running_loop().run_in_executor(None, udp.recv, 65536)
-            size, kind = struct.unpack_from("<II", data, 0)
-            assert size == len(data) and kind == 3
-            datagrams.append(qtm_rt.QRTPacket(data[8:]))
-        await conn.stream_frames_stop()
-        conn.disconnect()
+        try:
+            tcp = []
+            await conn.stream_frames(components=["3d", "6d"], on_packet=tcp.append)
+            await asyncio.sleep(1.5)
+            await conn.stream_frames_stop()
+            await asyncio.sleep(0.2)
+            await conn._protocol.send_command(
+                f"streamframes allframes udp:{udp.getsockname()[1]} 3d 6d", callback=False)
+            datagrams = []
+            end = None  # one second of datagrams from the first one on
+            while end is None or time.monotonic() < end:
+                data = await asyncio.get_running_loop().run_in_executor(None, udp.recv, 65536)
+                end = end or time.monotonic() + 1.0
+                size, kind = struct.unpack_from("<II", data, 0)
+                assert size == len(data) and kind == 3
+                datagrams.append(qtm_rt.QRTPacket(data[8:]))
+            await conn.stream_frames_stop()
+        finally:
+            conn.disconnect()
         return labels, bodies, tcp, datagrams
 
     try:
