@@ -1345,6 +1345,7 @@ class LabelerOptions:
     all_triangles: bool
     bidirectional: bool
     continuity: bool
+    continuity_anchored: bool
     method: LabelMethod
     partial_neighbours: bool
     predict_motion: bool

@@ -327,31 +327,50 @@ def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
     # volume with no neighbour seen even in part, a trunk that bends beyond the fit): a floor,
     # not the goal.
-    assert walking2_stream.findable >= 98.3 and walking2_stream.wrong <= 0.05, walking2_stream
+    assert walking2_stream.findable >= 97.5 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
-def test_continuity_keeps_lone_clusters_labeled(walking2_stream):
-    # A lone near-isosceles cluster labeled in one frame (through a partly seen neighbour), alone
-    # in the next: that frame cannot tell its two labelings apart, the prior can (continuity: the
-    # one mapping whose points lie where the prior put them). More labels, none of them wrong, in
-    # the stream and offline alike.
-    off = {"continuity": 0}
-    stream_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
-    assert walking2_stream.findable > stream_off.findable + 0.3, (walking2_stream, stream_off)
-    assert walking2_stream.wrong <= stream_off.wrong, (walking2_stream, stream_off)
-    offline = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=1, prior=True, offline=True)
-    offline_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=1, prior=True, offline=True,
-                              options=off)
-    assert offline.findable > offline_off.findable + 0.3, (offline, offline_off)
-    assert offline.wrong <= offline_off.wrong, (offline, offline_off)
-    # The parts it labeled say so (PartPose.continued), and every label they got is right.
-    take, seg, pts = la.load("opensim-core_walking2.c3d")
+def _reversed_runs(take_name: str, seed: int):
+    """The accuracy script's 8 stream runs of 50 frames, each played backward in time (a
+    physically plausible motion too), with their truth."""
+    take, seg, pts = la.load(take_name)
     fit_frames, test_frames = la.split_frames(pts, take.rate)
+    starts = np.linspace(0, len(test_frames) - la.RUN, 8).astype(int)
+    tf = np.concatenate([test_frames[s0:s0 + la.RUN] for s0 in starts])
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=0.5)
-    frames, truth, _ = la.make_frames(pts[test_frames[:100]], np.random.default_rng(0))
+    # The same frames as the forward runs (dropout, ghosts, noise), each run reversed.
+    frames, truth, dropped = la.make_frames(pts[tf], np.random.default_rng(seed))
+    back = np.concatenate([np.arange(s0 + la.RUN - 1, s0 - 1, -1) for s0 in range(0, len(tf), la.RUN)])
+    tf, frames, truth, dropped = tf[back], np.ascontiguousarray(frames[back]), truth[back], dropped[back]
+
+    def score(**options):
+        res = Labeler(model, use_prior=True, prior_chunk=la.RUN, **options).label_batch(frames)
+        return la.score(model, seg, pts[tf], frames, truth, dropped, res), res
+
+    return seg, model, truth, score
+
+
+def test_continuity_carries_only_corroborated_labels(walking2_stream):
+    # Continuity: a part ambiguous in its frame takes the mapping of its points that a recent
+    # unambiguous frame put there. By default (continuity_anchored) only from a corroborated
+    # label, not a lone triangle's: one labeled through a partly seen neighbour can be a chance
+    # match, and continued it stays wrong while it stays alone. walking2's time-reversed runs
+    # (seed 0) show it: a left thigh taken for the right one in one frame, carried on for four.
+    _, _, _, score = _reversed_runs("opensim-core_walking2.c3d", 0)
+    off, _ = score(continuity=False)
+    anchored, _ = score()
+    lone, _ = score(continuity_anchored=False)
+    assert anchored["wrong"] == off["wrong"] and lone["wrong"] >= off["wrong"] + 8, (off, anchored, lone)
+    assert lone["findable_ok"] > anchored["findable_ok"] >= off["findable_ok"], (off, anchored, lone)
+    # Corroborated labels carried on: KneeltoProne01's reversed runs (seed 2) gain, none wrong.
+    seg, model, truth, score = _reversed_runs("auto-marker-label_KneeltoProne01.c3d", 2)
+    off, _ = score(continuity=False)
+    anchored, res = score()
+    assert anchored["findable_ok"] >= off["findable_ok"] + 10 and anchored["wrong"] <= off["wrong"], (off, anchored)
+    # The parts it labeled say so (PartPose.continued), and every label they got is right.
     to_col = np.array([seg.markers.index(n) for n in model.marker_names])
     continued = 0
-    for r, t in zip(Labeler(model, use_prior=True, prior_chunk=100).label_batch(frames), truth):
+    for r, t in zip(res, truth):
         for name, part in r.parts.items():
             if not part.continued:
                 continue
@@ -360,9 +379,18 @@ def test_continuity_keeps_lone_clusters_labeled(walking2_stream):
             mine = [i for i in range(len(t)) if r.assignment[i] >= 0 and to_col[r.assignment[i]] in cols]
             assert mine and all(to_col[r.assignment[i]] == t[i] for i in mine), name
             continued += 1
-    assert continued >= 5, continued
-    off_runs = Labeler(model, use_prior=True, prior_chunk=100, continuity=False).label_batch(frames)
-    assert not any(p.continued for r in off_runs for p in r.parts.values())
+    assert continued >= 3, continued
+    # Forward, on walking2's stream and offline: the anchored default changes nothing there (its
+    # lone clusters are what it leaves alone); without the anchor, more labels, none wrong.
+    for offline, seed in ((False, 0), (True, 1)):
+        base = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline,
+                           options={"continuity": 0})
+        dflt = walking2_stream if (seed, offline) == (0, False) else la.evaluate(
+            "opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline)
+        free = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline,
+                           options={"continuity_anchored": 0})
+        assert dflt.findable == pytest.approx(base.findable, abs=0.02) and dflt.wrong <= base.wrong, (base, dflt)
+        assert free.findable > base.findable + 0.3 and free.wrong <= base.wrong, (base, free)
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

@@ -34,7 +34,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kInt, extra_min_bands),      PTM_OPTION(kDouble, ambiguity_margin),
     PTM_OPTION(kInt, isolated_min_found),   PTM_OPTION(kDouble, isolated_max_rms),
     PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
-    PTM_OPTION(kBool, continuity),
+    PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
 };
 #undef PTM_OPTION
 
@@ -298,7 +298,10 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
     now.has_motion = now.trackable = false;
     now.frames_lost = 0;
     now.continuity_age = -1;
-    if (now.found && now.num_ambiguous == 0) {
+    // A label for the next frame's continuity (LabelerOptions::continuity_anchored: not a lone
+    // triangle's, unless it was itself continued from a corroborated one).
+    const bool lone_label = now.isolated && now.num_found < 4 && !now.tracked && !now.continued;
+    if (now.found && now.num_ambiguous == 0 && !(options_.continuity_anchored && lone_label)) {
       now.continuity_age = 0;
       now.continuity_pose = now.world_from_part;
     } else if (have && prior->parts[p].continuity_age >= 0 &&

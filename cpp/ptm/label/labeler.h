@@ -134,13 +134,18 @@ struct LabelerOptions {
   // vertex ambiguous takes the mapping of its points whose every observed point lies where that
   // frame put its marker (within track_radius_mm and half the part's smallest marker spacing, so
   // at most one mapping agrees): the same points, the same labels, a few mm on. Which points the
-  // part is on stays this frame's own choice; the prior only settles what this frame cannot. A
-  // lone triangle labeled through a partly seen neighbour (so not tracked) keeps its labels when
-  // the neighbour's markers go out of view: walking2's stream 98.19 -> 98.63 % findable, offline
-  // 98.68 -> 98.79 %, and no wrong label more on any of the five takes (seeds 0-2). Applied
-  // after the isolated rules, not before: 98.52 against 98.42 % (measured with the prior frame
-  // only, before the lost frames were bridged).
+  // part is on stays this frame's own choice; the prior only settles what this frame cannot.
+  // Applied after the isolated rules, so a lone triangle they hold back is labeled too.
   bool continuity = true;
+  // ... but only from a corroborated label: not from a lone triangle (isolated, under 4 markers,
+  // not tracked) unless that one was itself continued from a corroborated label. A lone
+  // triangle labeled through a partly seen neighbour can be a chance match (two points, one a
+  // ghost, fitting the bands), and continued it stays wrong while it stays alone: on walking2's
+  // time-reversed streams (seed 0) wrong labels went 4 -> 16 with false here, 4 -> 4 with true.
+  // False labels more where that risk is taken: walking2's stream 98.19 -> 98.63 % findable,
+  // with no wrong label more on the five takes' forward streams (seeds 0-2). True: KneeltoProne01
+  // +0.01-0.08 %, the other takes unchanged, no wrong label more forward or time-reversed.
+  bool continuity_anchored = true;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

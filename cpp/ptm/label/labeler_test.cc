@@ -726,17 +726,18 @@ TEST(LabelerOptions, SetByName) {
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 23u);
+  EXPECT_EQ(LabelerOptionNames().size(), 24u);
 }
 
 TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   // The isosceles shank, alone but for two thigh markers (a partly seen neighbour: labeled, yet
   // a lone triangle, so not tracked), then walks on with no thigh marker in view: in a frame of
-  // its own, SB and SC swapped fit as well (left unlabeled); with the prior, the one mapping
-  // whose points lie where the prior put SA, SB and SC (within 25 mm) keeps the labels. Through a
-  // gap of up to track_coast_frames frames of too few markers, not after a longer one, nor after
-  // a jump beyond the gate. Which mapping the frame's own search picked varies with the pose:
-  // both cases (the prior agreeing, the prior turning the part round) are met.
+  // its own, SB and SC swapped fit as well (left unlabeled). With continuity_anchored = false,
+  // the one mapping whose points lie where the prior put SA, SB and SC (within 25 mm) keeps the
+  // labels: through a gap of up to track_coast_frames frames of too few markers, not after a
+  // longer one, nor after a jump beyond the gate. Which mapping the frame's own search picked
+  // varies with the pose: both cases (the prior agreeing, the prior turning the part round) are
+  // met. By default (anchored) a lone triangle's label is no origin: nothing is continued.
   BodyModel m = ThighAndIsoscelesShank(false);
   RigidTransform shank0;
   shank0.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -746,9 +747,10 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
       const double d = (m.parts[0].local_mm[t] - shank0 * m.parts[1].local_mm[s - 4]).norm();
       m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
     }
-  LabelerOptions off;
-  off.continuity = 0;
-  Labeler lab(m, {}), lab_off(m, off);
+  LabelerOptions off, lone;
+  off.continuity = false;
+  lone.continuity_anchored = false;
+  Labeler lab(m, lone), lab_off(m, off), lab_anchored(m, {});
   std::mt19937_64 rng(9);
   int agreed = 0, turned = 0;
   for (int trial = 0; trial < 12; ++trial) {
@@ -774,12 +776,16 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
         if (id >= 0) id = ids[id];
       return s;
     };
-    LabelResult prev, prev_off;
+    LabelResult prev, prev_off, prev_anchored;
     auto step = [&](const Scene& s, bool expect_continued, const char* what) {
       const LabelResult a = lab.Label(s.xyz.data(), s.num_points(), &prev);
       const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points(), &prev_off);
+      const LabelResult c = lab_anchored.Label(s.xyz.data(), s.num_points(), &prev_anchored);
       prev = a;
       prev_off = b;
+      prev_anchored = c;
+      EXPECT_EQ(c.assignment, b.assignment) << what << " trial " << trial;
+      EXPECT_FALSE(c.parts[1].continued) << what << " trial " << trial;
       const bool thigh = std::count_if(s.truth.begin(), s.truth.end(), [](int id) { return id == 2; }) > 0;
       const bool complete = std::count_if(s.truth.begin(), s.truth.end(), [](int id) { return id >= 4; }) == 3;
       EXPECT_FALSE(a.parts[0].found || a.parts[1].tracked || b.parts[1].tracked) << what << " trial " << trial;
@@ -821,6 +827,62 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   }
   EXPECT_GT(agreed, 0);
   EXPECT_GT(turned, 0);
+}
+
+TEST(Labeler, ContinuityCarriesACorroboratedLabel) {
+  // The isosceles shank labeled beside the whole thigh (corroborated by the links), its track
+  // not kept (as when the whole-body check drops a tracked candidate), then alone for three
+  // frames: by default (anchored) each takes the labels the one before had, so SB and SC stay
+  // labeled, right; without continuity they are unlabeled.
+  BodyModel m = ThighAndIsoscelesShank(false);
+  RigidTransform shank0;
+  shank0.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  shank0.translation = Eigen::Vector3d(10, 60, -420) - shank0.rotation * Eigen::Vector3d(0, 60, 0);
+  for (int t = 0; t < 4; ++t)
+    for (int s = 4; s < 7; ++s) {
+      const double d = (m.parts[0].local_mm[t] - shank0 * m.parts[1].local_mm[s - 4]).norm();
+      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
+    }
+  LabelerOptions off;
+  off.continuity = false;
+  Labeler lab(m, {}), lab_off(m, off);
+  std::mt19937_64 rng(17);
+  for (int trial = 0; trial < 12; ++trial) {
+    RigidTransform world;
+    world.rotation = RandomRotation(rng);
+    world.translation = Eigen::Vector3d(-80.0 * trial, 40.0 * trial, 10.0 * trial);
+    LabelResult prev, prev_off;
+    for (int f = 0; f < 4; ++f) {
+      RigidTransform leg = world;
+      leg.translation += world.rotation * Eigen::Vector3d(2.0 * f, 0, 0);
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<int> ids;
+      if (f == 0)
+        for (int k = 0; k < 4; ++k) pts.push_back(leg * m.parts[0].local_mm[k]), ids.push_back(k);
+      for (int v = 0; v < 3; ++v) pts.push_back(leg * (shank0 * m.parts[1].local_mm[v])), ids.push_back(4 + v);
+      Scene s = MakeScene(pts, rng, 0.0, 2, 0.2);
+      for (int& id : s.truth)
+        if (id >= 0) id = ids[id];
+      const LabelResult a = lab.Label(s.xyz.data(), s.num_points(), f > 0 ? &prev : nullptr);
+      const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points(), f > 0 ? &prev_off : nullptr);
+      ASSERT_TRUE(a.parts[1].found) << "trial " << trial << " frame " << f;
+      EXPECT_FALSE(a.parts[1].tracked) << "trial " << trial << " frame " << f;
+      EXPECT_EQ(a.parts[1].continued, f > 0) << "trial " << trial << " frame " << f;
+      for (int k = 0; k < s.num_points(); ++k) {
+        const int id = s.truth[k];
+        EXPECT_EQ(a.assignment[k], f == 0 ? id : (id >= 4 ? id : -1)) << "trial " << trial << " frame " << f;
+        if (f > 0) {
+          EXPECT_EQ(b.assignment[k], id == 4 ? 4 : -1) << "trial " << trial << " frame " << f;
+        }
+      }
+      prev = a;
+      prev_off = b;
+      if (f == 0) {
+        ASSERT_FALSE(prev.parts[1].isolated);
+        prev.parts[1].trackable = prev_off.parts[1].trackable = false;  // the track not kept
+      }
+    }
+  }
 }
 
 TEST(Labeler, JointStretchedBeyondItsFitIsScoredNotRejected) {
