@@ -20,6 +20,8 @@ Columns
 prior (the studio's mode; one stream per run, prior_chunk = 50) instead of isolated frames. --offline labels the same runs forward and
 backward and merges the two (``bidirectional``, ``ptmocap label --bidirectional``: recorded
 takes, not realtime).
+--reverse plays each run backward in time (the same frames): a stream meets the ambiguities in
+the other order (docs/labeling.md, continuity).
 
   PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_accuracy.py [--frames 400]
 """
@@ -161,7 +163,7 @@ def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
 
 
 def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
-             fit_options: dict | None = None, prior: bool = False, offline: bool = False):
+             fit_options: dict | None = None, prior: bool = False, offline: bool = False, reverse: bool = False):
     from ptmocap.label import Labeler
     from ptmocap.model_fit import fit_model
 
@@ -178,6 +180,10 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **{"noise_mm": NOISE_MM, **(fit_options or {})})
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
+    if reverse:  # the same frames, each run of RUN played backward in time
+        back = np.concatenate([np.arange(min(s0 + RUN, len(test_frames)) - 1, s0 - 1, -1)
+                               for s0 in range(0, len(test_frames), RUN)])
+        test_frames, frames, truth, dropped = test_frames[back], np.ascontiguousarray(frames[back]), truth[back], dropped[back]
     # One stream per run: the prior restarts where the runs do (time jumps there), not elsewhere.
     opts = {"prior_chunk": RUN, **({"bidirectional": True} if offline else {}), **(options or {})}
     lab = Labeler(model, threads=threads, use_prior=prior, **opts)
@@ -218,6 +224,9 @@ def main(argv=None) -> int:
                     help="label runs of 50 consecutive test frames as a stream, with the temporal prior")
     ap.add_argument("--offline", action="store_true",
                     help="as --prior, labeled forward and backward and merged (recorded takes)")
+    ap.add_argument("--reverse", action="store_true",
+                    help="with --prior / --offline: every run played backward in time (the same frames; a "
+                         "plausible motion too, with other ambiguities: what a stream meets the other way round)")
     ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="labeler option, e.g. ambiguity_margin=0.5 (repeatable)")
     ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
@@ -229,7 +238,7 @@ def main(argv=None) -> int:
     ok = True
     for name in takes:
         m = evaluate(name, args.frames, args.seed, args.threads, _kv(args.option), _kv(args.fit_option), args.prior,
-                     args.offline)
+                     args.offline, args.reverse)
         flag = "" if (m.findable >= 99.5 and m.wrong <= 0.2) else "  <- below goal"
         ok = ok and not flag
         print(f"{name:42s} {m.frames:6d} {m.findable:9.2f} {m.overall:9.2f} {m.wrong:7.3f} {m.ghosts:8.2f} "
