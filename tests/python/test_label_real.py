@@ -290,6 +290,25 @@ def test_stream_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
+# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 96.10 / 0.067,
+# the others 99.76-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
+# label carried on from a chance match shows (continuity without its anchor: walking2 0.27 %).
+REVERSED_FLOORS = {
+    "opensim-core_walking2.c3d": (95.5, 0.1),
+    "pyCGM_Movement_trial.c3d": (99.5, 0.05),
+    "auto-marker-label_KneeltoProne01.c3d": (99.5, 0.05),
+    "opensim-core_constraintTest.trc": (99.5, 0.05),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (99.5, 0.05),
+}
+
+
+@pytest.mark.parametrize("take_name", sorted(REVERSED_FLOORS))
+def test_reversed_streams(take_name):
+    findable, wrong = REVERSED_FLOORS[take_name]
+    m = la.evaluate(take_name, max_frames=400, seed=0, prior=True, reverse=True)
+    assert m.findable >= findable and m.wrong <= wrong, m
+
+
 @pytest.fixture(scope="module")
 def walking2_stream():
     return la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True)
