@@ -292,7 +292,9 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         used.cameras = copy.deepcopy(recon_cfg.cameras)
         save_studio_config(used, d / "studio.yaml")
         model.save(d / "body.yaml")
-        (d / "command.json").write_text(json.dumps({"argv": list(argv)}, indent=1))
+        # The labeler options too, so that `ptmocap reprocess` labels the take as it was.
+        (d / "command.json").write_text(json.dumps({"argv": list(argv),
+                                                    "label_options": out["options"]["label_options"]}, indent=1))
         out["take_dir"] = str(d)
         out["take_path"] = str(d / "take.ptmt")
     out["metadata_json"] = json.dumps({

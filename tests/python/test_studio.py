@@ -4,6 +4,7 @@ errors before anything is touched, takes never overwritten, export and reprocess
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -250,6 +251,31 @@ def test_reprocess_relabels_a_recorded_take(short_run, tmp_path):
     assert both.sum() > 0.3 * live.visible().sum()
     close = np.linalg.norm(t.points[both] - live.points[both], axis=1) < 1.0
     assert close.mean() > 0.95
+
+
+def test_reprocess_uses_the_recorded_label_options(short_run, tmp_path):
+    # The studio records its --label-option values in command.json; reprocess labels with them
+    # unless told otherwise (a one-node whole-body search labels nothing: the option arrived).
+    _, d = short_run
+    assert json.loads((d / "command.json").read_text())["label_options"] == {}
+    copy = tmp_path / "take"
+    shutil.copytree(d, copy)
+    record = json.loads((copy / "command.json").read_text())
+    (copy / "command.json").write_text(json.dumps({**record, "label_options": {"max_nodes": 1.0}}))
+
+    def reprocess(*extra):
+        return subprocess.run([sys.executable, "-m", "ptmocap", "reprocess", str(copy), "-o",
+                               str(tmp_path / "re.c3d"), *extra], capture_output=True, text=True, timeout=300)
+
+    r = reprocess()
+    assert r.returncode == 0, r.stderr
+    assert " 0 labeled points" in r.stdout and "labeler options: max_nodes=1" in r.stdout, r.stdout
+    r = reprocess("--label-option", "max_nodes=1000000")
+    assert r.returncode == 0, r.stderr
+    assert _figure(r"(\d+) labeled points", r.stdout) > 1000
+    (copy / "command.json").write_text(json.dumps({**record, "label_options": {"max_nodez": 1}}))
+    r = reprocess()
+    assert r.returncode == 1 and "command.json" in r.stderr and "'max_nodez'" in r.stderr, r.stderr
 
 
 def test_missing_live_camera_is_a_clear_error():

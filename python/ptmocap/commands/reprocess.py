@@ -18,7 +18,43 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", help="body model YAML (default: the take's body.yaml)")
     p.add_argument("-o", "--output", required=True, help="out.c3d or out.trc")
     p.add_argument("--no-prior", action="store_true", help="label every frame independently")
+    p.add_argument("--label-option", action="append", default=[], metavar="KEY=VALUE", type=_label_option,
+                   help="a labeler option (repeatable; default: those the take was recorded with, from its "
+                        "command.json), as ptmocap-studio --label-option")
     p.set_defaults(func=run)
+
+
+def _label_option(text: str):
+    from ..studio_app import _label_option as parse
+
+    return parse(text)
+
+
+def recorded_label_options(take_dir: Path) -> dict:
+    """The labeler options a studio take was recorded with (its command.json), or {}."""
+    import json
+
+    from ..errors import FileFormatError
+
+    path = take_dir / "command.json"
+    if not path.exists():
+        return {}
+    try:
+        options = json.loads(path.read_text()).get("label_options") or {}
+    except (ValueError, AttributeError) as e:
+        raise FileFormatError(path, f"not the studio's command record: {e}") from None
+    if not isinstance(options, dict):
+        raise FileFormatError(path, "label_options: expected a mapping")
+    from ..label import parse_labeler_option
+
+    typed = {}
+    for k, v in options.items():  # recorded as numbers: back to the fields' types
+        try:
+            key, value = parse_labeler_option(f"{k}={v!r}")
+        except ValueError as e:
+            raise FileFormatError(path, f"label_options: {e}") from None
+        typed[key] = value
+    return typed
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,8 +77,17 @@ def run(args: argparse.Namespace) -> int:
         raise FileFormatError(cfg_path, f"cameras {[c.id for c in cfg.cameras]} do not match the "
                               f"take's {st.camera_ids}")
     model = BodyModel.load(model_path)
+
+    from ..errors import ConfigError
+    from ..label import check_labeler_options
+
+    options = {**recorded_label_options(take_dir), **dict(args.label_option)}
+    try:
+        check_labeler_options(options)
+    except ValueError as e:
+        raise ConfigError("--label-option", str(e)) from None
     rec = Reconstructor(cfg.nominal_cameras())
-    lab = Labeler(model, threads=1)
+    lab = Labeler(model, threads=1, **options)
     names = model.marker_names
     F, M = len(st.frames), len(names)
     pts = np.full((F, M, 3), np.nan)
@@ -82,4 +127,7 @@ def run(args: argparse.Namespace) -> int:
                                  first_frame=first, flags=flags))
     print(f"wrote {args.output}: {F} frames, {labeled} labeled points, {estimated} estimated "
           f"markers, {unlabeled} unlabeled points (cameras from {cfg_path}, model {model_path})")
+    if options:
+        print("labeler options: " + ", ".join(f"{k}={v:g}" for k, v in sorted(options.items())))
     return 0
+
