@@ -492,12 +492,16 @@ def parse_labeler_option(text: str, exclude: Sequence[str] = ()) -> tuple[str, b
     return key, v
 
 
-def check_labeler_options(options: dict) -> None:
-    """Range-checks ``options`` (field -> value) as the C++ labeler will; ValueError naming it."""
+def check_labeler_options(options: dict, where: str = "labeler options") -> None:
+    """Range-checks ``options`` (field -> value) as the C++ labeler will; ConfigError (a
+    ValueError) naming ``where`` (the command-line option that gave them) and the field."""
     opt = _core.LabelerOptions()
     for k, v in options.items():
         setattr(opt, k, v)
-    opt.check()
+    try:
+        opt.check()
+    except ValueError as e:
+        raise ConfigError(where, str(e)) from None
 
 
 class Labeler:

@@ -119,10 +119,7 @@ def _label_options(items) -> dict[str, float]:
     from .label import check_labeler_options
 
     options = dict(items)
-    try:
-        check_labeler_options(options)
-    except ValueError as e:
-        raise ConfigError("--label-option", str(e)) from None
+    check_labeler_options(options, "--label-option")
     return {k: float(v) for k, v in options.items()}
 
 

@@ -598,12 +598,30 @@ BodyModel ThighAndIsoscelesShank(bool with_joint) {
   return m;
 }
 
-TEST(Labeler, JointResolvesANearSymmetricCluster) {
-  std::mt19937_64 rng(21);
-  // World: thigh at identity, shank rotated 30 deg about y at the knee (10, 60, -420) - (0, 60, 0).
+// The shank's pose in the thigh's frame: turned 0.5 rad about y at the knee (10, 60, -420).
+RigidTransform KneeBentShank() {
   RigidTransform shank;
   shank.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
   shank.translation = Eigen::Vector3d(10, 60, -420) - shank.rotation * Eigen::Vector3d(0, 60, 0);
+  return shank;
+}
+
+// ThighAndIsoscelesShank(false) with bands of +-8 mm on every thigh-shank pair, the shank at
+// `shank` in the thigh's frame.
+BodyModel ThighAndIsoscelesShankWithBands(const RigidTransform& shank) {
+  BodyModel m = ThighAndIsoscelesShank(false);
+  for (int t = 0; t < 4; ++t)
+    for (int s = 4; s < 7; ++s) {
+      const double d = (m.parts[0].local_mm[t] - shank * m.parts[1].local_mm[s - 4]).norm();
+      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
+    }
+  return m;
+}
+
+TEST(Labeler, JointResolvesANearSymmetricCluster) {
+  std::mt19937_64 rng(21);
+  // World: thigh at identity, shank rotated 30 deg about y at the knee (10, 60, -420) - (0, 60, 0).
+  const RigidTransform shank = KneeBentShank();
   const BodyModel with = ThighAndIsoscelesShank(true), without = ThighAndIsoscelesShank(false);
   std::vector<Eigen::Vector3d> world;
   for (int k = 0; k < 4; ++k) world.push_back(with.parts[0].local_mm[k]);
@@ -630,18 +648,11 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   // The isosceles shank alone (SB and SC swapped fit as well) beside two thigh markers, too few
   // for the thigh to be found: where those two points lie against the link bands tells the
   // shank's two labelings apart. No joint; bands of +-8 mm on every thigh-shank pair.
-  BodyModel m = ThighAndIsoscelesShank(false);
-  RigidTransform shank;
-  shank.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  shank.translation = Eigen::Vector3d(10, 60, -420) - shank.rotation * Eigen::Vector3d(0, 60, 0);
+  const RigidTransform shank = KneeBentShank();
+  BodyModel m = ThighAndIsoscelesShankWithBands(shank);
   std::vector<Eigen::Vector3d> world;  // T1..T4, SA, SB, SC
   for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
   for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
-  for (int t = 0; t < 4; ++t)
-    for (int s = 4; s < 7; ++s) {
-      const double d = (world[t] - world[s]).norm();
-      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
-    }
   // The swapped shank puts some band 8 mm or more out (else this scene could not tell them apart).
   double swap_gap = 0;
   for (int t : {2, 3}) swap_gap = std::max(swap_gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
@@ -738,15 +749,8 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   // longer one, nor after a jump beyond the gate. Which mapping the frame's own search picked
   // varies with the pose: both cases (the prior agreeing, the prior turning the part round) are
   // met. By default (anchored) a lone triangle's label is no origin: nothing is continued.
-  BodyModel m = ThighAndIsoscelesShank(false);
-  RigidTransform shank0;
-  shank0.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  shank0.translation = Eigen::Vector3d(10, 60, -420) - shank0.rotation * Eigen::Vector3d(0, 60, 0);
-  for (int t = 0; t < 4; ++t)
-    for (int s = 4; s < 7; ++s) {
-      const double d = (m.parts[0].local_mm[t] - shank0 * m.parts[1].local_mm[s - 4]).norm();
-      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
-    }
+  const RigidTransform shank0 = KneeBentShank();
+  const BodyModel m = ThighAndIsoscelesShankWithBands(shank0);
   LabelerOptions off, lone;
   off.continuity = false;
   lone.continuity_anchored = false;
@@ -834,15 +838,8 @@ TEST(Labeler, ContinuityCarriesACorroboratedLabel) {
   // not kept (as when the whole-body check drops a tracked candidate), then alone for three
   // frames: by default (anchored) each takes the labels the one before had, so SB and SC stay
   // labeled, right; without continuity they are unlabeled.
-  BodyModel m = ThighAndIsoscelesShank(false);
-  RigidTransform shank0;
-  shank0.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  shank0.translation = Eigen::Vector3d(10, 60, -420) - shank0.rotation * Eigen::Vector3d(0, 60, 0);
-  for (int t = 0; t < 4; ++t)
-    for (int s = 4; s < 7; ++s) {
-      const double d = (m.parts[0].local_mm[t] - shank0 * m.parts[1].local_mm[s - 4]).norm();
-      m.links[0].bands.push_back({t, s, d - 8.0, d + 8.0});
-    }
+  const RigidTransform shank0 = KneeBentShank();
+  const BodyModel m = ThighAndIsoscelesShankWithBands(shank0);
   LabelerOptions off;
   off.continuity = false;
   Labeler lab(m, {}), lab_off(m, off);
@@ -914,9 +911,7 @@ TEST(Labeler, BidirectionalLabelsAClusterBeforeItsNeighbourAppears) {
   // its thigh. Forward, the first frames stay partly unlabeled; backward, tracking carries the
   // resolved shank back to frame 0. The merge labels every frame, for any pool size.
   const BodyModel m = ThighAndIsoscelesShank(true);
-  RigidTransform shank;
-  shank.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  shank.translation = Eigen::Vector3d(10, 60, -420) - shank.rotation * Eigen::Vector3d(0, 60, 0);
+  const RigidTransform shank = KneeBentShank();
   const int nf = 12, n = 7;
   std::vector<double> xyz(static_cast<size_t>(nf) * n * 3, std::nan(""));
   for (int f = 0; f < nf; ++f) {

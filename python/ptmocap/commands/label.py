@@ -136,13 +136,9 @@ def run(args: argparse.Namespace) -> int:
 
     options = dict(args.option)
     if options:  # their ranges, before anything is read
-        from ..errors import ConfigError
         from ..label import check_labeler_options
 
-        try:
-            check_labeler_options(options)
-        except ValueError as e:
-            raise ConfigError("--option", str(e)) from None
+        check_labeler_options(options, "--option")
     model = BodyModel.load(args.model)
     take = read_take(args.input)
     pts = take.points.copy()

@@ -78,14 +78,10 @@ def run(args: argparse.Namespace) -> int:
                               f"take's {st.camera_ids}")
     model = BodyModel.load(model_path)
 
-    from ..errors import ConfigError
     from ..label import check_labeler_options
 
     options = {**recorded_label_options(take_dir), **dict(args.label_option)}
-    try:
-        check_labeler_options(options)
-    except ValueError as e:
-        raise ConfigError("--label-option", str(e)) from None
+    check_labeler_options(options, "--label-option")
     rec = Reconstructor(cfg.nominal_cameras())
     lab = Labeler(model, threads=1, **options)
     names = model.marker_names
