@@ -137,6 +137,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)
       .def_readwrite("isolated_max_rms", &label::LabelerOptions::isolated_max_rms)
       .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
+      .def_readwrite("pool_spin_us", &label::LabelerOptions::pool_spin_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
       .def_readwrite("continuity", &label::LabelerOptions::continuity)

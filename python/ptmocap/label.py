@@ -454,6 +454,11 @@ class LabelResult:
     def used_prior(self) -> bool:
         return bool(self._raw.used_prior)
 
+    @property
+    def parallel_parts(self) -> bool:
+        """The part searches of this frame ran on the labeler's pool (``threads`` > 1)."""
+        return bool(self._raw.parallel_parts)
+
     def __repr__(self) -> str:
         n = int((self.assignment >= 0).sum())
         return f"LabelResult({n}/{len(self.assignment)} points labeled, {len(self._raw.estimated_markers)} estimated, {self.time_us:.1f} us)"

@@ -157,9 +157,19 @@ class TestLabeler:
         one = Labeler(model, threads=1).label_batch(frames)
         two = Labeler(model, threads=2).label_batch(frames)
         single = Labeler(model, threads=2)
+        # The part searches on the pool for every frame, its workers spinning or asleep.
+        spinning = Labeler(model, threads=2, parallel_min_us=0)
+        sleeping = Labeler(model, threads=2, parallel_min_us=0, pool_spin_us=0)
         for a, b, f in zip(one, two, frames):
             np.testing.assert_array_equal(a.assignment, b.assignment)
             np.testing.assert_array_equal(a.assignment, single.label(f).assignment)
+            for lab in (spinning, sleeping):
+                r = lab.label(f)
+                assert r.parallel_parts
+                np.testing.assert_array_equal(a.assignment, r.assignment)
+        assert not Labeler(model, threads=1, parallel_min_us=0).label(frames[0]).parallel_parts
+        with pytest.raises(ValueError, match="pool_spin_us"):
+            Labeler(model, threads=2, pool_spin_us=-1)
 
     def test_reference_agrees_on_unambiguous_scenes(self):
         body = _core.ArticulatedBody.table3(8)

@@ -501,3 +501,18 @@ def test_loose_parts_are_searched_last():
     nodes = np.array([r._raw.nodes for r in results])
     assert nodes.max() < 10_000 and np.median(nodes) < 200, (nodes.max(), np.median(nodes))
     assert all(r._raw.search_complete for r in results)
+
+
+def test_thread_script_measures_what_it_says(capsys):
+    """tools/bench/label_threads.py (docs/labeling.md, threads): the forced labelers put every
+    frame on the pool, the 1-thread one none, and the default one none at a 262 fps cadence."""
+    spec = importlib.util.spec_from_file_location("label_threads", REPO / "tools" / "bench" / "label_threads.py")
+    lt = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lt)
+    m = lt.measure("opensim-core_constraintTest.trc", frames=12, rounds=1, gap_s=0.0038)
+    assert m["frames"] == 12
+    assert all(np.isfinite(v) and v > 0 for v in m["median_us"].values())
+    assert m["parallel_frames"] == {"1thr": 0, "spin": 12, "sleep": 12, "default": 0}
+    assert lt.main(["--frames", "4", "--rounds", "1", "--take", "opensim-core_constraintTest.trc"]) == 0
+    out = capsys.readouterr().out
+    assert "back to back" in out and "opensim-core_constraintTest.trc" in out

@@ -185,6 +185,12 @@ void RegisterAll() {
     benchmark::RegisterBenchmark("FullBody48/no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *frames, false); });
     benchmark::RegisterBenchmark("FullBody48/motion_no_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, false); });
     benchmark::RegisterBenchmark("FullBody48/motion_prior", [=](benchmark::State& st) { RunFrames(st, *fast, *seq, true); });
+    // The part searches on 2 threads for every frame (parallel_min_us = 0): 14 distinct parts.
+    LabelerOptions two;
+    two.num_threads = 2;
+    two.parallel_min_us = 0;
+    auto fast2 = std::make_shared<Labeler>(body.model(), two);
+    benchmark::RegisterBenchmark("FullBody48/no_prior_2threads", [=](benchmark::State& st) { RunFrames(st, *fast2, *frames, false); });
   }
 }
 
@@ -214,7 +220,7 @@ double Get(const std::string& name) {
 void PrintTables() {
   std::printf("\nTable 1 (serial, one frame, microseconds; paper: Pentium III 1 GHz). unshared: the six identical\n"
               "parts searched six times (share_searches = false); x_paper and x_ref use fast_us.\n");
-  std::printf("2thr_parts_x: Label() with 2 threads (the pool only for frames of >= parallel_min_us, 60 us);\n"
+  std::printf("2thr_parts_x: Label() with 2 threads (the pool only for frames of >= parallel_min_us, 60 us, back to back);\n"
               "2thr_forced_x: the pool for every frame (parallel_min_us = 0); 2thr_batch_x: LabelBatch, frames on 2 threads.\n");
   std::printf("%-8s %10s %10s %12s %12s %10s %10s %14s %14s %14s\n", "cell", "paper_us", "fast_us", "unshared_us",
               "reference_us", "x_paper", "x_ref", "2thr_parts_x", "2thr_forced_x", "2thr_batch_x");
@@ -252,6 +258,10 @@ void PrintTables() {
     std::printf("Full body 48 markers, 10%% dropout, 2 ghosts: random poses %.2f us (goal <= 30), motion %.2f us, "
                 "motion with prior %.2f us (goal <= 10)\n",
                 fb, fbm, fbp);
+  const double fb2 = Get("FullBody48/no_prior_2threads");
+  if (fb > 0 && fb2 > 0)
+    std::printf("Full body 48, random poses on 2 threads (the part searches on the pool for every frame): %.2f us (x%.2f)\n",
+                fb2, fb / fb2);
   const double run = Get("FullBody48/run_prior"), run_still = Get("FullBody48/run_prior_standing");
   if (run > 0 && run_still > 0)
     std::printf("Full body running (40-50 mm per frame) with prior: %.2f us with predicted tracks, %.2f us with tracks "

@@ -35,6 +35,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kInt, isolated_min_found),   PTM_OPTION(kDouble, isolated_max_rms),
     PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
+    PTM_OPTION(kDouble, pool_spin_us),
 };
 #undef PTM_OPTION
 
@@ -108,6 +109,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(parallel_min_us >= 0.0)) return fail("parallel_min_us must be >= 0, got " + std::to_string(parallel_min_us));
+  if (!(pool_spin_us >= 0.0 && pool_spin_us <= 1e6))
+    return fail("pool_spin_us must be in [0, 1e6], got " + std::to_string(pool_spin_us));
   if (!(isolated_max_rms > 0.0))
     return fail("isolated_max_rms must be > 0, got " + std::to_string(isolated_max_rms));
   if (isolated_min_found < 3)
@@ -158,7 +161,7 @@ Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(mod
       for (int b = a + 1; b < part.num_markers; ++b) spacing = std::min(spacing, (part.local[a] - part.local[b]).norm());
     continuity_gate_mm_.push_back(std::min(options_.track_radius_mm, 0.5 * spacing));
   }
-  pool_ = std::make_unique<ThreadPool>(options_.num_threads);
+  pool_ = std::make_unique<ThreadPool>(options_.num_threads, options_.pool_spin_us);
   const int nt = pool_->num_threads();
   for (int w = 0; w < nt; ++w) {
     auto ws = std::make_unique<Workspace>();
@@ -173,13 +176,22 @@ Labeler::~Labeler() = default;
 LabelResult Labeler::Label(const double* xyz, int n, const LabelResult* prior) {
   const bool can = pool_->num_threads() > 1;
   const bool adaptive = can && options_.parallel_min_us > 0.0;
-  const bool parallel = can && (!adaptive || parallel_now_);
+  // Adaptive: only heavy frames (parallel_now_), and only while the workers still spin from the
+  // last one (frames back to back). A frame that comes later finds them asleep, and on 2 cores
+  // a woken pool made even 330 us frames slower (docs/labeling.md, threads).
+  bool warm = false;
+  if (adaptive && has_last_end_)
+    warm = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - last_end_).count() <
+           options_.pool_spin_us;
+  const bool parallel = can && (!adaptive || (parallel_now_ && warm));
   LabelResult r = LabelFrame(xyz, n, prior, workspaces_[0].get(), parallel);
   if (adaptive) {
     frame_us_avg_ = frame_us_avg_ < 0.0 ? r.time_us : 0.8 * frame_us_avg_ + 0.2 * r.time_us;
     // Hysteresis: a parallel frame is faster than its serial time, so leave the pool only well
     // below the threshold.
     parallel_now_ = frame_us_avg_ >= (parallel ? 0.6 : 1.0) * options_.parallel_min_us;
+    last_end_ = std::chrono::steady_clock::now();
+    has_last_end_ = true;
   }
   return r;
 }

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -43,10 +44,18 @@ struct LabelerOptions {
   // Pool size including the calling thread; <= 0: hardware concurrency.
   int num_threads = 1;
   // Label() with num_threads > 1: the part searches go to the pool only while the recent frames
-  // (a moving average) take at least this long, us. Waking the pool costs more than it saves
-  // on light frames: on 2 cores, part-parallel labeling ran 0.8x on the real takes' 17-43 us
-  // frames and 1.1-1.35x on their 90-430 us ones. 0: always. Labels are the same either way.
+  // (a moving average) take at least this long, us, and come back to back (within
+  // pool_spin_us of the previous one). On 2 cores, frames back to back, forced onto the pool:
+  // 0.8-1.3x on walking2's 23 us and pyCGM's 35 us frames, 1.1-1.5x on the other takes' 80-330
+  // us ones. Frames 3.8 ms apart (262 fps): 0.75-1.0x even at 330 us, so those stay serial
+  // (tools/bench/label_threads.py). 0: the pool for every frame whatever the timing. Labels are
+  // the same either way.
   double parallel_min_us = 60.0;
+  // After a parallel loop the pool's workers spin this long, us, before they sleep: a frame
+  // that comes sooner starts on them at once instead of waiting for a wake-up (5-50 us on a VM,
+  // more than a light frame's whole search). Costs up to this much of a core per worker per
+  // loop. 0: workers sleep at once (and adaptive Label() stays serial).
+  double pool_spin_us = 100.0;
   Method method = Method::kFast;
   // Triangles ranked per part (most distinctive first); 0 = all.
   int max_triangles = 12;
@@ -250,6 +259,8 @@ class Labeler {
   CompiledBody body_;
   std::vector<CompiledPart> tracked_parts_;  // body_.parts with track_tolerance_factor applied
   std::unique_ptr<ThreadPool> pool_;
+  std::chrono::steady_clock::time_point last_end_;  // Label(): when the previous frame ended
+  bool has_last_end_ = false;
   double frame_us_avg_ = -1.0;  // Label(): moving average of the frame time (parallel_min_us)
   bool parallel_now_ = false;
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker

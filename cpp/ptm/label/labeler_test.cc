@@ -1,8 +1,10 @@
 #include "ptm/label/labeler.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -162,6 +164,7 @@ TEST(Labeler, PoolOnlyForFramesHeavyEnough) {
   never.num_threads = soon.num_threads = 2;
   never.parallel_min_us = 1e12;
   soon.parallel_min_us = 1e-6;
+  soon.pool_spin_us = 1e6;  // frames 1 s apart still count as back to back: a slow machine passes
   Labeler lab_never(body.model(), never), lab_soon(body.model(), soon), lab1(body.model(), one);
   const LabelResult ref = lab1.Label(s.xyz.data(), s.num_points());
   EXPECT_FALSE(ref.parallel_parts);
@@ -173,9 +176,22 @@ TEST(Labeler, PoolOnlyForFramesHeavyEnough) {
     EXPECT_EQ(a.assignment, ref.assignment);
     EXPECT_EQ(b.assignment, ref.assignment);
   }
+  // Frames further apart than the workers spin stay serial, however heavy.
+  LabelerOptions cold = soon;
+  cold.pool_spin_us = 1;
+  Labeler lab_cold(body.model(), cold);
+  for (int f = 0; f < 4; ++f) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    const LabelResult c = lab_cold.Label(s.xyz.data(), s.num_points());
+    EXPECT_FALSE(c.parallel_parts) << f;
+    EXPECT_EQ(c.assignment, ref.assignment);
+  }
   LabelerOptions bad;
   bad.parallel_min_us = -1;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  LabelerOptions bad_spin;
+  bad_spin.pool_spin_us = -1;
+  EXPECT_THROW(bad_spin.Check(), std::invalid_argument);
 }
 
 TEST(Labeler, NanRowsIgnored) {
@@ -737,7 +753,7 @@ TEST(LabelerOptions, SetByName) {
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 24u);
+  EXPECT_EQ(LabelerOptionNames().size(), 25u);
 }
 
 TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {

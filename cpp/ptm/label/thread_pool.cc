@@ -1,10 +1,20 @@
 #include "ptm/label/thread_pool.h"
 
 #include <algorithm>
+#include <chrono>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define PTM_CPU_RELAX() _mm_pause()
+#elif defined(__aarch64__)
+#define PTM_CPU_RELAX() asm volatile("yield")
+#else
+#define PTM_CPU_RELAX() ((void)0)
+#endif
 
 namespace ptm::label {
 
-ThreadPool::ThreadPool(int num_threads) {
+ThreadPool::ThreadPool(int num_threads, double spin_us) : spin_us_(std::max(0.0, spin_us)) {
   if (num_threads <= 0) num_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   for (int w = 1; w < num_threads; ++w) workers_.emplace_back([this, w] { WorkerLoop(w); });
 }
@@ -13,6 +23,7 @@ ThreadPool::~ThreadPool() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stop_ = true;
+    stop_flag_.store(true);
   }
   wake_.notify_all();
   for (std::thread& t : workers_) t.join();
@@ -33,37 +44,56 @@ void ThreadPool::ParallelFor(int num_tasks, const std::function<void(int, int)>&
     for (int t = 0; t < num_tasks; ++t) fn(t, 0);
     return;
   }
+  bool notify = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     fn_ = &fn;
     num_tasks_ = num_tasks;
     next_.store(0);
     remaining_.store(num_tasks);
-    ++generation_;
+    generation_.fetch_add(1, std::memory_order_release);
+    notify = sleeping_.load() > 0;
   }
-  wake_.notify_all();
+  if (notify) wake_.notify_all();
   Drain(0);
-  // Tasks taken by workers may still be running; wait for them, and for every worker to leave
-  // Drain() so that fn_ can be reset safely.
-  std::unique_lock<std::mutex> lock(mutex_);
-  done_.wait(lock, [this] { return remaining_.load() == 0 && busy_ == 0; });
+  // Tasks taken by workers may still be running: spin while they finish (they are short), then
+  // make sure no worker is left inside Drain() before fn_ is reset. A worker joins a loop only
+  // under mutex_, so once busy_ is 0 under the lock none can start on this one.
+  while (remaining_.load(std::memory_order_acquire) != 0 || busy_.load(std::memory_order_acquire) != 0)
+    PTM_CPU_RELAX();
+  std::lock_guard<std::mutex> lock(mutex_);
+  while (busy_.load(std::memory_order_acquire) != 0) PTM_CPU_RELAX();
   fn_ = nullptr;
   num_tasks_ = 0;
 }
 
 void ThreadPool::WorkerLoop(int worker) {
+  using Clock = std::chrono::steady_clock;
+  const auto spin = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::micro>(spin_us_));
   uint64_t seen = 0;
-  std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
-    wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+    // Spin for a new loop first (cheap to start), then sleep.
+    if (spin.count() > 0) {
+      const auto until = Clock::now() + spin;
+      int k = 0;
+      while (generation_.load(std::memory_order_acquire) == seen && !stop_flag_.load(std::memory_order_relaxed)) {
+        PTM_CPU_RELAX();
+        if ((++k & 63) == 0 && Clock::now() >= until) break;
+      }
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (generation_.load() == seen && !stop_) {
+      sleeping_.fetch_add(1);
+      wake_.wait(lock, [&] { return stop_ || generation_.load() != seen; });
+      sleeping_.fetch_sub(1);
+    }
     if (stop_) return;
-    seen = generation_;
-    ++busy_;
+    seen = generation_.load();
+    if (fn_ == nullptr) continue;  // that loop has already ended (its caller took every task)
+    busy_.fetch_add(1, std::memory_order_acq_rel);
     lock.unlock();
     Drain(worker);
-    lock.lock();
-    --busy_;
-    if (busy_ == 0 && remaining_.load() == 0) done_.notify_all();
+    busy_.fetch_sub(1, std::memory_order_acq_rel);
   }
 }
 
