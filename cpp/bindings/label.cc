@@ -140,6 +140,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("pool_spin_us", &label::LabelerOptions::pool_spin_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
+      .def_readwrite("partial_at_joints", &label::LabelerOptions::partial_at_joints)
       .def_readwrite("continuity", &label::LabelerOptions::continuity)
       .def_readwrite("continuity_anchored", &label::LabelerOptions::continuity_anchored)
       .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)

@@ -1347,6 +1347,7 @@ class LabelerOptions:
     continuity: bool
     continuity_anchored: bool
     method: LabelMethod
+    partial_at_joints: bool
     partial_neighbours: bool
     predict_motion: bool
     share_searches: bool

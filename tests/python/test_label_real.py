@@ -290,11 +290,12 @@ def test_stream_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
-# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 96.10 / 0.067,
-# the others 99.76-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
-# label carried on from a chance match shows (continuity without its anchor: walking2 0.27 %).
+# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 96.81 / 0.017,
+# the others 99.84-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
+# label carried on from a chance match shows (continuity from evidence judged by distances
+# alone: walking2 0.27 %).
 REVERSED_FLOORS = {
-    "opensim-core_walking2.c3d": (95.5, 0.1),
+    "opensim-core_walking2.c3d": (96.4, 0.05),
     "pyCGM_Movement_trial.c3d": (99.5, 0.05),
     "auto-marker-label_KneeltoProne01.c3d": (99.5, 0.05),
     "opensim-core_constraintTest.trc": (99.5, 0.05),
@@ -346,7 +347,7 @@ def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
     # volume with no neighbour seen even in part, a trunk that bends beyond the fit): a floor,
     # not the goal.
-    assert walking2_stream.findable >= 97.5 and walking2_stream.wrong <= 0.05, walking2_stream
+    assert walking2_stream.findable >= 98.3 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def _reversed_runs(take_name: str, seed: int):
@@ -369,23 +370,29 @@ def _reversed_runs(take_name: str, seed: int):
     return seg, model, truth, score
 
 
-def test_continuity_carries_only_corroborated_labels(walking2_stream):
+def test_continuity_and_the_joint_checked_evidence(walking2_stream):
     # Continuity: a part ambiguous in its frame takes the mapping of its points that a recent
-    # unambiguous frame put there. By default (continuity_anchored) only from a corroborated
-    # label, not a lone triangle's: one labeled through a partly seen neighbour can be a chance
-    # match, and continued it stays wrong while it stays alone. walking2's time-reversed runs
-    # (seed 0) show it: a left thigh taken for the right one in one frame, carried on for four.
+    # unambiguous frame put there. With the partial evidence judged by distances alone
+    # (partial_at_joints=0), a lone triangle labeled through a partly seen neighbour can be a
+    # chance match, and continued it stays wrong while it stays alone: walking2's time-reversed
+    # runs (seed 0) had a left thigh taken for the right one in one frame, carried on for four.
+    # Only corroborated labels as origins (continuity_anchored) kept that out.
     _, _, _, score = _reversed_runs("opensim-core_walking2.c3d", 0)
-    off, _ = score(continuity=False)
-    anchored, _ = score()
-    lone, _ = score(continuity_anchored=False)
+    by_distance = {"partial_at_joints": False}
+    off, _ = score(continuity=False, **by_distance)
+    anchored, _ = score(continuity_anchored=True, **by_distance)
+    lone, _ = score(**by_distance)
     assert anchored["wrong"] == off["wrong"] and lone["wrong"] >= off["wrong"] + 8, (off, anchored, lone)
-    assert lone["findable_ok"] > anchored["findable_ok"] >= off["findable_ok"], (off, anchored, lone)
-    # Corroborated labels carried on: KneeltoProne01's reversed runs (seed 2) gain, none wrong.
+    # The evidence checked against the link's joint (the default) has no such chance match, so
+    # continuity from any label (the default) adds labels and no wrong one.
+    off, _ = score(continuity=False)
+    dflt, _ = score()
+    assert dflt["wrong"] == off["wrong"] and dflt["findable_ok"] >= off["findable_ok"] + 20, (off, dflt)
+    # KneeltoProne01's reversed runs (seed 2) gain too, none wrong.
     seg, model, truth, score = _reversed_runs("auto-marker-label_KneeltoProne01.c3d", 2)
     off, _ = score(continuity=False)
-    anchored, res = score()
-    assert anchored["findable_ok"] >= off["findable_ok"] + 10 and anchored["wrong"] <= off["wrong"], (off, anchored)
+    dflt, res = score()
+    assert dflt["findable_ok"] >= off["findable_ok"] + 10 and dflt["wrong"] <= off["wrong"], (off, dflt)
     # The parts it labeled say so (PartPose.continued), and every label they got is right.
     to_col = np.array([seg.markers.index(n) for n in model.marker_names])
     continued = 0
@@ -399,17 +406,30 @@ def test_continuity_carries_only_corroborated_labels(walking2_stream):
             assert mine and all(to_col[r.assignment[i]] == t[i] for i in mine), name
             continued += 1
     assert continued >= 3, continued
-    # Forward, on walking2's stream and offline: the anchored default changes nothing there (its
-    # lone clusters are what it leaves alone); without the anchor, more labels, none wrong.
+    # Forward, on walking2's stream and offline: more labels than without continuity (its lone
+    # thigh cluster carried on), none wrong; anchored, nothing gained there.
     for offline, seed in ((False, 0), (True, 1)):
         base = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline,
                            options={"continuity": 0})
         dflt = walking2_stream if (seed, offline) == (0, False) else la.evaluate(
             "opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline)
-        free = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline,
-                           options={"continuity_anchored": 0})
-        assert dflt.findable == pytest.approx(base.findable, abs=0.02) and dflt.wrong <= base.wrong, (base, dflt)
-        assert free.findable > base.findable + 0.3 and free.wrong <= base.wrong, (base, free)
+        held = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True, offline=offline,
+                           options={"continuity_anchored": 1})
+        assert held.findable == pytest.approx(base.findable, abs=0.05) and held.wrong <= base.wrong, (base, held)
+        assert dflt.findable > base.findable + 0.25 and dflt.wrong <= base.wrong, (base, dflt)
+
+
+@pytest.mark.parametrize("take_name,gain", [("opensim-core_constraintTest.trc", 0.25),
+                                            ("opensim-core_dataWithNaNsWithSpaces.trc", 0.1)])
+def test_joint_checked_partial_evidence_labels_more(take_name, gain):
+    # Per frame (measured: constraintTest 97.89 -> 98.25 %, dataWithNaNs 98.67 -> 98.83 %, no
+    # wrong label more): two points of a partly seen neighbour count as evidence only where the
+    # link's joint, placed by the part's pose, puts their markers (partial_at_joints). Judged by
+    # distances alone, a turned-round or congruent hypothesis has the evidence as often as the
+    # right one, and the tie leaves the part unlabeled.
+    on = la.evaluate(take_name, max_frames=400, seed=0)
+    off = la.evaluate(take_name, max_frames=400, seed=0, options={"partial_at_joints": 0})
+    assert on.findable >= off.findable + gain and on.wrong <= off.wrong, (off, on)
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

@@ -255,7 +255,8 @@ bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, 
     signed char& w = (*weak)[r];
     if (w < 0)
       w = IsIsolated(body, r, ws.chosen) &&
-          !PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen);
+          !PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen,
+                               evidence.at_joints);
     if (!w) return false;
   }
   return true;
@@ -548,7 +549,8 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   for (int p = 0; p < np; ++p) {
     const int c = choice->chosen[p];
     if (c < 0 || !contested[p]) continue;
-    if (PartlySeenNeighbour(body, sets, p, c, evidence->pts, num_points, ws->point_count, ws->chosen)) {
+    if (PartlySeenNeighbour(body, sets, p, c, evidence->pts, num_points, ws->point_count, ws->chosen,
+                            evidence->at_joints)) {
       evidence->supported[p] = 1;
       continue;
     }
@@ -559,7 +561,8 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
     for (int c2 = 0; c2 < sets[p].size() && count < 2; ++c2) {
       if (c2 == c || sets[p][c2].score <= sets[p][c].score - margin + kEps) continue;
       if (!Compatible(body, sets, p, c2, *ws)) continue;
-      if (PartlySeenNeighbour(body, sets, p, c2, evidence->pts, num_points, ws->point_count, ws->chosen)) {
+      if (PartlySeenNeighbour(body, sets, p, c2, evidence->pts, num_points, ws->point_count, ws->chosen,
+                              evidence->at_joints)) {
         other = c2;
         ++count;
       }
@@ -719,7 +722,7 @@ bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen)
 
 bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                          const double* pts, int num_points, const std::vector<int>& point_count,
-                         const std::vector<int>& chosen) {
+                         const std::vector<int>& chosen, bool at_joints) {
   if (pts == nullptr) return false;
   const int* map = sets[p].mapping(c);
   const int m = body.parts[p].num_markers;
@@ -765,8 +768,18 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
         const double d2 = (x - bands[k].from).squaredNorm();
         held[bands[k].a] += d2 >= bands[k].lo2 && d2 <= bands[k].hi2;
       }
-      for (int a = 0; a < mq; ++a)
-        if (num_bands[a] > 0 && held[a] == num_bands[a]) in_bands.emplace_back(a, u);
+      for (int a = 0; a < mq; ++a) {
+        if (num_bands[a] == 0 || held[a] != num_bands[a]) continue;
+        bool at_joint = true;
+        if (at_joints)
+          for (const CompiledBody::JointRef& j : body.joints[p]) {
+            if (j.other_part != q) continue;
+            const double want = (j.other_local - part_q.local[a]).norm();
+            const double got = (x - sets[p][c].world_from_part * j.local).norm();
+            at_joint = at_joint && std::abs(got - want) <= j.tolerance_mm + part_q.vertex_tolerance[a];
+          }
+        if (at_joint) in_bands.emplace_back(a, u);
+      }
     }
     // Two of them on different markers a, b (and points) at q's a-b distance.
     for (size_t i = 0; i < in_bands.size(); ++i)

@@ -100,6 +100,9 @@ bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen)
 // range) tell the hypotheses apart.
 struct PartialEvidence {
   const double* pts = nullptr;  // the num_points points, xyz (mm)
+  // The two points must also lie where the link's joints put their markers
+  // (PartlySeenNeighbour's at_joints).
+  bool at_joints = false;
   // Per part: whether the chosen solution leaves it isolated with a partly seen neighbour
   // (WeighPartialEvidence).
   std::vector<char> supported;
@@ -110,9 +113,15 @@ struct PartialEvidence {
 // free points (point_count 0, not the candidate's) match: |u - w| within q's a-b distance plus the
 // two vertex tolerances, every band from the candidate's observed vertices to a (to b) within
 // [min_mm, max_mm] at u (at w).
+//
+// at_joints: and, for every joint of the p-q link, each point at its marker's distance from the
+// joint (that distance in q's frame, +- the joint's and the marker's tolerances), the joint placed
+// by candidate c's pose. The joint is fixed in both frames, so this holds however the parts bend,
+// and it tells apart what distances between markers cannot: congruent clusters mounted
+// differently about the joint (a thigh plate fitted by the shank's), a cluster turned round.
 bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                          const double* pts, int num_points, const std::vector<int>& point_count,
-                         const std::vector<int>& chosen);
+                         const std::vector<int>& chosen, bool at_joints = false);
 
 // Call after SolveBody (before FindAmbiguities): sets evidence->supported for every chosen part
 // isolated in *choice whose points some solution within `margin` labels otherwise (the others

@@ -35,7 +35,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kInt, isolated_min_found),   PTM_OPTION(kDouble, isolated_max_rms),
     PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
-    PTM_OPTION(kDouble, pool_spin_us),
+    PTM_OPTION(kDouble, pool_spin_us),      PTM_OPTION(kBool, partial_at_joints),
 };
 #undef PTM_OPTION
 
@@ -552,6 +552,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
     if (ws->pruned[p] && choice.chosen[p] < 0) ws->rejected[p] = 1, all_kept = false;
   if (!all_kept) return false;
   ws->evidence.pts = pts;
+  ws->evidence.at_joints = options_.partial_at_joints;
   PartialEvidence* evidence = options_.partial_neighbours ? &ws->evidence : nullptr;
   if (evidence) WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence);
   if (options_.method == Method::kFast)

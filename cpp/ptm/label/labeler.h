@@ -137,6 +137,14 @@ struct LabelerOptions {
   // gained up to 0.8 % findable labels, but wrong labels rose (walking2 per frame 0.23 -> 0.33 %,
   // pyCGM's stream 0 -> 0.08 %).
   bool partial_neighbours = true;
+  // The partial evidence's two points must also lie where the link's joints put their markers
+  // (PartlySeenNeighbour's at_joints): distances between markers cannot tell a thigh plate
+  // from the congruent shank plate fitted to it, nor see a cluster turned round, and the joint
+  // placed by each hypothesis's pose can. On the real takes (seeds 0-2) findable rose by up to
+  // 0.4 % per frame and 0.25 % as a stream, and wrong labels fell (walking2's reversed stream
+  // 0.067 -> 0.017 %, seed 1's stream 0.146 -> 0.097 %), with one exception: walking2 per
+  // frame, seed 0, 0.216 -> 0.232 % (one label more).
+  bool partial_at_joints = true;
   // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
   // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
   // one's prior, or up to track_coast_frames before it while the part was lost) labeled with no
@@ -146,15 +154,16 @@ struct LabelerOptions {
   // part is on stays this frame's own choice; the prior only settles what this frame cannot.
   // Applied after the isolated rules, so a lone triangle they hold back is labeled too.
   bool continuity = true;
-  // ... but only from a corroborated label: not from a lone triangle (isolated, under 4 markers,
-  // not tracked) unless that one was itself continued from a corroborated label. A lone
-  // triangle labeled through a partly seen neighbour can be a chance match (two points, one a
-  // ghost, fitting the bands), and continued it stays wrong while it stays alone: on walking2's
-  // time-reversed streams (seed 0) wrong labels went 4 -> 16 with false here, 4 -> 4 with true.
-  // False labels more where that risk is taken: walking2's stream 98.19 -> 98.63 % findable,
-  // with no wrong label more on the five takes' forward streams (seeds 0-2). True: KneeltoProne01
-  // +0.01-0.08 %, the other takes unchanged, no wrong label more forward or time-reversed.
-  bool continuity_anchored = true;
+  // ... and, if true, only from a corroborated label: not from a lone triangle (isolated, under
+  // 4 markers, not tracked) unless that one was itself continued from a corroborated label. A
+  // lone triangle labeled through a partly seen neighbour can be a chance match, and continued
+  // it stays wrong while it stays alone: on walking2's time-reversed streams (seed 0), with the
+  // partial evidence judged by distances alone (partial_at_joints = false), wrong labels went
+  // 4 -> 16 unanchored, 4 -> 4 anchored. With the joint check (the default) that chance match
+  // is gone, and unanchored adds no wrong label on the five takes (seeds 0-2; forward,
+  // time-reversed and offline) while walking2's stream gains 0.3-0.75 % findable (offline
+  // 0.4-0.75 %). So false by default; true for the cautious.
+  bool continuity_anchored = false;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

@@ -726,6 +726,56 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   }
 }
 
+TEST(Labeler, PartialEvidenceAtTheJointBreaksADistanceTie) {
+  // As above, but with bands so wide that both labelings of the lone shank have two points where
+  // the thigh's markers may be (a tie by distances), and the knee joint. The joint placed by the
+  // swapped shank is 120 mm off, so T3 and T4 are at their distances from it only for the right
+  // labeling: partial_at_joints breaks the tie, and without it SB and SC stay unlabeled.
+  const RigidTransform shank = KneeBentShank();
+  BodyModel m = ThighAndIsoscelesShankWithBands(shank);
+  std::vector<Eigen::Vector3d> world;  // T1..T4, SA, SB, SC
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  double swap_gap = 0;
+  for (int t : {2, 3}) swap_gap = std::max(swap_gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
+  for (LinkBand& b : m.links[0].bands) b.min_mm -= swap_gap + 2.0, b.max_mm += swap_gap + 2.0;
+  m.links[0].joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(0, 60, 0), 10.0});
+  // The swapped shank's joint: the shank turned 180 deg about its symmetry axis (through SA,
+  // between SB and SC). T3 or T4 must be further from it than the tolerances allow.
+  const Eigen::Vector3d axis = (shank * Eigen::Vector3d(0, 0, -100) - shank * Eigen::Vector3d(0, 0, -250)).normalized();
+  const Eigen::Vector3d sa = shank * Eigen::Vector3d(0, 0, -100);
+  const Eigen::Vector3d knee(10, 60, -420);
+  const Eigen::Vector3d swapped_knee = sa + Eigen::AngleAxisd(M_PI, axis) * (knee - sa);
+  double joint_gap = 0;
+  for (int t : {2, 3}) joint_gap = std::max(joint_gap, std::abs((world[t] - knee).norm() - (world[t] - swapped_knee).norm()));
+  ASSERT_GT(joint_gap, 2 * (10.0 + 3.0));
+  LabelerOptions on, off;
+  on.partial_at_joints = true;
+  off.partial_at_joints = false;
+  Labeler lab_on(m, on), lab_off(m, off);
+  std::mt19937_64 rng(6);
+  const std::vector<int> seen = {2, 3, 4, 5, 6};
+  for (int trial = 0; trial < 20; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 30.0 * trial);
+    std::vector<Eigen::Vector3d> moved;
+    for (int k : seen) moved.push_back(t * world[k]);
+    Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
+    for (int& id : s.truth)
+      if (id >= 0) id = seen[id];
+    const LabelResult a = lab_on.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points());
+    ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated) << "trial " << trial;
+    EXPECT_TRUE(a.parts[1].partly_seen_neighbour) << "trial " << trial;
+    for (int k = 0; k < s.num_points(); ++k) {
+      const int id = s.truth[k];
+      EXPECT_EQ(a.assignment[k], id >= 4 ? id : -1) << "trial " << trial << " point " << k;
+      EXPECT_EQ(b.assignment[k], id == 4 ? 4 : -1) << "trial " << trial << " point " << k;  // the tie
+    }
+  }
+}
+
 TEST(LabelerOptions, SetByName) {
   LabelerOptions o;
   std::string why;
@@ -753,7 +803,7 @@ TEST(LabelerOptions, SetByName) {
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 25u);
+  EXPECT_EQ(LabelerOptionNames().size(), 26u);
 }
 
 TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
@@ -764,13 +814,15 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   // labels: through a gap of up to track_coast_frames frames of too few markers, not after a
   // longer one, nor after a jump beyond the gate. Which mapping the frame's own search picked
   // varies with the pose: both cases (the prior agreeing, the prior turning the part round) are
-  // met. By default (anchored) a lone triangle's label is no origin: nothing is continued.
+  // met. Anchored (continuity_anchored = true) a lone triangle's label is no origin: nothing is
+  // continued.
   const RigidTransform shank0 = KneeBentShank();
   const BodyModel m = ThighAndIsoscelesShankWithBands(shank0);
-  LabelerOptions off, lone;
+  LabelerOptions off, lone, anchored;
   off.continuity = false;
   lone.continuity_anchored = false;
-  Labeler lab(m, lone), lab_off(m, off), lab_anchored(m, {});
+  anchored.continuity_anchored = true;
+  Labeler lab(m, lone), lab_off(m, off), lab_anchored(m, anchored);
   std::mt19937_64 rng(9);
   int agreed = 0, turned = 0;
   for (int trial = 0; trial < 12; ++trial) {
@@ -852,13 +904,14 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
 TEST(Labeler, ContinuityCarriesACorroboratedLabel) {
   // The isosceles shank labeled beside the whole thigh (corroborated by the links), its track
   // not kept (as when the whole-body check drops a tracked candidate), then alone for three
-  // frames: by default (anchored) each takes the labels the one before had, so SB and SC stay
-  // labeled, right; without continuity they are unlabeled.
+  // frames: anchored (continuity_anchored), as by default, each takes the labels the one before
+  // had, so SB and SC stay labeled, right; without continuity they are unlabeled.
   const RigidTransform shank0 = KneeBentShank();
   const BodyModel m = ThighAndIsoscelesShankWithBands(shank0);
-  LabelerOptions off;
+  LabelerOptions off, anchored;
   off.continuity = false;
-  Labeler lab(m, {}), lab_off(m, off);
+  anchored.continuity_anchored = true;
+  Labeler lab(m, anchored), lab_off(m, off);
   std::mt19937_64 rng(17);
   for (int trial = 0; trial < 12; ++trial) {
     RigidTransform world;
