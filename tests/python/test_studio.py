@@ -87,6 +87,11 @@ def test_default_run_reports_and_records(short_run):
         assert rms < 4.0 and ghosts < 20.0, out
         assert matched >= 70.0 and wrong <= 8.0 and findable >= 90.0, out
     assert _figure(r"(\d+) recorded", out) == processed
+    # Estimated markers mostly stand in for the source take's own gaps, where the simulator has no
+    # truth either: the report says how few its RMS error is over.
+    est = re.search(r"estimated missing markers: (\d+)(?:; (\d+) of them present in the simulated scene|, none present)", out)
+    if est:
+        assert est.group(2) is None or int(est.group(2)) <= int(est.group(1)), est.group(0)
     # The wait for encoder samples is its own stage, not part of reconstruction; stages sum to
     # no more than the compute latency's p50 by much (percentiles do not add exactly).
     angles = _figure(r"head angles \(waits for encoders\)\s+([\d.]+) us", out)

@@ -531,10 +531,19 @@ std::string Studio::Report() const {
                   "  labeling, markers of parts with >= 3 reconstructed: %.2f%% correctly labeled (of %lld)\n",
                   pct(a.findable_correct, a.findable), (long long)a.findable);
     o << buf;
+    // Most estimates fill the source take's own gaps, where the simulator has no truth either:
+    // say how many the RMS error is over.
     if (a.estimated_with_truth > 0) {
-      std::snprintf(buf, sizeof buf, "  estimated missing markers: %lld, RMS error %.2f mm\n",
-                    (long long)a.estimated,
+      std::snprintf(buf, sizeof buf,
+                    "  estimated missing markers: %lld; %lld of them present in the simulated scene, RMS error %.2f mm "
+                    "(the others stand in for gaps of the source take)\n",
+                    (long long)a.estimated, (long long)a.estimated_with_truth,
                     std::sqrt(a.sum_sq_estimate_error_mm2 / a.estimated_with_truth));
+      o << buf;
+    } else if (a.estimated > 0) {
+      std::snprintf(buf, sizeof buf,
+                    "  estimated missing markers: %lld, none present in the simulated scene (no truth to compare)\n",
+                    (long long)a.estimated);
       o << buf;
     }
   }
