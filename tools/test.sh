@@ -18,7 +18,11 @@ ctest --test-dir build/release --output-on-failure -j "$jobs" || status=1
 ASAN_EXCLUDE='^(CalibratePanTilt|CalibrateJoint)\.'
 if [ "${PTM_SKIP_ASAN:-0}" != "1" ]; then
   echo "== ctest (ASan + UBSan) =="
+  # -O1 -g1 (line tables: sanitizer reports still name function, file and line) builds in 40 % of
+  # the time of -O2 -g: the Ceres-heavy calibration source 44 s instead of 112 s on 2 cores, and
+  # the whole sanitizer build was most of the suite's time.
   cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPTM_SANITIZE=ON \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
     -DPTM_BUILD_PYTHON=OFF -DPTM_BUILD_BENCHMARKS=OFF -DPTM_WERROR="${PTM_WERROR:-OFF}" >/dev/null \
     && cmake --build build/asan -j "$jobs" \
     && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
