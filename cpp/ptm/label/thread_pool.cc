@@ -59,8 +59,10 @@ void ThreadPool::ParallelFor(int num_tasks, const std::function<void(int, int)>&
   // Tasks taken by workers may still be running: spin while they finish (they are short), then
   // make sure no worker is left inside Drain() before fn_ is reset. A worker joins a loop only
   // under mutex_, so once busy_ is 0 under the lock none can start on this one.
-  while (remaining_.load(std::memory_order_acquire) != 0 || busy_.load(std::memory_order_acquire) != 0)
+  for (int k = 1; remaining_.load(std::memory_order_acquire) != 0 || busy_.load(std::memory_order_acquire) != 0; ++k) {
     PTM_CPU_RELAX();
+    if ((k & 63) == 0) std::this_thread::yield();  // a worker descheduled mid-task, or on this core
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   while (busy_.load(std::memory_order_acquire) != 0) PTM_CPU_RELAX();
   fn_ = nullptr;
@@ -78,7 +80,11 @@ void ThreadPool::WorkerLoop(int worker) {
       int k = 0;
       while (generation_.load(std::memory_order_acquire) == seen && !stop_flag_.load(std::memory_order_relaxed)) {
         PTM_CPU_RELAX();
-        if ((++k & 63) == 0 && Clock::now() >= until) break;
+        if ((++k & 63) == 0) {
+          if (Clock::now() >= until) break;
+          // Should the scheduler have put this worker on the caller's core, give it the core.
+          std::this_thread::yield();
+        }
       }
     }
     std::unique_lock<std::mutex> lock(mutex_);
