@@ -11,10 +11,11 @@
 // spin_us before it sleeps: loops that come at least that often (a stream of frames) reach
 // spinning workers and start in well under a microsecond, and the caller spins too while the
 // last tasks finish. Both spins yield now and then, so a worker the scheduler put on the
-// caller's core does not halve it (seen: a 2-thread frame at twice the 1-thread time in 1 run of
-// 3 without the yield, 1 of 6 with it). The cost is up to spin_us of one core per worker after each loop;
-// spin_us = 0 sleeps at once (the plain condition-variable pool). Loops further apart than
-// spin_us (a 262 fps camera's 3.8 ms) find the workers asleep: see LabelerOptions::pool_spin_us.
+// caller's core does not halve it (seen: a 2-thread frame at twice the 1-thread time in 1 run
+// of 3 without the yield, 1 of 6 with it). The cost is up to spin_us of one core per worker
+// after each loop; spin_us = 0 sleeps at once (the plain condition-variable pool). Loops further
+// apart than spin_us (a 262 fps camera's 3.8 ms) find the workers asleep: see
+// LabelerOptions::pool_spin_us.
 #pragma once
 
 #include <atomic>
