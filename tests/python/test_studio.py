@@ -90,8 +90,8 @@ def test_default_run_reports_and_records(short_run):
     # Estimated markers mostly stand in for the source take's own gaps, where the simulator has no
     # truth either: the report says how few its RMS error is over.
     est = re.search(r"estimated missing markers: (\d+)(?:; (\d+) of them present in the simulated scene|, none present)", out)
-    if est:
-        assert est.group(2) is None or int(est.group(2)) <= int(est.group(1)), est.group(0)
+    assert est, out  # the walking take's own gaps are estimated in every run
+    assert int(est.group(1)) > 0 and (est.group(2) is None or int(est.group(2)) <= int(est.group(1))), est.group(0)
     # The wait for encoder samples is its own stage, not part of reconstruction; stages sum to
     # no more than the compute latency's p50 by much (percentiles do not add exactly).
     angles = _figure(r"head angles \(waits for encoders\)\s+([\d.]+) us", out)
