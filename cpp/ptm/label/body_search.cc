@@ -757,6 +757,15 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
     int with_bands = 0;
     for (int a = 0; a < mq; ++a) with_bands += num_bands[a] > 0;
     if (with_bands < 2) continue;
+    // The p-q joints where the candidate's pose puts them (at_joints).
+    struct Joint {
+      Eigen::Vector3d at;
+      const CompiledBody::JointRef* ref;
+    };
+    std::vector<Joint> joints;
+    if (at_joints)
+      for (const CompiledBody::JointRef& j : body.joints[p])
+        if (j.other_part == q) joints.push_back({sets[p][c].world_from_part * j.local, &j});
     // Free points (not used, not the candidate's) in every band of a, per marker a.
     std::vector<std::pair<int, int>> in_bands;  // (marker a, point)
     int held[kMaxMarkers];
@@ -771,13 +780,10 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
       for (int a = 0; a < mq; ++a) {
         if (num_bands[a] == 0 || held[a] != num_bands[a]) continue;
         bool at_joint = true;
-        if (at_joints)
-          for (const CompiledBody::JointRef& j : body.joints[p]) {
-            if (j.other_part != q) continue;
-            const double want = (j.other_local - part_q.local[a]).norm();
-            const double got = (x - sets[p][c].world_from_part * j.local).norm();
-            at_joint = at_joint && std::abs(got - want) <= j.tolerance_mm + part_q.vertex_tolerance[a];
-          }
+        for (const Joint& j : joints) {
+          const double want = (j.ref->other_local - part_q.local[a]).norm();
+          at_joint = at_joint && std::abs((x - j.at).norm() - want) <= j.ref->tolerance_mm + part_q.vertex_tolerance[a];
+        }
         if (at_joint) in_bands.emplace_back(a, u);
       }
     }

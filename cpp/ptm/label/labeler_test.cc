@@ -634,6 +634,21 @@ BodyModel ThighAndIsoscelesShankWithBands(const RigidTransform& shank) {
   return m;
 }
 
+// The thigh at identity and the shank at `shank`: T1..T4, SA, SB, SC in the thigh's frame.
+std::vector<Eigen::Vector3d> ThighShankWorld(const BodyModel& m, const RigidTransform& shank) {
+  std::vector<Eigen::Vector3d> world;
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  return world;
+}
+
+// How far the shank with SB and SC swapped puts some T3/T4 band out, mm.
+double SwapGap(const std::vector<Eigen::Vector3d>& world) {
+  double gap = 0;
+  for (int t : {2, 3}) gap = std::max(gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
+  return gap;
+}
+
 TEST(Labeler, JointResolvesANearSymmetricCluster) {
   std::mt19937_64 rng(21);
   // World: thigh at identity, shank rotated 30 deg about y at the knee (10, 60, -420) - (0, 60, 0).
@@ -666,12 +681,9 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   // shank's two labelings apart. No joint; bands of +-8 mm on every thigh-shank pair.
   const RigidTransform shank = KneeBentShank();
   BodyModel m = ThighAndIsoscelesShankWithBands(shank);
-  std::vector<Eigen::Vector3d> world;  // T1..T4, SA, SB, SC
-  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
-  for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
+  const std::vector<Eigen::Vector3d> world = ThighShankWorld(m, shank);  // T1..T4, SA, SB, SC
   // The swapped shank puts some band 8 mm or more out (else this scene could not tell them apart).
-  double swap_gap = 0;
-  for (int t : {2, 3}) swap_gap = std::max(swap_gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
+  const double swap_gap = SwapGap(world);
   ASSERT_GT(swap_gap, 16.0);
   // Bands wide enough for both labelings: the evidence is there for either, and breaks no tie.
   BodyModel wide = m;
@@ -733,22 +745,20 @@ TEST(Labeler, PartialEvidenceAtTheJointBreaksADistanceTie) {
   // labeling: partial_at_joints breaks the tie, and without it SB and SC stay unlabeled.
   const RigidTransform shank = KneeBentShank();
   BodyModel m = ThighAndIsoscelesShankWithBands(shank);
-  std::vector<Eigen::Vector3d> world;  // T1..T4, SA, SB, SC
-  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
-  for (int k = 0; k < 3; ++k) world.push_back(shank * m.parts[1].local_mm[k]);
-  double swap_gap = 0;
-  for (int t : {2, 3}) swap_gap = std::max(swap_gap, std::abs((world[t] - world[5]).norm() - (world[t] - world[6]).norm()));
+  const std::vector<Eigen::Vector3d> world = ThighShankWorld(m, shank);  // T1..T4, SA, SB, SC
+  const double swap_gap = SwapGap(world);
   for (LinkBand& b : m.links[0].bands) b.min_mm -= swap_gap + 2.0, b.max_mm += swap_gap + 2.0;
-  m.links[0].joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(0, 60, 0), 10.0});
+  const LinkJoint knee_joint = ThighAndIsoscelesShank(true).links[0].joints[0];
+  m.links[0].joints.push_back(knee_joint);
   // The swapped shank's joint: the shank turned 180 deg about its symmetry axis (through SA,
   // between SB and SC). T3 or T4 must be further from it than the tolerances allow.
   const Eigen::Vector3d axis = (shank * Eigen::Vector3d(0, 0, -100) - shank * Eigen::Vector3d(0, 0, -250)).normalized();
   const Eigen::Vector3d sa = shank * Eigen::Vector3d(0, 0, -100);
-  const Eigen::Vector3d knee(10, 60, -420);
+  const Eigen::Vector3d knee = knee_joint.local_a;
   const Eigen::Vector3d swapped_knee = sa + Eigen::AngleAxisd(M_PI, axis) * (knee - sa);
   double joint_gap = 0;
   for (int t : {2, 3}) joint_gap = std::max(joint_gap, std::abs((world[t] - knee).norm() - (world[t] - swapped_knee).norm()));
-  ASSERT_GT(joint_gap, 2 * (10.0 + 3.0));
+  ASSERT_GT(joint_gap, 2 * (knee_joint.tolerance_mm + 3.0));
   LabelerOptions on, off;
   on.partial_at_joints = true;
   off.partial_at_joints = false;
