@@ -7,7 +7,7 @@ ptm_add_library(label
 target_compile_options(ptm_label PRIVATE -fno-math-errno)
 
 ptm_add_test(label_test
-  SRCS body_model_test.cc distance_table_test.cc rigid_fit_test.cc part_search_test.cc
+  SRCS body_model_test.cc body_search_test.cc distance_table_test.cc rigid_fit_test.cc part_search_test.cc
        labeler_test.cc thread_pool_test.cc
   DEPS ptm_label)
 

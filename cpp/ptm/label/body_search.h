@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "ptm/label/body_model.h"
@@ -146,13 +147,24 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
                      std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr);
 
+// A thread pool for the exhaustive searches: run(n, fn) calls fn(task, worker) for every task in
+// [0, n), worker in [0, ws->size()), and returns when all are done (ThreadPool::ParallelFor).
+struct ParallelRun {
+  std::function<void(int, const std::function<void(int, int)>&)> run;
+  std::vector<BodyWorkspace>* ws = nullptr;  // one per worker
+};
+
+// With `parallel`, the combinations are enumerated in chunks on its workers. The result is the
+// serial one exactly: each chunk keeps the combinations that beat every earlier one of the chunk
+// (no other can become the best, whatever came before it), and those are replayed in order.
 BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                               int64_t max_combinations, BodyWorkspace* ws);
+                               int64_t max_combinations, BodyWorkspace* ws, const ParallelRun* parallel = nullptr);
 
 // FindAmbiguities for the reference method: the same test over every combination. Both exhaustive
 // functions take interchangeable parts (symmetry_class) in increasing key order, as SolveBody does.
 void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                                const BodyChoice& choice, double margin, int64_t max_combinations, BodyWorkspace* ws,
-                               std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr);
+                               std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr,
+                               const ParallelRun* parallel = nullptr);
 
 }  // namespace ptm::label

@@ -76,6 +76,10 @@ void RunBatch(benchmark::State& state, Labeler& lab, const Frames& frames) {
 const int kCells[][2] = {{4, 24}, {4, 30}, {4, 36}, {4, 42}, {5, 30}, {5, 36},
                          {5, 42}, {6, 36}, {6, 42}, {7, 42}};
 const double kPaperMs[] = {1.54, 2.29, 3.08, 4.00, 7.81, 7.85, 10.2, 16.6, 21.2, 45.7};
+// The paper's Table 2: the same cells on its cluster, the six part searches on six processors.
+const double kPaperParallelMs[] = {0.340, 0.460, 0.600, 0.760, 1.41, 1.41, 1.81, 2.89, 3.69, 7.70};
+// The heavy cells (6x6/36, 6x6/42, 7x6/42), where 2 threads must give >= 1.7x (issue 5).
+bool Heavy(int c) { return c >= 7; }
 
 std::string CellName(int m, int n) { return std::to_string(m) + "x6/" + std::to_string(n); }
 
@@ -101,8 +105,9 @@ void RegisterAll() {
     unshared.share_searches = false;
     auto fast_unshared = std::make_shared<Labeler>(base.model, unshared);
     auto fast2 = std::make_shared<Labeler>(base.model, two);
-    // The paper's design on 2 threads: every part searched on its own (unshared), or the paper's
-    // method itself (reference), the part searches on the pool.
+    // The paper's design on 2 threads: every part searched on its own (unshared), the part
+    // searches on the pool; or the paper's method itself (reference), whose frame is nearly all
+    // exhaustive combination, which goes to the pool in chunks.
     LabelerOptions unshared2 = unshared;
     unshared2.num_threads = 2;
     unshared2.parallel_min_us = 0;
@@ -236,18 +241,21 @@ void PrintTables() {
                 ref, kPaperMs[c] * 1e3 / fast, ref > 0 ? ref / fast : 0.0, par > 0 ? fast / par : 0.0,
                 forced > 0 ? fast / forced : 0.0, b2 > 0 ? b1 / b2 : 0.0);
   }
-  std::printf("\nTable 1 on 2 threads, one frame, the paper's way (each part searched on its own, the searches on\n"
-              "the pool): unshared_2thr_x = unshared_us / unshared on 2 threads; reference_2thr_x = reference_us /\n"
-              "reference on 2 threads. The fast method searches the six identical parts once, so it has no part\n"
-              "searches to split (2thr_forced_x above).\n");
-  std::printf("%-8s %12s %16s %12s %16s\n", "cell", "unshared_us", "unshared_2thr_x", "reference_us", "reference_2thr_x");
+  std::printf("\nTable 1 on 2 threads, one frame, the paper's way: unshared_2thr_x = unshared_us / unshared on 2\n"
+              "threads (each part searched on its own, the searches on the pool); reference_2thr_x = reference_us /\n"
+              "reference on 2 threads (the paper's method: its part searches and its exhaustive combination, in\n"
+              "chunks, on the pool). paper_6cpu_x: the paper's Table 1 / Table 2, six processors. The fast method\n"
+              "searches the six identical parts once, so it has no part searches to split (2thr_forced_x above).\n"
+              "Goal: >= 1.7x on 2 threads in the heavy cells (*).\n");
+  std::printf("%-9s %12s %16s %12s %16s %14s\n", "cell", "unshared_us", "unshared_2thr_x", "reference_us",
+              "reference_2thr_x", "paper_6cpu_x");
   for (int c = 0; c < 10; ++c) {
     const std::string cell = CellName(kCells[c][0], kCells[c][1]);
     const double uns = Get("Table1/fast_unshared/" + cell), uns2 = Get("Table1/fast_unshared_2threads/" + cell);
     const double ref = Get("Table1/reference/" + cell), ref2 = Get("Table1/reference_2threads/" + cell);
     if (uns <= 0 && ref <= 0) continue;
-    std::printf("%-8s %12.2f %16.2f %12.1f %16.2f\n", cell.c_str(), uns, uns2 > 0 ? uns / uns2 : 0.0, ref,
-                ref2 > 0 ? ref / ref2 : 0.0);
+    std::printf("%-9s %12.2f %16.2f %12.1f %16.2f %14.2f\n", (cell + (Heavy(c) ? "*" : "")).c_str(), uns,
+                uns2 > 0 ? uns / uns2 : 0.0, ref, ref2 > 0 ? ref / ref2 : 0.0, kPaperMs[c] / kPaperParallelMs[c]);
   }
   const double t3 = Get("Table3/fast"), t3r = Get("Table3/reference");
   if (t3 > 0)

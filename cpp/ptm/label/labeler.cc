@@ -128,6 +128,7 @@ struct Labeler::Workspace {
   std::vector<CandidateSet> sets;
   std::vector<PartWorkspace> part_ws;
   BodyWorkspace body_ws;
+  std::vector<BodyWorkspace> worker_body_ws;  // the reference method's searches on the pool
   std::vector<double> pts;
   std::vector<int> rows;
   std::vector<char> pruned, rejected;  // tracked parts; those the whole-body check dropped
@@ -457,7 +458,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   }
 
   LabelResult result;
-  const bool ok = SolveAndFill(ws, pts, m, prior, &result);
+  const bool ok = SolveAndFill(ws, pts, m, prior, &result, parallel_parts);
   if (num_pruned > 0 && !ok) {
     // Some tracked parts did not survive the whole-body check (their tracked candidate clashes
     // with the rest): label the frame again without them as prior; the parts that did survive
@@ -538,12 +539,22 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
   }
 }
 
-bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result) {
+bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
+                           bool parallel) {
   const int np = model_.num_parts();
   const int nm = model_.num_markers();
+  // The reference method's combinations on the pool (the fast search is one branch and bound).
+  ParallelRun run;
+  const bool on_pool = parallel && options_.method == Method::kReference && pool_->num_threads() > 1;
+  if (on_pool) {
+    ws->worker_body_ws.resize(pool_->num_threads());
+    run.ws = &ws->worker_body_ws;
+    run.run = [this](int n, const std::function<void(int, int)>& fn) { pool_->ParallelFor(n, fn); };
+  }
+  const ParallelRun* par = on_pool ? &run : nullptr;
   BodyChoice choice = options_.method == Method::kFast
                           ? SolveBody(body_, ws->sets, m, options_.max_nodes, &ws->body_ws, options_.ambiguity_margin)
-                          : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws);
+                          : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws, par);
   result->nodes = choice.nodes;
   result->search_complete = choice.complete;
   ws->rejected.assign(np, 0);
@@ -560,7 +571,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
                     &ws->ambiguous, evidence);
   else
     FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
-                              &ws->body_ws, &ws->ambiguous, evidence);
+                              &ws->body_ws, &ws->ambiguous, evidence, par);
   ws->continued.assign(np, 0);
   auto partly_seen = [&](int p) { return evidence != nullptr && evidence->supported[p] != 0; };
   // A chosen part with links none of which reaches a chosen neighbour.

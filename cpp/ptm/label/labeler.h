@@ -259,7 +259,8 @@ class Labeler {
   // The track fields of *result's parts (PartResult::motion, trackable, predicted), from the
   // prior and this frame's result.
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
-  bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result);
+  bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
+                    bool parallel);
   // LabelerOptions::continuity: ambiguous chosen parts that the prior labeled unambiguously.
   void ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
 

@@ -256,6 +256,51 @@ TEST(Labeler, ReferenceAgreesOnTable1Scenes) {
   }
 }
 
+TEST(Labeler, ReferenceOnTwoThreadsIsTheSerialReference) {
+  // The reference method's combinations go to the pool in chunks (SolveBodyExhaustive): the
+  // labels, the chosen parts and the combination count must be the serial ones, also when the
+  // combination limit cuts the enumeration short.
+  for (const int m : {4, 5}) {
+    const Table1Case tc = MakeTable1Case(m, 36, 200 + m);  // 7^6 = 117649 combinations
+    for (const int64_t limit : {int64_t{1} << 40, int64_t{50000}}) {
+      LabelerOptions one, two;
+      one.method = two.method = Method::kReference;
+      one.max_nodes = two.max_nodes = limit;
+      two.num_threads = 2;
+      two.parallel_min_us = 0;  // the pool for every frame
+      Labeler serial(tc.model, one), pooled(tc.model, two);
+      const LabelResult a = serial.Label(tc.scene.xyz.data(), tc.scene.num_points());
+      const LabelResult b = pooled.Label(tc.scene.xyz.data(), tc.scene.num_points());
+      ASSERT_TRUE(b.parallel_parts);
+      EXPECT_EQ(a.search_complete, limit > 50000);
+      EXPECT_EQ(b.search_complete, a.search_complete);
+      EXPECT_EQ(b.nodes, a.nodes);
+      EXPECT_EQ(b.assignment, a.assignment) << m << " markers, limit " << limit;
+      for (size_t p = 0; p < a.parts.size(); ++p) {
+        EXPECT_EQ(b.parts[p].found, a.parts[p].found);
+        EXPECT_EQ(b.parts[p].num_ambiguous, a.parts[p].num_ambiguous);
+        EXPECT_EQ(b.parts[p].rms_mm, a.parts[p].rms_mm);
+      }
+    }
+  }
+  // Linked parts with dropout and ghosts (partial evidence, ambiguities).
+  const ArticulatedBody body = ArticulatedBody::Table3(6);
+  LabelerOptions one, two;
+  one.method = two.method = Method::kReference;
+  two.num_threads = 2;
+  two.parallel_min_us = 0;
+  Labeler serial(body.model(), one), pooled(body.model(), two);
+  std::mt19937_64 rng(11);
+  for (int f = 0; f < 40; ++f) {
+    const Scene s = body.Sample(rng, 0.15, 3, 0.5);
+    const LabelResult a = serial.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = pooled.Label(s.xyz.data(), s.num_points());
+    ASSERT_EQ(b.assignment, a.assignment) << "frame " << f;
+    ASSERT_EQ(b.nodes, a.nodes);
+    ASSERT_EQ(b.estimated_markers, a.estimated_markers);
+  }
+}
+
 TEST(Labeler, CongruentPartsAreBoundedByTheCandidatesLeft) {
   // Six interchangeable parts take candidates in increasing key order, one per key: once one
   // takes candidate c, at most the candidates of larger keys are left for the parts after it.
