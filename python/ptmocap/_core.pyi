@@ -1458,6 +1458,12 @@ class LabelerOptions:
     @track_tolerance_factor.setter
     def track_tolerance_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    @property
+    def widen_factor(self) -> float:
+        ...
+    @widen_factor.setter
+    def widen_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class PartResult:
     @property
     def continued(self) -> bool:
@@ -1515,6 +1521,9 @@ class PartResult:
         ...
     @property
     def triangle_hits(self) -> int:
+        ...
+    @property
+    def widened(self) -> bool:
         ...
 class LabelResult:
     @property

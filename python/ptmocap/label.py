@@ -398,8 +398,9 @@ class PartPose:
 
     How it was labeled: ``tracked`` (re-found near the prior's pose), ``num_ambiguous`` (markers
     left unlabeled because a rival fits as well), ``isolated`` (no linked neighbour found),
-    ``partly_seen_neighbour`` (isolated, beside two markers of a neighbour) and ``continued``
-    (ambiguous in its own frame, labeled as a recent frame had it; ``continuity``).
+    ``partly_seen_neighbour`` (isolated, beside two markers of a neighbour), ``continued``
+    (ambiguous in its own frame, labeled as a recent frame had it; ``continuity``) and ``widened``
+    (found by the widened search, corroborated by a neighbour; ``widen_factor``).
     """
 
     found: bool
@@ -412,6 +413,7 @@ class PartPose:
     isolated: bool = False
     partly_seen_neighbour: bool = False
     continued: bool = False
+    widened: bool = False
 
 
 class LabelResult:
@@ -434,7 +436,7 @@ class LabelResult:
     def parts(self) -> dict[str, PartPose]:
         return {
             n: PartPose(p.found, p.num_found, p.rms_mm, np.asarray(p.rotation), np.asarray(p.translation), p.tracked,
-                        p.num_ambiguous, p.isolated, p.partly_seen_neighbour, p.continued)
+                        p.num_ambiguous, p.isolated, p.partly_seen_neighbour, p.continued, p.widened)
             for n, p in zip(self._parts, self._raw.parts)
         }
 

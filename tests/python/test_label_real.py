@@ -290,12 +290,12 @@ def test_stream_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
-# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 96.81 / 0.017,
+# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 97.53 / 0.017,
 # the others 99.84-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
 # label carried on from a chance match shows (continuity from evidence judged by distances
 # alone: walking2 0.27 %).
 REVERSED_FLOORS = {
-    "opensim-core_walking2.c3d": (96.4, 0.05),
+    "opensim-core_walking2.c3d": (97.2, 0.05),
     "pyCGM_Movement_trial.c3d": (99.5, 0.05),
     "auto-marker-label_KneeltoProne01.c3d": (99.5, 0.05),
     "opensim-core_constraintTest.trc": (99.5, 0.05),
@@ -331,23 +331,28 @@ def test_running_needs_predicted_and_coasting_tracks(walking2_stream):
     # stream reaches the goal only with tracks carried by each part's motion (predict_motion);
     # coasting through lost frames (track_coast_frames = 3) adds to it, and carries walking2's
     # lone clusters through their dropouts.
+    # The tracks on their own: without the widened search (widen_factor = 1), which finds some
+    # of the parts a lost track misses (dataWithNaNs without coasting: 99.63 -> 99.90 %).
     take = "opensim-core_dataWithNaNsWithSpaces.trc"
-    both = la.evaluate(take, max_frames=400, seed=0, prior=True)
-    standing = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"predict_motion": 0})
-    no_coast = la.evaluate(take, max_frames=400, seed=0, prior=True, options={"track_coast_frames": 0})
+    tracks = {"widen_factor": 1}
+    both = la.evaluate(take, max_frames=400, seed=0, prior=True, options=tracks)
+    standing = la.evaluate(take, max_frames=400, seed=0, prior=True, options={**tracks, "predict_motion": 0})
+    no_coast = la.evaluate(take, max_frames=400, seed=0, prior=True, options={**tracks, "track_coast_frames": 0})
     assert both.findable >= 99.5 and both.wrong <= 0.1, both
     assert standing.findable < 99.5 and standing.findable < both.findable - 0.3, (both, standing)
     assert no_coast.findable < both.findable - 0.2, (both, no_coast)
+    walking2_tracks = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=tracks)
     walking2 = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
-                           options={"track_coast_frames": 0})
-    assert walking2.findable < walking2_stream.findable - 2.0, (walking2_stream, walking2)
+                           options={**tracks, "track_coast_frames": 0})
+    assert walking2.findable < walking2_tracks.findable - 2.0, (walking2_tracks, walking2)
+    assert walking2_tracks.findable < walking2_stream.findable, (walking2_tracks, walking2_stream)
 
 
 def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
-    # volume with no neighbour seen even in part, a trunk that bends beyond the fit): a floor,
-    # not the goal.
-    assert walking2_stream.findable >= 98.3 and walking2_stream.wrong <= 0.05, walking2_stream
+    # volume with no neighbour seen even in part; a trunk beyond the fit where no head vouches
+    # for it): a floor, not the goal.
+    assert walking2_stream.findable >= 98.7 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def _reversed_runs(take_name: str, seed: int):
@@ -432,6 +437,26 @@ def test_joint_checked_partial_evidence_labels_more(take_name, gain):
     assert on.findable >= off.findable + gain and on.wrong <= off.wrong, (off, on)
 
 
+def test_widened_search_finds_a_drifted_trunk(walking2_stream):
+    # walking2's T10 lies 6.1-6.8 mm from its fitted place late in the take (its tolerance 4.35
+    # mm): no triangle of the trunk is in its bands, and the search finds only a chance triangle
+    # of head markers. Searched again with widened tolerances after the whole-body solution
+    # (widen_factor), the trunk is found where the head's neck joint vouches for it. Measured
+    # (seed 0): per frame 94.52 -> 95.94 % (0.232 -> 0.228 % wrong), as a stream 98.58 -> 98.92 %.
+    on = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0)
+    off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, options={"widen_factor": 1})
+    assert on.findable >= off.findable + 1.0 and on.wrong <= off.wrong, (off, on)
+    stream_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
+                             options={"widen_factor": 1})
+    assert walking2_stream.findable >= stream_off.findable + 0.2, (stream_off, walking2_stream)
+    assert walking2_stream.wrong <= stream_off.wrong, (stream_off, walking2_stream)
+    # dataWithNaNs' pelvis and right thigh, per frame (98.83 -> 99.30 %).
+    nans = la.evaluate("opensim-core_dataWithNaNsWithSpaces.trc", max_frames=400, seed=0)
+    nans_off = la.evaluate("opensim-core_dataWithNaNsWithSpaces.trc", max_frames=400, seed=0,
+                           options={"widen_factor": 1})
+    assert nans.findable >= nans_off.findable + 0.3 and nans.wrong <= nans_off.wrong, (nans_off, nans)
+
+
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):
     # A lone cluster beside two markers of its neighbour (too few to find it): where those two
     # points lie against the link bands tells the cluster's turned-round labeling, or a
@@ -479,13 +504,16 @@ def test_tracking_tolerates_deformation(walking2_stream):
     assert pycgm.findable > pycgm_strict.findable + 0.4 and pycgm.wrong <= pycgm_strict.wrong, (pycgm, pycgm_strict)
 
 
-def test_fit_told_of_the_noise_labels_more(walking2_stream):
+def test_fit_told_of_the_noise_labels_more():
     # The benchmark adds 0.5 mm of noise the take does not show; a fit told of it
-    # (noise_mm = 0.5, the script's default) labels more, and no more wrong.
-    deaf = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
+    # (noise_mm = 0.5, the script's default) labels more, and no more wrong. Without the
+    # widened search, which finds some of the parts a fit too tight misses.
+    tight = {"widen_factor": 1}
+    told = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=tight)
+    deaf = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=tight,
                        fit_options={"noise_mm": 0.0})
-    assert walking2_stream.findable > deaf.findable + 0.5, (walking2_stream, deaf)
-    assert walking2_stream.wrong <= deaf.wrong, (walking2_stream, deaf)
+    assert told.findable > deaf.findable + 0.5, (told, deaf)
+    assert told.wrong <= deaf.wrong, (told, deaf)
 
 
 def test_isolated_min_found_trades_labels_for_certainty():

@@ -574,6 +574,49 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   }
 }
 
+bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points, int p,
+                     double margin, BodyChoice* choice, BodyWorkspace* ws, const std::vector<char>* trusted,
+                     double max_rms_mm, double max_joint_tolerance_mm) {
+  const int np = static_cast<int>(body.parts.size());
+  if (choice->chosen[p] >= 0) return false;
+  ResetWorkspace(body, num_points, ws);
+  for (int q = 0; q < np; ++q)
+    if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
+  int best = -1, passing = 0;
+  double best_score = 0.0, second = -std::numeric_limits<double>::infinity();
+  for (int c = 0; c < sets[p].size(); ++c) {
+    double gain = 0.0;
+    if (sets[p][c].rms_mm > max_rms_mm || !Compatible(body, sets, p, c, *ws, &gain)) continue;
+    bool corroborated = false;
+    for (int q : body.neighbours[p]) {
+      if (ws->chosen[q] < 0 || corroborated || (trusted != nullptr && !(*trusted)[q])) continue;
+      int joints = 0;
+      bool joints_hold = true;
+      for (const CompiledBody::JointRef& j : body.joints[p])
+        if (j.other_part == q) {
+          ++joints;
+          joints_hold = joints_hold && j.tolerance_mm <= max_joint_tolerance_mm &&
+                        (sets[p][c].world_from_part * j.local - sets[q][ws->chosen[q]].world_from_part * j.other_local)
+                                .norm() <= j.tolerance_mm;
+        }
+      corroborated = joints > 0 && joints_hold;
+    }
+    if (!corroborated) continue;
+    const double score = sets[p][c].score + gain;
+    ++passing;
+    if (best < 0 || score > best_score) {
+      second = best < 0 ? second : best_score;
+      best = c, best_score = score;
+    } else {
+      second = std::max(second, score);
+    }
+  }
+  if (best < 0 || (passing > 1 && second > best_score - margin)) return false;
+  choice->chosen[p] = best;
+  choice->score += best_score;
+  return true;
+}
+
 void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
                      std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence) {

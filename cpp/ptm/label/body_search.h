@@ -20,6 +20,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include "ptm/label/body_model.h"
@@ -131,6 +132,22 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
 // the rest of the solution) takes that one instead (choice->score is left as it was).
 void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                           double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence);
+
+// Adds to *choice, for part p (not chosen), the candidate of sets[p] that fits the chosen
+// solution as the whole-body check wants (its points free or the same shared markers, the bands
+// to chosen parts within their slack) and has a chosen linked neighbour whose link has a joint
+// and whose joints all hold within their own tolerance (not the search's wider gate); the best
+// one, unless another
+// one passing scores within `margin` of it. Updates choice->chosen and choice->score; returns
+// whether one was added. For candidates the search did not consider (LabelerOptions::widen_factor).
+// trusted (per part; null: every chosen part): the neighbours that may corroborate. Candidates
+// with an rms residual above max_rms_mm are not considered. A link corroborates only through a
+// joint of at most max_joint_tolerance_mm: one wider pins nothing (pyCGM's pelvis-shank link
+// spans the unmarked thigh, and its fitted joint is 146-203 mm loose).
+bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points, int p,
+                     double margin, BodyChoice* choice, BodyWorkspace* ws, const std::vector<char>* trusted = nullptr,
+                     double max_rms_mm = std::numeric_limits<double>::infinity(),
+                     double max_joint_tolerance_mm = std::numeric_limits<double>::infinity());
 
 // Marks, per chosen part, the vertices whose label is ambiguous: some whole-body solution scoring
 // within `margin` of the chosen one (units of rms / tolerance; support and link bonuses count as

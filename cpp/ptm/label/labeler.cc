@@ -36,6 +36,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
     PTM_OPTION(kDouble, pool_spin_us),      PTM_OPTION(kBool, partial_at_joints),
+    PTM_OPTION(kDouble, widen_factor),
 };
 #undef PTM_OPTION
 
@@ -100,6 +101,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
   if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
+  if (!(widen_factor >= 1.0 && widen_factor <= 10.0))
+    return fail("widen_factor must be in [1, 10], got " + std::to_string(widen_factor));
   if (!(track_tolerance_factor >= 1.0))
     return fail("track_tolerance_factor must be >= 1, got " + std::to_string(track_tolerance_factor));
   if (track_coast_frames < 0)
@@ -123,6 +126,13 @@ void LabelerOptions::Check() const {
   if (!IsValid(&why)) throw std::invalid_argument("invalid labeler options: " + why);
 }
 
+// A widened candidate's rms residual, at most this fraction of the part's tolerance. On the five
+// real takes per frame (seeds 0-1), the widened candidates labeled right fitted within 0.13-0.46 of
+// it (95 of them); the two wrong ones 0.32 and 0.56.
+constexpr double kWidenedMaxRms = 0.5;
+// ... and corroborated through a joint of at most this tolerance (AddCorroborated).
+constexpr double kWidenedMaxJointMm = 50.0;
+
 struct Labeler::Workspace {
   DistanceTable table;
   std::vector<CandidateSet> sets;
@@ -132,6 +142,14 @@ struct Labeler::Workspace {
   std::vector<double> pts;
   std::vector<int> rows;
   std::vector<char> pruned, rejected;  // tracked parts; those the whole-body check dropped
+  std::vector<CandidateSet> widened_sets;  // the widened search's candidates (widen_factor)
+  std::vector<char> widened;  // sets[p] holds the widened search's candidates
+  std::vector<char> trusted;  // chosen parts with every vertex labeled (AddCorroborated)
+  std::vector<int> point_marker, widened_rows;  // AddWidenedParts
+  std::vector<char> point_taken;
+  std::vector<double> widened_pts;
+  DistanceTable widened_table;
+  PartSearchOptions pso;
   std::vector<int> marker_point, estimate_count;
   std::vector<Eigen::Vector3d> estimate_sum;
   std::vector<std::tuple<double, int, int>> extra_pairs;
@@ -153,6 +171,17 @@ Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(mod
   for (CompiledPart& part : tracked_parts_) {
     part.tolerance *= static_cast<float>(options_.track_tolerance_factor);
     for (float& t : part.vertex_tolerance) t *= static_cast<float>(options_.track_tolerance_factor);
+  }
+  widened_parts_ = body_.parts;
+  const float widen = static_cast<float>(options_.widen_factor);
+  for (CompiledPart& part : widened_parts_) {
+    part.tolerance *= widen;
+    for (float& t : part.vertex_tolerance) t *= widen;
+    for (TriangleSpec& tri : part.triangles) {
+      tri.t_ab *= widen;
+      tri.t_ac *= widen;
+      tri.t_bc *= widen;
+    }
   }
   // A vertex within this distance of where the prior puts it is that vertex: no more than half
   // the part's smallest marker spacing, so one mapping of the part at most agrees with the prior.
@@ -391,6 +420,9 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   PartSearchOptions track = pso;
   track.confirm_factor = 1.0;
   ws->pruned.assign(np, 0);
+  ws->widened.assign(np, 0);
+  ws->widened_sets.resize(np);
+  ws->pso = pso;
   int num_pruned = 0;
   if (prior != nullptr && static_cast<int>(prior->parts.size()) == np) {
     for (int p = 0; p < np; ++p) {
@@ -539,6 +571,78 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
   }
 }
 
+void Labeler::AddWidenedParts(Workspace* ws, const double* pts, int m, const LabelResult* prior, BodyChoice* choice) {
+  const int np = model_.num_parts();
+  // Corroborating neighbours: chosen, every vertex labeled.
+  ws->trusted.assign(np, 0);
+  for (int q = 0; q < np; ++q)
+    ws->trusted[q] = choice->chosen[q] >= 0 &&
+                     std::find(ws->ambiguous[q].begin(), ws->ambiguous[q].end(), 1) == ws->ambiguous[q].end();
+  // The chosen solution's points and their markers (a widened part may share a marker's point).
+  ws->point_marker.assign(m, -1);
+  ws->point_taken.assign(m, 0);
+  for (int q = 0; q < np; ++q) {
+    if (choice->chosen[q] < 0) continue;
+    const int* map = ws->sets[q].mapping(choice->chosen[q]);
+    for (int v = 0; v < body_.parts[q].num_markers; ++v)
+      if (map[v] >= 0) ws->point_taken[map[v]] = 1, ws->point_marker[map[v]] = body_.part_markers[q][v];
+  }
+  for (int p = 0; p < np; ++p) {
+    if (choice->chosen[p] >= 0 || ws->pruned[p]) continue;
+    // A part the prior still tracks was looked for where it should be, with the tracking's
+    // loose tolerances, and not found: its markers are likely hidden, and a widened match other
+    // points standing in for them. Before the rms and joint limits this rule took 15 such
+    // stand-ins (of 21 widened parts) off the five takes' streams (seeds 0-1); with them it costs
+    // 2 right ones (5 -> 3, no wrong one either way), which caution pays.
+    if (prior != nullptr && static_cast<int>(prior->parts.size()) == np && prior->parts[p].trackable) continue;
+    // The points where the part's markers can be if a corroborating joint holds: each vertex at
+    // its distance from the joint, which the neighbour's pose places (plus both tolerances).
+    const CompiledPart& part = widened_parts_[p];
+    ws->widened_rows.clear();
+    for (const CompiledBody::JointRef& j : body_.joints[p]) {
+      const int q = j.other_part;
+      if (!ws->trusted[q] || j.tolerance_mm > kWidenedMaxJointMm) continue;
+      const Eigen::Vector3d at = ws->sets[q][choice->chosen[q]].world_from_part * j.other_local;
+      for (int k = 0; k < m; ++k) {
+        if (ws->point_taken[k] && std::find(body_.part_markers[p].begin(), body_.part_markers[p].end(),
+                                            ws->point_marker[k]) == body_.part_markers[p].end())
+          continue;
+        const double d = (Eigen::Vector3d(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]) - at).norm();
+        for (int v = 0; v < part.num_markers; ++v)
+          if (std::abs(d - (part.local[v] - j.local).norm()) <= j.tolerance_mm + part.vertex_tolerance[v]) {
+            ws->widened_rows.push_back(k);
+            break;
+          }
+      }
+    }
+    std::sort(ws->widened_rows.begin(), ws->widened_rows.end());
+    ws->widened_rows.erase(std::unique(ws->widened_rows.begin(), ws->widened_rows.end()), ws->widened_rows.end());
+    const int k = static_cast<int>(ws->widened_rows.size());
+    if (k < options_.min_found) continue;
+    ws->widened_pts.clear();
+    for (int r : ws->widened_rows) ws->widened_pts.insert(ws->widened_pts.end(), {pts[3 * r], pts[3 * r + 1], pts[3 * r + 2]});
+    ws->widened_table.Build(ws->widened_pts.data(), k);
+    CandidateSet& set = ws->widened_sets[p];
+    set.Reset(part.num_markers);
+    PartWorkspace& pw = ws->part_ws[0];
+    pw.loaded_xyz = nullptr;  // other points than the last search's, in the same buffer
+    SearchPart(part, ws->widened_pts.data(), k, ws->widened_table, ws->pso, &pw, &set);
+    if (set.size() == 0) continue;
+    set.RemapPoints(ws->widened_rows);
+    std::swap(ws->sets[p], set);
+    // Its markers may lie beyond their tolerances, but the fit as a whole well within the part's.
+    if (AddCorroborated(body_, ws->sets, m, p, options_.ambiguity_margin, choice, &ws->body_ws, &ws->trusted,
+                        kWidenedMaxRms * body_.parts[p].tolerance, kWidenedMaxJointMm)) {
+      ws->widened[p] = 1;
+      const int* map = ws->sets[p].mapping(choice->chosen[p]);
+      for (int v = 0; v < part.num_markers; ++v)
+        if (map[v] >= 0) ws->point_taken[map[v]] = 1, ws->point_marker[map[v]] = body_.part_markers[p][v];
+    } else {
+      std::swap(ws->sets[p], set);
+    }
+  }
+}
+
 bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
                            bool parallel) {
   const int np = model_.num_parts();
@@ -589,6 +693,10 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   }
   if (options_.continuity && prior != nullptr && static_cast<int>(prior->parts.size()) == np)
     ContinueFromPrior(ws, pts, *prior, &choice);
+  // A linked part the solution left out is searched once more with widened tolerances
+  // (widen_factor); a widened candidate fills it where a chosen neighbour corroborates it. The
+  // solution itself was chosen, and its ambiguities weighed, without them.
+  if (options_.widen_factor > 1.0 && options_.method == Method::kFast) AddWidenedParts(ws, pts, m, prior, &choice);
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});
@@ -604,6 +712,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
     const int c = choice.chosen[p];
     if (c < 0) continue;
     pr.found = true;
+    pr.widened = ws->widened[p] != 0;
     pr.isolated = isolated(p);
     pr.partly_seen_neighbour = partly_seen(p);
     pr.continued = ws->continued[p] != 0;

@@ -164,6 +164,20 @@ struct LabelerOptions {
   // time-reversed and offline) while walking2's stream gains 0.3-0.75 % findable (offline
   // 0.4-0.75 %). So false by default; true for the cautious.
   bool continuity_anchored = false;
+  // A linked part the whole-body solution left out is searched again, after it, with its part,
+  // marker and edge tolerances times this factor (1: never): a marker that drifts beyond what
+  // the fit frames showed (walking2's T10 moves 6.5 mm from its fitted place late in the take,
+  // its tolerance 4.35 mm) leaves the part unfound however clearly it is seen. The search looks
+  // only among the points where a corroborating joint could hold, and a widened candidate fills
+  // its part only where it fits the solution (free points, bands), its rms is within half the
+  // part's tolerance, a chosen, fully labeled linked neighbour corroborates it (every joint of
+  // that link, itself at most 50 mm loose, within its own tolerance, not the search's wider
+  // gate), and no other widened candidate is as good within ambiguity_margin (AddCorroborated).
+  // Not for parts the prior still tracks. The solution and its ambiguities are weighed without
+  // them. On the five real takes (seeds 0-2) findable rose per frame by up to 1.7 % (walking2)
+  // and 0.5 % (dataWithNaNs), as streams by up to 0.77 % (walking2), offline by up to 0.43 %,
+  // and no wrong label was added in any of the 60 runs.
+  double widen_factor = 1.5;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value
@@ -185,6 +199,7 @@ struct PartResult {
   bool tracked = false;  // found through the temporal prior
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
+  bool widened = false;  // found by the widened search (LabelerOptions::widen_factor)
   // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
   // looked for only when a solution within the ambiguity margin labels its points otherwise).
   bool partly_seen_neighbour = false;
@@ -261,6 +276,8 @@ class Labeler {
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
   bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
                     bool parallel);
+  // LabelerOptions::widen_factor: the widened search for the parts *choice left out.
+  void AddWidenedParts(Workspace* ws, const double* pts, int m, const LabelResult* prior, BodyChoice* choice);
   // LabelerOptions::continuity: ambiguous chosen parts that the prior labeled unambiguously.
   void ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
 
@@ -268,6 +285,7 @@ class Labeler {
   LabelerOptions options_;
   CompiledBody body_;
   std::vector<CompiledPart> tracked_parts_;  // body_.parts with track_tolerance_factor applied
+  std::vector<CompiledPart> widened_parts_;  // body_.parts with widen_factor applied
   std::unique_ptr<ThreadPool> pool_;
   std::chrono::steady_clock::time_point last_end_;  // Label(): when the previous frame ended
   bool has_last_end_ = false;
