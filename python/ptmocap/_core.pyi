@@ -1344,6 +1344,7 @@ class LabelMethod:
 class LabelerOptions:
     all_triangles: bool
     bidirectional: bool
+    chain_evidence: bool
     continuity: bool
     continuity_anchored: bool
     method: LabelMethod

@@ -290,12 +290,12 @@ def test_stream_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
-# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 97.53 / 0.017,
+# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 97.84 / 0.016,
 # the others 99.84-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
 # label carried on from a chance match shows (continuity from evidence judged by distances
 # alone: walking2 0.27 %).
 REVERSED_FLOORS = {
-    "opensim-core_walking2.c3d": (97.2, 0.05),
+    "opensim-core_walking2.c3d": (97.5, 0.05),
     "pyCGM_Movement_trial.c3d": (99.5, 0.05),
     "auto-marker-label_KneeltoProne01.c3d": (99.5, 0.05),
     "opensim-core_constraintTest.trc": (99.5, 0.05),
@@ -317,10 +317,11 @@ def walking2_stream():
 
 @pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "opensim-core_constraintTest.trc",
                                        "auto-marker-label_KneeltoProne01.c3d",
-                                       "opensim-core_dataWithNaNsWithSpaces.trc"])
+                                       "opensim-core_dataWithNaNsWithSpaces.trc", "opensim-core_walking2.c3d"])
 def test_offline_meets_the_goal(take_name):
     # A recorded take labeled forward and backward with the prior (ptmocap label
-    # --bidirectional) reaches the issue's goal on four of the five takes.
+    # --bidirectional) reaches the issue's goal on the five takes (walking2 at seed 0: 99.63 %;
+    # seeds 1 and 2 give 99.57 and 99.23 %).
     m = la.evaluate(take_name, max_frames=400, seed=0, offline=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
@@ -352,7 +353,7 @@ def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
     # volume with no neighbour seen even in part; a trunk beyond the fit where no head vouches
     # for it): a floor, not the goal.
-    assert walking2_stream.findable >= 98.7 and walking2_stream.wrong <= 0.05, walking2_stream
+    assert walking2_stream.findable >= 99.0 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def _reversed_runs(take_name: str, seed: int):
@@ -393,11 +394,15 @@ def test_continuity_and_the_joint_checked_evidence(walking2_stream):
     off, _ = score(continuity=False)
     dflt, _ = score()
     assert dflt["wrong"] == off["wrong"] and dflt["findable_ok"] >= off["findable_ok"] + 20, (off, dflt)
-    # KneeltoProne01's reversed runs (seed 2) gain too, none wrong.
+    # KneeltoProne01's reversed runs (seed 2) gain too, none wrong: 8 labels, 11 without the
+    # chained evidence, which labels three of them itself.
     seg, model, truth, score = _reversed_runs("auto-marker-label_KneeltoProne01.c3d", 2)
     off, _ = score(continuity=False)
     dflt, res = score()
-    assert dflt["findable_ok"] >= off["findable_ok"] + 10 and dflt["wrong"] <= off["wrong"], (off, dflt)
+    assert dflt["findable_ok"] >= off["findable_ok"] + 5 and dflt["wrong"] <= off["wrong"], (off, dflt)
+    unchained_off, _ = score(continuity=False, chain_evidence=False)
+    unchained, _ = score(chain_evidence=False)
+    assert unchained["findable_ok"] >= unchained_off["findable_ok"] + 10, (unchained_off, unchained)
     # The parts it labeled say so (PartPose.continued), and every label they got is right.
     to_col = np.array([seg.markers.index(n) for n in model.marker_names])
     continued = 0
@@ -455,6 +460,21 @@ def test_widened_search_finds_a_drifted_trunk(walking2_stream):
     nans_off = la.evaluate("opensim-core_dataWithNaNsWithSpaces.trc", max_frames=400, seed=0,
                            options={"widen_factor": 1})
     assert nans.findable >= nans_off.findable + 0.3 and nans.wrong <= nans_off.wrong, (nans_off, nans)
+
+
+def test_chained_neighbours_label_lone_clusters(walking2_stream):
+    # A lone cluster whose neighbour shows one marker, that neighbour jointed to a found part:
+    # the neighbour's two joints must lie as far apart as in its frame, the marker at its
+    # distances from both (chain_evidence). Turned round, the cluster moves its joint. Measured
+    # (seed 0): pyCGM per frame 96.71 -> 97.71 % (its feet and forearms), walking2's stream
+    # 98.92 -> 99.24 %, no wrong label more.
+    off = {"chain_evidence": 0}
+    on = la.evaluate("pyCGM_Movement_trial.c3d", max_frames=400, seed=0)
+    no = la.evaluate("pyCGM_Movement_trial.c3d", max_frames=400, seed=0, options=off)
+    assert on.findable >= no.findable + 0.5 and on.wrong <= no.wrong, (no, on)
+    walking2_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
+    assert walking2_stream.findable >= walking2_off.findable + 0.2, (walking2_off, walking2_stream)
+    assert walking2_stream.wrong <= walking2_off.wrong, (walking2_off, walking2_stream)
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

@@ -239,12 +239,28 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
+// The kinds of evidence candidate c of part p has: a partly seen neighbour (PartlySeenNeighbour,
+// kPartlySeen), a neighbour seen through the joint chain (ChainedNeighbour, with evidence.chain;
+// kChained).
+constexpr char kPartlySeen = 1, kChained = 2;
+char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                const PartialEvidence& evidence, int num_points, const std::vector<int>& point_count,
+                const std::vector<int>& chosen) {
+  char kinds = 0;
+  if (PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints))
+    kinds |= kPartlySeen;
+  if (evidence.chain && evidence.pts != nullptr &&
+      ChainedNeighbour(body, sets, p, c, chosen, 30.0, evidence.pts, num_points, &point_count))
+    kinds |= kChained;
+  return kinds;
+}
+
 // Whether the solution applied to ws gives point pt only to parts that are isolated there and
-// have no partly seen neighbour (or to no part): a rival the partial evidence outweighs.
-// weak[r] caches, per part r of that solution, whether it is isolated with no partly seen
-// neighbour (-1: not known yet).
+// lack some kind of evidence in `need` (or to no part): a rival the evidence outweighs.
+// kinds[r] caches, per part r of that solution, its evidence there if isolated, or -1 when not
+// isolated (-2: not known yet).
 bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, int pt, const BodyWorkspace& ws,
-               const PartialEvidence& evidence, int num_points, std::vector<signed char>* weak) {
+               const PartialEvidence& evidence, int num_points, char need, std::vector<signed char>* kinds) {
   if (ws.point_count[pt] == 0) return true;
   const int np = static_cast<int>(body.parts.size());
   for (int r = 0; r < np; ++r) {
@@ -252,12 +268,11 @@ bool WeakRival(const CompiledBody& body, const std::vector<CandidateSet>& sets, 
     if (cr < 0) continue;
     const int* map = sets[r].mapping(cr);
     if (std::find(map, map + body.parts[r].num_markers, pt) == map + body.parts[r].num_markers) continue;
-    signed char& w = (*weak)[r];
-    if (w < 0)
-      w = IsIsolated(body, r, ws.chosen) &&
-          !PartlySeenNeighbour(body, sets, r, cr, evidence.pts, num_points, ws.point_count, ws.chosen,
-                               evidence.at_joints);
-    if (!w) return false;
+    signed char& k = (*kinds)[r];
+    if (k == -2)
+      k = IsIsolated(body, r, ws.chosen) ? EvidenceOf(body, sets, r, cr, evidence, num_points, ws.point_count, ws.chosen)
+                                         : -1;
+    if (k < 0 || (k & need) == need) return false;
   }
   return true;
 }
@@ -274,14 +289,15 @@ void MarkDifferent(const CompiledBody& body, const std::vector<CandidateSet>& se
     const int c = choice.chosen[p];
     if (c < 0) continue;
     const int* map = sets[p].mapping(c);
-    const bool supported = evidence && evidence->supported[p];
-    if (supported && weak.empty()) weak.assign(np, -1);
+    const char need = evidence ? evidence->supported[p] : 0;
+    const bool supported = need != 0;
+    if (supported && weak.empty()) weak.assign(np, -2);
     for (int v = 0; v < body.parts[p].num_markers; ++v) {
       const int pt = map[v];
       if (pt < 0 || (*ambiguous)[p][v]) continue;
       const int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
       if (label == body.part_markers[p][v]) continue;
-      if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points, &weak)) continue;
+      if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points, need, &weak)) continue;
       (*ambiguous)[p][v] = 1;
     }
   }
@@ -549,28 +565,28 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   for (int p = 0; p < np; ++p) {
     const int c = choice->chosen[p];
     if (c < 0 || !contested[p]) continue;
-    if (PartlySeenNeighbour(body, sets, p, c, evidence->pts, num_points, ws->point_count, ws->chosen,
-                            evidence->at_joints)) {
-      evidence->supported[p] = 1;
+    if (const char kinds = EvidenceOf(body, sets, p, c, *evidence, num_points, ws->point_count, ws->chosen)) {
+      evidence->supported[p] = kinds;
       continue;
     }
     // The one other candidate within the margin that fits the rest of the solution and has the
     // evidence (the search chose between near equals by their residuals alone).
     Apply(body, sets, p, c, -1, ws);
     int other = -1, count = 0;
+    char other_kinds = 0;
     for (int c2 = 0; c2 < sets[p].size() && count < 2; ++c2) {
       if (c2 == c || sets[p][c2].score <= sets[p][c].score - margin + kEps) continue;
       if (!Compatible(body, sets, p, c2, *ws)) continue;
-      if (PartlySeenNeighbour(body, sets, p, c2, evidence->pts, num_points, ws->point_count, ws->chosen,
-                              evidence->at_joints)) {
+      if (const char kinds = EvidenceOf(body, sets, p, c2, *evidence, num_points, ws->point_count, ws->chosen)) {
         other = c2;
+        other_kinds = kinds;
         ++count;
       }
     }
     const int keep = count == 1 ? other : c;
     Apply(body, sets, p, keep, +1, ws);
     choice->chosen[p] = keep;
-    evidence->supported[p] = count == 1;
+    evidence->supported[p] = count == 1 ? other_kinds : 0;
   }
 }
 
@@ -917,6 +933,39 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
         const double t_ab = part_q.vertex_tolerance[a] + part_q.vertex_tolerance[b];
         if (std::abs((point(u) - point(w)).norm() - d_ab) <= t_ab) return true;
       }
+  }
+  return false;
+}
+
+bool ChainedNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                      const std::vector<int>& chosen, double max_joint_tolerance_mm, const double* pts,
+                      int num_points, const std::vector<int>* point_count) {
+  const RigidTransform& pose = sets[p][c].world_from_part;
+  const int* map = sets[p].mapping(c);
+  const int m = body.parts[p].num_markers;
+  for (const CompiledBody::JointRef& pq : body.joints[p]) {
+    const int q = pq.other_part;
+    if (chosen[q] >= 0 || pq.tolerance_mm > max_joint_tolerance_mm) continue;
+    const Eigen::Vector3d k = pose * pq.local;  // the p-q joint where c puts it
+    for (const CompiledBody::JointRef& qr : body.joints[q]) {
+      const int r = qr.other_part;
+      if (r == p || chosen[r] < 0 || qr.tolerance_mm > max_joint_tolerance_mm) continue;
+      const Eigen::Vector3d a = sets[r][chosen[r]].world_from_part * qr.other_local;  // the q-r joint, r's pose
+      const double span = (pq.other_local - qr.local).norm();  // both joints in q's frame
+      if (std::abs((k - a).norm() - span) > pq.tolerance_mm + qr.tolerance_mm) continue;
+      if (pts == nullptr) return true;
+      // And a free point where one of q's markers can be: at its distances from both joints.
+      const CompiledPart& part_q = body.parts[q];
+      for (int u = 0; u < num_points; ++u) {
+        if ((*point_count)[u] != 0 || std::find(map, map + m, u) != map + m) continue;
+        const Eigen::Vector3d x(pts[3 * u], pts[3 * u + 1], pts[3 * u + 2]);
+        const double dk = (x - k).norm(), da = (x - a).norm();
+        for (int v = 0; v < part_q.num_markers; ++v)
+          if (std::abs(dk - (part_q.local[v] - pq.other_local).norm()) <= pq.tolerance_mm + part_q.vertex_tolerance[v] &&
+              std::abs(da - (part_q.local[v] - qr.local).norm()) <= qr.tolerance_mm + part_q.vertex_tolerance[v])
+            return true;
+      }
+    }
   }
   return false;
 }

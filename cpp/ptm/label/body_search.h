@@ -105,8 +105,11 @@ struct PartialEvidence {
   // The two points must also lie where the link's joints put their markers
   // (PartlySeenNeighbour's at_joints).
   bool at_joints = false;
-  // Per part: whether the chosen solution leaves it isolated with a partly seen neighbour
-  // (WeighPartialEvidence).
+  // ChainedNeighbour (with pts) counts as evidence too.
+  bool chain = false;
+  // Per part: the kinds of evidence (1: a partly seen neighbour, 2: a neighbour seen through the
+  // joint chain; 0: none or not needed) of the chosen candidate of a part the chosen solution
+  // leaves isolated (WeighPartialEvidence). A rival outweighed must lack one of them.
   std::vector<char> supported;
 };
 
@@ -124,6 +127,21 @@ struct PartialEvidence {
 bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                          const double* pts, int num_points, const std::vector<int>& point_count,
                          const std::vector<int>& chosen, bool at_joints = false);
+
+// Whether candidate c of part p has a linked neighbour q that is not chosen, itself jointed to a
+// chosen part r (r != p), such that the two joints of q lie as far apart as they do in q's frame
+// (within the sum of the two joints' tolerances): the p-q joint placed by candidate c's pose,
+// the q-r joint by r's; with pts, also a free point (point_count 0, not the candidate's) where
+// one of q's markers can be, at its distances from both joints (+- the joint's and the marker's
+// tolerances). q is then seen through the chain p-q-r with one of its markers in view, and a
+// cluster turned round, which moves its joint, breaks the chain (walking2's lone left thigh
+// beside its found foot: 0.3-1.7 mm off the right way round, 365-375 mm turned round). Without
+// the point the chain alone let chance triangles through (walking2: one foot on a shank marker
+// with the thigh found, +1-2 wrong labels in 3 of 36 runs; with it none). Joints looser than
+// max_joint_tolerance_mm are not used (50 mm made KneeltoProne01's lone parts ambiguous).
+bool ChainedNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                      const std::vector<int>& chosen, double max_joint_tolerance_mm = 30.0,
+                      const double* pts = nullptr, int num_points = 0, const std::vector<int>* point_count = nullptr);
 
 // Call after SolveBody (before FindAmbiguities): sets evidence->supported for every chosen part
 // isolated in *choice whose points some solution within `margin` labels otherwise (the others

@@ -36,7 +36,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kDouble, isolated_max_rms_mm), PTM_OPTION(kBool, partial_neighbours),
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
     PTM_OPTION(kDouble, pool_spin_us),      PTM_OPTION(kBool, partial_at_joints),
-    PTM_OPTION(kDouble, widen_factor),
+    PTM_OPTION(kDouble, widen_factor),       PTM_OPTION(kBool, chain_evidence),
 };
 #undef PTM_OPTION
 
@@ -578,15 +578,7 @@ void Labeler::AddWidenedParts(Workspace* ws, const double* pts, int m, const Lab
   for (int q = 0; q < np; ++q)
     ws->trusted[q] = choice->chosen[q] >= 0 &&
                      std::find(ws->ambiguous[q].begin(), ws->ambiguous[q].end(), 1) == ws->ambiguous[q].end();
-  // The chosen solution's points and their markers (a widened part may share a marker's point).
-  ws->point_marker.assign(m, -1);
-  ws->point_taken.assign(m, 0);
-  for (int q = 0; q < np; ++q) {
-    if (choice->chosen[q] < 0) continue;
-    const int* map = ws->sets[q].mapping(choice->chosen[q]);
-    for (int v = 0; v < body_.parts[q].num_markers; ++v)
-      if (map[v] >= 0) ws->point_taken[map[v]] = 1, ws->point_marker[map[v]] = body_.part_markers[q][v];
-  }
+  bool taken = false;  // point_taken / point_marker filled
   for (int p = 0; p < np; ++p) {
     if (choice->chosen[p] >= 0 || ws->pruned[p]) continue;
     // A part the prior still tracks was looked for where it should be, with the tracking's
@@ -597,6 +589,22 @@ void Labeler::AddWidenedParts(Workspace* ws, const double* pts, int m, const Lab
     if (prior != nullptr && static_cast<int>(prior->parts.size()) == np && prior->parts[p].trackable) continue;
     // The points where the part's markers can be if a corroborating joint holds: each vertex at
     // its distance from the joint, which the neighbour's pose places (plus both tolerances).
+    bool vouched = false;
+    for (const CompiledBody::JointRef& j : body_.joints[p])
+      vouched = vouched || (ws->trusted[j.other_part] && j.tolerance_mm <= kWidenedMaxJointMm);
+    if (!vouched) continue;
+    if (!taken) {
+      // The chosen solution's points and their markers (a widened part may share a marker's point).
+      ws->point_marker.assign(m, -1);
+      ws->point_taken.assign(m, 0);
+      for (int q = 0; q < np; ++q) {
+        if (choice->chosen[q] < 0) continue;
+        const int* map = ws->sets[q].mapping(choice->chosen[q]);
+        for (int v = 0; v < body_.parts[q].num_markers; ++v)
+          if (map[v] >= 0) ws->point_taken[map[v]] = 1, ws->point_marker[map[v]] = body_.part_markers[q][v];
+      }
+      taken = true;
+    }
     const CompiledPart& part = widened_parts_[p];
     ws->widened_rows.clear();
     for (const CompiledBody::JointRef& j : body_.joints[p]) {
@@ -668,6 +676,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   if (!all_kept) return false;
   ws->evidence.pts = pts;
   ws->evidence.at_joints = options_.partial_at_joints;
+  ws->evidence.chain = options_.chain_evidence;
   PartialEvidence* evidence = options_.partial_neighbours ? &ws->evidence : nullptr;
   if (evidence) WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence);
   if (options_.method == Method::kFast)

@@ -145,6 +145,15 @@ struct LabelerOptions {
   // 0.067 -> 0.017 %, seed 1's stream 0.146 -> 0.097 %), with one exception: walking2 per
   // frame, seed 0, 0.216 -> 0.232 % (one label more).
   bool partial_at_joints = true;
+  // An isolated part is also supported (as by a partly seen neighbour) when a neighbour with one
+  // marker in view is jointed to a found part and the two joints of that neighbour lie as far
+  // apart as they do in its frame, the part's joint placed by its pose, the other by the found
+  // part's, the marker at its distances from both (ChainedNeighbour; joints at most 30 mm
+  // loose). A rival the evidence outweighs must lack one of the kinds the chosen part has (a
+  // partly seen neighbour, a chained one). On the five real takes (seeds 0-2), per frame
+  // findable rose by up to 1.0 % (pyCGM, its feet and forearms) and 0.37 % (walking2), walking2's
+  // stream 98.92 -> 99.24 % (offline 99.32 -> 99.63 %, seed 0), with no wrong label more in 36 runs.
+  bool chain_evidence = true;
   // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
   // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
   // one's prior, or up to track_coast_frames before it while the part was lost) labeled with no

@@ -786,6 +786,75 @@ TEST(Labeler, AWidenedSearchFindsAPartWhoseMarkersDriftedWhereItsNeighbourVouche
   }
 }
 
+// A chain: the thigh of ThighAndIsoscelesShank (found), a 3-marker shank with one marker in
+// view, and the isosceles cluster as a foot jointed to the shank off its symmetry axis.
+BodyModel ThighShankIsoscelesFoot() {
+  BodyModel m;
+  m.marker_names = {"T1", "T2", "T3", "T4", "S1", "S2", "S3", "FA", "FB", "FC"};
+  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -100}, {50, 10, -200}, {-30, 20, -300}}, 3.0, {}});
+  m.parts.push_back({"foot", {7, 8, 9}, {{0, 0, -100}, {40, 0, -250}, {-40, 0, -250}}, 3.0, {}});
+  LinkModel knee{0, 1, {}, {}}, ankle{1, 2, {}, {}};
+  knee.joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(0, 60, 0), 10.0});
+  ankle.joints.push_back({Eigen::Vector3d(0, 40, -420), Eigen::Vector3d(0, 60, 0), 10.0});
+  m.links.push_back(knee);
+  m.links.push_back(ankle);
+  return m;
+}
+
+TEST(Labeler, AChainOfJointsResolvesALoneClusterBesideOneMarkerOfItsNeighbour) {
+  const BodyModel m = ThighShankIsoscelesFoot();
+  // The shank turned 0.5 rad about y at the knee, the foot 0.8 rad about x at the ankle.
+  const RigidTransform shank = KneeBentShank();
+  RigidTransform foot_in_shank;
+  foot_in_shank.rotation = Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  foot_in_shank.translation = Eigen::Vector3d(0, 40, -420) - foot_in_shank.rotation * Eigen::Vector3d(0, 60, 0);
+  RigidTransform foot;
+  foot.rotation = shank.rotation * foot_in_shank.rotation;
+  foot.translation = shank * foot_in_shank.translation;
+  std::vector<Eigen::Vector3d> world;  // T1..T4, S2 (the shank's one marker in view), FA, FB, FC
+  for (int k = 0; k < 4; ++k) world.push_back(m.parts[0].local_mm[k]);
+  world.push_back(shank * m.parts[1].local_mm[1]);
+  for (int k = 0; k < 3; ++k) world.push_back(foot * m.parts[2].local_mm[k]);
+  LabelerOptions off;
+  off.chain_evidence = false;
+  Labeler lab(m, {}), lab_off(m, off);
+  std::mt19937_64 rng(41);
+  for (int trial = 0; trial < 20; ++trial) {
+    RigidTransform t;
+    t.rotation = RandomRotation(rng);
+    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 10.0 * trial);
+    auto scene_of = [&](bool with_s2) {
+      std::vector<Eigen::Vector3d> moved, kept;
+      std::vector<int> ids;
+      for (size_t k = 0; k < world.size(); ++k)
+        if (with_s2 || k != 4) moved.push_back(t * world[k]);
+      return MakeScene(moved, rng, 0.0, 0, 0.1);
+    };
+    // truth indices: 0-3 thigh, then S2 (4) and the foot (5-7) with S2, or the foot (4-6) without.
+    const Scene s = scene_of(true);
+    const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+    const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points());
+    ASSERT_TRUE(a.parts[2].found && a.parts[2].isolated) << "trial " << trial;
+    for (int k = 0; k < s.num_points(); ++k) {
+      const int id = s.truth[k];
+      const int marker = id < 4 ? id : id == 4 ? 5 : id + 2;  // T1..T4, S2, FA, FB, FC
+      // The chain labels the foot; S2 alone labels nothing (too few for the shank).
+      EXPECT_EQ(a.assignment[k], id == 4 ? -1 : marker) << "trial " << trial << " point of " << m.marker_names[marker];
+      // Without it, FB and FC (turned round, the same distances) stay unlabeled.
+      EXPECT_EQ(b.assignment[k], id == 4 || id >= 6 ? -1 : marker) << "trial " << trial;
+    }
+    // No marker of the shank in view: no chain.
+    const Scene none = scene_of(false);
+    const LabelResult c = lab.Label(none.xyz.data(), none.num_points());
+    for (int k = 0; k < none.num_points(); ++k) {
+      const int id = none.truth[k];
+      const int marker = id < 4 ? id : id + 3;
+      EXPECT_EQ(c.assignment[k], id >= 5 ? -1 : marker) << "trial " << trial;
+    }
+  }
+}
+
 TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   // The isosceles shank alone (SB and SC swapped fit as well) beside two thigh markers, too few
   // for the thigh to be found: where those two points lie against the link bands tells the
@@ -924,7 +993,7 @@ TEST(LabelerOptions, SetByName) {
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity && ones.widen_factor == 1.0);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 27u);
+  EXPECT_EQ(LabelerOptionNames().size(), 28u);
 }
 
 TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
