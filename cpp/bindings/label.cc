@@ -141,6 +141,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
       .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
       .def_readwrite("partial_at_joints", &label::LabelerOptions::partial_at_joints)
+      .def_readwrite("continuity_across_parts", &label::LabelerOptions::continuity_across_parts)
       .def_readwrite("chain_evidence", &label::LabelerOptions::chain_evidence)
       .def_readwrite("widen_factor", &label::LabelerOptions::widen_factor)
       .def_readwrite("continuity", &label::LabelerOptions::continuity)

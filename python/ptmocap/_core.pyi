@@ -1346,6 +1346,7 @@ class LabelerOptions:
     bidirectional: bool
     chain_evidence: bool
     continuity: bool
+    continuity_across_parts: bool
     continuity_anchored: bool
     method: LabelMethod
     partial_at_joints: bool

@@ -290,12 +290,12 @@ def test_stream_meets_the_goal(take_name):
     assert m.ghosts <= 1.0, m
 
 
-# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 97.84 / 0.016,
+# Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 98.03 / 0.016,
 # the others 99.84-99.99 / <= 0.03): a stream meets the ambiguities in the other order, where a
 # label carried on from a chance match shows (continuity from evidence judged by distances
 # alone: walking2 0.27 %).
 REVERSED_FLOORS = {
-    "opensim-core_walking2.c3d": (97.5, 0.05),
+    "opensim-core_walking2.c3d": (97.8, 0.05),
     "pyCGM_Movement_trial.c3d": (99.5, 0.05),
     "auto-marker-label_KneeltoProne01.c3d": (99.5, 0.05),
     "opensim-core_constraintTest.trc": (99.5, 0.05),
@@ -320,8 +320,8 @@ def walking2_stream():
                                        "opensim-core_dataWithNaNsWithSpaces.trc", "opensim-core_walking2.c3d"])
 def test_offline_meets_the_goal(take_name):
     # A recorded take labeled forward and backward with the prior (ptmocap label
-    # --bidirectional) reaches the issue's goal on the five takes (walking2 at seed 0: 99.63 %;
-    # seeds 1 and 2 give 99.57 and 99.23 %).
+    # --bidirectional) reaches the issue's goal on the five takes (walking2 at seed 0: 99.82 %;
+    # seeds 1 and 2 give 99.66 and 99.38 %).
     m = la.evaluate(take_name, max_frames=400, seed=0, offline=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
@@ -353,7 +353,7 @@ def test_walking2_stream_floor(walking2_stream):
     # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
     # volume with no neighbour seen even in part; a trunk beyond the fit where no head vouches
     # for it): a floor, not the goal.
-    assert walking2_stream.findable >= 99.0 and walking2_stream.wrong <= 0.05, walking2_stream
+    assert walking2_stream.findable >= 99.3 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def _reversed_runs(take_name: str, seed: int):
@@ -475,6 +475,21 @@ def test_chained_neighbours_label_lone_clusters(walking2_stream):
     walking2_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
     assert walking2_stream.findable >= walking2_off.findable + 0.2, (walking2_off, walking2_stream)
     assert walking2_stream.wrong <= walking2_off.wrong, (walking2_off, walking2_stream)
+
+
+def test_continuity_across_parts(walking2_stream):
+    # At the volume's edge walking2's left thigh cluster is alone, and the left shank's plate
+    # fits its points better: the shank is chosen, ambiguous, unlabeled. The frames before had
+    # the thigh there, unambiguous: continuity across parts keeps it (continuity_across_parts).
+    # Measured (seeds 0-2): streams +0.10-0.20 %, reversed +0.15-0.29 %, offline +0.09-0.19 %,
+    # no wrong label more.
+    off = {"continuity_across_parts": 0}
+    stream_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=off)
+    assert walking2_stream.findable >= stream_off.findable + 0.1, (stream_off, walking2_stream)
+    assert walking2_stream.wrong <= stream_off.wrong, (stream_off, walking2_stream)
+    both = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=2, offline=True)
+    both_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=2, offline=True, options=off)
+    assert both.findable >= both_off.findable + 0.1 and both.wrong <= both_off.wrong, (both_off, both)
 
 
 def test_partly_seen_neighbours_label_lone_clusters(walking2_stream):

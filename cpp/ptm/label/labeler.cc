@@ -37,6 +37,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
     PTM_OPTION(kDouble, pool_spin_us),      PTM_OPTION(kBool, partial_at_joints),
     PTM_OPTION(kDouble, widen_factor),       PTM_OPTION(kBool, chain_evidence),
+    PTM_OPTION(kBool, continuity_across_parts),
 };
 #undef PTM_OPTION
 
@@ -568,6 +569,70 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
     choice->chosen[p] = pick;
     std::fill(amb.begin(), amb.end(), 0);
     ws->continued[p] = 1;
+  }
+  if (options_.continuity_across_parts) ContinueAcrossParts(ws, pts, prior, choice);
+}
+
+void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice) {
+  const int np = model_.num_parts();
+  // A chosen part still ambiguous, isolated and sharing no marker with a chosen part, on points
+  // a recent frame gave to another part, not chosen now, whose candidate on the same points
+  // lies where that frame put it: the other part (a congruent plate fitted to a cluster's
+  // points, walking2's left shank plate on its thigh cluster at the volume's edge).
+  auto free_of_others = [&](int p) {
+    if (!IsIsolated(body_, p, choice->chosen)) return false;
+    for (const auto& sh : body_.shared[p])
+      if (choice->chosen[sh.other_part] >= 0) return false;
+    return true;
+  };
+  for (int p = 0; p < np; ++p) {
+    const int c = choice->chosen[p];
+    if (c < 0 || ws->pruned[p] || ws->continued[p]) continue;
+    const std::vector<char>& amb = ws->ambiguous[p];
+    if (std::find(amb.begin(), amb.end(), 1) == amb.end() || !free_of_others(p)) continue;
+    const CandidateSet& set_p = ws->sets[p];
+    std::vector<int> points;
+    for (int v = 0; v < set_p.num_markers(); ++v)
+      if (set_p.mapping(c)[v] >= 0) points.push_back(set_p.mapping(c)[v]);
+    std::sort(points.begin(), points.end());
+    int pick_q = -1, pick_c = -1, count = 0;
+    for (int q = 0; q < np; ++q) {
+      if (q == p || choice->chosen[q] >= 0 || prior.parts[q].continuity_age < 0) continue;
+      const PartResult& before = prior.parts[q];
+      const CompiledPart& part = body_.parts[q];
+      RigidTransform pose = before.continuity_pose;
+      if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
+        pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
+        pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
+      }
+      const double gate2 = continuity_gate_mm_[q] * continuity_gate_mm_[q];
+      const CandidateSet& set_q = ws->sets[q];
+      for (int c2 = 0; c2 < set_q.size(); ++c2) {
+        std::vector<int> pq;
+        bool agrees = true;
+        for (int v = 0; v < set_q.num_markers() && agrees; ++v) {
+          const int k = set_q.mapping(c2)[v];
+          if (k < 0) continue;
+          pq.push_back(k);
+          const Eigen::Vector3d x(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]);
+          agrees = (x - pose * part.local[v]).squaredNorm() <= gate2;
+        }
+        std::sort(pq.begin(), pq.end());
+        if (!agrees || pq != points) continue;
+        pick_q = q, pick_c = c2;
+        ++count;
+      }
+    }
+    if (count != 1) continue;
+    choice->chosen[p] = -1;
+    choice->chosen[pick_q] = pick_c;
+    if (!free_of_others(pick_q)) {  // the switch must leave the other part alone as well
+      choice->chosen[pick_q] = -1;
+      choice->chosen[p] = c;
+      continue;
+    }
+    std::fill(ws->ambiguous[pick_q].begin(), ws->ambiguous[pick_q].end(), 0);
+    ws->continued[pick_q] = 1;
   }
 }
 

@@ -173,6 +173,11 @@ struct LabelerOptions {
   // time-reversed and offline) while walking2's stream gains 0.3-0.75 % findable (offline
   // 0.4-0.75 %). So false by default; true for the cautious.
   bool continuity_anchored = false;
+  // Continuity across parts: a chosen part left ambiguous, isolated, on points a recent frame
+  // gave (unambiguously) to another part that is not chosen now, whose candidate on those same
+  // points lies where that frame put it (one such candidate only): the other part is taken
+  // instead, with its labels (ContinueAcrossParts).
+  bool continuity_across_parts = true;
   // A linked part the whole-body solution left out is searched again, after it, with its part,
   // marker and edge tolerances times this factor (1: never): a marker that drifts beyond what
   // the fit frames showed (walking2's T10 moves 6.5 mm from its fitted place late in the take,
@@ -285,6 +290,8 @@ class Labeler {
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
   bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
                     bool parallel);
+  // LabelerOptions::continuity_across_parts (after ContinueFromPrior's own parts).
+  void ContinueAcrossParts(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
   // LabelerOptions::widen_factor: the widened search for the parts *choice left out.
   void AddWidenedParts(Workspace* ws, const double* pts, int m, const LabelResult* prior, BodyChoice* choice);
   // LabelerOptions::continuity: ambiguous chosen parts that the prior labeled unambiguously.

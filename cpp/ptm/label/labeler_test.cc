@@ -993,7 +993,58 @@ TEST(LabelerOptions, SetByName) {
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity && ones.widen_factor == 1.0);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 28u);
+  EXPECT_EQ(LabelerOptionNames().size(), 29u);
+}
+
+TEST(Labeler, ContinuityAcrossPartsKeepsAClusterFromTheCongruentPlate) {
+  // Two near-congruent plates: Q (jointed to the anchor A) and P (jointed to B, never seen; its
+  // third marker 3 mm further out). Seen with A, Q's points are Q's. Alone, they fit P better
+  // and Q within the ambiguity margin: P is chosen and ambiguous, unlabeled. The prior put Q on
+  // those points: continuity across parts labels them Q.
+  BodyModel m;
+  m.marker_names = {"A1", "A2", "A3", "A4", "Q1", "Q2", "Q3", "P1", "P2", "P3", "B1", "B2", "B3"};
+  m.parts.push_back({"A", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back({"Q", {4, 5, 6}, {{0, 0, 0}, {120, 0, 0}, {30, 80, 0}}, 5.0, {}});
+  m.parts.push_back({"P", {7, 8, 9}, {{0, 0, 0}, {120, 0, 0}, {30, 83, 0}}, 5.0, {}});
+  m.parts.push_back({"B", {10, 11, 12}, {{0, 0, 0}, {90, 20, 0}, {-20, 70, 10}}, 3.0, {}});
+  LinkModel aq{0, 1, {}, {}}, bp{3, 2, {}, {}};
+  aq.joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(60, 40, 50), 10.0});
+  bp.joints.push_back({Eigen::Vector3d(0, 0, -100), Eigen::Vector3d(60, 40, 50), 10.0});
+  m.links.push_back(aq);
+  m.links.push_back(bp);
+  // Q placed at the knee: Q's joint point on A's.
+  RigidTransform q_pose;
+  q_pose.rotation = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  q_pose.translation = Eigen::Vector3d(10, 60, -420) - q_pose.rotation * Eigen::Vector3d(60, 40, 50);
+  std::vector<double> with_a, alone;
+  for (int k = 0; k < 4; ++k) with_a.insert(with_a.end(), {m.parts[0].local_mm[k](0), m.parts[0].local_mm[k](1), m.parts[0].local_mm[k](2)});
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d q = q_pose * m.parts[1].local_mm[k];
+    with_a.insert(with_a.end(), {q(0), q(1), q(2)});
+    const Eigen::Vector3d p = q_pose * m.parts[2].local_mm[k] + Eigen::Vector3d(1, 0, 0);  // P-shaped, 1 mm on
+    alone.insert(alone.end(), {p(0), p(1), p(2)});
+  }
+  LabelerOptions on, off;
+  off.continuity_across_parts = false;
+  Labeler lab(m, on), lab_off(m, off);
+  const LabelResult first = lab.Label(with_a.data(), 7);
+  ASSERT_EQ(first.assignment, (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
+  ASSERT_TRUE(first.parts[1].found && !first.parts[1].isolated && first.parts[1].num_ambiguous == 0);
+  // Alone, without a prior: P is chosen on Q's points, ambiguous.
+  const LabelResult cold = lab.Label(alone.data(), 3);
+  ASSERT_TRUE(cold.parts[2].found && cold.parts[2].num_ambiguous > 0) << "the case under test";
+  EXPECT_EQ(cold.assignment, (std::vector<int>{-1, -1, -1}));
+  // The prior saw Q there (its track lost: continuity, not tracking, is under test).
+  LabelResult prior = first;
+  for (PartResult& pr : prior.parts) pr.trackable = false;
+  const LabelResult b = lab.Label(alone.data(), 3, &prior);
+  EXPECT_EQ(b.assignment, (std::vector<int>{4, 5, 6}));
+  EXPECT_TRUE(b.parts[1].found && b.parts[1].continued && !b.parts[2].found);
+  EXPECT_EQ(lab_off.Label(alone.data(), 3, &prior).assignment, (std::vector<int>{-1, -1, -1}));
+  // A prior with Q elsewhere (30 mm off) continues nothing.
+  LabelResult moved = prior;
+  moved.parts[1].continuity_pose.translation += Eigen::Vector3d(0, 30, 0);
+  EXPECT_EQ(lab.Label(alone.data(), 3, &moved).assignment, (std::vector<int>{-1, -1, -1}));
 }
 
 TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
