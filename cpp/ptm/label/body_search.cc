@@ -243,6 +243,9 @@ int Key(const CandidateSet& set, int c) {
 // kPartlySeen), a neighbour seen through the joint chain (ChainedNeighbour, with evidence.chain;
 // kChained).
 constexpr char kPartlySeen = 1, kChained = 2;
+// The chain's joints at most this loose (ChainedNeighbour; 50 mm made KneeltoProne01's lone parts
+// ambiguous, -0.17 % per frame).
+constexpr double kChainMaxJointMm = 30.0;
 char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                 const PartialEvidence& evidence, int num_points, const std::vector<int>& point_count,
                 const std::vector<int>& chosen) {
@@ -250,7 +253,7 @@ char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets,
   if (PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints))
     kinds |= kPartlySeen;
   if (evidence.chain && evidence.pts != nullptr &&
-      ChainedNeighbour(body, sets, p, c, chosen, 30.0, evidence.pts, num_points, &point_count))
+      ChainedNeighbour(body, sets, p, c, chosen, kChainMaxJointMm, evidence.pts, num_points, &point_count))
     kinds |= kChained;
   return kinds;
 }

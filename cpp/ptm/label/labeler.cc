@@ -516,6 +516,15 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   return result;
 }
 
+RigidTransform Labeler::ContinuityPose(const PartResult& before) const {
+  RigidTransform pose = before.continuity_pose;
+  if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
+    pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
+    pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
+  }
+  return pose;
+}
+
 void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice) {
   const int np = model_.num_parts();
   for (int p = 0; p < np; ++p) {
@@ -529,11 +538,7 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
     const CandidateSet& set = ws->sets[p];
     const int nv = part.num_markers;
     // Where the prior puts each marker now (its motion carried on, as tracking does).
-    RigidTransform pose = before.continuity_pose;
-    if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
-      pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
-      pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
-    }
+    const RigidTransform pose = ContinuityPose(before);
     const double gate2 = continuity_gate_mm_[p] * continuity_gate_mm_[p];
     auto agrees = [&](int cand) {
       const int* map = set.mapping(cand);
@@ -600,11 +605,7 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
       if (q == p || choice->chosen[q] >= 0 || prior.parts[q].continuity_age < 0) continue;
       const PartResult& before = prior.parts[q];
       const CompiledPart& part = body_.parts[q];
-      RigidTransform pose = before.continuity_pose;
-      if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
-        pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
-        pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
-      }
+      const RigidTransform pose = ContinuityPose(before);
       const double gate2 = continuity_gate_mm_[q] * continuity_gate_mm_[q];
       const CandidateSet& set_q = ws->sets[q];
       for (int c2 = 0; c2 < set_q.size(); ++c2) {

@@ -290,6 +290,9 @@ class Labeler {
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
   bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
                     bool parallel);
+  // Where a recent frame's continuity pose puts the part now (its motion carried on from the
+  // frame just before, with predict_motion).
+  RigidTransform ContinuityPose(const PartResult& before) const;
   // LabelerOptions::continuity_across_parts (after ContinueFromPrior's own parts).
   void ContinueAcrossParts(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
   // LabelerOptions::widen_factor: the widened search for the parts *choice left out.
