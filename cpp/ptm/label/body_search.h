@@ -137,7 +137,7 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
 // cluster turned round, which moves its joint, breaks the chain (walking2's lone left thigh
 // beside its found foot: 0.3-1.7 mm off the right way round, 365-375 mm turned round). Without
 // the point the chain alone let chance triangles through (walking2: one foot on a shank marker
-// with the thigh found, +1-2 wrong labels in 3 of 36 runs; with it none). Joints looser than
+// with the thigh found, +1-2 wrong labels in 3 of 60 runs; with it none). Joints looser than
 // max_joint_tolerance_mm are not used (50 mm made KneeltoProne01's lone parts ambiguous).
 bool ChainedNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                       const std::vector<int>& chosen, double max_joint_tolerance_mm = 30.0,

@@ -152,7 +152,8 @@ struct LabelerOptions {
   // loose). A rival the evidence outweighs must lack one of the kinds the chosen part has (a
   // partly seen neighbour, a chained one). On the five real takes (seeds 0-2), per frame
   // findable rose by up to 1.0 % (pyCGM, its feet and forearms) and 0.37 % (walking2), walking2's
-  // stream 98.92 -> 99.24 % (offline 99.32 -> 99.63 %, seed 0), with no wrong label more in 36 runs.
+  // stream 98.92 -> 99.24 % (offline 99.32 -> 99.63 %, seed 0), with no wrong label more in 60 runs
+  // (five takes, seeds 0-2, per frame, stream, reversed and offline).
   bool chain_evidence = true;
   // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
   // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
