@@ -601,7 +601,7 @@ bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& 
   ResetWorkspace(body, num_points, ws);
   for (int q = 0; q < np; ++q)
     if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
-  int best = -1, passing = 0;
+  int best = -1;
   double best_score = 0.0, second = -std::numeric_limits<double>::infinity();
   for (int c = 0; c < sets[p].size(); ++c) {
     double gain = 0.0;
@@ -622,7 +622,6 @@ bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& 
     }
     if (!corroborated) continue;
     const double score = sets[p][c].score + gain;
-    ++passing;
     if (best < 0 || score > best_score) {
       second = best < 0 ? second : best_score;
       best = c, best_score = score;
@@ -630,7 +629,7 @@ bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& 
       second = std::max(second, score);
     }
   }
-  if (best < 0 || (passing > 1 && second > best_score - margin)) return false;
+  if (best < 0 || second > best_score - margin) return false;  // second: -inf with one passing
   choice->chosen[p] = best;
   choice->score += best_score;
   return true;
@@ -733,15 +732,23 @@ void EnumerateRange(const CompiledBody& body, const std::vector<CandidateSet>& s
   }
 }
 
+// The combinations to visit, at most max_combinations; *total: all of them, at most
+// max_combinations + 1 (more than the limit: the enumeration is incomplete).
+int64_t CombinationsToVisit(const std::vector<CandidateSet>& sets, int64_t max_combinations, int64_t* total) {
+  const int64_t cap = max_combinations < std::numeric_limits<int64_t>::max() ? max_combinations + 1 : max_combinations;
+  *total = NumCombinations(sets, cap);
+  return std::min(*total, max_combinations);
+}
+
 // Every combination, in odometer order, up to max_combinations; returns the number visited, or
 // max_combinations + 1 (and *complete = false) when there are more.
 template <typename Visit>
 int64_t EnumerateCombinations(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                               int64_t max_combinations, BodyWorkspace* ws, bool* complete, Visit visit) {
-  const int64_t cap = max_combinations < std::numeric_limits<int64_t>::max() ? max_combinations + 1 : max_combinations;
-  const int64_t total = NumCombinations(sets, cap);
+  int64_t total = 0;
+  const int64_t n = CombinationsToVisit(sets, max_combinations, &total);
   *complete = total <= max_combinations;
-  EnumerateRange(body, sets, num_points, 0, std::min(total, max_combinations), ws, visit);
+  EnumerateRange(body, sets, num_points, 0, n, ws, visit);
   return total;
 }
 
@@ -784,9 +791,8 @@ BodyChoice SolveBodyExhaustive(const CompiledBody& body, const std::vector<Candi
       best.chosen = combo;
     }
   };
-  const int64_t cap = max_combinations < std::numeric_limits<int64_t>::max() ? max_combinations + 1 : max_combinations;
-  const int64_t total = NumCombinations(sets, cap);
-  const int64_t n = std::min(total, max_combinations);
+  int64_t total = 0;
+  const int64_t n = CombinationsToVisit(sets, max_combinations, &total);
   if (parallel == nullptr || parallel->ws == nullptr || parallel->ws->size() < 2 || n < 2 * kParallelCombinations) {
     best.nodes = EnumerateCombinations(body, sets, num_points, max_combinations, ws, &best.complete, take);
     return best;
@@ -824,8 +830,8 @@ void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<Candi
   if (margin < 0) return;
   // Every combination within the margin (the workspace holds it when visited), as FindAmbiguities.
   const double threshold = choice.score - margin;
-  const int64_t cap = max_combinations < std::numeric_limits<int64_t>::max() ? max_combinations + 1 : max_combinations;
-  const int64_t n = std::min(NumCombinations(sets, cap), max_combinations);
+  int64_t total = 0;
+  const int64_t n = CombinationsToVisit(sets, max_combinations, &total);
   if (parallel == nullptr || parallel->ws == nullptr || parallel->ws->size() < 2 || n < 2 * kParallelCombinations) {
     bool complete = true;
     EnumerateCombinations(body, sets, num_points, max_combinations, ws, &complete,

@@ -601,6 +601,7 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
       if (set_p.mapping(c)[v] >= 0) points.push_back(set_p.mapping(c)[v]);
     std::sort(points.begin(), points.end());
     int pick_q = -1, pick_c = -1, count = 0;
+    std::vector<int> pq;
     for (int q = 0; q < np; ++q) {
       if (q == p || choice->chosen[q] >= 0 || prior.parts[q].continuity_age < 0) continue;
       const PartResult& before = prior.parts[q];
@@ -609,7 +610,7 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
       const double gate2 = continuity_gate_mm_[q] * continuity_gate_mm_[q];
       const CandidateSet& set_q = ws->sets[q];
       for (int c2 = 0; c2 < set_q.size(); ++c2) {
-        std::vector<int> pq;
+        pq.clear();
         bool agrees = true;
         for (int v = 0; v < set_q.num_markers() && agrees; ++v) {
           const int k = set_q.mapping(c2)[v];

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -59,6 +60,19 @@ void RigidMove(std::vector<double>* xyz, const RigidTransform& t) {
     (*xyz)[k + 1] = x(1);
     (*xyz)[k + 2] = x(2);
   }
+}
+
+// The asymmetric 4-marker thigh of the two-part scenes (markers 0-3, tolerance 3 mm).
+PartModel Thigh(const std::string& name = "thigh") {
+  return {name, {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}};
+}
+
+// A trial's rigid motion of the whole scene: a random rotation, `step` times the trial number on.
+RigidTransform TrialMotion(std::mt19937_64& rng, int trial, const Eigen::Vector3d& step) {
+  RigidTransform t;
+  t.rotation = RandomRotation(rng);
+  t.translation = trial * step;
+  return t;
 }
 
 TEST(Labeler, CleanFullBodyIsLabeledCompletely) {
@@ -595,9 +609,7 @@ TEST(Labeler, SharedJointMarkerAndExtra) {
   m.links.push_back({0, 1, {{2, 4, (world[2] - world[4]).norm() - 10, (world[2] - world[4]).norm() + 10}}, {}});
   Labeler lab(m, {});
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, 0, 0);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, 0, 0));
     std::vector<Eigen::Vector3d> moved;
     for (const auto& w : world) moved.push_back(t * w);
     const Scene s = MakeScene(moved, rng, 0.0, 2, 0.3);
@@ -651,7 +663,7 @@ TEST(Labeler, LinksRejectInconsistentCandidates) {
 BodyModel ThighAndIsoscelesShank(bool with_joint) {
   BodyModel m;
   m.marker_names = {"T1", "T2", "T3", "T4", "SA", "SB", "SC"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back(Thigh());
   m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -100}, {40, 0, -250}, {-40, 0, -250}}, 3.0, {}});
   LinkModel link{0, 1, {}, {}};
   if (with_joint) link.joints.push_back({Eigen::Vector3d(10, 60, -420), Eigen::Vector3d(0, 60, 0), 10.0});
@@ -704,9 +716,7 @@ TEST(Labeler, JointResolvesANearSymmetricCluster) {
   for (int k = 0; k < 3; ++k) world.push_back(shank * with.parts[1].local_mm[k]);
   Labeler lab_with(with, {}), lab_without(without, {});
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 0);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 0));
     std::vector<Eigen::Vector3d> moved;
     for (const auto& w : world) moved.push_back(t * w);
     const Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
@@ -725,7 +735,7 @@ TEST(Labeler, JointResolvesANearSymmetricCluster) {
 BodyModel ThighAndTightShank() {
   BodyModel m;
   m.marker_names = {"T1", "T2", "T3", "T4", "S1", "S2", "S3", "S4"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back(Thigh());
   m.parts.push_back(
       {"shank", {4, 5, 6, 7}, {{0, 0, -100}, {45, 10, -220}, {-35, -5, -260}, {5, 30, -330}}, 10.0, {2.2, 2.2, 2.2, 2.2}});
   LinkModel link{0, 1, {}, {}};
@@ -752,9 +762,7 @@ TEST(Labeler, AWidenedSearchFindsAPartWhoseMarkersDriftedWhereItsNeighbourVouche
   Labeler lab(m, {}), lab_tight(m, tight);
   std::mt19937_64 rng(31);
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 20.0 * trial);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 20.0));
     auto scene_of = [&](const std::vector<Eigen::Vector3d>& w, int first, int last) {
       std::vector<Eigen::Vector3d> moved;
       for (int k = first; k < last; ++k) moved.push_back(t * w[k]);
@@ -791,7 +799,7 @@ TEST(Labeler, AWidenedSearchFindsAPartWhoseMarkersDriftedWhereItsNeighbourVouche
 BodyModel ThighShankIsoscelesFoot() {
   BodyModel m;
   m.marker_names = {"T1", "T2", "T3", "T4", "S1", "S2", "S3", "FA", "FB", "FC"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back(Thigh());
   m.parts.push_back({"shank", {4, 5, 6}, {{0, 0, -100}, {50, 10, -200}, {-30, 20, -300}}, 3.0, {}});
   m.parts.push_back({"foot", {7, 8, 9}, {{0, 0, -100}, {40, 0, -250}, {-40, 0, -250}}, 3.0, {}});
   LinkModel knee{0, 1, {}, {}}, ankle{1, 2, {}, {}};
@@ -821,12 +829,9 @@ TEST(Labeler, AChainOfJointsResolvesALoneClusterBesideOneMarkerOfItsNeighbour) {
   Labeler lab(m, {}), lab_off(m, off);
   std::mt19937_64 rng(41);
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 10.0 * trial);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 10.0));
     auto scene_of = [&](bool with_s2) {
-      std::vector<Eigen::Vector3d> moved, kept;
-      std::vector<int> ids;
+      std::vector<Eigen::Vector3d> moved;
       for (size_t k = 0; k < world.size(); ++k)
         if (with_s2 || k != 4) moved.push_back(t * world[k]);
       return MakeScene(moved, rng, 0.0, 0, 0.1);
@@ -875,9 +880,7 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   Labeler lab(m, {}), lab_off(m, off), lab_ref(m, ref), lab_wide(wide, {});
   std::mt19937_64 rng(5);
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 30.0 * trial);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 30.0));
     // Seen: T3, T4 (the thigh's knee end) and the shank; in odd trials T3 and T4 are 30 mm off
     // where the bands put them.
     const Eigen::Vector3d off_bands = trial % 2 ? Eigen::Vector3d(0, 0, 30) : Eigen::Vector3d::Zero();
@@ -946,9 +949,7 @@ TEST(Labeler, PartialEvidenceAtTheJointBreaksADistanceTie) {
   std::mt19937_64 rng(6);
   const std::vector<int> seen = {2, 3, 4, 5, 6};
   for (int trial = 0; trial < 20; ++trial) {
-    RigidTransform t;
-    t.rotation = RandomRotation(rng);
-    t.translation = Eigen::Vector3d(trial * 100.0, -50.0 * trial, 30.0 * trial);
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 30.0));
     std::vector<Eigen::Vector3d> moved;
     for (int k : seen) moved.push_back(t * world[k]);
     Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
@@ -1003,7 +1004,7 @@ TEST(Labeler, ContinuityAcrossPartsKeepsAClusterFromTheCongruentPlate) {
   // those points: continuity across parts labels them Q.
   BodyModel m;
   m.marker_names = {"A1", "A2", "A3", "A4", "Q1", "Q2", "Q3", "P1", "P2", "P3", "B1", "B2", "B3"};
-  m.parts.push_back({"A", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back(Thigh("A"));
   m.parts.push_back({"Q", {4, 5, 6}, {{0, 0, 0}, {120, 0, 0}, {30, 80, 0}}, 5.0, {}});
   m.parts.push_back({"P", {7, 8, 9}, {{0, 0, 0}, {120, 0, 0}, {30, 83, 0}}, 5.0, {}});
   m.parts.push_back({"B", {10, 11, 12}, {{0, 0, 0}, {90, 20, 0}, {-20, 70, 10}}, 3.0, {}});
@@ -1418,7 +1419,7 @@ BodyModel ThighAndShank(std::vector<Eigen::Vector3d> shank_local = {{20, 20, -80
                         double shank_tolerance_mm = 3.0) {
   BodyModel m;
   m.marker_names = {"T0", "T1", "T2", "T3", "S0", "S1", "S2"};
-  m.parts.push_back({"thigh", {0, 1, 2, 3}, {{0, 0, 0}, {60, 30, -150}, {-40, 55, -260}, {10, 20, -380}}, 3.0, {}});
+  m.parts.push_back(Thigh());
   m.parts.push_back({"shank", {4, 5, 6}, std::move(shank_local), shank_tolerance_mm, {}});
   m.links.push_back({0, 1, {}, {{Eigen::Vector3d(0, 0, -420), Eigen::Vector3d::Zero(), 10.0}}});
   return m;
