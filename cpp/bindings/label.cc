@@ -139,6 +139,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
       .def_readwrite("pool_spin_us", &label::LabelerOptions::pool_spin_us)
       .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
+      .def_readwrite("isolated_supported_max_rms_mm", &label::LabelerOptions::isolated_supported_max_rms_mm)
       .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
       .def_readwrite("partial_at_joints", &label::LabelerOptions::partial_at_joints)
       .def_readwrite("continuity_across_parts", &label::LabelerOptions::continuity_across_parts)
@@ -148,6 +149,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("continuity_anchored", &label::LabelerOptions::continuity_anchored)
       .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)
       .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
+      .def_readwrite("continuity_coast_frames", &label::LabelerOptions::continuity_coast_frames)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")

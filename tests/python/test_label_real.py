@@ -281,13 +281,22 @@ def test_accuracy_does_not_regress(take_name):
 
 
 @pytest.mark.parametrize("take_name", ["pyCGM_Movement_trial.c3d", "auto-marker-label_KneeltoProne01.c3d",
-                                       "opensim-core_constraintTest.trc", "opensim-core_dataWithNaNsWithSpaces.trc"])
+                                       "opensim-core_constraintTest.trc", "opensim-core_dataWithNaNsWithSpaces.trc",
+                                       "opensim-core_walking2.c3d"])
 def test_stream_meets_the_goal(take_name):
-    # Labeled as streams (temporal prior), four of the five takes reach the issue's goal:
-    # >= 99.5 % of findable markers correct, <= 0.2 % wrong labels.
+    # Labeled as streams (temporal prior), the five takes reach the issue's goal: >= 99.5 % of
+    # findable markers correct, <= 0.2 % wrong labels (walking2, seed 0: 99.63 / 0.016 %).
     m = la.evaluate(take_name, max_frames=400, seed=0, prior=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_walking2_stream_meets_the_goal_with_other_noise(seed):
+    # The hardest take as a stream with other dropout, ghosts and noise (measured: seed 1
+    # 99.71 / 0.096 %, seed 2 99.76 / 0.096 %).
+    m = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=seed, prior=True)
+    assert m.findable >= 99.5 and m.wrong <= 0.2, m
 
 
 # Time-reversed streams (label_accuracy --prior --reverse; measured: walking2 98.03 / 0.016,
@@ -321,7 +330,7 @@ def walking2_stream():
 def test_offline_meets_the_goal(take_name):
     # A recorded take labeled forward and backward with the prior (ptmocap label
     # --bidirectional) reaches the issue's goal on the five takes (walking2 at seed 0: 99.82 %;
-    # seeds 1 and 2 give 99.66 and 99.38 %).
+    # seeds 1 and 2 give 99.71 and 99.86 %).
     m = la.evaluate(take_name, max_frames=400, seed=0, offline=True)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
     assert m.ghosts <= 1.0, m
@@ -332,10 +341,13 @@ def test_running_needs_predicted_and_coasting_tracks(walking2_stream):
     # stream reaches the goal only with tracks carried by each part's motion (predict_motion);
     # coasting through lost frames (track_coast_frames = 3) adds to it, and carries walking2's
     # lone clusters through their dropouts.
-    # The tracks on their own: without the widened search (widen_factor = 1), which finds some
-    # of the parts a lost track misses (dataWithNaNs without coasting: 99.63 -> 99.90 %).
+    # The tracks on their own: without the widened search (widen_factor = 1), the looser cap
+    # for lone triangles beside a partly seen neighbour (isolated_supported_max_rms_mm = 3) and
+    # continuity's longer memory (continuity_coast_frames = 3), which label some of the parts a
+    # lost track misses (measured: dataWithNaNs 99.90 %, standing 99.48, without coasting
+    # 99.63; walking2 99.10, without coasting 97.29).
     take = "opensim-core_dataWithNaNsWithSpaces.trc"
-    tracks = {"widen_factor": 1}
+    tracks = {"widen_factor": 1, "isolated_supported_max_rms_mm": 3, "continuity_coast_frames": 3}
     both = la.evaluate(take, max_frames=400, seed=0, prior=True, options=tracks)
     standing = la.evaluate(take, max_frames=400, seed=0, prior=True, options={**tracks, "predict_motion": 0})
     no_coast = la.evaluate(take, max_frames=400, seed=0, prior=True, options={**tracks, "track_coast_frames": 0})
@@ -345,15 +357,8 @@ def test_running_needs_predicted_and_coasting_tracks(walking2_stream):
     walking2_tracks = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=tracks)
     walking2 = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
                            options={**tracks, "track_coast_frames": 0})
-    assert walking2.findable < walking2_tracks.findable - 2.0, (walking2_tracks, walking2)
+    assert walking2.findable < walking2_tracks.findable - 1.5, (walking2_tracks, walking2)
     assert walking2_tracks.findable < walking2_stream.findable, (walking2_tracks, walking2_stream)
-
-
-def test_walking2_stream_floor(walking2_stream):
-    # walking2 stays below the goal (a lone near-isosceles thigh cluster at the edge of the
-    # volume with no neighbour seen even in part; a trunk beyond the fit where no head vouches
-    # for it): a floor, not the goal.
-    assert walking2_stream.findable >= 99.3 and walking2_stream.wrong <= 0.05, walking2_stream
 
 
 def _reversed_runs(take_name: str, seed: int):
@@ -394,12 +399,13 @@ def test_continuity_and_the_joint_checked_evidence(walking2_stream):
     off, _ = score(continuity=False)
     dflt, _ = score()
     assert dflt["wrong"] == off["wrong"] and dflt["findable_ok"] >= off["findable_ok"] + 20, (off, dflt)
-    # KneeltoProne01's reversed runs (seed 2) gain too, none wrong: 8 labels, 11 without the
-    # chained evidence, which labels three of them itself.
+    # KneeltoProne01's reversed runs (seed 2) gain too, none wrong: 5 labels; 10 without the
+    # chained evidence, or 8 with lone triangles held to 3 mm beside a partly seen neighbour
+    # (isolated_supported_max_rms_mm), each of which labels some of them itself.
     seg, model, truth, score = _reversed_runs("auto-marker-label_KneeltoProne01.c3d", 2)
     off, _ = score(continuity=False)
     dflt, res = score()
-    assert dflt["findable_ok"] >= off["findable_ok"] + 5 and dflt["wrong"] <= off["wrong"], (off, dflt)
+    assert dflt["findable_ok"] >= off["findable_ok"] + 3 and dflt["wrong"] <= off["wrong"], (off, dflt)
     unchained_off, _ = score(continuity=False, chain_evidence=False)
     unchained, _ = score(chain_evidence=False)
     assert unchained["findable_ok"] >= unchained_off["findable_ok"] + 10, (unchained_off, unchained)
@@ -415,7 +421,7 @@ def test_continuity_and_the_joint_checked_evidence(walking2_stream):
             mine = [i for i in range(len(t)) if r.assignment[i] >= 0 and to_col[r.assignment[i]] in cols]
             assert mine and all(to_col[r.assignment[i]] == t[i] for i in mine), name
             continued += 1
-    assert continued >= 3, continued
+    assert continued >= 2, continued
     # Forward, on walking2's stream and offline: more labels than without continuity (its lone
     # thigh cluster carried on), none wrong; anchored, nothing gained there.
     for offline, seed in ((False, 0), (True, 1)):
@@ -516,14 +522,44 @@ def test_lone_triangles_must_fit_tightly(walking2_stream):
     # within 0.3 of the tolerance (isolated_max_rms) and within 3 mm (isolated_max_rms_mm).
     # Without the checks walking2's stream has over ten times the wrong labels, with the
     # relative one only over twice, for about the same findable labels.
+    no_cap = {"isolated_max_rms_mm": 1e3, "isolated_supported_max_rms_mm": 1e3}
     loose = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
-                        options={"isolated_max_rms": 1.0, "isolated_max_rms_mm": 1e3})
-    relative = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True,
-                           options={"isolated_max_rms_mm": 1e3})
+                        options={"isolated_max_rms": 1.0, **no_cap})
+    relative = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=no_cap)
     assert walking2_stream.wrong <= 0.1 and 0.2 < loose.wrong, (walking2_stream, loose)
     assert walking2_stream.wrong * 10 < loose.wrong, (walking2_stream, loose)
     assert walking2_stream.wrong * 2 < relative.wrong < loose.wrong, (walking2_stream, relative)
     assert walking2_stream.findable >= loose.findable - 0.6, (walking2_stream, loose)
+
+
+def test_lone_triangles_beside_a_partly_seen_neighbour(walking2_stream):
+    # A lone triangle with a partly seen neighbour (two free points where the joint placed by its
+    # pose puts that neighbour's markers) may fit to 6 mm rather than 3
+    # (isolated_supported_max_rms_mm), unless another part's candidate on its points fits
+    # better: at the volume's edge walking2's lone thigh cluster fits at 3-6 mm, its turned-round
+    # labeling as well, and only the joint tells them apart. Measured (seed 0; 3 mm -> 6 mm):
+    # per frame walking2 96.31 -> 97.07 %, dataWithNaNs 99.30 -> 99.67 % (over the goal),
+    # constraintTest 98.27 -> 98.60 %; walking2's stream 99.44 -> 99.63 %; no wrong label more.
+    held = {"isolated_supported_max_rms_mm": 3}
+    for take, gain in (("opensim-core_walking2.c3d", 0.5), ("opensim-core_dataWithNaNsWithSpaces.trc", 0.25),
+                       ("opensim-core_constraintTest.trc", 0.2)):
+        on = la.evaluate(take, max_frames=400, seed=0)
+        off = la.evaluate(take, max_frames=400, seed=0, options=held)
+        assert on.findable >= off.findable + gain and on.wrong <= off.wrong + 0.005, (off, on)
+    stream_off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=0, prior=True, options=held)
+    assert walking2_stream.findable >= stream_off.findable + 0.1, (stream_off, walking2_stream)
+    assert walking2_stream.wrong <= stream_off.wrong, (stream_off, walking2_stream)
+
+
+def test_continuity_remembers_through_a_gap():
+    # walking2, seed 2: the head, lost for four frames (two of its markers in view), comes back
+    # with three, alone, and its turned-round labeling fits better. Continuity remembers its
+    # last labels for 6 frames (continuity_coast_frames), its motion carried on through the gap:
+    # labeled (measured 99.28 -> 99.76 %). Remembered for 3 frames it is not.
+    on = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=2, prior=True)
+    off = la.evaluate("opensim-core_walking2.c3d", max_frames=400, seed=2, prior=True,
+                      options={"continuity_coast_frames": 3})
+    assert on.findable >= off.findable + 0.3 and on.wrong <= off.wrong, (off, on)
 
 
 def test_tracking_tolerates_deformation(walking2_stream):
@@ -561,10 +597,21 @@ def test_isolated_min_found_trades_labels_for_certainty():
     assert strict.counts["labeled"] < base.counts["labeled"]
 
 
-@pytest.mark.xfail(reason="issue 5 section 7 goal (>= 99.5 % findable correct, <= 0.2 % wrong) not reached yet",
-                   strict=True)
-@pytest.mark.parametrize("take_name", sorted(FLOORS))
-def test_accuracy_goal(take_name):
+@pytest.mark.parametrize("take_name", ["auto-marker-label_KneeltoProne01.c3d",
+                                       "opensim-core_dataWithNaNsWithSpaces.trc"])
+def test_per_frame_meets_the_goal(take_name):
+    # Each frame on its own (no temporal prior), two of the five takes reach the goal (measured,
+    # seed 0: KneeltoProne01 99.76 / 0.033 %, dataWithNaNs 99.67 / 0.13 %).
+    m = la.evaluate(take_name, max_frames=400, seed=0)
+    assert m.findable >= 99.5 and m.wrong <= 0.2, m
+
+
+@pytest.mark.xfail(reason="per frame (no temporal prior) the goal (>= 99.5 % findable correct) is not reached "
+                          "on these takes; as streams and offline it is", strict=True)
+@pytest.mark.parametrize("take_name", ["opensim-core_walking2.c3d", "pyCGM_Movement_trial.c3d",
+                                       "opensim-core_constraintTest.trc"])
+def test_per_frame_goal_not_yet(take_name):
+    # Measured (seed 0, 150 frames): walking2 96.93 %, pyCGM 97.71 %, constraintTest 98.45 %.
     m = la.evaluate(take_name, max_frames=150, seed=0)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
 

@@ -239,22 +239,21 @@ int Key(const CandidateSet& set, int c) {
   return key;
 }
 
-// The kinds of evidence candidate c of part p has: a partly seen neighbour (PartlySeenNeighbour,
-// kPartlySeen), a neighbour seen through the joint chain (ChainedNeighbour, with evidence.chain;
-// kChained).
-constexpr char kPartlySeen = 1, kChained = 2;
 // The chain's joints at most this loose (ChainedNeighbour; 50 mm made KneeltoProne01's lone parts
 // ambiguous, -0.17 % per frame).
 constexpr double kChainMaxJointMm = 30.0;
+// The kinds of evidence candidate c of part p has: a partly seen neighbour (PartlySeenNeighbour,
+// kEvidencePartlySeen), a neighbour seen through the joint chain (ChainedNeighbour, with
+// evidence.chain; kEvidenceChained).
 char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                 const PartialEvidence& evidence, int num_points, const std::vector<int>& point_count,
                 const std::vector<int>& chosen) {
   char kinds = 0;
   if (PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints))
-    kinds |= kPartlySeen;
+    kinds |= kEvidencePartlySeen;
   if (evidence.chain && evidence.pts != nullptr &&
       ChainedNeighbour(body, sets, p, c, chosen, kChainMaxJointMm, evidence.pts, num_points, &point_count))
-    kinds |= kChained;
+    kinds |= kEvidenceChained;
   return kinds;
 }
 
@@ -533,18 +532,23 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
 }
 
 void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence) {
+                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence,
+                          const std::vector<char>* also) {
   const int np = static_cast<int>(body.parts.size());
   evidence->supported.assign(np, 0);
+  bool any_also = false;
+  for (int p = 0; also != nullptr && p < np; ++p) any_also = any_also || (*also)[p];
   // No other solution within the margin (SolveBody kept them all): nothing for the evidence to
   // decide (another candidate within the margin would be one). The common tracked frame.
-  if (choice->near_margin >= margin && !choice->near_overflow && choice->complete && choice->near.empty()) return;
+  if (!any_also && choice->near_margin >= margin && !choice->near_overflow && choice->complete && choice->near.empty())
+    return;
   // The isolated parts whose points some solution within the margin labels otherwise (all
-  // isolated parts when SolveBody could not keep every such solution).
-  std::vector<char> contested(np, 0);
+  // isolated parts when SolveBody could not keep every such solution), and those in `also`.
+  std::vector<char> contested(np, 0), isolated(np, 0);
   bool any = false;
-  for (int p = 0; p < np; ++p) any = (contested[p] = choice->chosen[p] >= 0 && IsIsolated(body, p, choice->chosen)) || any;
+  for (int p = 0; p < np; ++p) any = (isolated[p] = choice->chosen[p] >= 0 && IsIsolated(body, p, choice->chosen)) || any;
   if (!any) return;  // every chosen part has a chosen neighbour (or no links)
+  contested = isolated;
   if (choice->near_margin >= margin && !choice->near_overflow && choice->complete) {
     std::vector<char> differs(np, 0);
     for (const auto& [score, chosen] : choice->near) {
@@ -553,7 +557,7 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
       for (int q = 0; q < np; ++q)
         if (chosen[q] >= 0) Apply(body, sets, q, chosen[q], +1, ws);
       for (int p = 0; p < np; ++p) {
-        if (!contested[p] || differs[p]) continue;
+        if (!isolated[p] || differs[p]) continue;
         const int* map = sets[p].mapping(choice->chosen[p]);
         for (int v = 0; v < body.parts[p].num_markers && !differs[p]; ++v)
           if (map[v] >= 0 && (ws->point_count[map[v]] == 0 || ws->point_marker[map[v]] != body.part_markers[p][v]))
@@ -562,6 +566,7 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
     }
     contested = differs;
   }
+  for (int p = 0; any_also && p < np; ++p) contested[p] = contested[p] || (isolated[p] && (*also)[p]);
   ResetWorkspace(body, num_points, ws);
   for (int q = 0; q < np; ++q)
     if (choice->chosen[q] >= 0) Apply(body, sets, q, choice->chosen[q], +1, ws);
@@ -856,6 +861,24 @@ void FindAmbiguitiesExhaustive(const CompiledBody& body, const std::vector<Candi
   for (const auto& mark : marks)
     for (int p = 0; p < np; ++p)
       for (size_t v = 0; v < mark[p].size(); ++v) (*ambiguous)[p][v] |= mark[p][v];
+}
+
+bool AnotherPartFitsBetter(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c) {
+  const int* map = sets[p].mapping(c);
+  const int m = body.parts[p].num_markers;
+  const double rms = sets[p][c].rms_mm;
+  for (int q = 0; q < static_cast<int>(sets.size()); ++q) {
+    if (q == p) continue;
+    for (int c2 = 0; c2 < sets[q].size(); ++c2) {
+      if (sets[q][c2].rms_mm >= rms) continue;
+      const int* map2 = sets[q].mapping(c2);
+      int shared = 0;
+      for (int v = 0; v < body.parts[q].num_markers; ++v)
+        shared += map2[v] >= 0 && std::find(map, map + m, map2[v]) != map + m;
+      if (shared >= 2) return true;
+    }
+  }
+  return false;
 }
 
 bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen) {

@@ -107,11 +107,14 @@ struct PartialEvidence {
   bool at_joints = false;
   // ChainedNeighbour (with pts) counts as evidence too.
   bool chain = false;
-  // Per part: the kinds of evidence (1: a partly seen neighbour, 2: a neighbour seen through the
-  // joint chain; 0: none or not needed) of the chosen candidate of a part the chosen solution
-  // leaves isolated (WeighPartialEvidence). A rival outweighed must lack one of them.
+  // Per part: the kinds of evidence (kEvidencePartlySeen, kEvidenceChained; 0: none, or not
+  // weighed) of the chosen candidate of a part the chosen solution leaves isolated
+  // (WeighPartialEvidence). A rival outweighed must lack one of them.
   std::vector<char> supported;
 };
+// PartialEvidence::supported's kinds: a partly seen neighbour (PartlySeenNeighbour), a neighbour
+// seen through the joint chain (ChainedNeighbour, with PartialEvidence::chain).
+constexpr char kEvidencePartlySeen = 1, kEvidenceChained = 2;
 
 // Whether candidate c of part p has a linked neighbour q that is not chosen (chosen[q] < 0) whose
 // markers a and b (each with at least one link band to an observed vertex of the candidate) two
@@ -143,13 +146,22 @@ bool ChainedNeighbour(const CompiledBody& body, const std::vector<CandidateSet>&
                       const std::vector<int>& chosen, double max_joint_tolerance_mm = 30.0,
                       const double* pts = nullptr, int num_points = 0, const std::vector<int>* point_count = nullptr);
 
+// Whether a candidate of another part than p, on at least two of the points of candidate c of p,
+// has a smaller rms residual: the points are then better explained otherwise (walking2's thigh
+// plate on the shank's three markers at 4.8 mm, the shank's own candidate at 0.9 mm), and a lone
+// triangle on them gets no looser cap (LabelerOptions::isolated_supported_max_rms_mm).
+bool AnotherPartFitsBetter(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c);
+
 // Call after SolveBody (before FindAmbiguities): sets evidence->supported for every chosen part
-// isolated in *choice whose points some solution within `margin` labels otherwise (the others
-// need no evidence: 0). An isolated part whose chosen candidate has no partly seen neighbour
-// while exactly one other of its candidates does (scoring within `margin` of it, and fitting
-// the rest of the solution) takes that one instead (choice->score is left as it was).
+// isolated in *choice whose points some solution within `margin` labels otherwise, and for the
+// isolated parts marked in `also` (a lone triangle whose cap the evidence would relax:
+// LabelerOptions::isolated_supported_max_rms_mm); the others need no evidence (0). An isolated
+// part among them whose chosen candidate has no evidence while exactly one other of its
+// candidates does (scoring within `margin` of it, and fitting the rest of the solution) takes
+// that one instead (choice->score is left as it was).
 void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
-                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence);
+                          double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence,
+                          const std::vector<char>* also = nullptr);
 
 // Adds to *choice, for part p (not chosen), the candidate of sets[p] that fits the chosen
 // solution as the whole-body check wants (its points free or the same shared markers, the bands

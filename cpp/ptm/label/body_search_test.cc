@@ -165,5 +165,48 @@ TEST(SolveBodyExhaustive, OnAThreadPool) {
   }
 }
 
+TEST(AnotherPartFitsBetter, OnTwoOfTheSamePointsWithASmallerResidual) {
+  const CompiledBody body = CompileBody(UnlinkedParts(3), 4);
+  // Part 0's candidate on points 0, 1, 2 at 4.8 mm; part 1's on points (a, b, c) at `rms`.
+  auto sets_with = [](std::vector<int> other, double rms) {
+    std::vector<CandidateSet> sets(3);
+    const Eigen::Vector3d pos[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    auto add = [&](int p, const int* mapping, double r) {
+      Candidate cand;
+      cand.num_found = 3;
+      for (int v = 0; v < 3; ++v) cand.num_found -= mapping[v] < 0;
+      cand.rms_mm = r;
+      cand.score = cand.num_found * kSupportWeight - r / 20.0;
+      sets[p].Add(cand, mapping, pos, 64);
+    };
+    for (CandidateSet& set : sets) set.Reset(3);
+    const int own[3] = {0, 1, 2};
+    add(0, own, 4.8);
+    add(1, other.data(), rms);
+    return sets;
+  };
+  EXPECT_TRUE(AnotherPartFitsBetter(body, sets_with({2, 1, 0}, 0.9), 0, 0));   // the same points
+  EXPECT_TRUE(AnotherPartFitsBetter(body, sets_with({1, 7, 2}, 0.9), 0, 0));   // two of them
+  EXPECT_TRUE(AnotherPartFitsBetter(body, sets_with({1, -1, 2}, 0.9), 0, 0));  // two, one unseen
+  EXPECT_FALSE(AnotherPartFitsBetter(body, sets_with({1, 7, 8}, 0.9), 0, 0));  // one only
+  EXPECT_FALSE(AnotherPartFitsBetter(body, sets_with({2, 1, 0}, 4.8), 0, 0));  // no better
+  EXPECT_FALSE(AnotherPartFitsBetter(body, sets_with({2, 1, 0}, 6.0), 0, 0));  // worse
+  // Its own other candidates do not count: another labeling of the same part is a rival, not this.
+  std::vector<CandidateSet> own = sets_with({5, 6, 7}, 0.9);
+  const int turned[3] = {0, 2, 1};
+  const Eigen::Vector3d pos[3] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  Candidate cand;
+  cand.num_found = 3;
+  cand.rms_mm = 0.5;
+  cand.score = 3 * kSupportWeight - 0.5 / 20.0;
+  own[0].Add(cand, turned, pos, 64);
+  ASSERT_EQ(own[0].size(), 2);
+  for (int c = 0; c < own[0].size(); ++c) {
+    if (own[0][c].rms_mm > 1.0) {
+      EXPECT_FALSE(AnotherPartFitsBetter(body, own, 0, c));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ptm::label

@@ -37,7 +37,8 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kBool, continuity),          PTM_OPTION(kBool, continuity_anchored),
     PTM_OPTION(kDouble, pool_spin_us),      PTM_OPTION(kBool, partial_at_joints),
     PTM_OPTION(kDouble, widen_factor),       PTM_OPTION(kBool, chain_evidence),
-    PTM_OPTION(kBool, continuity_across_parts),
+    PTM_OPTION(kBool, continuity_across_parts), PTM_OPTION(kDouble, isolated_supported_max_rms_mm),
+    PTM_OPTION(kInt, continuity_coast_frames),
 };
 #undef PTM_OPTION
 
@@ -110,6 +111,10 @@ bool LabelerOptions::IsValid(std::string* why) const {
     return fail("track_coast_frames must be >= 0, got " + std::to_string(track_coast_frames));
   if (!(isolated_max_rms_mm > 0.0))
     return fail("isolated_max_rms_mm must be > 0, got " + std::to_string(isolated_max_rms_mm));
+  if (!(isolated_supported_max_rms_mm > 0.0))
+    return fail("isolated_supported_max_rms_mm must be > 0, got " + std::to_string(isolated_supported_max_rms_mm));
+  if (continuity_coast_frames < 0)
+    return fail("continuity_coast_frames must be >= 0, got " + std::to_string(continuity_coast_frames));
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(parallel_min_us >= 0.0)) return fail("parallel_min_us must be >= 0, got " + std::to_string(parallel_min_us));
@@ -145,6 +150,7 @@ struct Labeler::Workspace {
   std::vector<char> pruned, rejected;  // tracked parts; those the whole-body check dropped
   std::vector<CandidateSet> widened_sets;  // the widened search's candidates (widen_factor)
   std::vector<char> widened;  // sets[p] holds the widened search's candidates
+  std::vector<char> relaxable;  // lone triangles whose cap a partly seen neighbour would relax
   std::vector<char> trusted;  // chosen parts with every vertex labeled (AddCorroborated)
   std::vector<int> point_marker, widened_rows;  // AddWidenedParts
   std::vector<char> point_taken;
@@ -348,9 +354,12 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
       now.continuity_age = 0;
       now.continuity_pose = now.world_from_part;
     } else if (have && prior->parts[p].continuity_age >= 0 &&
-               prior->parts[p].continuity_age < options_.track_coast_frames) {
-      now.continuity_age = prior->parts[p].continuity_age + 1;
-      now.continuity_pose = prior->parts[p].continuity_pose;
+               prior->parts[p].continuity_age < options_.continuity_coast_frames) {
+      const PartResult& before = prior->parts[p];
+      now.continuity_age = before.continuity_age + 1;
+      now.continuity_pose = before.continuity_pose;
+      now.continuity_has_motion = before.continuity_has_motion;
+      now.continuity_motion = before.continuity_motion;
     }
     // Nothing corroborates a lone triangle (three markers, no neighbour found) that was not
     // itself tracked: tracking would carry a chance match on for as long as it stays alone. A
@@ -384,6 +393,10 @@ void Labeler::UpdateTracks(const LabelResult* prior, LabelResult* result) const 
       now.has_motion = before.has_motion;
       now.motion = before.motion;
       now.predicted = carry(before, before.predicted);
+    }
+    if (now.continuity_age == 0) {  // continuity's motion: this frame's (ContinuityPose)
+      now.continuity_has_motion = now.has_motion;
+      now.continuity_motion = now.motion;
     }
   }
 }
@@ -518,9 +531,12 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
 
 RigidTransform Labeler::ContinuityPose(const PartResult& before) const {
   RigidTransform pose = before.continuity_pose;
-  if (options_.predict_motion && before.has_motion && before.continuity_age == 0) {
-    pose.rotation = before.motion.rotation * before.continuity_pose.rotation;
-    pose.translation = before.motion.rotation * before.continuity_pose.translation + before.motion.translation;
+  if (!options_.predict_motion || !before.continuity_has_motion) return pose;
+  // One step of that frame's motion per frame since (constant velocity).
+  const RigidTransform& step = before.continuity_motion;
+  for (int k = 0; k <= before.continuity_age; ++k) {
+    pose.rotation = step.rotation * pose.rotation;
+    pose.translation = step.rotation * pose.translation + step.translation;
   }
   return pose;
 }
@@ -745,7 +761,21 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   ws->evidence.at_joints = options_.partial_at_joints;
   ws->evidence.chain = options_.chain_evidence;
   PartialEvidence* evidence = options_.partial_neighbours ? &ws->evidence : nullptr;
-  if (evidence) WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence);
+  // Lone triangles beyond the plain cap but within the one a partly seen neighbour allows: their
+  // evidence is weighed even where no rival solution contests them.
+  auto lone_triangle_over = [&](int p, double max_mm) {
+    const int c = choice.chosen[p];
+    if (c < 0 || ws->pruned[p] || ws->sets[p][c].num_found != 3 || !IsIsolated(body_, p, choice.chosen)) return false;
+    const double rms = ws->sets[p][c].rms_mm;
+    return rms > options_.isolated_max_rms * body_.parts[p].tolerance || rms > max_mm;
+  };
+  ws->relaxable.assign(np, 0);
+  for (int p = 0; p < np; ++p)
+    ws->relaxable[p] = lone_triangle_over(p, options_.isolated_max_rms_mm) &&
+                       !lone_triangle_over(p, options_.isolated_supported_max_rms_mm);
+  if (evidence)
+    WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence,
+                         &ws->relaxable);
   if (options_.method == Method::kFast)
     FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes, &ws->body_ws,
                     &ws->ambiguous, evidence);
@@ -762,9 +792,12 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
     if (c < 0 || ws->pruned[p] || !isolated(p)) continue;
     const Candidate& cand = ws->sets[p][c];
     const bool too_few = cand.num_found < options_.isolated_min_found;
+    // A partly seen neighbour relaxes the absolute cap, unless another part fits its points better.
+    const bool supported = evidence != nullptr && (evidence->supported[p] & kEvidencePartlySeen) != 0 &&
+                           !AnotherPartFitsBetter(body_, ws->sets, p, c);
     const bool loose_triangle =
-        cand.num_found == 3 && (cand.rms_mm > options_.isolated_max_rms * body_.parts[p].tolerance ||
-                                cand.rms_mm > options_.isolated_max_rms_mm);
+        lone_triangle_over(p, supported ? std::max(options_.isolated_supported_max_rms_mm, options_.isolated_max_rms_mm)
+                                        : options_.isolated_max_rms_mm);
     if (too_few || loose_triangle) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
   }
   if (options_.continuity && prior != nullptr && static_cast<int>(prior->parts.size()) == np)

@@ -129,6 +129,24 @@ struct LabelerOptions {
   // were right and 19 wrong per frame (338 and 14 as streams); also within 3 mm, 614 and 6 (319
   // and 2). Scale it with the labeling system's noise.
   double isolated_max_rms_mm = 3.0;
+  // ... but a lone triangle with a partly seen neighbour (partial_neighbours, below: two
+  // unlabeled points where a linked part's markers must be, with partial_at_joints at the joints
+  // its pose places) is held to this many mm instead, unless a candidate of another part on two
+  // of its points fits better (a smaller rms: walking2's left thigh plate on the shank's three
+  // markers at 4.8 mm, where the shank's own candidate fits at 0.9 mm; the one wrong label this
+  // rule was tried without). The fraction above still applies. Where a thigh cluster is alone at
+  // the edge of the volume, skin motion takes its right triangle to 3-6 mm (walking2), and what
+  // tells it from its turned-round labeling is the joint, not the fit: the shank's two visible
+  // markers lie 1-10 mm off their distance from the knee the right way round, 417-505 mm turned
+  // round. On the five real takes (seeds 0-2; per frame, stream, reversed and offline) findable
+  // rose by up to 0.52 % per frame (walking2) and 0.21 % (dataWithNaNs), as streams by up to
+  // 0.14 % (walking2), with no wrong label more in the 60 runs; with the evidence weighed also
+  // for the lone triangles this cap concerns, not only for parts a rival solution contests
+  // (WeighPartialEvidence's `also`), by up to 0.48 % more per frame (constraintTest), again with
+  // none. Never stricter than isolated_max_rms_mm (the larger applies). Only a partly seen neighbour
+  // relaxes the cap: the chained one (chain_evidence) too added a wrong label (walking2 per
+  // frame, seed 2). Scale it with the labeling system's noise, as isolated_max_rms_mm.
+  double isolated_supported_max_rms_mm = 6.0;
   // An isolated part (above) with a partly seen neighbour: two unlabeled points where a linked
   // part's markers must be (their own distance and every link band in range), too few for that
   // part to be found (PartialEvidence). That breaks its ties with rival solutions that have no
@@ -157,13 +175,24 @@ struct LabelerOptions {
   bool chain_evidence = true;
   // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
   // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
-  // one's prior, or up to track_coast_frames before it while the part was lost) labeled with no
-  // vertex ambiguous takes the mapping of its points whose every observed point lies where that
-  // frame put its marker (within track_radius_mm and half the part's smallest marker spacing, so
-  // at most one mapping agrees): the same points, the same labels, a few mm on. Which points the
+  // one's prior, or up to continuity_coast_frames before it while the part was lost or
+  // ambiguous) labeled with no vertex ambiguous takes the mapping of its points whose every
+  // observed point lies where that frame put its marker, moved on as the part moved over the
+  // frame before it (within track_radius_mm and half the part's smallest marker spacing, so at
+  // most one mapping agrees): the same points, the same labels, a few mm on. Which points the
   // part is on stays this frame's own choice; the prior only settles what this frame cannot.
   // Applied after the isolated rules, so a lone triangle they hold back is labeled too.
   bool continuity = true;
+  // How many frames continuity remembers a part's last unambiguous labels. The motion of the
+  // frame before those labels is carried on once per frame of the gap (constant velocity, as
+  // tracking predicts; none if that frame had no motion). A walking subject's head lost for 4
+  // frames (two markers in view) moves some 50 mm: without the motion carried on, outside the
+  // gate; remembered for only 3 frames (track_coast_frames), forgotten. Either alone changed
+  // nothing on the five real takes; the two together raised walking2's stream by 0.48 %
+  // (seed 2: its lone head, 3 of 4 markers, whose turned-round labeling fits better), with no
+  // wrong label more in 60 runs (five takes, seeds 0-2; per frame, stream, reversed, offline).
+  // 10 frames gave the same labels.
+  int continuity_coast_frames = 6;
   // ... and, if true, only from a corroborated label: not from a lone triangle (isolated, under
   // 4 markers, not tracked) unless that one was itself continued from a corroborated label. A
   // lone triangle labeled through a partly seen neighbour can be a chance match, and continued
@@ -215,16 +244,18 @@ struct PartResult {
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
   bool widened = false;  // found by the widened search (LabelerOptions::widen_factor)
-  // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
-  // looked for only when a solution within the ambiguity margin labels its points otherwise).
+  // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours).
   bool partly_seen_neighbour = false;
   // Ambiguous in this frame alone, labeled as the prior had it (LabelerOptions::continuity).
   bool continued = false;
   // For the next frame's continuity: the pose of the last frame that labeled this part with no
   // vertex ambiguous, continuity_age frames ago (0: this frame; -1: none within
-  // LabelerOptions::track_coast_frames).
+  // LabelerOptions::continuity_coast_frames), and that frame's motion (continuity_has_motion:
+  // it had one; see has_motion).
   int continuity_age = -1;
   RigidTransform continuity_pose;
+  bool continuity_has_motion = false;
+  RigidTransform continuity_motion;
   // Found here and in the prior, unambiguous and through the same observed markers in both: the
   // world-frame motion over that frame, world_from_part = motion * prior's world_from_part.
   // Seen through other markers than in the prior (a pose fitted to another subset is biased by
@@ -291,8 +322,8 @@ class Labeler {
   void UpdateTracks(const LabelResult* prior, LabelResult* result) const;
   bool SolveAndFill(Workspace* ws, const double* pts, int m, const LabelResult* prior, LabelResult* result,
                     bool parallel);
-  // Where a recent frame's continuity pose puts the part now (its motion carried on from the
-  // frame just before, with predict_motion).
+  // Where a recent frame's continuity pose puts the part now (that frame's motion carried on
+  // once per frame since, with predict_motion).
   RigidTransform ContinuityPose(const PartResult& before) const;
   // LabelerOptions::continuity_across_parts (after ContinueFromPrior's own parts).
   void ContinueAcrossParts(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);

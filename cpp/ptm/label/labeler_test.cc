@@ -992,9 +992,10 @@ TEST(LabelerOptions, SetByName) {
     EXPECT_TRUE(SetLabelerOption(&ones, name, 1, &why)) << name << ": " << why;
   }
   EXPECT_TRUE(ones.min_found == 1 && ones.max_nodes == 1 && ones.track_radius_mm == 1.0 && ones.bidirectional &&
-              ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity && ones.widen_factor == 1.0);
+              ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity && ones.widen_factor == 1.0 &&
+              ones.isolated_supported_max_rms_mm == 1.0 && ones.continuity_coast_frames == 1);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 29u);
+  EXPECT_EQ(LabelerOptionNames().size(), 31u);
 }
 
 TEST(Labeler, ContinuityAcrossPartsKeepsAClusterFromTheCongruentPlate) {
@@ -1053,8 +1054,8 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   // a lone triangle, so not tracked), then walks on with no thigh marker in view: in a frame of
   // its own, SB and SC swapped fit as well (left unlabeled). With continuity_anchored = false,
   // the one mapping whose points lie where the prior put SA, SB and SC (within 25 mm) keeps the
-  // labels: through a gap of up to track_coast_frames frames of too few markers, not after a
-  // longer one, nor after a jump beyond the gate. Which mapping the frame's own search picked
+  // labels: through a gap of up to continuity_coast_frames (here 3) frames of too few markers,
+  // not after a longer one, nor after a jump beyond the gate. Which mapping the frame's own search picked
   // varies with the pose: both cases (the prior agreeing, the prior turning the part round) are
   // met. Anchored (continuity_anchored = true) a lone triangle's label is no origin: nothing is
   // continued.
@@ -1063,6 +1064,7 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   LabelerOptions off, lone, anchored;
   off.continuity = false;
   lone.continuity_anchored = false;
+  lone.continuity_coast_frames = 3;
   anchored.continuity_anchored = true;
   Labeler lab(m, lone), lab_off(m, off), lab_anchored(m, anchored);
   std::mt19937_64 rng(9);
@@ -1141,6 +1143,69 @@ TEST(Labeler, ContinuityKeepsALoneClusterLabeledAsThePriorHadIt) {
   }
   EXPECT_GT(agreed, 0);
   EXPECT_GT(turned, 0);
+}
+
+TEST(Labeler, ContinuityCarriesTheMotionThroughAGap) {
+  // The leg walks on at 12 mm a frame: two frames whole (the shank corroborated by the thigh,
+  // and moving), four with only two shank markers in view (its track coasts 3 frames and is
+  // lost), then the isosceles shank alone, where SB and SC swapped fit as well. The shank is
+  // 60 mm on from where it was last labeled: its motion carried on through the gap puts it
+  // there, so continuity (remembered for continuity_coast_frames = 6) keeps its labels.
+  // Remembered for 3 frames, or without the motion (predict_motion = false), it does not.
+  const RigidTransform shank0 = KneeBentShank();
+  const BodyModel m = ThighAndIsoscelesShankWithBands(shank0);
+  LabelerOptions dflt, short_memory, standing;
+  short_memory.continuity_coast_frames = 3;
+  standing.predict_motion = false;
+  ASSERT_EQ(dflt.continuity_coast_frames, 6);
+  ASSERT_GT(dflt.track_coast_frames, 0);
+  ASSERT_LT(dflt.track_coast_frames, 4);  // the track is lost before the last frame
+  std::mt19937_64 rng(23);
+  for (int trial = 0; trial < 12; ++trial) {
+    Labeler lab(m, dflt), lab_short(m, short_memory), lab_standing(m, standing);
+    RigidTransform world;
+    world.rotation = RandomRotation(rng);
+    world.translation = Eigen::Vector3d(60.0 * trial, -20.0 * trial, 15.0 * trial);
+    const Eigen::Vector3d step = world.rotation * Eigen::Vector3d(12.0, 0, 0);
+    LabelResult a, b, c;
+    for (int f = 0; f < 7; ++f) {
+      RigidTransform leg = world;
+      leg.translation += f * step;
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<int> ids;
+      if (f < 2)
+        for (int k = 0; k < 4; ++k) pts.push_back(leg * m.parts[0].local_mm[k]), ids.push_back(k);
+      for (int v : f < 2 || f == 6 ? std::vector<int>{0, 1, 2} : std::vector<int>{0, 1})
+        pts.push_back(leg * (shank0 * m.parts[1].local_mm[v])), ids.push_back(4 + v);
+      const bool gap = f >= 2 && f < 6;
+      Scene s = MakeScene(pts, rng, 0.0, gap ? 0 : 2, 0.2);  // in the gap no ghost completes a track
+      for (int& id : s.truth)
+        if (id >= 0) id = ids[id];
+      a = lab.Label(s.xyz.data(), s.num_points(), f > 0 ? &a : nullptr);
+      b = lab_short.Label(s.xyz.data(), s.num_points(), f > 0 ? &b : nullptr);
+      c = lab_standing.Label(s.xyz.data(), s.num_points(), f > 0 ? &c : nullptr);
+      if (f == 1) {
+        ASSERT_TRUE(a.parts[1].found && !a.parts[1].isolated && a.parts[1].has_motion) << "trial " << trial;
+        const Eigen::Vector3d sa = (leg * (shank0 * m.parts[1].local_mm[0])) - step;  // SA in frame 0
+        EXPECT_LT((a.parts[1].motion * sa - (sa + step)).norm(), 1.0) << "trial " << trial;
+      }
+      if (gap) {
+        ASSERT_FALSE(a.parts[1].found) << "trial " << trial << " frame " << f;
+        EXPECT_EQ(a.parts[1].continuity_age, f - 1) << "trial " << trial << " frame " << f;
+      }
+      if (f < 6) continue;
+      ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated && !a.parts[1].tracked) << "trial " << trial;
+      EXPECT_TRUE(a.parts[1].continued) << "trial " << trial;
+      EXPECT_FALSE(b.parts[1].continued) << "trial " << trial;
+      EXPECT_FALSE(c.parts[1].continued) << "trial " << trial;
+      for (int k = 0; k < s.num_points(); ++k) {
+        const int id = s.truth[k];
+        EXPECT_EQ(a.assignment[k], id >= 4 ? id : -1) << "trial " << trial << " point " << k;
+        EXPECT_EQ(b.assignment[k], id == 4 ? 4 : -1) << "trial " << trial << " point " << k;  // SB, SC ambiguous
+        EXPECT_EQ(c.assignment[k], id == 4 ? 4 : -1) << "trial " << trial << " point " << k;
+      }
+    }
+  }
 }
 
 TEST(Labeler, ContinuityCarriesACorroboratedLabel) {
@@ -1517,6 +1582,62 @@ TEST(Labeler, LoneTrianglesOfLooseClustersMustFitWithinMillimetres) {
   ASSERT_LT(r.parts[1].rms_mm, 0.3 * 20.0);
   EXPECT_EQ(r.assignment, (std::vector<int>{4, 5, 6}));
   EXPECT_EQ(lab.Label(xyz.data(), 3).assignment, (std::vector<int>{-1, -1, -1}));
+}
+
+TEST(Labeler, ALoneTriangleBesideAPartlySeenNeighbourMayFitLooser) {
+  // The loose cluster above (tolerance 20 mm, 3-6 mm rms), now with two thigh markers in view
+  // (T2, T3: too few for the thigh) where the bands and the knee joint placed by the shank's
+  // pose put them: a partly seen neighbour, and the cap is isolated_supported_max_rms_mm (6 mm)
+  // instead of 3. Without T2 and T3, with them 30 mm off, or with that cap at 3 mm, the
+  // triangle stays unlabeled.
+  BodyModel m = ThighAndShank({{0, 0, -60}, {100, 0, -60}, {-120, 250, -60}}, 20.0);
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(0, 0, -420);  // the knee joint at the shank's origin
+  for (int t : {2, 3})
+    for (int v = 0; v < 3; ++v) {
+      const double d = (m.parts[0].local_mm[t] - shank * m.parts[1].local_mm[v]).norm();
+      m.links[0].bands.push_back({t, 4 + v, d - 12.0, d + 12.0});
+    }
+  LabelerOptions strict;
+  strict.isolated_supported_max_rms_mm = 3.0;
+  Labeler lab(m, {}), lab_strict(m, strict);
+  std::mt19937_64 rng(31);
+  for (int trial = 0; trial < 10; ++trial) {
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(-70.0, 40.0, 20.0));
+    std::vector<Eigen::Vector3d> shank_pts;
+    for (const Eigen::Vector3d& x : m.parts[1].local_mm) shank_pts.push_back(t * (shank * x));
+    shank_pts = PushedOut(shank_pts, 8.0);
+    // thigh: T2 and T3 where they are (0), 30 mm off (1), or out of view (2).
+    for (int thigh = 0; thigh < 3; ++thigh) {
+      std::vector<Eigen::Vector3d> pts = shank_pts;
+      std::vector<int> ids = {4, 5, 6};
+      if (thigh < 2)
+        for (int k : {2, 3})
+          pts.push_back(t * (m.parts[0].local_mm[k] + (thigh == 1 ? Eigen::Vector3d(0, 30, 0) : Eigen::Vector3d::Zero()))),
+              ids.push_back(k);
+      Scene s = MakeScene(pts, rng, 0.0, 2, 0.2);
+      for (int& id : s.truth)
+        if (id >= 0) id = ids[id];
+      const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+      const LabelResult b = lab_strict.Label(s.xyz.data(), s.num_points());
+      const std::string what = "trial " + std::to_string(trial) + " thigh " + std::to_string(thigh);
+      ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated && !a.parts[0].found) << what;
+      ASSERT_GT(a.parts[1].rms_mm, 3.0) << what;  // the case under test: beyond the plain cap
+      ASSERT_LT(a.parts[1].rms_mm, std::min(6.0, 0.3 * 20.0)) << what;
+      EXPECT_EQ(a.parts[1].partly_seen_neighbour, thigh == 0) << what;
+      for (int k = 0; k < s.num_points(); ++k) {
+        const int id = s.truth[k];
+        EXPECT_EQ(a.assignment[k], thigh == 0 && id >= 4 ? id : -1) << what << " point " << k;
+        EXPECT_EQ(b.assignment[k], -1) << what << " point " << k;
+      }
+    }
+  }
+  LabelerOptions bad;
+  bad.isolated_supported_max_rms_mm = 0.0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad = LabelerOptions{};
+  bad.continuity_coast_frames = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
 TEST(Labeler, AmbiguousPartEstimatesNothing) {
