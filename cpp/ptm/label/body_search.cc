@@ -243,14 +243,15 @@ int Key(const CandidateSet& set, int c) {
 // ambiguous, -0.17 % per frame).
 constexpr double kChainMaxJointMm = 30.0;
 // The kinds of evidence candidate c of part p has: a partly seen neighbour (PartlySeenNeighbour,
-// kEvidencePartlySeen), a neighbour seen through the joint chain (ChainedNeighbour, with
-// evidence.chain; kEvidenceChained).
+// kEvidencePartlySeen), two of them (kEvidenceTwoNeighbours), a neighbour seen through the joint
+// chain (ChainedNeighbour, with evidence.chain; kEvidenceChained).
 char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
                 const PartialEvidence& evidence, int num_points, const std::vector<int>& point_count,
                 const std::vector<int>& chosen) {
   char kinds = 0;
-  if (PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints))
-    kinds |= kEvidencePartlySeen;
+  const int seen = PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints);
+  if (seen > 0) kinds |= kEvidencePartlySeen;
+  if (seen > 1) kinds |= kEvidenceTwoNeighbours;
   if (evidence.chain && evidence.pts != nullptr &&
       ChainedNeighbour(body, sets, p, c, chosen, kChainMaxJointMm, evidence.pts, num_points, &point_count))
     kinds |= kEvidenceChained;
@@ -573,28 +574,27 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   for (int p = 0; p < np; ++p) {
     const int c = choice->chosen[p];
     if (c < 0 || !contested[p]) continue;
-    if (const char kinds = EvidenceOf(body, sets, p, c, *evidence, num_points, ws->point_count, ws->chosen)) {
-      evidence->supported[p] = kinds;
-      continue;
-    }
-    // The one other candidate within the margin that fits the rest of the solution and has the
-    // evidence (the search chose between near equals by their residuals alone).
+    const char kinds = EvidenceOf(body, sets, p, c, *evidence, num_points, ws->point_count, ws->chosen);
+    // The one other candidate within the margin that fits the rest of the solution and has more
+    // kinds of evidence (every kind c has, and another: the search chose between near equals by
+    // their residuals alone).
     Apply(body, sets, p, c, -1, ws);
     int other = -1, count = 0;
     char other_kinds = 0;
     for (int c2 = 0; c2 < sets[p].size() && count < 2; ++c2) {
       if (c2 == c || sets[p][c2].score <= sets[p][c].score - margin + kEps) continue;
       if (!Compatible(body, sets, p, c2, *ws)) continue;
-      if (const char kinds = EvidenceOf(body, sets, p, c2, *evidence, num_points, ws->point_count, ws->chosen)) {
+      const char kinds2 = EvidenceOf(body, sets, p, c2, *evidence, num_points, ws->point_count, ws->chosen);
+      if (kinds2 != kinds && (kinds2 & kinds) == kinds) {
         other = c2;
-        other_kinds = kinds;
+        other_kinds = kinds2;
         ++count;
       }
     }
     const int keep = count == 1 ? other : c;
     Apply(body, sets, p, keep, +1, ws);
     choice->chosen[p] = keep;
-    evidence->supported[p] = count == 1 ? other_kinds : 0;
+    evidence->supported[p] = count == 1 ? other_kinds : kinds;
   }
 }
 
@@ -888,10 +888,11 @@ bool IsIsolated(const CompiledBody& body, int p, const std::vector<int>& chosen)
   return true;
 }
 
-bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
-                         const double* pts, int num_points, const std::vector<int>& point_count,
-                         const std::vector<int>& chosen, bool at_joints) {
-  if (pts == nullptr) return false;
+int PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                        const double* pts, int num_points, const std::vector<int>& point_count,
+                        const std::vector<int>& chosen, bool at_joints) {
+  if (pts == nullptr) return 0;
+  int seen = 0;
   const int* map = sets[p].mapping(c);
   const int m = body.parts[p].num_markers;
   auto point = [pts](int i) { return Eigen::Vector3d(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]); };
@@ -956,17 +957,19 @@ bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSe
       }
     }
     // Two of them on different markers a, b (and points) at q's a-b distance.
-    for (size_t i = 0; i < in_bands.size(); ++i)
-      for (size_t j = i + 1; j < in_bands.size(); ++j) {
+    bool found = false;
+    for (size_t i = 0; i < in_bands.size() && !found; ++i)
+      for (size_t j = i + 1; j < in_bands.size() && !found; ++j) {
         const auto [a, u] = in_bands[i];
         const auto [b, w] = in_bands[j];
         if (a == b || u == w) continue;
         const double d_ab = (part_q.local[a] - part_q.local[b]).norm();
         const double t_ab = part_q.vertex_tolerance[a] + part_q.vertex_tolerance[b];
-        if (std::abs((point(u) - point(w)).norm() - d_ab) <= t_ab) return true;
+        found = std::abs((point(u) - point(w)).norm() - d_ab) <= t_ab;
       }
+    seen += found;
   }
-  return false;
+  return seen;
 }
 
 bool ChainedNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,

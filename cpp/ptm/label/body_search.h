@@ -113,23 +113,27 @@ struct PartialEvidence {
   std::vector<char> supported;
 };
 // PartialEvidence::supported's kinds: a partly seen neighbour (PartlySeenNeighbour), a neighbour
-// seen through the joint chain (ChainedNeighbour, with PartialEvidence::chain).
-constexpr char kEvidencePartlySeen = 1, kEvidenceChained = 2;
+// seen through the joint chain (ChainedNeighbour, with PartialEvidence::chain), and two partly
+// seen neighbours (with kEvidencePartlySeen). A rival seen by one neighbour lacks the third kind
+// and is outweighed by a candidate seen by two: constraintTest's right shank plate, a rectangle,
+// turned end over end puts its knee joint near the ankle and has the thigh's two markers where a
+// foot's may be; the right way round it has the thigh's and the foot's.
+constexpr char kEvidencePartlySeen = 1, kEvidenceChained = 2, kEvidenceTwoNeighbours = 4;
 
-// Whether candidate c of part p has a linked neighbour q that is not chosen (chosen[q] < 0) whose
-// markers a and b (each with at least one link band to an observed vertex of the candidate) two
-// free points (point_count 0, not the candidate's) match: |u - w| within q's a-b distance plus the
-// two vertex tolerances, every band from the candidate's observed vertices to a (to b) within
-// [min_mm, max_mm] at u (at w).
+// How many linked neighbours q (0: none) candidate c of part p has that are not chosen
+// (chosen[q] < 0) and whose markers a and b (each with at least one link band to an observed
+// vertex of the candidate) two free points (point_count 0, not the candidate's) match: |u - w|
+// within q's a-b distance plus the two vertex tolerances, every band from the candidate's
+// observed vertices to a (to b) within [min_mm, max_mm] at u (at w).
 //
 // at_joints: and, for every joint of the p-q link, each point at its marker's distance from the
 // joint (that distance in q's frame, +- the joint's and the marker's tolerances), the joint placed
 // by candidate c's pose. The joint is fixed in both frames, so this holds however the parts bend,
 // and it tells apart what distances between markers cannot: congruent clusters mounted
 // differently about the joint (a thigh plate fitted by the shank's), a cluster turned round.
-bool PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
-                         const double* pts, int num_points, const std::vector<int>& point_count,
-                         const std::vector<int>& chosen, bool at_joints = false);
+int PartlySeenNeighbour(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c,
+                        const double* pts, int num_points, const std::vector<int>& point_count,
+                        const std::vector<int>& chosen, bool at_joints = false);
 
 // Whether candidate c of part p has a linked neighbour q that is not chosen, itself jointed to a
 // chosen part r (r != p), such that the two joints of q lie as far apart as they do in q's frame
@@ -156,9 +160,9 @@ bool AnotherPartFitsBetter(const CompiledBody& body, const std::vector<Candidate
 // isolated in *choice whose points some solution within `margin` labels otherwise, and for the
 // isolated parts marked in `also` (a lone triangle whose cap the evidence would relax:
 // LabelerOptions::isolated_supported_max_rms_mm); the others need no evidence (0). An isolated
-// part among them whose chosen candidate has no evidence while exactly one other of its
-// candidates does (scoring within `margin` of it, and fitting the rest of the solution) takes
-// that one instead (choice->score is left as it was).
+// part among them takes, instead of its chosen candidate, the one other of its candidates (if
+// exactly one) that scores within `margin` of it, fits the rest of the solution and has every
+// kind of evidence the chosen one has and another (choice->score is left as it was).
 void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                           double margin, BodyChoice* choice, BodyWorkspace* ws, PartialEvidence* evidence,
                           const std::vector<char>* also = nullptr);

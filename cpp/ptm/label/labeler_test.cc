@@ -921,6 +921,68 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
   }
 }
 
+TEST(Labeler, TwoPartlySeenNeighboursOutweighOne) {
+  // The lone isosceles shank beside two thigh markers, with bands so wide that both of its
+  // labelings have them (a tie on its own: SB and SC unlabeled), and beside two markers of a
+  // foot below it on SB's side, with bands of +-8 mm that only the right labeling meets. Seen by
+  // two neighbours the right labeling outweighs the swapped one, seen by one
+  // (kEvidenceTwoNeighbours), whichever of the two the search chose by residuals; without the
+  // foot's markers the tie stays.
+  const RigidTransform shank = KneeBentShank();
+  BodyModel m = ThighAndIsoscelesShankWithBands(shank);
+  std::vector<Eigen::Vector3d> world = ThighShankWorld(m, shank);  // T1..T4, SA, SB, SC
+  const double swap_gap = SwapGap(world);
+  for (LinkBand& b : m.links[0].bands) b.min_mm -= swap_gap + 2.0, b.max_mm += swap_gap + 2.0;
+  PartModel foot{"foot", {7, 8, 9}, {}, 3.0, {}};
+  for (const Eigen::Vector3d& x : {Eigen::Vector3d(70, 0, -330), Eigen::Vector3d(100, 40, -380),
+                                   Eigen::Vector3d(60, -50, -400)})
+    foot.local_mm.push_back(shank * x);  // the foot's frame: the thigh's
+  m.marker_names.insert(m.marker_names.end(), {"F1", "F2", "F3"});
+  m.parts.push_back(foot);
+  world.insert(world.end(), foot.local_mm.begin(), foot.local_mm.end());
+  LinkModel ankle{1, 2, {}, {}};
+  double foot_gap = 0;  // how far the swapped shank puts a shank-foot band out
+  for (int sv = 4; sv < 7; ++sv)
+    for (int f = 7; f < 10; ++f) {
+      const double d = (world[sv] - world[f]).norm();
+      ankle.bands.push_back({sv, f, d - 8.0, d + 8.0});
+      if (sv > 4 && f < 9) foot_gap = std::max(foot_gap, std::abs(d - (world[sv == 5 ? 6 : 5] - world[f]).norm()));
+    }
+  m.links.push_back(ankle);
+  m.Check();
+  ASSERT_GT(foot_gap, 16.0);
+  Labeler lab(m, {});
+  std::mt19937_64 rng(37);
+  int turned = 0;  // trials whose search chose the swapped labeling first
+  for (int trial = 0; trial < 20; ++trial) {
+    const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(90.0, -40.0, 25.0));
+    for (const bool feet : {true, false}) {
+      std::vector<int> seen = {2, 3, 4, 5, 6};
+      if (feet) seen.insert(seen.end(), {7, 8});
+      std::vector<Eigen::Vector3d> moved;
+      for (int k : seen) moved.push_back(t * world[k]);
+      Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
+      for (int& id : s.truth)
+        if (id >= 0) id = seen[id];
+      const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
+      const std::string what = "trial " + std::to_string(trial) + (feet ? " with" : " without") + " the foot";
+      ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated && !a.parts[0].found && !a.parts[2].found) << what;
+      EXPECT_TRUE(a.parts[1].partly_seen_neighbour) << what;
+      for (int k = 0; k < s.num_points(); ++k) {
+        const int id = s.truth[k];
+        const bool shank_marker = id >= 4 && id <= 6;
+        EXPECT_EQ(a.assignment[k], feet ? (shank_marker ? id : -1) : (id == 4 ? 4 : -1)) << what << " point " << k;
+      }
+      if (feet) {
+        // The best fit (candidates come best first) put SB on SC's point.
+        const std::vector<Labeler::CandidateInfo> best = lab.LastCandidates()[1];
+        turned += !best.empty() && best[0].rows[1] >= 0 && s.truth[best[0].rows[1]] == 6;
+      }
+    }
+  }
+  EXPECT_GT(turned, 0);  // the switch to the better-supported labeling was exercised
+}
+
 TEST(Labeler, PartialEvidenceAtTheJointBreaksADistanceTie) {
   // As above, but with bands so wide that both labelings of the lone shank have two points where
   // the thigh's markers may be (a tie by distances), and the knee joint. The joint placed by the
