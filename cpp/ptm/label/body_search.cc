@@ -249,7 +249,8 @@ char EvidenceOf(const CompiledBody& body, const std::vector<CandidateSet>& sets,
                 const PartialEvidence& evidence, int num_points, const std::vector<int>& point_count,
                 const std::vector<int>& chosen) {
   char kinds = 0;
-  const int seen = PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints);
+  const int seen =
+      PartlySeenNeighbour(body, sets, p, c, evidence.pts, num_points, point_count, chosen, evidence.at_joints);
   if (seen > 0) kinds |= kEvidencePartlySeen;
   if (seen > 1) kinds |= kEvidenceTwoNeighbours;
   if (evidence.chain && evidence.pts != nullptr &&
@@ -541,16 +542,16 @@ void WeighPartialEvidence(const CompiledBody& body, const std::vector<CandidateS
   for (int p = 0; also != nullptr && p < np; ++p) any_also = any_also || (*also)[p];
   // No other solution within the margin (SolveBody kept them all): nothing for the evidence to
   // decide (another candidate within the margin would be one). The common tracked frame.
-  if (!any_also && choice->near_margin >= margin && !choice->near_overflow && choice->complete && choice->near.empty())
-    return;
+  const bool all_kept = choice->near_margin >= margin && !choice->near_overflow && choice->complete;
+  if (!any_also && all_kept && choice->near.empty()) return;
   // The isolated parts whose points some solution within the margin labels otherwise (all
   // isolated parts when SolveBody could not keep every such solution), and those in `also`.
-  std::vector<char> contested(np, 0), isolated(np, 0);
+  std::vector<char> isolated(np, 0);
   bool any = false;
   for (int p = 0; p < np; ++p) any = (isolated[p] = choice->chosen[p] >= 0 && IsIsolated(body, p, choice->chosen)) || any;
   if (!any) return;  // every chosen part has a chosen neighbour (or no links)
-  contested = isolated;
-  if (choice->near_margin >= margin && !choice->near_overflow && choice->complete) {
+  std::vector<char> contested = isolated;
+  if (all_kept) {
     std::vector<char> differs(np, 0);
     for (const auto& [score, chosen] : choice->near) {
       if (score <= choice->score - margin + kEps) continue;
