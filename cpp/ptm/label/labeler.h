@@ -143,9 +143,10 @@ struct LabelerOptions {
   // 0.14 % (walking2), with no wrong label more in the 60 runs; with the evidence weighed also
   // for the lone triangles this cap concerns, not only for parts a rival solution contests
   // (WeighPartialEvidence's `also`), by up to 0.48 % more per frame (constraintTest), again with
-  // none. Never stricter than isolated_max_rms_mm (the larger applies). Only a partly seen neighbour
-  // relaxes the cap: the chained one (chain_evidence) too added a wrong label (walking2 per
-  // frame, seed 2). Scale it with the labeling system's noise, as isolated_max_rms_mm.
+  // none. Never stricter than isolated_max_rms_mm (the larger applies). Only a partly seen
+  // neighbour relaxes the cap: the chained one (chain_evidence) too added a wrong label
+  // (walking2 per frame, seed 2). Scale it with the labeling system's noise, as
+  // isolated_max_rms_mm.
   double isolated_supported_max_rms_mm = 6.0;
   // An isolated part (above) with a partly seen neighbour: two unlabeled points where a linked
   // part's markers must be (their own distance and every link band in range), too few for that
@@ -183,16 +184,6 @@ struct LabelerOptions {
   // part is on stays this frame's own choice; the prior only settles what this frame cannot.
   // Applied after the isolated rules, so a lone triangle they hold back is labeled too.
   bool continuity = true;
-  // How many frames continuity remembers a part's last unambiguous labels. The motion of the
-  // frame before those labels is carried on once per frame of the gap (constant velocity, as
-  // tracking predicts; none if that frame had no motion). A walking subject's head lost for 4
-  // frames (two markers in view) moves some 50 mm: without the motion carried on, outside the
-  // gate; remembered for only 3 frames (track_coast_frames), forgotten. Either alone changed
-  // nothing on the five real takes; the two together raised walking2's stream by 0.48 %
-  // (seed 2: its lone head, 3 of 4 markers, whose turned-round labeling fits better), with no
-  // wrong label more in 60 runs (five takes, seeds 0-2; per frame, stream, reversed, offline).
-  // 10 frames gave the same labels.
-  int continuity_coast_frames = 6;
   // ... and, if true, only from a corroborated label: not from a lone triangle (isolated, under
   // 4 markers, not tracked) unless that one was itself continued from a corroborated label. A
   // lone triangle labeled through a partly seen neighbour can be a chance match, and continued
@@ -203,6 +194,16 @@ struct LabelerOptions {
   // time-reversed and offline) while walking2's stream gains 0.3-0.75 % findable (offline
   // 0.4-0.75 %). So false by default; true for the cautious.
   bool continuity_anchored = false;
+  // How many frames continuity (above) remembers a part's last unambiguous labels. The motion
+  // of the frame before those labels is carried on once per frame of the gap (constant
+  // velocity, as tracking predicts; none if that frame had no motion). A walking subject's
+  // head lost for 4 frames (two markers in view) moves some 50 mm: without the motion carried
+  // on, outside the gate; remembered for only 3 frames (track_coast_frames), forgotten. Either
+  // alone changed nothing on the five real takes; the two together raised walking2's stream by
+  // 0.48 % (seed 2: its lone head, 3 of 4 markers, whose turned-round labeling fits better),
+  // with no wrong label more in 60 runs (five takes, seeds 0-2; per frame, stream, reversed,
+  // offline). 10 frames gave the same labels.
+  int continuity_coast_frames = 6;
   // Continuity across parts: a chosen part left ambiguous, isolated, on points a recent frame
   // gave (unambiguously) to another part that is not chosen now, whose candidate on those same
   // points lies where that frame put it (one such candidate only): the other part is taken
@@ -244,7 +245,9 @@ struct PartResult {
   int num_ambiguous = 0;  // vertices left unlabeled because a rival candidate fits as well
   bool isolated = false;  // none of its linked neighbours was found (and it has links)
   bool widened = false;  // found by the widened search (LabelerOptions::widen_factor)
-  // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours).
+  // Isolated, with a neighbour seen through two points (LabelerOptions::partial_neighbours;
+  // looked for where a solution within the ambiguity margin labels its points otherwise, or
+  // where it would relax a lone triangle's cap: isolated_supported_max_rms_mm).
   bool partly_seen_neighbour = false;
   // Ambiguous in this frame alone, labeled as the prior had it (LabelerOptions::continuity).
   bool continued = false;

@@ -1673,10 +1673,9 @@ TEST(Labeler, ALoneTriangleBesideAPartlySeenNeighbourMayFitLooser) {
     for (int thigh = 0; thigh < 3; ++thigh) {
       std::vector<Eigen::Vector3d> pts = shank_pts;
       std::vector<int> ids = {4, 5, 6};
+      const Eigen::Vector3d off = thigh == 1 ? Eigen::Vector3d(0, 30, 0) : Eigen::Vector3d::Zero();
       if (thigh < 2)
-        for (int k : {2, 3})
-          pts.push_back(t * (m.parts[0].local_mm[k] + (thigh == 1 ? Eigen::Vector3d(0, 30, 0) : Eigen::Vector3d::Zero()))),
-              ids.push_back(k);
+        for (int k : {2, 3}) pts.push_back(t * (m.parts[0].local_mm[k] + off)), ids.push_back(k);
       Scene s = MakeScene(pts, rng, 0.0, 2, 0.2);
       for (int& id : s.truth)
         if (id >= 0) id = ids[id];
