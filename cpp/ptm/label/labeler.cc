@@ -529,6 +529,26 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
   return result;
 }
 
+bool Labeler::FreeOfOthers(int p, const std::vector<int>& chosen) const {
+  if (!IsIsolated(body_, p, chosen)) return false;
+  for (const auto& sh : body_.shared[p])
+    if (chosen[sh.other_part] >= 0) return false;
+  return true;
+}
+
+bool Labeler::WhereThePriorPutsIt(const std::vector<CandidateSet>& sets, int p, int c, const RigidTransform& pose,
+                                  const double* pts) const {
+  const CompiledPart& part = body_.parts[p];
+  const int* map = sets[p].mapping(c);
+  const double gate2 = continuity_gate_mm_[p] * continuity_gate_mm_[p];
+  for (int v = 0; v < part.num_markers; ++v) {
+    if (map[v] < 0) continue;
+    const Eigen::Vector3d x(pts[3 * map[v]], pts[3 * map[v] + 1], pts[3 * map[v] + 2]);
+    if ((x - pose * part.local[v]).squaredNorm() > gate2) return false;
+  }
+  return true;
+}
+
 RigidTransform Labeler::ContinuityPose(const PartResult& before) const {
   RigidTransform pose = before.continuity_pose;
   if (!options_.predict_motion || !before.continuity_has_motion) return pose;
@@ -550,21 +570,11 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
     if (std::find(amb.begin(), amb.end(), 1) == amb.end()) continue;
     const PartResult& before = prior.parts[p];
     if (before.continuity_age < 0) continue;
-    const CompiledPart& part = body_.parts[p];
     const CandidateSet& set = ws->sets[p];
-    const int nv = part.num_markers;
+    const int nv = body_.parts[p].num_markers;
     // Where the prior puts each marker now (its motion carried on, as tracking does).
     const RigidTransform pose = ContinuityPose(before);
-    const double gate2 = continuity_gate_mm_[p] * continuity_gate_mm_[p];
-    auto agrees = [&](int cand) {
-      const int* map = set.mapping(cand);
-      for (int v = 0; v < nv; ++v) {
-        if (map[v] < 0) continue;
-        const Eigen::Vector3d x(pts[3 * map[v]], pts[3 * map[v] + 1], pts[3 * map[v] + 2]);
-        if ((x - pose * part.local[v]).squaredNorm() > gate2) return false;
-      }
-      return true;
-    };
+    auto agrees = [&](int cand) { return WhereThePriorPutsIt(ws->sets, p, cand, pose, pts); };
     auto same_points = [&](int a, int b) {
       if (set[a].num_found != set[b].num_found) return false;
       for (int v = 0; v < nv; ++v) {
@@ -577,9 +587,7 @@ void Labeler::ContinueFromPrior(Workspace* ws, const double* pts, const LabelRes
     if (pick < 0) {
       // Another mapping of the same points (the part turned round): only where nothing else
       // depends on the mapping, an isolated part sharing no marker with a chosen part.
-      bool free = IsIsolated(body_, p, choice->chosen);
-      for (const auto& sh : body_.shared[p]) free = free && choice->chosen[sh.other_part] < 0;
-      if (!free) continue;
+      if (!FreeOfOthers(p, choice->chosen)) continue;
       for (int c2 = 0; c2 < set.size(); ++c2)
         if (c2 != c && same_points(c, c2) && agrees(c2)) {
           pick = c2;
@@ -600,17 +608,11 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
   // a recent frame gave to another part, not chosen now, whose candidate on the same points
   // lies where that frame put it: the other part (a congruent plate fitted to a cluster's
   // points, walking2's left shank plate on its thigh cluster at the volume's edge).
-  auto free_of_others = [&](int p) {
-    if (!IsIsolated(body_, p, choice->chosen)) return false;
-    for (const auto& sh : body_.shared[p])
-      if (choice->chosen[sh.other_part] >= 0) return false;
-    return true;
-  };
   for (int p = 0; p < np; ++p) {
     const int c = choice->chosen[p];
     if (c < 0 || ws->pruned[p] || ws->continued[p]) continue;
     const std::vector<char>& amb = ws->ambiguous[p];
-    if (std::find(amb.begin(), amb.end(), 1) == amb.end() || !free_of_others(p)) continue;
+    if (std::find(amb.begin(), amb.end(), 1) == amb.end() || !FreeOfOthers(p, choice->chosen)) continue;
     const CandidateSet& set_p = ws->sets[p];
     std::vector<int> points;
     for (int v = 0; v < set_p.num_markers(); ++v)
@@ -620,23 +622,14 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
     std::vector<int> pq;
     for (int q = 0; q < np; ++q) {
       if (q == p || choice->chosen[q] >= 0 || prior.parts[q].continuity_age < 0) continue;
-      const PartResult& before = prior.parts[q];
-      const CompiledPart& part = body_.parts[q];
-      const RigidTransform pose = ContinuityPose(before);
-      const double gate2 = continuity_gate_mm_[q] * continuity_gate_mm_[q];
+      const RigidTransform pose = ContinuityPose(prior.parts[q]);
       const CandidateSet& set_q = ws->sets[q];
       for (int c2 = 0; c2 < set_q.size(); ++c2) {
         pq.clear();
-        bool agrees = true;
-        for (int v = 0; v < set_q.num_markers() && agrees; ++v) {
-          const int k = set_q.mapping(c2)[v];
-          if (k < 0) continue;
-          pq.push_back(k);
-          const Eigen::Vector3d x(pts[3 * k], pts[3 * k + 1], pts[3 * k + 2]);
-          agrees = (x - pose * part.local[v]).squaredNorm() <= gate2;
-        }
+        for (int v = 0; v < set_q.num_markers(); ++v)
+          if (set_q.mapping(c2)[v] >= 0) pq.push_back(set_q.mapping(c2)[v]);
         std::sort(pq.begin(), pq.end());
-        if (!agrees || pq != points) continue;
+        if (pq != points || !WhereThePriorPutsIt(ws->sets, q, c2, pose, pts)) continue;
         pick_q = q, pick_c = c2;
         ++count;
       }
@@ -644,7 +637,7 @@ void Labeler::ContinueAcrossParts(Workspace* ws, const double* pts, const LabelR
     if (count != 1) continue;
     choice->chosen[p] = -1;
     choice->chosen[pick_q] = pick_c;
-    if (!free_of_others(pick_q)) {  // the switch must leave the other part alone as well
+    if (!FreeOfOthers(pick_q, choice->chosen)) {  // the switch must leave the other part alone as well
       choice->chosen[pick_q] = -1;
       choice->chosen[p] = c;
       continue;

@@ -328,6 +328,13 @@ class Labeler {
   // Where a recent frame's continuity pose puts the part now (that frame's motion carried on
   // once per frame since, with predict_motion).
   RigidTransform ContinuityPose(const PartResult& before) const;
+  // Whether every observed point of candidate c of part p lies within continuity's gate of where
+  // `pose` puts its marker.
+  bool WhereThePriorPutsIt(const std::vector<CandidateSet>& sets, int p, int c, const RigidTransform& pose,
+                           const double* pts) const;
+  // Part p isolated in `chosen` and sharing no marker with a chosen part: nothing else depends on
+  // how its points are labeled.
+  bool FreeOfOthers(int p, const std::vector<int>& chosen) const;
   // LabelerOptions::continuity_across_parts (after ContinueFromPrior's own parts).
   void ContinueAcrossParts(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
   // LabelerOptions::widen_factor: the widened search for the parts *choice left out.
