@@ -226,8 +226,20 @@ def test_extrapolated_head_angles_run(tmp_path):
     # the heads slew to the subject, is the hardest for extrapolation).
     r = _run("--seconds", "1", "--no-record", "--encoder-wait-ms", "0")
     assert r.returncode == 0, r.stderr
-    assert _figure(r"([\d.]+)% of those seen by >=2", r.stdout) >= 90.0
-    assert _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", r.stdout) >= 40.0
+    out = r.stdout
+    reconstructed = _figure(r"([\d.]+)% of those seen by >=2", out)
+    matched = _figure(r"labeling: ([\d.]+)% of matched points correctly labeled", out)
+    # Idle: 93-98 % reconstructed, no camera-frame of unknown pose. On a starved machine the
+    # encoder samples come late and jittered: some poses would be extrapolated too far (left
+    # out: unknown pose) and the rest from samples whose host timestamps are off (measured under
+    # two CPU hogs: 172 camera-frames of unknown pose, 76.5 % reconstructed). Held to looser
+    # bounds then, as test_default_run_reports_and_records is.
+    compute_p99 = float(re.search(r"compute \(image available->labeled\)\s+[\d.]+ us\s+([\d.]+) us", out).group(1))
+    stalled = _figure(r"(\d+) with unknown pose", out) > 0 or compute_p99 > 10000.0
+    if not stalled:
+        assert reconstructed >= 90.0 and matched >= 40.0, out
+    else:
+        assert reconstructed >= 60.0 and matched >= 30.0, out
 
 
 def test_existing_take_is_not_overwritten_without_force(tmp_path):
