@@ -647,3 +647,22 @@ def test_thread_script_measures_what_it_says(capsys):
     assert lt.main(["--frames", "4", "--rounds", "1", "--take", "opensim-core_constraintTest.trc"]) == 0
     out = capsys.readouterr().out
     assert "back to back" in out and "opensim-core_constraintTest.trc" in out
+
+
+def test_per_frame_misses_are_accounted_for():
+    # label_accuracy --misses puts every findable marker left unlabeled per frame down to one
+    # cause (docs/labeling.md, "Where per-frame labeling stops"). Measured at 400 frames, seed 0:
+    # walking2 1.35 % of findable markers in clusters another reading fits better (its lone head
+    # turned round: 47 markers), pyCGM 1.40 % in a lone left foot with no rival, held by the
+    # lone-triangle cap (its triangle fits at 4.4-5.8 mm; the cap is 3).
+    for take_name in ("opensim-core_walking2.c3d", "pyCGM_Movement_trial.c3d"):
+        n, causes, by_part = la.misses(take_name, max_frames=150, seed=0)
+        m = la.evaluate(take_name, max_frames=150, seed=0)
+        assert n == m.counts["findable"], (n, m)
+        assert sum(causes.values()) == m.counts["findable"] - m.counts["findable_ok"], (causes, m)
+        assert sum(sum(c.values()) for c in by_part.values()) == sum(causes.values())
+        assert set(causes) == set(la.MISS_CAUSES)
+        if take_name.startswith("opensim-core_walking2"):
+            assert by_part["head"]["rival_fits_better_lone"] >= 9, by_part
+        else:
+            assert by_part["lfoot"]["only_reading_lone"] >= 9 and causes["rival_fits_better_lone"] == 0, by_part

@@ -22,6 +22,8 @@ backward and merges the two (``bidirectional``, ``ptmocap label --bidirectional`
 takes, not realtime).
 --reverse plays each run backward in time (the same frames): a stream meets the ambiguities in
 the other order (docs/labeling.md, continuity).
+--misses: per frame, why findable markers go unlabeled, by cause and part (MISS_CAUSES;
+docs/labeling.md, "Where per-frame labeling stops").
 
   PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_accuracy.py [--frames 400]
 """
@@ -206,6 +208,118 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
     )
 
 
+MISS_CAUSES = {
+    "wrong": "labeled, but wrongly",
+    "no_fit": "no candidate of the part on its own points (they do not fit it within its tolerance)",
+    "rival_fits_better_lone": "lone: another reading of >= 2 of its points (another part, or the part turned "
+                              "round) fits better",
+    "rival_fits_better": "as above, with a linked neighbour found",
+    "rival_fits_worse_lone": "lone: the truth fits best, but a rival within the margin, or a neighbour's "
+                             "evidence for neither",
+    "rival_fits_worse": "as above, with a linked neighbour found",
+    "only_reading_lone": "lone: no rival at all, held by the lone-cluster caps (too loose, too few markers)",
+    "only_reading": "no rival, a linked neighbour found, not labeled",
+}
+
+
+def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict | None = None):
+    """Why findable markers go unlabeled per frame (no temporal prior): every findable marker not
+    labeled correctly is put down to one cause (MISS_CAUSES), judged from the candidates of the
+    part with the most visible markers that holds it. "Lone" means no part linked to it was
+    found in the frame. A rival reading that fits better than the truth is what a labeler working
+    on one frame's geometry can only get right by guessing against the residuals.
+
+    Returns (findable markers, {cause: missed markers}, {part: {cause: missed markers}})."""
+    from ptmocap.label import Labeler
+    from ptmocap.model_fit import fit_model
+
+    take, seg, pts = load(take_name)
+    fit_frames, test_frames = split_frames(pts, take.rate)
+    if len(test_frames) > max_frames:
+        test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=NOISE_MM)
+    frames, truth, _ = make_frames(pts[test_frames], np.random.default_rng(seed))
+    lab = Labeler(model, threads=1, **(options or {}))
+    names, cols = model.marker_names, seg.markers
+    part_names = model.part_names
+    # Per part: the take column of each of its markers, in the model's order.
+    part_cols = [[cols.index(m) for m in model.parts[pn].markers] for pn in part_names]
+    neighbours = {pn: set() for pn in part_names}
+    for lk in model.links:
+        neighbours[lk.part_a].add(lk.part_b)
+        neighbours[lk.part_b].add(lk.part_a)
+    causes: dict = {c: 0 for c in MISS_CAUSES}
+    by_part: dict = {}
+    findable_total = 0
+    for k in range(len(frames)):
+        t = truth[k]
+        row_of = {int(t[i]): i for i in range(len(t)) if t[i] >= 0}
+        r = lab.label(frames[k])
+        cands = lab._core.last_candidates()
+        found = {pn for pn in part_names if r.parts[pn].found}
+
+        def right(row, col):
+            return r.assignment[row] >= 0 and names[r.assignment[row]] == cols[col]
+
+        def exact(p, rows):  # every row of candidate `rows` of part p is its own marker's point
+            return all(row < 0 or t[row] == part_cols[p][j] for j, row in enumerate(rows))
+
+        part_cause = {}
+        findable = set()
+        for p, pn in enumerate(part_names):
+            vis = [col for col in part_cols[p] if col in row_of]
+            if len(vis) < 3:
+                continue
+            findable.update(vis)
+            if all(right(row_of[col], col) for col in vis):
+                continue
+            lone = "" if neighbours[pn] & found else "_lone"
+            if any(r.assignment[row_of[col]] >= 0 and not right(row_of[col], col) for col in vis):
+                cause = "wrong"
+            else:
+                own = [c for c in cands[p] if c[1] >= 3 and exact(p, c[0])]
+                if not own:
+                    cause = "no_fit"
+                else:
+                    best = min(own, key=lambda c: c[2])
+                    rows = {x for x in best[0] if x >= 0}
+                    rivals = [c[2] for q, cs in enumerate(cands) for c in cs
+                              if c[1] >= 3 and len(rows & {x for x in c[0] if x >= 0}) >= 2
+                              and not (q == p and exact(p, c[0]))]
+                    if not rivals:
+                        cause = "only_reading" + lone
+                    elif min(rivals) <= best[2]:
+                        cause = "rival_fits_better" + lone
+                    else:
+                        cause = "rival_fits_worse" + lone
+            part_cause[p] = (len(vis), cause)
+        findable_total += len(findable)
+        for col in findable:
+            row = row_of[col]
+            if right(row, col):
+                continue
+            holders = [p for p in part_cause if col in part_cols[p]]
+            p = max(holders, key=lambda p: part_cause[p][0])
+            cause = part_cause[p][1]
+            causes[cause] += 1
+            by_part.setdefault(part_names[p], {}).setdefault(cause, 0)
+            by_part[part_names[p]][cause] += 1
+    return findable_total, causes, by_part
+
+
+def print_misses(takes, max_frames: int, seed: int, options: dict) -> None:
+    print("Per frame (no temporal prior): findable markers not labeled correctly, by cause (% of findable)")
+    for c, what in MISS_CAUSES.items():
+        print(f"  {c:24s} {what}")
+    print(f"{'take':40s} {'findable':>8s} {'correct%':>8s} " + " ".join(f"{c:>{len(c)}s}" for c in MISS_CAUSES))
+    for name in takes:
+        n, causes, by_part = misses(name, max_frames, seed, options)
+        ok = 100.0 * (n - sum(causes.values())) / n
+        print(f"{name:40s} {n:8d} {ok:8.2f} " + " ".join(f"{100.0 * causes[c] / n:{len(c)}.2f}" for c in MISS_CAUSES))
+        for pn, cs in sorted(by_part.items(), key=lambda kv: -sum(kv[1].values())):
+            print(f"    {pn:16s} " + ", ".join(f"{c} {v}" for c, v in sorted(cs.items(), key=lambda kv: -kv[1])))
+
+
 def _kv(items) -> dict:
     out = {}
     for it in items:
@@ -231,8 +345,15 @@ def main(argv=None) -> int:
                     help="labeler option, e.g. ambiguity_margin=0.5 (repeatable)")
     ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
                     help="fit_model option, e.g. margin_mm=3 (repeatable)")
+    ap.add_argument("--misses", action="store_true",
+                    help="per frame: why findable markers go unlabeled, by cause and part (not with --prior)")
     args = ap.parse_args(argv)
     takes = args.take or TAKES
+    if args.misses:
+        if args.prior or args.offline or args.reverse:
+            ap.error("--misses analyses per-frame labeling: drop --prior, --offline and --reverse")
+        print_misses(takes, args.frames, args.seed, _kv(args.option))
+        return 0
     print(f"{'take':42s} {'frames':>6s} {'findable%':>9s} {'overall%':>9s} {'wrong%':>7s} {'ghosts%':>8s} "
           f"{'est_rms':>8s} {'us/frame':>9s}")
     ok = True

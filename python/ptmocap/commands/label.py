@@ -10,8 +10,8 @@ fitted pose of their part) are written with the estimated flag: in C3D their res
 Modes: ``offline`` (the default) labels with the temporal prior forward and backward through
 the take and merges the two passes, the most labels for a recorded take; ``stream`` (``--prior``)
 labels forward only, as the studio does live; ``per-frame`` labels every frame on its own.
-On the real takes (docs/labeling.md) offline reaches >= 99.5 % of findable markers with <= 0.2 %
-wrong labels on four of five takes, per frame on one.
+On the real takes (docs/labeling.md) offline and stream reach >= 99.5 % of findable markers with
+<= 0.2 % wrong labels on all five takes, per frame on two.
 
 ``--option KEY=VALUE`` sets any other labeler option (``LabelerOptions``), e.g.
 ``continuity=0`` or ``ambiguity_margin=0.5``; an unknown key or a value out of range is an error
