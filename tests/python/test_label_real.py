@@ -651,10 +651,7 @@ def test_thread_script_measures_what_it_says(capsys):
 
 def test_per_frame_misses_are_accounted_for():
     # label_accuracy --misses puts every findable marker left unlabeled per frame down to one
-    # cause (docs/labeling.md, "Where per-frame labeling stops"). Measured at 400 frames, seed 0:
-    # walking2 1.35 % of findable markers in clusters another reading fits better (its lone head
-    # turned round: 47 markers), pyCGM 1.40 % in a lone left foot with no rival, held by the
-    # lone-triangle cap (its triangle fits at 4.4-5.8 mm; the cap is 3).
+    # cause (docs/labeling.md, "Where per-frame labeling stops").
     for take_name in ("opensim-core_walking2.c3d", "pyCGM_Movement_trial.c3d"):
         n, causes, by_part = la.misses(take_name, max_frames=150, seed=0)
         m = la.evaluate(take_name, max_frames=150, seed=0)
@@ -662,7 +659,25 @@ def test_per_frame_misses_are_accounted_for():
         assert sum(causes.values()) == m.counts["findable"] - m.counts["findable_ok"], (causes, m)
         assert sum(sum(c.values()) for c in by_part.values()) == sum(causes.values())
         assert set(causes) == set(la.MISS_CAUSES)
-        if take_name.startswith("opensim-core_walking2"):
-            assert by_part["head"]["rival_fits_better_lone"] >= 9, by_part
-        else:
-            assert by_part["lfoot"]["only_reading_lone"] >= 9 and causes["rival_fits_better_lone"] == 0, by_part
+    # walking2's lone head: its turned-round reading scores better than the truth (measured 22).
+    _, _, by_part = la.misses("opensim-core_walking2.c3d", max_frames=150, seed=0)
+    assert by_part["head"]["rival_better_lone"] >= 15, by_part
+
+
+def test_per_frame_misses_name_what_holds_them():
+    # The causes name the rule that keeps the markers unlabeled: lift it and they are labeled.
+    # pyCGM's lone left foot fits at 4.4-5.8 mm, over the 3 mm cap on lone triangles (measured
+    # 46 held; 7 with a 10 mm cap).
+    _, _, by_part = la.misses("pyCGM_Movement_trial.c3d", max_frames=150, seed=0)
+    assert by_part["lfoot"]["held_lone"] >= 30, by_part
+    _, _, loose = la.misses("pyCGM_Movement_trial.c3d", max_frames=150, seed=0,
+                            options={"isolated_max_rms_mm": 10.0})
+    assert loose.get("lfoot", {}).get("held_lone", 0) <= 15, loose
+    # constraintTest's lone clusters within the ambiguity margin of a rival (measured 31): with
+    # no margin none is left there, and wrong labels rise (3 -> 10), which is what the margin is
+    # for.
+    _, causes, _ = la.misses("opensim-core_constraintTest.trc", max_frames=150, seed=0)
+    _, no_margin, _ = la.misses("opensim-core_constraintTest.trc", max_frames=150, seed=0,
+                                options={"ambiguity_margin": 0.0})
+    assert causes["rival_in_margin_lone"] >= 20, causes
+    assert no_margin["rival_in_margin_lone"] == 0 and no_margin["wrong"] > causes["wrong"], no_margin

@@ -211,14 +211,15 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
 MISS_CAUSES = {
     "wrong": "labeled, but wrongly",
     "no_fit": "no candidate of the part on its own points (they do not fit it within its tolerance)",
-    "rival_fits_better_lone": "lone: another reading of >= 2 of its points (another part, or the part turned "
-                              "round) fits better",
-    "rival_fits_better": "as above, with a linked neighbour found",
-    "rival_fits_worse_lone": "lone: the truth fits best, but a rival within the margin, or a neighbour's "
-                             "evidence for neither",
-    "rival_fits_worse": "as above, with a linked neighbour found",
-    "only_reading_lone": "lone: no rival at all, held by the lone-cluster caps (too loose, too few markers)",
-    "only_reading": "no rival, a linked neighbour found, not labeled",
+    "rival_better_lone": "lone: another reading of >= 2 of its points (another part, or the part "
+                         "turned round) scores at least as well (more markers, or as many and a "
+                         "smaller residual relative to the tolerance)",
+    "rival_better": "as above, with a linked neighbour found",
+    "rival_in_margin_lone": "lone: the truth scores best, a rival within the ambiguity margin",
+    "rival_in_margin": "as above, with a linked neighbour found",
+    "held_lone": "lone: no rival within the margin; held by the lone-cluster caps (a loose "
+                 "triangle, too few markers)",
+    "held": "no rival within the margin, a linked neighbour found; not labeled",
 }
 
 
@@ -226,10 +227,11 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
     """Why findable markers go unlabeled per frame (no temporal prior): every findable marker not
     labeled correctly is put down to one cause (MISS_CAUSES), judged from the candidates of the
     part with the most visible markers that holds it. "Lone" means no part linked to it was
-    found in the frame. A rival reading that fits better than the truth is what a labeler working
-    on one frame's geometry can only get right by guessing against the residuals.
+    found in the frame. A rival reading that scores at least as well as the truth is one a
+    labeler of one frame can reject only on evidence from outside the cluster.
 
     Returns (findable markers, {cause: missed markers}, {part: {cause: missed markers}})."""
+    from ptmocap import _core
     from ptmocap.label import Labeler
     from ptmocap.model_fit import fit_model
 
@@ -240,6 +242,7 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
     model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=NOISE_MM)
     frames, truth, _ = make_frames(pts[test_frames], np.random.default_rng(seed))
     lab = Labeler(model, threads=1, **(options or {}))
+    margin = float((options or {}).get("ambiguity_margin", _core.LabelerOptions().ambiguity_margin))
     names, cols = model.marker_names, seg.markers
     part_names = model.part_names
     # Per part: the take column of each of its markers, in the model's order.
@@ -281,17 +284,19 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
                 if not own:
                     cause = "no_fit"
                 else:
-                    best = min(own, key=lambda c: c[2])
+                    # Candidates: (rows, num_found, rms_mm, score); the score is what the
+                    # whole-body search adds up (support first, then rms / tolerance).
+                    best = max(own, key=lambda c: c[3])
                     rows = {x for x in best[0] if x >= 0}
-                    rivals = [c[2] for q, cs in enumerate(cands) for c in cs
-                              if c[1] >= 3 and len(rows & {x for x in c[0] if x >= 0}) >= 2
-                              and not (q == p and exact(p, c[0]))]
-                    if not rivals:
-                        cause = "only_reading" + lone
-                    elif min(rivals) <= best[2]:
-                        cause = "rival_fits_better" + lone
+                    rival = max((c[3] for q, cs in enumerate(cands) for c in cs
+                                 if c[1] >= 3 and len(rows & {x for x in c[0] if x >= 0}) >= 2
+                                 and not (q == p and exact(p, c[0]))), default=-np.inf)
+                    if rival >= best[3]:
+                        cause = "rival_better" + lone
+                    elif rival > best[3] - margin:
+                        cause = "rival_in_margin" + lone
                     else:
-                        cause = "rival_fits_worse" + lone
+                        cause = "held" + lone
             part_cause[p] = (len(vis), cause)
         findable_total += len(findable)
         for col in findable:
