@@ -261,10 +261,10 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
         cands = lab._core.last_candidates()
         found = {pn for pn in part_names if r.parts[pn].found}
 
-        def right(row, col):
+        def right(row, col, r=r):  # the point in `row` is labeled as the marker it is
             return r.assignment[row] >= 0 and names[r.assignment[row]] == cols[col]
 
-        def exact(p, rows):  # every row of candidate `rows` of part p is its own marker's point
+        def exact(p, rows, t=t):  # every row of candidate `rows` of part p is its own marker's point
             return all(row < 0 or t[row] == part_cols[p][j] for j, row in enumerate(rows))
 
         part_cause = {}
