@@ -652,6 +652,7 @@ def test_thread_script_measures_what_it_says(capsys):
 def test_per_frame_misses_are_accounted_for():
     # label_accuracy --misses puts every findable marker left unlabeled per frame down to one
     # cause (docs/labeling.md, "Where per-frame labeling stops").
+    parts = {}
     for take_name in ("opensim-core_walking2.c3d", "pyCGM_Movement_trial.c3d"):
         n, causes, by_part = la.misses(take_name, max_frames=150, seed=0)
         m = la.evaluate(take_name, max_frames=150, seed=0)
@@ -659,9 +660,10 @@ def test_per_frame_misses_are_accounted_for():
         assert sum(causes.values()) == m.counts["findable"] - m.counts["findable_ok"], (causes, m)
         assert sum(sum(c.values()) for c in by_part.values()) == sum(causes.values())
         assert set(causes) == set(la.MISS_CAUSES)
+        parts[take_name] = by_part
     # walking2's lone head: its turned-round reading scores better than the truth (measured 22).
-    _, _, by_part = la.misses("opensim-core_walking2.c3d", max_frames=150, seed=0)
-    assert by_part["head"]["rival_better_lone"] >= 15, by_part
+    head = parts["opensim-core_walking2.c3d"]["head"]
+    assert head["rival_better_lone"] >= 15, head
 
 
 def test_per_frame_misses_name_what_holds_them():

@@ -164,12 +164,13 @@ def split_frames(pts: np.ndarray, rate: float, block_s: float = 1.0):
     return any_vis[block % 2 == 0], any_vis[block % 2 == 1]
 
 
-def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
-             fit_options: dict | None = None, prior: bool = False, offline: bool = False, reverse: bool = False):
-    from ptmocap.label import Labeler
+def prepare(take_name: str, max_frames: int, seed: int, prior: bool = False,
+            fit_options: dict | None = None):
+    """The protocol's set-up: the model fitted on the fit blocks and the test frames (at most
+    max_frames: evenly spaced, or with prior evenly spaced runs of RUN consecutive ones) made
+    unlabeled. Returns (seg, pts, model, test_frames, frames, truth, dropped)."""
     from ptmocap.model_fit import fit_model
 
-    prior = prior or offline
     take, seg, pts = load(take_name)
     fit_frames, test_frames = split_frames(pts, take.rate)
     if len(test_frames) > max_frames:
@@ -179,9 +180,20 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
             test_frames = np.concatenate([test_frames[s0:s0 + RUN] for s0 in starts])[:max_frames]
         else:
             test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
-    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, **{"noise_mm": NOISE_MM, **(fit_options or {})})
+    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames,
+                         **{"noise_mm": NOISE_MM, **(fit_options or {})})
     rng = np.random.default_rng(seed)
     frames, truth, dropped = make_frames(pts[test_frames], rng)
+    return seg, pts, model, test_frames, frames, truth, dropped
+
+
+def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int = 1, options: dict | None = None,
+             fit_options: dict | None = None, prior: bool = False, offline: bool = False, reverse: bool = False):
+    from ptmocap.label import Labeler
+
+    prior = prior or offline
+    seg, pts, model, test_frames, frames, truth, dropped = prepare(take_name, max_frames, seed, prior,
+                                                                   fit_options)
     if reverse:  # the same frames, each run of RUN played backward in time
         back = np.concatenate([np.arange(min(s0 + RUN, len(test_frames)) - 1, s0 - 1, -1)
                                for s0 in range(0, len(test_frames), RUN)])
@@ -210,7 +222,8 @@ def evaluate(take_name: str, max_frames: int = 400, seed: int = 0, threads: int 
 
 MISS_CAUSES = {
     "wrong": "labeled, but wrongly",
-    "no_fit": "no candidate of the part on its own points (they do not fit it within its tolerance)",
+    "no_fit": "no candidate of the part on its own points (they do not fit it within its "
+              "tolerance)",
     "rival_better_lone": "lone: another reading of >= 2 of its points (another part, or the part "
                          "turned round) scores at least as well (more markers, or as many and a "
                          "smaller residual relative to the tolerance)",
@@ -233,16 +246,11 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
     Returns (findable markers, {cause: missed markers}, {part: {cause: missed markers}})."""
     from ptmocap import _core
     from ptmocap.label import Labeler
-    from ptmocap.model_fit import fit_model
 
-    take, seg, pts = load(take_name)
-    fit_frames, test_frames = split_frames(pts, take.rate)
-    if len(test_frames) > max_frames:
-        test_frames = test_frames[np.linspace(0, len(test_frames) - 1, max_frames).astype(int)]
-    model, _ = fit_model(seg, pts, seg.markers, frames=fit_frames, noise_mm=NOISE_MM)
-    frames, truth, _ = make_frames(pts[test_frames], np.random.default_rng(seed))
+    seg, _, model, _, frames, truth, _ = prepare(take_name, max_frames, seed)
     lab = Labeler(model, threads=1, **(options or {}))
-    margin = float((options or {}).get("ambiguity_margin", _core.LabelerOptions().ambiguity_margin))
+    default_margin = _core.LabelerOptions().ambiguity_margin
+    margin = float((options or {}).get("ambiguity_margin", default_margin))
     names, cols = model.marker_names, seg.markers
     part_names = model.part_names
     # Per part: the take column of each of its markers, in the model's order.
@@ -264,7 +272,7 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
         def right(row, col, r=r):  # the point in `row` is labeled as the marker it is
             return r.assignment[row] >= 0 and names[r.assignment[row]] == cols[col]
 
-        def exact(p, rows, t=t):  # every row of candidate `rows` of part p is its own marker's point
+        def exact(p, rows, t=t):  # every row of candidate `rows` of part p is its marker's point
             return all(row < 0 or t[row] == part_cols[p][j] for j, row in enumerate(rows))
 
         part_cause = {}
@@ -313,16 +321,20 @@ def misses(take_name: str, max_frames: int = 400, seed: int = 0, options: dict |
 
 
 def print_misses(takes, max_frames: int, seed: int, options: dict) -> None:
-    print("Per frame (no temporal prior): findable markers not labeled correctly, by cause (% of findable)")
+    print("Per frame (no temporal prior): findable markers not labeled correctly, by cause "
+          "(% of findable)")
     for c, what in MISS_CAUSES.items():
         print(f"  {c:24s} {what}")
-    print(f"{'take':40s} {'findable':>8s} {'correct%':>8s} " + " ".join(f"{c:>{len(c)}s}" for c in MISS_CAUSES))
+    head = " ".join(f"{c:>{len(c)}s}" for c in MISS_CAUSES)
+    print(f"{'take':40s} {'findable':>8s} {'correct%':>8s} {head}")
     for name in takes:
         n, causes, by_part = misses(name, max_frames, seed, options)
         ok = 100.0 * (n - sum(causes.values())) / n
-        print(f"{name:40s} {n:8d} {ok:8.2f} " + " ".join(f"{100.0 * causes[c] / n:{len(c)}.2f}" for c in MISS_CAUSES))
+        cells = " ".join(f"{100.0 * causes[c] / n:{len(c)}.2f}" for c in MISS_CAUSES)
+        print(f"{name:40s} {n:8d} {ok:8.2f} {cells}")
         for pn, cs in sorted(by_part.items(), key=lambda kv: -sum(kv[1].values())):
-            print(f"    {pn:16s} " + ", ".join(f"{c} {v}" for c, v in sorted(cs.items(), key=lambda kv: -kv[1])))
+            worst = sorted(cs.items(), key=lambda kv: -kv[1])
+            print(f"    {pn:16s} " + ", ".join(f"{c} {v}" for c, v in worst))
 
 
 def _kv(items) -> dict:
@@ -351,7 +363,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fit-option", action="append", default=[], metavar="KEY=VALUE",
                     help="fit_model option, e.g. margin_mm=3 (repeatable)")
     ap.add_argument("--misses", action="store_true",
-                    help="per frame: why findable markers go unlabeled, by cause and part (not with --prior)")
+                    help="per frame: why findable markers go unlabeled, by cause and part "
+                         "(not with --prior)")
     args = ap.parse_args(argv)
     takes = args.take or TAKES
     if args.misses:
