@@ -264,10 +264,13 @@ def test_cli_errors(tmp_path):
     assert "m.yaml" not in r.stderr and "Traceback" not in r.stderr and not (tmp_path / "y.c3d").exists()
 
 
-# Measured with this protocol (seed 0, 150 frames): regression floors, not the goals.
+# Per frame, regression floors, not the goals (measured, seed 0, 150 frames: walking2
+# 97.18 / 0.13 %, pyCGM 97.71 / 0, constraintTest 98.81 / 0.064 %, dataWithNaNs 99.58 / 0.11 %).
 FLOORS = {
-    "pyCGM_Movement_trial.c3d": (96.0, 0.1),
-    "opensim-core_dataWithNaNsWithSpaces.trc": (97.3, 0.15),
+    "opensim-core_walking2.c3d": (96.7, 0.25),
+    "pyCGM_Movement_trial.c3d": (97.2, 0.1),
+    "opensim-core_constraintTest.trc": (98.4, 0.15),
+    "opensim-core_dataWithNaNsWithSpaces.trc": (99.1, 0.2),
 }
 
 
@@ -607,11 +610,12 @@ def test_per_frame_meets_the_goal(take_name):
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
 
 
-@pytest.mark.xfail(reason="per frame (no temporal prior) the goal (>= 99.5 % findable correct) is not reached "
-                          "on these takes; as streams and offline it is", strict=True)
+@pytest.mark.xfail(reason="per frame (no temporal prior) these takes stay short of the goal (>= 99.5 % "
+                          "findable correct), as streams and offline they meet it; why: label_accuracy "
+                          "--misses, docs/labeling.md 'Where per-frame labeling stops'", strict=True)
 @pytest.mark.parametrize("take_name", ["opensim-core_walking2.c3d", "pyCGM_Movement_trial.c3d",
                                        "opensim-core_constraintTest.trc"])
-def test_per_frame_goal_not_yet(take_name):
+def test_per_frame_short_of_the_goal(take_name):
     # Measured (seed 0, 150 frames): walking2 97.18 %, pyCGM 97.71 %, constraintTest 98.81 %.
     m = la.evaluate(take_name, max_frames=150, seed=0)
     assert m.findable >= 99.5 and m.wrong <= 0.2, m
