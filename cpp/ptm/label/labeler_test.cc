@@ -75,6 +75,18 @@ RigidTransform TrialMotion(std::mt19937_64& rng, int trial, const Eigen::Vector3
   return t;
 }
 
+// The markers `seen` of `world` moved by t, among 2 ghosts, with 0.2 mm noise; the truth as
+// indices into `world`.
+Scene SeenScene(const std::vector<Eigen::Vector3d>& world, const std::vector<int>& seen, const RigidTransform& t,
+                std::mt19937_64& rng) {
+  std::vector<Eigen::Vector3d> moved;
+  for (int k : seen) moved.push_back(t * world[k]);
+  Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
+  for (int& id : s.truth)
+    if (id >= 0) id = seen[id];
+  return s;
+}
+
 TEST(Labeler, CleanFullBodyIsLabeledCompletely) {
   const ArticulatedBody body = ArticulatedBody::FullBody48(1);
   Labeler lab(body.model(), {});
@@ -884,12 +896,9 @@ TEST(Labeler, APartlySeenNeighbourResolvesALoneCluster) {
     // Seen: T3, T4 (the thigh's knee end) and the shank; in odd trials T3 and T4 are 30 mm off
     // where the bands put them.
     const Eigen::Vector3d off_bands = trial % 2 ? Eigen::Vector3d(0, 0, 30) : Eigen::Vector3d::Zero();
-    const std::vector<int> seen = {2, 3, 4, 5, 6};
-    std::vector<Eigen::Vector3d> moved;
-    for (int k : seen) moved.push_back(t * (world[k] + (k < 4 ? off_bands : Eigen::Vector3d::Zero())));
-    Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
-    for (int& id : s.truth)
-      if (id >= 0) id = seen[id];
+    std::vector<Eigen::Vector3d> shifted = world;
+    for (int k : {2, 3}) shifted[k] += off_bands;
+    const Scene s = SeenScene(shifted, {2, 3, 4, 5, 6}, t, rng);
     const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
     const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points());
     const LabelResult c = lab_ref.Label(s.xyz.data(), s.num_points());
@@ -959,11 +968,7 @@ TEST(Labeler, TwoPartlySeenNeighboursOutweighOne) {
     for (const bool feet : {true, false}) {
       std::vector<int> seen = {2, 3, 4, 5, 6};
       if (feet) seen.insert(seen.end(), {7, 8});
-      std::vector<Eigen::Vector3d> moved;
-      for (int k : seen) moved.push_back(t * world[k]);
-      Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
-      for (int& id : s.truth)
-        if (id >= 0) id = seen[id];
+      const Scene s = SeenScene(world, seen, t, rng);
       const LabelResult a = lab.Label(s.xyz.data(), s.num_points());
       const std::string what = "trial " + std::to_string(trial) + (feet ? " with" : " without") + " the foot";
       ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated && !a.parts[0].found && !a.parts[2].found) << what;
@@ -1012,11 +1017,7 @@ TEST(Labeler, PartialEvidenceAtTheJointBreaksADistanceTie) {
   const std::vector<int> seen = {2, 3, 4, 5, 6};
   for (int trial = 0; trial < 20; ++trial) {
     const RigidTransform t = TrialMotion(rng, trial, Eigen::Vector3d(100.0, -50.0, 30.0));
-    std::vector<Eigen::Vector3d> moved;
-    for (int k : seen) moved.push_back(t * world[k]);
-    Scene s = MakeScene(moved, rng, 0.0, 2, 0.2);
-    for (int& id : s.truth)
-      if (id >= 0) id = seen[id];
+    const Scene s = SeenScene(world, seen, t, rng);
     const LabelResult a = lab_on.Label(s.xyz.data(), s.num_points());
     const LabelResult b = lab_off.Label(s.xyz.data(), s.num_points());
     ASSERT_TRUE(a.parts[1].found && a.parts[1].isolated) << "trial " << trial;
