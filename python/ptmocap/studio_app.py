@@ -11,22 +11,31 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import datetime as _dt
+import errno
 import json
 import math
+import os
 import shutil
+import socket
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
 import numpy as np
 
 from . import _core
-from .config import StudioConfig, load_studio_config
+from ._schema import check, load_dataclass
+from .config import OutputsConfig, PipelineConfig, StudioConfig, load_studio_config
 from .errors import ConfigError, PtmocapError
 
 __all__ = ["build_parser", "prepare", "DEFAULT_SECONDS"]
 
 DEFAULT_SECONDS = 20.0
+DEFAULT_STREAM_PORT = 22223  # QTM's little-endian command port, the one qtm_rt.connect() uses
+# Share of the available memory --source replay may fill with pre-rendered images.
+REPLAY_MEMORY_FRACTION = 0.75
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-stream", action="store_true",
                    help="do not serve the QTM real-time protocol (default: on 127.0.0.1:22223, "
                    "the port qtm_rt.connect() uses; discovery on UDP 22226)")
-    p.add_argument("--stream-port", type=int, default=22223,
-                   help="QTM RT command port (0 = any free port)")
+    p.add_argument("--stream-port", type=int,
+                   help=f"QTM RT command port (default {DEFAULT_STREAM_PORT}; 0 = any free port)")
     p.add_argument("--stream-bind", default="127.0.0.1",
                    help="interface the stream listens on (0.0.0.0 = all: opt in)")
     p.add_argument("--status-interval", type=float, default=1.0, help="status line period, s")
@@ -98,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--slow-stage-us", type=int, default=0,
                    help="testing: extra busy time in the processing stage per frame")
     return p
+
+
 
 
 # The studio sets these itself (--label-threads, --no-prior) or they are offline-only.
@@ -121,6 +132,114 @@ def _label_options(items) -> dict[str, float]:
     options = dict(items)
     check_labeler_options(options, "--label-option")
     return {k: float(v) for k, v in options.items()}
+
+
+def _config_check(cls: type, name: str) -> dict:
+    """The check of a studio YAML key, for the command-line value that overrides it."""
+    return dict(next(f for f in dataclasses.fields(cls) if f.name == name).metadata)
+
+
+_at_least_1 = check(lambda v: v >= 1, "must be >= 1")
+_non_negative = check(lambda v: v >= 0, "must be >= 0")
+
+
+@dataclass
+class _CommandLineValues:
+    """The numeric command-line values, checked by the loader the studio YAML goes through (the
+    same types, finiteness and messages); a value that overrides a YAML key has that key's check.
+    Field names are the options' (``queue_depth`` is ``--queue-depth``)."""
+
+    seconds: Optional[float] = field(default=None, metadata=_non_negative)
+    replay_frames: Optional[int] = field(default=None, metadata=_at_least_1)
+    queue_depth: Optional[int] = field(default=None,
+                                       metadata=_config_check(PipelineConfig, "queue_depth"))
+    flush_every: Optional[int] = field(default=None,
+                                       metadata=_config_check(OutputsConfig, "flush_every_frames"))
+    label_threads: Optional[int] = field(default=None,
+                                         metadata=_config_check(PipelineConfig, "label_threads"))
+    encoder_wait_ms: Optional[float] = field(
+        default=None, metadata=_config_check(PipelineConfig, "encoder_wait_ms"))
+    extract_threads: Optional[int] = field(default=None, metadata=_at_least_1)
+    status_interval: Optional[float] = field(default=None,
+                                             metadata=check(lambda v: v > 0, "must be > 0"))
+    stream_port: Optional[int] = field(default=None, metadata=check(
+        lambda v: 0 <= v <= 65535, "must be 0..65535 (0 = any free port)"))
+    fault_stop_after: Optional[int] = field(default=None, metadata=_non_negative)
+    fault_late_ms: Optional[float] = field(default=None, metadata=_non_negative)
+    fault_late_every: Optional[int] = field(default=None, metadata=_non_negative)
+    slow_stage_us: Optional[int] = field(default=None, metadata=_non_negative)
+
+
+def _check_values(args: argparse.Namespace) -> None:
+    """ConfigError naming the option (``--queue-depth: must be > 0 (got 0)``) for the first
+    numeric value out of its range."""
+    names = [f.name for f in dataclasses.fields(_CommandLineValues)]
+    try:
+        load_dataclass(_CommandLineValues, {n: getattr(args, n) for n in names
+                                            if getattr(args, n) is not None})
+    except ConfigError as e:
+        raise ConfigError("--" + e.key_path.replace("_", "-"), e.reason) from None
+
+
+def _available_memory_bytes() -> Optional[int]:
+    """MemAvailable of /proc/meminfo (what can be allocated without swapping), else None."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return None
+
+
+def _check_replay_memory(frames: int, cameras: Sequence[_core.Camera],
+                         available_bytes: Optional[int]) -> None:
+    """--source replay holds frames x cameras images of width x height bytes in memory: a
+    ConfigError with both figures when that exceeds REPLAY_MEMORY_FRACTION of the memory
+    available."""
+    need = frames * sum(int(c.intrinsics.width) * int(c.intrinsics.height) for c in cameras)
+    if available_bytes is None or need <= REPLAY_MEMORY_FRACTION * available_bytes:
+        return
+    c0 = cameras[0].intrinsics
+    raise ConfigError("--replay-frames", f"{frames} frames x {len(cameras)} cameras x "
+                      f"{int(c0.width)} x {int(c0.height)} px need {need / 1e9:.3g} GB of memory, "
+                      f"more than {100 * REPLAY_MEMORY_FRACTION:.0f} % of the "
+                      f"{available_bytes / 1e9:.3g} GB available")
+
+
+def _check_stream_socket(bind: str, port: int, port_given: bool) -> None:
+    """Test-binds the stream's command port (TCP, as the server binds it) before anything
+    starts: an address that is not IPv4 or not this machine's, or a port that cannot be bound,
+    is a ConfigError. A busy default port is left to the binary, which then runs without the
+    stream and says so (e.g. a second studio beside the first)."""
+    try:
+        socket.inet_pton(socket.AF_INET, bind)
+    except OSError:
+        raise ConfigError("--stream-bind", f"'{bind}' is not an IPv4 address "
+                          "(e.g. 127.0.0.1, or 0.0.0.0 for all interfaces)") from None
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((bind, port))
+        except OSError as e:
+            if e.errno == errno.EADDRINUSE and not port_given:
+                return
+            key = "--stream-port" if e.errno in (errno.EADDRINUSE, errno.EACCES) else "--stream-bind"
+            raise ConfigError(key, f"cannot listen on {bind}:{port}: {e.strerror}"
+                              + (" (another studio running? use --stream-port 0 or --no-stream)"
+                                 if e.errno == errno.EADDRINUSE else "")) from None
+
+
+def _check_output_file(path: Optional[str], key: str) -> None:
+    """A file the run writes at its end: its folder must exist now."""
+    if path:
+        folder = Path(path).parent
+        if not folder.is_dir():
+            raise ConfigError(key, f"the folder {folder} of {path} does not exist")
 
 
 def _camera_dict(cam: _core.Camera) -> dict:
@@ -171,11 +290,14 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     """Everything the binary needs, validated. Raises PtmocapError (config, files) or SystemExit
     (usage). Creates the take directory last, so a bad configuration touches nothing."""
     args = build_parser().parse_args(list(argv))
-    if args.seconds < 0 or not math.isfinite(args.seconds):
-        raise ConfigError("--seconds", f"must be >= 0, got {args.seconds}")
-    if args.encoder_wait_ms is not None and not (0 <= args.encoder_wait_ms <= 100):
-        raise ConfigError("--encoder-wait-ms", f"must be in [0, 100], got {args.encoder_wait_ms}")
+    _check_values(args)
+    _check_output_file(args.report_json, "--report-json")
     cfg = load_studio_config(args.config)
+    if args.source == "replay":
+        _check_replay_memory(args.replay_frames, cfg.nominal_cameras(), _available_memory_bytes())
+    stream_port = DEFAULT_STREAM_PORT if args.stream_port is None else args.stream_port
+    if not args.no_stream:
+        _check_stream_socket(args.stream_bind, stream_port, args.stream_port is not None)
     from .sim import studio as simstudio
 
     out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz}
@@ -258,7 +380,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "seconds": float(args.seconds),
         "paced": not args.unpaced,
         "every_frame": bool(args.every_frame or p.every_frame),
-        "queue_depth": int(args.queue_depth or p.queue_depth),
+        "queue_depth": int(args.queue_depth if args.queue_depth is not None else p.queue_depth),
         "late_frame_ms": float(p.late_frame_ms),
         "encoder_wait_ms": float(args.encoder_wait_ms if args.encoder_wait_ms is not None else p.encoder_wait_ms),
         "extract_threads": int(args.extract_threads),
@@ -268,12 +390,13 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "use_prior": not args.no_prior,
         "tracking": not args.no_tracking and args.source in ("sim", "v4l2"),
         "modbus_heads": args.heads == "modbus" and args.source == "sim" and not args.unpaced,
-        "flush_every_frames": int(args.flush_every or cfg.outputs.flush_every_frames),
+        "flush_every_frames": int(args.flush_every if args.flush_every is not None
+                                  else cfg.outputs.flush_every_frames),
         "slow_stage_us": int(args.slow_stage_us),
         "status_interval_s": float(args.status_interval),
         "quiet": bool(args.quiet),
         "stream": not args.no_stream,
-        "stream_port": int(args.stream_port),
+        "stream_port": int(stream_port),
         "stream_bind": str(args.stream_bind),
         "replay_frames": int(args.replay_frames),
         "report_json": args.report_json or "",
