@@ -11,7 +11,11 @@ from typing import Optional, Sequence
 
 from .errors import PtmocapError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_ERROR"]
+
+# Exit status of a command that failed on its input (a bad or missing file, value or folder:
+# one line ``ptmocap <cmd>: error: ...``); argparse's usage errors exit 2.
+EXIT_ERROR = 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,13 +39,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    name = " ".join([args.command] + [v for k, v in sorted(vars(args).items())
+                                      if k.endswith("_command") and isinstance(v, str)])
     try:
         return int(args.func(args) or 0)
     except PtmocapError as e:
-        print(f"ptmocap {args.command}: error: {e}", file=sys.stderr)
-        return 1
+        print(f"ptmocap {name}: error: {e}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as e:  # a file the command reads or writes: its name and the reason
+        where = e.filename if e.filename is not None else ""
+        why = e.strerror or str(e)
+        print(f"ptmocap {name}: error: {where}{': ' if where else ''}{why}", file=sys.stderr)
+        return EXIT_ERROR
     except KeyboardInterrupt:
-        print(f"ptmocap {args.command}: interrupted", file=sys.stderr)
+        print(f"ptmocap {name}: interrupted", file=sys.stderr)
         return 130
 
 

@@ -374,22 +374,30 @@ class BodyModel:
         except OSError as e:
             raise FileFormatError(path, f"cannot read body model: {e.strerror}") from None
         except yaml.YAMLError as e:
-            raise FileFormatError(path, f"not valid YAML: {e}") from None
+            raise FileFormatError(path, yaml_problem(e)) from None
         return cls.from_dict(d, source=str(path))
 
     def save(self, path: "str | os.PathLike[str]") -> None:
         import yaml
 
+        from .io.atomic import atomic_path
+
         text = "# ptmocap body model (mm); see ptmocap.label for the format\n" + yaml.safe_dump(
             self.to_dict(), sort_keys=False, default_flow_style=None, width=120)
-        tmp = f"{os.fspath(path)}.tmp"
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:  # OutputError naming the folder if it does not exist
+            tmp.write_text(text, encoding="utf-8")
 
     def __repr__(self) -> str:
         return (f"BodyModel({len(self.parts)} parts, {len(self.marker_names)} markers, "
                 f"{len(self.links)} links, {len(self.extras)} extras)")
+
+
+def yaml_problem(e: Exception) -> str:
+    """A YAML parse error in one line, as the studio config reports it: ``line 2: not valid
+    YAML (expected ',' or ']', but got ':')``."""
+    mark = getattr(e, "problem_mark", None)
+    where = f"line {mark.line + 1}: " if mark is not None else ""
+    return f"{where}not valid YAML ({getattr(e, 'problem', None) or e})"
 
 
 @dataclass

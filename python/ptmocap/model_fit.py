@@ -126,7 +126,9 @@ def load_segments(path: "str | os.PathLike[str]") -> Segments:
     except OSError as e:
         raise FileFormatError(path, f"cannot read segments file: {e.strerror}") from None
     except yaml.YAMLError as e:
-        raise FileFormatError(path, f"not valid YAML: {e}") from None
+        from .label import yaml_problem
+
+        raise FileFormatError(path, yaml_problem(e)) from None
     return parse_segments(d, str(path))
 
 

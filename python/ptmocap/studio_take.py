@@ -1,9 +1,11 @@
 """Reading the studio's take recordings (``take.ptmt``, written by ``cpp/ptm/studio/take_writer``).
 
 The file is append-only: a JSON header, then one CRC-checked record per frame (layout in
-``take_writer.h``). After a crash (even ``kill -9``) everything up to the last flush reads back:
-the reader stops at the first record that is incomplete or fails its CRC and says so in
-:attr:`StudioTake.truncated_bytes`.
+``take_writer.h``). After a crash (even ``kill -9``) everything up to the last flush reads back;
+an unfinished last record is reported in :attr:`StudioTake.truncated_bytes`. A damaged record
+(a flipped byte: CRC or framing error) costs only itself: the reader resynchronises on the next
+``FRM1`` marker whose record is complete and passes its CRC, and lists what it skipped in
+:attr:`StudioTake.skipped` (byte offset, bytes, records, the frame indices on either side).
 
 A take directory holds ``take.ptmt``, the ``studio.yaml`` and ``body.yaml`` it was recorded
 with, ``command.json`` and (after a clean exit) ``report.txt``.
@@ -12,6 +14,7 @@ with, ``command.json`` and (after a clean exit) ``report.txt``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import struct
 import zlib
@@ -24,7 +27,8 @@ import numpy as np
 from .errors import FileFormatError
 from .io.take import FLAG_ESTIMATED, Take
 
-__all__ = ["StudioFrame", "StudioTake", "read_studio_take", "studio_take_to_take",
+__all__ = ["StudioFrame", "StudioTake", "SkippedRange", "read_studio_take", "studio_take_to_take",
+           "warn_damage", "require_frames",
            "CAMERA_USED", "CAMERA_LATE", "CAMERA_NO_IMAGE", "CAMERA_POSE_UNKNOWN"]
 
 CAMERA_USED, CAMERA_LATE, CAMERA_NO_IMAGE, CAMERA_POSE_UNKNOWN = 0, 1, 2, 3
@@ -60,11 +64,37 @@ class StudioFrame:
 
 
 @dataclass
+class SkippedRange:
+    """Damaged bytes between two good records (or before the first / after the header)."""
+
+    offset: int  # byte offset in the file where the damage starts
+    num_bytes: int  # bytes skipped up to the next good record
+    num_records: int  # records (markers) in the skipped bytes, at least 1
+    frame_before: Optional[int]  # frame index of the last good record before, None if none
+    frame_after: Optional[int]  # frame index of the first good record after, None if none
+
+    def describe(self) -> str:
+        before = "the start" if self.frame_before is None else f"frame {self.frame_before}"
+        after = "the end" if self.frame_after is None else f"frame {self.frame_after}"
+        return (f"skipped {self.num_records} damaged record(s), {self.num_bytes} bytes at byte "
+                f"offset {self.offset} (CRC or framing error), between {before} and {after}")
+
+
+@dataclass
 class StudioTake:
     path: str
     header: dict
     frames: list[StudioFrame] = field(default_factory=list)
     truncated_bytes: int = 0  # bytes after the last complete, CRC-valid record
+    skipped: list[SkippedRange] = field(default_factory=list)  # damage inside the take
+
+    def warnings(self) -> list[str]:
+        """One line per damaged range and for an unfinished last record (none for a whole take)."""
+        out = [f"{self.path}: {r.describe()}" for r in self.skipped]
+        if self.truncated_bytes:
+            out.append(f"{self.path}: truncated at the end: {self.truncated_bytes} trailing bytes "
+                       "of an unfinished record ignored")
+        return out
 
     @property
     def marker_names(self) -> list[str]:
@@ -79,42 +109,123 @@ class StudioTake:
         return float(self.header.get("frame_rate_hz", 262.0))
 
 
+def warn_damage(take: StudioTake, command: str) -> None:
+    """Prints the take's damage (skipped records, an unfinished end) as warning lines of
+    ``ptmocap <command>`` on stderr."""
+    import sys
+
+    for line in take.warnings():
+        print(f"ptmocap {command}: warning: {line}", file=sys.stderr)
+
+
+def require_frames(take: StudioTake) -> None:
+    """FileFormatError naming the take when it holds no frame (only its header, or only damage):
+    there is nothing to export or reprocess."""
+    if not take.frames:
+        what = "only its header" if not take.skipped and not take.truncated_bytes else \
+            "no readable frame"
+        raise FileFormatError(take.path, f"no frames recorded (the take holds {what}): "
+                              "nothing to write")
+
+
 def _resolve(path: str | os.PathLike) -> Path:
     p = Path(path)
     return p / "take.ptmt" if p.is_dir() else p
 
 
 def read_studio_take(path: str | os.PathLike) -> StudioTake:
-    """Reads a take file (or a take directory) written by ``ptmocap-studio``."""
+    """Reads a take file (or a take directory) written by ``ptmocap-studio``.
+
+    Damaged records are skipped (see :attr:`StudioTake.skipped`); FileFormatError for a file
+    that is not a take or whose header is unreadable."""
     p = _resolve(path)
     if not p.is_file():
         raise FileFormatError(p, "no such take file")
-    raw = p.read_bytes()
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise FileFormatError(p, f"cannot read ({e.strerror})") from None
     if len(raw) < 12 or raw[:8] != b"PTMTAKE1":
         raise FileFormatError(p, "not a ptmocap take (bad magic)")
     (hlen,) = struct.unpack_from("<I", raw, 8)
     if 12 + hlen > len(raw):
-        raise FileFormatError(p, "truncated in the header")
+        raise FileFormatError(p, f"truncated in the header ({len(raw) - 12} of {hlen} bytes)")
     try:
         header = json.loads(raw[12:12 + hlen].decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise FileFormatError(p, f"header is not valid JSON ({e})") from None
+    _check_header(p, header)
     take = StudioTake(path=str(p), header=header)
     off = 12 + hlen
-    while off + 12 <= len(raw):
-        if raw[off:off + 4] != b"FRM1":
+    while off < len(raw):
+        frame, end = _record_at(raw, off)
+        if frame is not None:
+            take.frames.append(frame)
+            off = end
+            continue
+        # Damage (or the unfinished end): the next marker that starts a good record.
+        nxt = raw.find(b"FRM1", off + 1)
+        while nxt >= 0:
+            frame, end = _record_at(raw, nxt)
+            if frame is not None:
+                break
+            nxt = raw.find(b"FRM1", nxt + 1)
+        if nxt < 0:
+            if _whole_last_record(raw, off):  # complete but damaged: not an unfinished write
+                take.skipped.append(SkippedRange(
+                    offset=off, num_bytes=len(raw) - off, num_records=1,
+                    frame_before=take.frames[-1].frame_index if take.frames else None,
+                    frame_after=None))
+            else:
+                take.truncated_bytes = len(raw) - off
             break
-        length, crc = struct.unpack_from("<II", raw, off + 4)
-        end = off + 12 + length
-        if end > len(raw):
-            break
-        payload = memoryview(raw)[off + 12:end]
-        if zlib.crc32(payload) != crc:
-            break
-        take.frames.append(_parse(payload))
+        markers = raw.count(b"FRM1", off, nxt)
+        take.skipped.append(SkippedRange(
+            offset=off, num_bytes=nxt - off,
+            num_records=markers if raw[off:off + 4] == b"FRM1" else markers + 1,
+            frame_before=take.frames[-1].frame_index if take.frames else None,
+            frame_after=frame.frame_index))
+        take.frames.append(frame)
         off = end
-    take.truncated_bytes = len(raw) - off
     return take
+
+
+def _check_header(p: Path, header: object) -> None:
+    if not isinstance(header, dict):
+        raise FileFormatError(p, "header: expected a JSON object")
+    for key in ("camera_ids", "marker_names", "part_names"):
+        v = header.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise FileFormatError(p, f"header: {key} must be a list of names")
+    rate = header.get("frame_rate_hz", 262.0)
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (
+            math.isfinite(rate) and rate > 0):
+        raise FileFormatError(p, f"header: frame_rate_hz must be a positive number, got {rate!r}")
+
+
+def _whole_last_record(raw: bytes, off: int) -> bool:
+    """A record at ``off`` whose marker and length span exactly to the end of the file."""
+    return (raw[off:off + 4] == b"FRM1" and off + 12 <= len(raw)
+            and off + 12 + struct.unpack_from("<I", raw, off + 4)[0] == len(raw))
+
+
+def _record_at(raw: bytes, off: int) -> tuple[Optional[StudioFrame], int]:
+    """The frame of the record at ``off`` and the offset after it, or (None, off) when there is
+    no complete record there whose CRC checks and whose payload parses."""
+    if off + 12 > len(raw) or raw[off:off + 4] != b"FRM1":
+        return None, off
+    length, crc = struct.unpack_from("<II", raw, off + 4)
+    end = off + 12 + length
+    if end > len(raw):
+        return None, off
+    payload = memoryview(raw)[off + 12:end]
+    if zlib.crc32(payload) != crc:
+        return None, off
+    try:
+        frame = _parse(payload)
+    except (struct.error, ValueError):
+        return None, off
+    return frame, end
 
 
 def _parse(b: memoryview) -> StudioFrame:

@@ -61,7 +61,11 @@ def run_pantilt(args: argparse.Namespace) -> int:
         write_calibrated_config,
     )
     from ..config import load_studio_config
+    from ..io.atomic import check_output_folder
 
+    check_output_folder(args.output)
+    if args.report:
+        check_output_folder(args.report)
     cfg = load_studio_config(args.init)
     obs = read_observations(args.observations)
     frame = obs.frame(read_frame(args.frame) if args.frame else None)

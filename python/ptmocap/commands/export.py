@@ -17,16 +17,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..io import write_take
-    from ..studio_take import read_studio_take, studio_take_to_take
+    from ..io import check_output_path, write_take
+    from ..studio_take import read_studio_take, require_frames, studio_take_to_take, warn_damage
 
+    check_output_path(args.output)
     st = read_studio_take(args.take)
+    warn_damage(st, "export")
+    require_frames(st)
     take = studio_take_to_take(st, include_unlabeled=args.unlabeled)
     write_take(args.output, take)
     est = int(take.estimated().sum())
     vis = take.visible()
     print(f"wrote {args.output}: {take.num_frames} frames x {take.num_markers} markers at "
-          f"{take.rate:g} Hz, {100 * vis.mean():.1f}% present, {est} estimated marker-frames"
-          + (f" ({st.truncated_bytes} trailing bytes of an unfinished record ignored)"
-             if st.truncated_bytes else ""))
+          f"{take.rate:g} Hz, {100 * vis.mean():.1f}% present, {est} estimated marker-frames")
     return 0

@@ -130,9 +130,15 @@ def label_points(model, points: np.ndarray, threads: int = 0, method: str = "fas
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..io import Take, read_take, write_take
+    from ..errors import FileFormatError
+    from ..io import Take, check_output_path, read_take, write_take
+    from ..io.atomic import check_output_folder
     from ..io.take import FLAG_ESTIMATED
     from ..label import BodyModel
+
+    check_output_path(args.output)
+    if args.assignments:
+        check_output_folder(args.assignments)
 
     options = dict(args.option)
     if options:  # their ranges, before anything is read
@@ -143,6 +149,9 @@ def run(args: argparse.Namespace) -> int:
     take = read_take(args.input)
     pts = take.points.copy()
     pts[np.all(pts == 0.0, axis=2)] = np.nan  # x = y = z = 0 is "missing" in many C3D writers
+    if not np.isfinite(pts).any():
+        raise FileFormatError(args.input, f"no marker position in any of its {take.num_frames} "
+                              "frames (all missing): nothing to label")
     t0 = time.perf_counter()
     out, est, assignment, results = label_points(
         model, pts, args.threads, args.method, args.mode != "per-frame", args.chunk,

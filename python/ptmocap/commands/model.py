@@ -30,8 +30,10 @@ def run_fit(args: argparse.Namespace) -> int:
 
     from ..errors import ConfigError
     from ..io import read_take
+    from ..io.atomic import check_output_folder
     from ..model_fit import fit_model, load_segments
 
+    check_output_folder(args.output)
     seg = load_segments(args.segments)
     take = read_take(args.take)
     pts = take.points.copy()

@@ -35,9 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..config import load_studio_config
     from ..errors import ConfigError
-    from ..io import write_take
+    from ..io import check_output_path, write_take
     from ..reconstruct import make_options, read_centroids, reconstruct_take
 
+    check_output_path(args.output)
     cfg = load_studio_config(args.config)
     header, frames = read_centroids(args.centroids)
     known = {c.id for c in cfg.cameras}

@@ -63,12 +63,16 @@ def run(args: argparse.Namespace) -> int:
 
     from ..config import load_studio_config
     from ..errors import FileFormatError
-    from ..io import FLAG_ESTIMATED, Take, write_take
+    from ..io import FLAG_ESTIMATED, Take, check_output_path, write_take
     from ..label import BodyModel, Labeler
     from ..reconstruct import CameraObservation, Reconstructor
-    from ..studio_take import CAMERA_LATE, CAMERA_NO_IMAGE, read_studio_take
+    from ..studio_take import (CAMERA_LATE, CAMERA_NO_IMAGE, read_studio_take, require_frames,
+                               warn_damage)
 
+    check_output_path(args.output)
     st = read_studio_take(args.take)
+    warn_damage(st, "reprocess")
+    require_frames(st)
     take_dir = Path(st.path).parent
     cfg_path = args.config or take_dir / "studio.yaml"
     model_path = args.model or take_dir / "body.yaml"

@@ -27,8 +27,10 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..io import read_take
+    from ..io.atomic import check_output_folder
     from ..view import snapshot_png
 
+    check_output_folder(args.out)
     take = read_take(args.take)
     k = take.num_frames // 2 if args.frame is None else args.frame
     title = f"{Path(args.take).name}, frame {take.first_frame + k}"

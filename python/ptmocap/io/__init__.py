@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from ..errors import FileFormatError
+from .atomic import OutputError, check_output_folder
 from .c3d import read_c3d, write_c3d
 from .take import FLAG_ESTIMATED, Take
 from .trc import read_trc, write_trc
@@ -19,6 +20,8 @@ __all__ = [
     "write_c3d",
     "read_trc",
     "write_trc",
+    "check_output_path",
+    "OutputError",
 ]
 
 
@@ -29,14 +32,27 @@ def _kind(path: str | os.PathLike) -> str:
     return suffix
 
 
+def check_output_path(path: str | os.PathLike) -> None:
+    """Before a command's work: ``path`` is a .c3d or .trc file in an existing folder."""
+    _kind(path)
+    check_output_folder(path)
+
+
 def read_take(path: str | os.PathLike) -> Take:
     """Reads a .c3d or .trc file into a :class:`Take` (positions in mm)."""
     return read_c3d(path) if _kind(path) == ".c3d" else read_trc(path)
 
 
 def write_take(path: str | os.PathLike, take: Take) -> None:
-    """Writes a :class:`Take` as .c3d or .trc (by the extension), atomically."""
-    if _kind(path) == ".c3d":
+    """Writes a :class:`Take` as .c3d or .trc (by the extension), atomically.
+
+    A take without frames is an error (FileFormatError), never an empty file; so is a missing
+    output folder (OutputError)."""
+    kind = _kind(path)
+    if take.num_frames == 0:
+        raise FileFormatError(path, "nothing to write: the take has no frames")
+    check_output_folder(path)
+    if kind == ".c3d":
         write_c3d(path, take)
     else:
         write_trc(path, take)
