@@ -7,7 +7,7 @@ import pytest
 from conftest import DATA, REAL_C3D, REAL_TRC
 
 from ptmocap import FileFormatError, Take, read_take, write_take
-from ptmocap.io import FLAG_ESTIMATED
+from ptmocap.io import FLAG_ESTIMATED, read_trc
 
 
 @pytest.fixture(scope="module")
@@ -132,6 +132,57 @@ class TestBadInput:
         p.write_text("hello\n")
         with pytest.raises(FileFormatError, match="not a TRC"):
             read_take(p)
+
+    def test_trc_cut_in_a_row_is_an_error_naming_promised_and_read_frames(self, tmp_path):
+        src = DATA / "opensim-core_constraintTest.trc"
+        whole = read_take(src)
+        text = src.read_text()
+        lines = text.splitlines(keepends=True)
+        # Cut in the middle of data row 1000 (line 1006): 999 complete rows.
+        cut = "".join(lines[:1005]) + lines[1005][: len(lines[1005]) // 2]
+        p = tmp_path / "cut.trc"
+        p.write_text(cut)
+        with pytest.raises(FileFormatError) as e:
+            read_take(p)
+        assert str(e.value) == (f"{p}: cut short: line 3 promises NumFrames 2105 but the file "
+                                "ends at line 1006 after 999 complete rows")
+        t = read_trc(p, allow_truncated=True)
+        assert t.num_frames == 999 and t.equals(whole.frames(0, 999))
+        assert t.metadata["trc_truncated"] == {"frames_promised": 2105, "frames_read": 999}
+        # Cut at the end of a row (no partial row): still short of NumFrames.
+        p.write_text("".join(lines[:1005]))
+        with pytest.raises(FileFormatError, match="promises NumFrames 2105 but the file ends at "
+                           "line 1005 after 999 complete rows"):
+            read_take(p)
+        # The last row's newline missing, nothing else: whole.
+        p.write_text(text.rstrip("\n"))
+        assert read_take(p).equals(whole)
+
+    def test_trc_cut_in_a_short_last_row_without_numframes(self, tmp_path):
+        # No NumFrames promise: an unterminated last row short of fields is where the file
+        # was cut, never a frame.
+        lines = (DATA / "opensim-core_constraintTest.trc").read_text().splitlines()
+        keys, vals = lines[1].split("\t"), lines[2].split("\t")
+        i = keys.index("NumFrames")
+        del keys[i], vals[i]
+        lines[1], lines[2] = "\t".join(keys), "\t".join(vals)
+        p = tmp_path / "nf.trc"
+        p.write_text("\n".join(lines[:16]) + "\n" + lines[16][:40])
+        assert read_take(p).num_frames == 10
+
+    @pytest.mark.parametrize("n, missing", [
+        (1, "line 2 (the header keys (DataRate CameraRate NumFrames ...)) is missing"),
+        (2, "line 3 (the header values) is missing"),
+        (3, "line 4 (the marker names (Frame# Time <markers>)) is missing"),
+        (4, "line 5 (the coordinate names (X1 Y1 Z1 ...)) is missing"),
+    ])
+    def test_trc_cut_in_its_header_names_the_missing_line(self, tmp_path, n, missing):
+        lines = (DATA / "opensim-core_constraintTest.trc").read_text().splitlines(keepends=True)
+        p = tmp_path / "head.trc"
+        p.write_text("".join(lines[:n]))
+        with pytest.raises(FileFormatError) as e:
+            read_take(p)
+        assert str(e.value) == f"{p}: the header is cut short after line {n}: {missing}"
 
     def test_failed_write_leaves_existing_file_untouched(self, tmp_path, takes):
         out = tmp_path / "keep.trc"

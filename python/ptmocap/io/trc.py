@@ -11,9 +11,16 @@ Layout::
     1  0.000  x y z  x y z ...
 
 The reader is tolerant where real files differ (space-padded numbers, ``NaN`` or empty fields for
-missing markers, short rows, a NumFrames that disagrees with the data, trailing tabs) and strict
-where the data cannot be trusted (non-numbers, more values than markers, no data).
+missing markers, short rows, more rows than NumFrames, trailing tabs) and strict where the data
+cannot be trusted (non-numbers, more values than markers, no data, a header cut short).
 Units m / cm / mm are converted to mm.
+
+A file with fewer complete rows than its NumFrames was cut short (a copy or a write that did not
+finish; an unterminated last row is cut mid-number as likely as not): an error by default, as a
+truncated C3D is, since reading on would label or fit a shorter take that looks whole. TRC is an
+interchange format (ptmocap writes it atomically), so such a file is a broken copy rather than
+the only record of a capture; ``read_trc(path, allow_truncated=True)`` reads its complete rows
+and notes the figures in ``metadata["trc_truncated"]``.
 """
 
 from __future__ import annotations
@@ -33,17 +40,28 @@ __all__ = ["read_trc", "write_trc"]
 _UNIT_SCALE = {"mm": 1.0, "m": 1000.0, "cm": 10.0}
 
 
-def read_trc(path: str | os.PathLike) -> Take:
+# What each of the five header lines holds, for a header cut short.
+_HEADER_LINES = ("PathFileType", "the header keys (DataRate CameraRate NumFrames ...)",
+                 "the header values", "the marker names (Frame# Time <markers>)",
+                 "the coordinate names (X1 Y1 Z1 ...)")
+
+
+def read_trc(path: str | os.PathLike, allow_truncated: bool = False) -> Take:
+    """Reads a TRC file; FileFormatError naming the file and the line for a malformed one, and
+    for one cut short (fewer complete rows than NumFrames) unless ``allow_truncated``."""
     p = Path(path)
     if not p.is_file():
         raise FileFormatError(p, "no such file")
     try:
         text = p.read_text(encoding="utf-8", errors="replace")
     except OSError as e:
-        raise FileFormatError(p, f"cannot read ({e})") from None
+        raise FileFormatError(p, f"cannot read ({e.strerror or e})") from None
     lines = text.splitlines()
-    if len(lines) < 5 or not lines[0].startswith("PathFileType"):
+    if not lines or not lines[0].startswith("PathFileType"):
         raise FileFormatError(p, "not a TRC file (line 1 must start with PathFileType)")
+    if len(lines) < 5:
+        raise FileFormatError(p, f"the header is cut short after line {len(lines)}: line "
+                              f"{len(lines) + 1} ({_HEADER_LINES[len(lines)]}) is missing")
     keys = [k.strip() for k in lines[1].split("\t")]
     vals = [v.strip() for v in lines[2].split("\t")]
     header = {k: v for k, v in zip(keys, vals) if k}
@@ -69,11 +87,19 @@ def read_trc(path: str | os.PathLike) -> Take:
         declared = m
     if declared != m:
         raise FileFormatError(p, f"line 3 says NumMarkers {declared} but line 4 names {m}")
+    promised = _int_or_none(header.get("NumFrames"))
     rows, frame_numbers = [], []
+    last_line = len(lines)
+    unterminated = not text.endswith(("\n", "\r"))
     for lineno, line in enumerate(lines[5:], start=6):
         if not line.strip():
             continue
         fields = line.split("\t")
+        if lineno == last_line and unterminated and (
+                len(fields) < 2 + 3 * m or (promised is not None and len(rows) < promised - 1)):
+            # The last row, without its newline: short of fields, or short of the promised
+            # rows (its last number may be cut), it is where the file was cut.
+            break
         if len(fields) - 2 > 3 * m and any(f.strip() for f in fields[2 + 3 * m:]):
             raise FileFormatError(p, f"line {lineno}: more values than {m} markers x 3")
         try:
@@ -83,11 +109,27 @@ def read_trc(path: str | os.PathLike) -> Take:
             raise FileFormatError(p, f"line {lineno}: {e}") from None
         vals_row += [math.nan] * (3 * m - len(vals_row))
         rows.append(vals_row)
+    metadata: dict = {"source": str(p), "trc_header": header}
+    if promised is not None and len(rows) < promised:
+        cut = (f"cut short: line 3 promises NumFrames {promised} but the file ends at line "
+               f"{last_line} after {len(rows)} complete rows")
+        if not allow_truncated:
+            raise FileFormatError(p, cut)
+        metadata["trc_truncated"] = {"frames_promised": promised, "frames_read": len(rows)}
     if not rows:
         raise FileFormatError(p, "no data rows after the header")
     pts = np.asarray(rows, dtype=np.float64).reshape(len(rows), m, 3) * _UNIT_SCALE[units]
     return Take(points=pts, labels=labels, rate=rate, first_frame=frame_numbers[0],
-                metadata={"source": str(p), "trc_header": header})
+                metadata=metadata)
+
+
+def _int_or_none(text: str | None) -> int | None:
+    """A header count (NumFrames) as an int, None if absent or not a whole number >= 0."""
+    try:
+        v = float(text) if text is not None else math.nan
+    except ValueError:
+        return None
+    return int(v) if math.isfinite(v) and v >= 0 and v == int(v) else None
 
 
 def _num(field: str) -> float:
