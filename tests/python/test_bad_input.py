@@ -149,3 +149,213 @@ def test_studio_binary_reports_a_bad_value_in_one_line_and_touches_nothing(tmp_p
         assert r.returncode == 2, r.stderr
         assert r.stderr == f"ptmocap-studio: error: {line}\n"
         assert not d.exists()
+
+
+# --- 2. take files survive corruption ------------------------------------------------------
+
+def _records(raw: bytes) -> list[tuple[int, int]]:
+    """(offset, end) of every record of a whole take file."""
+    (hlen,) = struct.unpack_from("<I", raw, 8)
+    off, out = 12 + hlen, []
+    while off < len(raw):
+        assert raw[off:off + 4] == b"FRM1"
+        (n,) = struct.unpack_from("<I", raw, off + 4)
+        out.append((off, off + 12 + n))
+        off += 12 + n
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A real take: the studio binary, 1 s of the simulated studio, every frame recorded."""
+    d = tmp_path_factory.mktemp("bad_input") / "take"
+    r = _studio("--seconds", "1", "--every-frame", "--no-stream", "--heads", "inprocess",
+                "--take-dir", str(d))
+    assert r.returncode == 0, r.stderr
+    raw = (d / "take.ptmt").read_bytes()
+    recs = _records(raw)
+    assert len(recs) >= 200  # 262 at 262 fps
+    return d, raw, recs
+
+
+def _take_copy(recorded, tmp_path, raw: bytes) -> Path:
+    d = tmp_path / "copy"
+    shutil.copytree(recorded[0], d)
+    (d / "take.ptmt").write_bytes(raw)
+    return d
+
+
+def _same_frame(a, b) -> bool:
+    return (a.frame_index == b.frame_index and a.timestamp_ns == b.timestamp_ns
+            and np.array_equal(a.points, b.points) and len(a.cameras) == len(b.cameras)
+            and all(np.array_equal(x.centroids, y.centroids) for x, y in zip(a.cameras, b.cameras)))
+
+
+@pytest.mark.parametrize("where", ["payload", "marker", "length", "crc"])
+def test_flipped_byte_costs_only_its_record(recorded, tmp_path, where):
+    d0, raw, recs = recorded
+    whole = read_studio_take(d0)
+    assert whole.skipped == [] and whole.truncated_bytes == 0
+    k = len(recs) // 2
+    off, end = recs[k]
+    at = {"payload": off + 12 + (end - off - 12) // 2, "marker": off + 1, "length": off + 7,
+          "crc": off + 9}[where]
+    bad = bytearray(raw)
+    bad[at] ^= 0x40
+    d = _take_copy(recorded, tmp_path, bytes(bad))
+    st = read_studio_take(d)
+    assert len(st.frames) == len(whole.frames) - 1
+    kept = whole.frames[:k] + whole.frames[k + 1:]
+    assert all(_same_frame(a, b) for a, b in zip(st.frames, kept))
+    assert st.truncated_bytes == 0 and len(st.skipped) == 1
+    s = st.skipped[0]
+    before, after = whole.frames[k - 1].frame_index, whole.frames[k + 1].frame_index
+    assert (s.offset, s.num_bytes, s.num_records, s.frame_before, s.frame_after) == (
+        off, end - off, 1, before, after)
+    assert st.warnings() == [
+        f"{d / 'take.ptmt'}: skipped 1 damaged record(s), {end - off} bytes at byte offset {off} "
+        f"(CRC or framing error), between frame {before} and frame {after}"]
+
+
+def test_cut_last_record_is_truncated_at_the_end(recorded, tmp_path):
+    d0, raw, recs = recorded
+    off, end = recs[-1]
+    d = _take_copy(recorded, tmp_path, raw[:end - 5])
+    st = read_studio_take(d)
+    assert len(st.frames) == len(recs) - 1 and st.skipped == []
+    assert st.truncated_bytes == end - 5 - off
+    assert st.warnings() == [f"{d / 'take.ptmt'}: truncated at the end: {end - 5 - off} trailing "
+                             "bytes of an unfinished record ignored"]
+
+
+def test_export_of_a_damaged_take_warns_and_keeps_every_other_frame(recorded, tmp_path, capsys):
+    d0, raw, recs = recorded
+    off, end = recs[10]
+    bad = bytearray(raw)
+    bad[off + 40] ^= 0xFF
+    d = _take_copy(recorded, tmp_path, bytes(bad))
+    out = tmp_path / "x.trc"
+    code, err = _ptmocap(capsys, "export", d, "-o", out)
+    assert code == 0, err
+    assert err == (f"ptmocap export: warning: {d / 'take.ptmt'}: skipped 1 damaged record(s), "
+                   f"{end - off} bytes at byte offset {off} (CRC or framing error), between "
+                   f"frame {read_studio_take(d0).frames[9].frame_index} and frame "
+                   f"{read_studio_take(d0).frames[11].frame_index}\n")
+    assert read_take(out).num_frames == len(recs) - 1
+
+
+def test_reprocess_of_a_damaged_take_warns(recorded, tmp_path, capsys):
+    d0, raw, recs = recorded
+    short = bytearray(raw[:recs[20][1]])  # 21 frames, to keep the run short
+    off, end = recs[5]
+    short[off + 30] ^= 0x01
+    d = _take_copy(recorded, tmp_path, bytes(short))
+    out = tmp_path / "re.c3d"
+    code, err = _ptmocap(capsys, "reprocess", d, "-o", out)
+    assert code == 0, err
+    assert f"ptmocap reprocess: warning: {d / 'take.ptmt'}: skipped 1 damaged record(s), " \
+           f"{end - off} bytes at byte offset {off}" in err
+    assert read_take(out).num_frames == 20
+
+
+# --- 3. empty results are errors -----------------------------------------------------------
+
+def test_header_only_take_is_an_error_and_writes_nothing(recorded, tmp_path, capsys):
+    d0, raw, recs = recorded
+    d = _take_copy(recorded, tmp_path, raw[:recs[0][0]])
+    ptmt = d / "take.ptmt"
+    for cmd in ("export", "reprocess"):
+        for name in ("x.c3d", "x.trc"):
+            out = tmp_path / name
+            code, err = _ptmocap(capsys, cmd, d, "-o", out)
+            assert code == EXIT_ERROR
+            assert err == (f"ptmocap {cmd}: error: {ptmt}: no frames recorded (the take holds "
+                           "only its header): nothing to write\n")
+            assert not out.exists()
+
+
+def test_write_take_refuses_an_empty_take(tmp_path):
+    from ptmocap.errors import FileFormatError
+
+    for name in ("e.c3d", "e.trc"):
+        with pytest.raises(FileFormatError) as e:
+            write_take(tmp_path / name, Take(points=np.zeros((0, 2, 3)), labels=["A", "B"],
+                                             rate=100.0))
+        assert str(e.value) == f"{tmp_path / name}: nothing to write: the take has no frames"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_label_of_a_take_without_any_point_is_an_error(recorded, tmp_path, capsys):
+    src = tmp_path / "empty.trc"
+    write_take(src, Take(points=np.full((5, 3, 3), np.nan), labels=["A", "B", "C"], rate=100.0))
+    out = tmp_path / "labeled.c3d"
+    code, err = _ptmocap(capsys, "label", src, "-o", out, "--model", recorded[0] / "body.yaml")
+    assert code == EXIT_ERROR
+    assert err == (f"ptmocap label: error: {src}: no marker position in any of its 5 frames "
+                   "(all missing): nothing to label\n")
+    assert not out.exists()
+
+
+# --- 4. missing output folder --------------------------------------------------------------
+
+def test_missing_output_folder_is_named_before_any_work(recorded, tmp_path, capsys):
+    d0 = recorded[0]
+    missing = tmp_path / "no" / "such"
+    take = DATA / "opensim-core_walking2.c3d"
+    cases = [
+        ("label", [take, "--model", d0 / "body.yaml", "-o", missing / "out.c3d"], "out.c3d"),
+        ("label", [take, "--model", d0 / "body.yaml", "-o", tmp_path / "ok.c3d",
+                   "--assignments", missing / "a.npz"], "a.npz"),
+        ("export", [d0, "-o", missing / "out.trc"], "out.trc"),
+        ("reprocess", [d0, "-o", missing / "out.c3d"], "out.c3d"),
+        ("model fit", ["--segments", DATA / "segments" / "opensim-core_walking2.yaml",
+                       "--take", take, "-o", missing / "m.yaml"], "m.yaml"),
+    ]
+    for cmd, argv, name in cases:
+        code, err = _ptmocap(capsys, *cmd.split(), *argv)
+        assert code == EXIT_ERROR, cmd
+        assert err == (f"ptmocap {cmd}: error: {missing / name}: the output folder {missing} "
+                       "does not exist\n"), cmd
+    assert not (tmp_path / "no").exists() and not (tmp_path / "ok.c3d").exists()
+
+
+def test_take_files_are_untouched_by_failed_commands(recorded, tmp_path, capsys):
+    # Every failure above reads the recording and writes nothing beside it.
+    d0, raw, _ = recorded
+    names = sorted(p.name for p in d0.iterdir())
+    _ptmocap(capsys, "export", d0, "-o", tmp_path / "no" / "x.c3d")
+    _ptmocap(capsys, "reprocess", d0, "-o", tmp_path / "no" / "x.c3d")
+    assert (d0 / "take.ptmt").read_bytes() == raw
+    assert sorted(p.name for p in d0.iterdir()) == names
+
+
+def test_atomic_write_failure_is_an_output_error(tmp_path):
+    from ptmocap.io.atomic import OutputError, atomic_path
+
+    with pytest.raises(OutputError) as e:
+        with atomic_path(tmp_path / "x.txt") as tmp:
+            tmp.write_text("partial")
+            raise OSError(28, "No space left on device")
+    assert str(e.value) == f"{tmp_path / 'x.txt'}: write failed (No space left on device)"
+    assert list(tmp_path.iterdir()) == []  # no temp file, no half-written output
+
+
+def test_crc_checked_record_layout_matches_the_writer(recorded):
+    # The reader's resynchronisation relies on the writer's framing: marker, length, CRC32.
+    _, raw, recs = recorded
+    off, end = recs[0]
+    (n, crc) = struct.unpack_from("<II", raw, off + 4)
+    assert raw[off:off + 4] == b"FRM1" and end - off - 12 == n
+    assert zlib.crc32(raw[off + 12:end]) == crc
+
+
+def test_atomic_write_gives_the_usual_file_mode(tmp_path):
+    from ptmocap.io.atomic import atomic_path
+
+    mask = os.umask(0o022)
+    try:
+        with atomic_path(tmp_path / "m.yaml") as tmp:
+            tmp.write_text("x: 1\n")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "m.yaml").stat().st_mode & 0o777 == 0o644
