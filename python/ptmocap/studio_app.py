@@ -404,7 +404,10 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     d = _take_dir(args, cfg)
     out["take_dir"] = ""
     if d is not None:
-        d.mkdir(parents=True)
+        try:
+            d.mkdir(parents=True)
+        except OSError as e:
+            raise ConfigError("--take-dir", f"cannot create {d}: {e.strerror or e}") from None
         from .config import save_studio_config
 
         # The cameras the pipeline used (the calibration), so the take re-processes as recorded.

@@ -137,6 +137,16 @@ def test_report_json_folder_must_exist(tmp_path):
     assert not d.exists()
 
 
+def test_take_dir_that_cannot_be_created_is_named(tmp_path):
+    from ptmocap.studio_app import prepare
+
+    (tmp_path / "file").write_text("not a folder")
+    d = tmp_path / "file" / "take"
+    with pytest.raises(ConfigError) as e:
+        prepare(["--seconds", "1", "--take-dir", str(d)])
+    assert str(e.value) == f"--take-dir: cannot create {d}: Not a directory"
+
+
 def test_studio_binary_reports_a_bad_value_in_one_line_and_touches_nothing(tmp_path):
     d = tmp_path / "take"
     for argv, line in [
@@ -359,3 +369,19 @@ def test_atomic_write_gives_the_usual_file_mode(tmp_path):
     finally:
         os.umask(mask)
     assert (tmp_path / "m.yaml").stat().st_mode & 0o777 == 0o644
+
+
+def test_reprocess_of_a_take_file_without_its_folder_names_what_is_missing(recorded, tmp_path,
+                                                                          capsys):
+    d0, raw, _ = recorded
+    alone = tmp_path / "alone.ptmt"
+    alone.write_bytes(raw)
+    code, err = _ptmocap(capsys, "reprocess", alone, "-o", tmp_path / "o.c3d")
+    assert code == EXIT_ERROR
+    assert err == (f"ptmocap reprocess: error: {tmp_path / 'studio.yaml'}: no such file: the "
+                   "studio configuration the take was recorded with belongs beside alone.ptmt; "
+                   "give one with --config\n")
+    code, err = _ptmocap(capsys, "reprocess", alone, "--config", d0 / "studio.yaml",
+                         "-o", tmp_path / "o.c3d")
+    assert code == EXIT_ERROR and "body.yaml: no such file" in err and "--model" in err
+    assert not (tmp_path / "o.c3d").exists()

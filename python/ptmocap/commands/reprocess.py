@@ -76,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
     take_dir = Path(st.path).parent
     cfg_path = args.config or take_dir / "studio.yaml"
     model_path = args.model or take_dir / "body.yaml"
+    for path, given, what, flag in ((cfg_path, args.config, "studio configuration", "--config"),
+                                    (model_path, args.model, "body model", "--model")):
+        if not given and not Path(path).is_file():
+            raise FileFormatError(path, f"no such file: the {what} the take was recorded with "
+                                  f"belongs beside {Path(st.path).name}; give one with {flag}")
     cfg = load_studio_config(cfg_path)
     if [c.id for c in cfg.cameras] != st.camera_ids:
         raise FileFormatError(cfg_path, f"cameras {[c.id for c in cfg.cameras]} do not match the "
