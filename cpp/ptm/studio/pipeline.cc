@@ -7,6 +7,7 @@
 #include <ctime>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "ptm/label/thread_pool.h"
@@ -25,7 +26,22 @@ void BusyWaitUs(int64_t us) {
   }
 }
 constexpr size_t kEncoderHistory = 4096;  // samples kept per camera (~4 s at 1 kHz)
+constexpr int64_t kWaitMarginNs = 500'000;  // added to a head's largest recent lag
+constexpr int64_t kWaitPollNs = 100'000;    // the wait's drain period
 }  // namespace
+
+int64_t HeadWait::BoundNs(int64_t cap_ns) const {
+  if (count_ == 0) return cap_ns;
+  int64_t worst = 0;
+  for (int i = 0; i < count_; ++i) worst = std::max(worst, lags_[i]);
+  return std::min(cap_ns, worst + kWaitMarginNs);
+}
+
+void HeadWait::Observe(int64_t lag_ns) {
+  lags_[next_] = std::max<int64_t>(0, lag_ns);
+  next_ = (next_ + 1) % kWindow;
+  count_ = std::min(count_ + 1, kWindow);
+}
 
 Studio::Studio(FrameSource* source, HeadSystem* heads, std::vector<Camera> cameras,
                label::BodyModel model, std::vector<int> truth_to_model, StudioOptions options)
@@ -48,6 +64,14 @@ Studio::Studio(FrameSource* source, HeadSystem* heads, std::vector<Camera> camer
   labeler_ = std::make_unique<label::Labeler>(model_, options_.label);
   encoder_.resize(cameras_.size());
   last_angles_.assign(cameras_.size(), Eigen::Vector2d(NAN, NAN));
+  head_wait_.resize(cameras_.size());
+  missed_.assign(cameras_.size(), 0);
+  missed_newest_ns_.assign(cameras_.size(), INT64_MIN);
+  head_counters_.resize(cameras_.size());
+  if (options_.lockstep_frames < 0)
+    throw std::invalid_argument("studio: lockstep_frames must be >= 0");
+  if (options_.every_frame && options_.lockstep_frames > 1)
+    throw std::invalid_argument("studio: with every_frame, lockstep_frames must be 0 or 1");
 }
 
 Studio::~Studio() {
@@ -73,7 +97,14 @@ bool Studio::Start(std::string* why) {
   return true;
 }
 
-void Studio::RequestStop() { source_->RequestStop(); }
+void Studio::RequestStop() {
+  {
+    std::lock_guard<std::mutex> lock(gate_mu_);
+    stop_requested_ = true;
+  }
+  gate_cv_.notify_all();
+  source_->RequestStop();
+}
 
 void Studio::Wait() {
   if (source_thread_.joinable()) source_thread_.join();
@@ -93,7 +124,13 @@ std::vector<std::string> Studio::errors() const {
 }
 
 void Studio::SourceLoop() {
+  const bool lockstep = options_.lockstep_frames > 0;
   for (;;) {
+    if (lockstep) {
+      std::unique_lock<std::mutex> lock(gate_mu_);
+      gate_cv_.wait(lock, [&] { return delivered_ < granted_ || stop_requested_; });
+      if (delivered_ >= granted_) break;  // stop requested
+    }
     Work w;
     if (!source_->Next(&w.frame)) break;
     const int64_t t1 = NowNs();
@@ -105,7 +142,19 @@ void Studio::SourceLoop() {
     } else if (!input_.TryPush(w)) {
       ++dropped_input_;  // behind: drop at the input, keep latency low
     }
+    if (lockstep) {
+      {
+        std::lock_guard<std::mutex> lock(gate_mu_);
+        ++delivered_;
+      }
+      gate_cv_.notify_all();
+    }
   }
+  {
+    std::lock_guard<std::mutex> lock(gate_mu_);
+    source_done_ = true;
+  }
+  gate_cv_.notify_all();
   input_.Close();
 }
 
@@ -142,31 +191,65 @@ void Studio::Process(Work& w, Output* out) {
   FrameInput input;
   input.frame_index = f.frame_index;
   input.timestamp_ns = f.timestamp_ns;
-  std::vector<EncoderSampleRecord> fresh;
+  // The samples received so far; then one wait, for all heads at once, for a sample after the
+  // exposure from each head that samples on its own clock (the Modbus poller), so its pose is
+  // interpolated, not extrapolated. Each head is waited for up to its own recent bound; a head
+  // whose driver is not answering, or that missed its last deadline and has not answered since,
+  // is not waited for (its pose is extrapolated if it can be, unknown otherwise).
+  std::vector<std::vector<EncoderSampleRecord>> fresh(num_cams);
+  std::vector<HeadCounters> counted(num_cams);
+  auto newest = [&](int c) {
+    int64_t t = encoder_[c].empty() ? INT64_MIN : encoder_[c].back().timestamp_ns;
+    for (const auto& e : fresh[c]) t = std::max(t, e.timestamp_ns);
+    return t;
+  };
+  const int64_t cap_ns = static_cast<int64_t>(options_.max_encoder_wait_ms * 1e6);
+  std::vector<int64_t> deadline(num_cams, 0);
+  std::vector<int> waiting;
+  const int64_t wait_start = NowNs();
+  for (int c = 0; c < num_cams; ++c) {
+    if (c < static_cast<int>(f.encoder.size())) fresh[c] = f.encoder[c];
+    heads_->DrainSamples(c, &fresh[c]);
+    if (missed_[c] && newest(c) > missed_newest_ns_[c]) missed_[c] = 0;  // it answered again
+    const bool own_clock = f.encoder.empty() || f.encoder[c].empty();
+    if (!own_clock || cap_ns <= 0 || !f.images[c].ok || newest(c) >= f.timestamp_ns) continue;
+    if (!heads_->Responsive(c)) {
+      ++counted[c].not_waited_unresponsive;
+    } else if (missed_[c]) {
+      ++counted[c].not_waited_missed;
+    } else {
+      ++counted[c].waits;
+      deadline[c] = std::min(f.timestamp_ns + head_wait_[c].BoundNs(cap_ns), wait_start + cap_ns);
+      waiting.push_back(c);
+    }
+  }
+  while (!waiting.empty()) {
+    const int64_t now = NowNs();
+    for (size_t i = 0; i < waiting.size();) {
+      const int c = waiting[i];
+      heads_->DrainSamples(c, &fresh[c]);
+      if (newest(c) >= f.timestamp_ns) {
+        head_wait_[c].Observe(now - f.timestamp_ns);
+      } else if (now >= deadline[c]) {
+        ++counted[c].wait_timeouts;
+        head_wait_[c].Observe(cap_ns);
+        missed_[c] = 1;
+        missed_newest_ns_[c] = newest(c);
+      } else {
+        ++i;
+        continue;
+      }
+      waiting[i] = waiting.back();
+      waiting.pop_back();
+    }
+    if (!waiting.empty()) std::this_thread::sleep_for(std::chrono::nanoseconds(kWaitPollNs));
+  }
   for (int c = 0; c < num_cams; ++c) {
     CameraRecord& cr = rec.cameras[c];
     cr.camera = static_cast<uint16_t>(c);
-    fresh.clear();
-    if (c < static_cast<int>(f.encoder.size())) fresh = f.encoder[c];
-    heads_->DrainSamples(c, &fresh);
-    // A head system that samples on its own clock (the Modbus poller) may not have read the
-    // encoders after this exposure yet: wait, boundedly, for a sample to interpolate towards
-    // instead of extrapolating.
-    if (f.encoder.empty() || f.encoder[c].empty()) {
-      const int64_t give_up = NowNs() + static_cast<int64_t>(options_.max_encoder_wait_ms * 1e6);
-      auto newest = [&] {
-        int64_t t = encoder_[c].empty() ? INT64_MIN : encoder_[c].back().timestamp_ns;
-        for (const auto& e : fresh) t = std::max(t, e.timestamp_ns);
-        return t;
-      };
-      while (newest() < f.timestamp_ns && NowNs() < give_up) {
-        std::this_thread::sleep_for(std::chrono::microseconds(100));
-        heads_->DrainSamples(c, &fresh);
-      }
-    }
-    cr.encoder = fresh;
+    cr.encoder = fresh[c];
     auto& hist = encoder_[c];
-    for (const auto& e : fresh) {
+    for (const auto& e : fresh[c]) {
       if (!hist.empty() && e.timestamp_ns <= hist.back().timestamp_ns) continue;
       hist.push_back({e.timestamp_ns, e.pan_rad, e.tilt_rad});
     }
@@ -192,11 +275,13 @@ void Studio::Process(Work& w, Output* out) {
     if (!im.ok) {
       cr.state = im.late ? CameraState::kLate : CameraState::kNoImage;
       ++(im.late ? late_cams_ : missing_cams_);
+      ++(im.late ? counted[c].late : counted[c].no_image);
       continue;
     }
     if (!a.ok()) {
       cr.state = CameraState::kPoseUnknown;
       ++pose_unknown_cams_;
+      ++counted[c].pose_unknown;
       continue;  // centroids recorded but not used while the angle is unknown
     }
     cr.state = CameraState::kUsed;
@@ -269,6 +354,14 @@ void Studio::Process(Work& w, Output* out) {
   if (tracker_) tracker_->Update(f.timestamp_ns, pts, last_angles_, heads_);
   const int64_t t_track = NowNs();
 
+  // Lock step (testing): let the source deliver the next lockstep_frames frames and wait for them.
+  if (options_.lockstep_frames > 0) {
+    std::unique_lock<std::mutex> lock(gate_mu_);
+    granted_ += options_.lockstep_frames;
+    gate_cv_.notify_all();
+    gate_cv_.wait(lock, [&] { return delivered_ >= granted_ || source_done_ || stop_requested_; });
+  }
+
   out->truth = f.truth;
   out->labeled_ns = t_label;
   {
@@ -283,6 +376,18 @@ void Studio::Process(Work& w, Output* out) {
     ++window_frames_;
     window_points_ += n;
     for (const auto& p : rec.points) window_labeled_ += p.label >= 0;
+    for (int c = 0; c < num_cams; ++c) {
+      HeadCounters& h = head_counters_[c];
+      const HeadCounters& d = counted[c];
+      h.late += d.late;
+      h.no_image += d.no_image;
+      h.pose_unknown += d.pose_unknown;
+      h.waits += d.waits;
+      h.wait_timeouts += d.wait_timeouts;
+      h.not_waited_unresponsive += d.not_waited_unresponsive;
+      h.not_waited_missed += d.not_waited_missed;
+      h.wait_bound_us = head_wait_[c].BoundNs(cap_ns) / 1000;
+    }
   }
   ++processed_;
 }
@@ -296,8 +401,21 @@ void Studio::OutputLoop() {
       if (writer_.Append(out.record, &why)) {
         ++recorded_;
       } else {
-        writer_ok = false;  // keep running (the stream and the status stay useful), say it once
-        Error("recording stopped: " + why);
+        // Loud at once (status line, report), said once; then stop the studio or only the
+        // recording, as the policy says.
+        writer_ok = false;
+        recorded_ = writer_.frames_written();  // what the file holds (a failed sync: the frame too)
+        const std::string e = "RECORDING STOPPED at frame " + std::to_string(out.record.frame_index) +
+                              ": " + why + "; " + std::to_string(recorded_.load()) + " frames recorded" +
+                              (options_.stop_on_record_error ? " (stopping the studio)"
+                                                             : " (capture and stream go on)");
+        {
+          std::lock_guard<std::mutex> lock(stats_mu_);
+          record_error_ = e;
+        }
+        record_failed_ = true;
+        Error(e);
+        if (options_.stop_on_record_error) RequestStop();
       }
     }
     if (on_frame_) on_frame_(out.record);
@@ -307,8 +425,16 @@ void Studio::OutputLoop() {
     std::lock_guard<std::mutex> lock(stats_mu_);
     latency_.output.Add(t1 - out.labeled_ns);
   }
-  if (!options_.take_path.empty() && !writer_.Close(&why)) Error("closing the take: " + why);
+  if (!options_.take_path.empty() && !writer_.Close(&why)) {
+    if (writer_ok) record_failed_ = true;
+    Error("closing the take: " + why);
+  }
   end_ns_ = NowNs();
+  {
+    std::vector<std::string> states = HeadStates(true);
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    final_head_states_ = std::move(states);
+  }
   finished_ = true;
 }
 
@@ -451,13 +577,34 @@ StatusSnapshot Studio::Status() {
     window_frames_ = window_points_ = window_labeled_ = 0;
     window_start_ns_ = now;
   }
-  for (int c = 0; c < heads_->num_heads(); ++c) {
-    std::string st = heads_->State(c);
-    if (tracker_) st = tracker_->State(c) + (st == "ok" ? "" : "/" + st);
-    s.head_states.push_back(cameras_[c].id() + ":" + st);
-  }
+  s.head_states = HeadStates(true);
   s.head_faults = heads_->fault_count();
+  s.recording_error = recording_error();
   return s;
+}
+
+std::vector<std::string> Studio::HeadStates(bool remember) {
+  std::vector<std::string> out;
+  for (int c = 0; c < heads_->num_heads() && c < static_cast<int>(cameras_.size()); ++c) {
+    const std::string st = heads_->State(c);
+    if (remember && st != "ok") {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      if (states_seen_.size() < cameras_.size()) states_seen_.resize(cameras_.size());
+      states_seen_[c].insert(st);
+    }
+    out.push_back(cameras_[c].id() + ":" + (tracker_ ? tracker_->State(c) + (st == "ok" ? "" : "/" + st) : st));
+  }
+  return out;
+}
+
+std::vector<HeadCounters> Studio::head_counters() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return head_counters_;
+}
+
+std::string Studio::recording_error() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return record_error_;
 }
 
 std::string Studio::Report() const {
@@ -479,6 +626,32 @@ std::string Studio::Report() const {
                 (long long)late_cams_.load(), (long long)missing_cams_.load(),
                 (long long)pose_unknown_cams_.load());
   o << buf;
+  // Per head, when anything was left out or not waited for (the cause is on the line).
+  for (size_t c = 0; c < head_counters_.size(); ++c) {
+    const HeadCounters& h = head_counters_[c];
+    if (h.late + h.no_image + h.pose_unknown + h.wait_timeouts + h.not_waited_unresponsive +
+            h.not_waited_missed == 0)
+      continue;
+    std::snprintf(buf, sizeof buf,
+                  "  %s: left out %lld late, %lld without image, %lld with unknown pose; encoder "
+                  "waits %lld (%lld missed the deadline), not waited for %lld (driver not answering) "
+                  "+ %lld (silent since a missed deadline)\n",
+                  cameras_[c].id().c_str(), (long long)h.late, (long long)h.no_image,
+                  (long long)h.pose_unknown, (long long)h.waits, (long long)h.wait_timeouts,
+                  (long long)h.not_waited_unresponsive, (long long)h.not_waited_missed);
+    o << buf;
+  }
+  if (!final_head_states_.empty()) {
+    o << "heads at the end:";
+    for (const auto& h : final_head_states_) o << " " << h;
+    o << "\n";
+  }
+  for (size_t c = 0; c < states_seen_.size(); ++c)
+    if (!states_seen_[c].empty()) {
+      o << "  " << cameras_[c].id() << " was:";
+      for (const auto& st : states_seen_[c]) o << " " << st;
+      o << "\n";
+    }
   o << "latency (p50 / p99 / max):\n";
   auto line = [&](const char* name, const LatencyStats& l) {
     std::snprintf(buf, sizeof buf, "  %-34s %9.1f us %9.1f us %9.1f us\n", name,

@@ -16,9 +16,11 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -60,9 +62,22 @@ struct StudioOptions {
   // ... and so does a frame time further than this outside the samples, ms.
   double max_encoder_extrapolation_ms = 6.0;
   // Longest wait for an encoder sample after the exposure from an asynchronous head system, ms.
+  // Each head is waited for at most its own recent bound (HeadWait), all heads at once; a head
+  // that is not responsive, or missed its last deadline and has not answered since, is not
+  // waited for.
   double max_encoder_wait_ms = 5.0;
   // Testing: extra busy time spent in the processing stage per frame, us.
   int64_t slow_stage_us = 0;
+  // Testing: lock step with the source (0 = off). After each frame the processing stage lets
+  // the source deliver exactly this many more frames and waits until it has, so which frames are
+  // dropped at the input (more than the queue's room: the stage is that slow) and what the heads
+  // were commanded before each frame do not depend on the machine's load. With every_frame 0 or
+  // 1 (nothing is dropped then: more would wait on a full queue).
+  int lockstep_frames = 0;
+  // A take write error (disk full, I/O error) stops the studio (true) or only the recording,
+  // capture and the stream going on (false). Either way it is on the status line and in the
+  // report at once and the exit status says so.
+  bool stop_on_record_error = true;
   // Take file to record into; empty = no recording.
   std::string take_path;
   // Flush the take every this many frames.
@@ -108,6 +123,31 @@ struct Accuracy {
   int64_t estimated_with_truth = 0;
 };
 
+// Per head: its camera-frames left out and why, and the pipeline's waits for its encoders.
+struct HeadCounters {
+  int64_t late = 0, no_image = 0, pose_unknown = 0;  // camera-frames left out
+  int64_t waits = 0;           // frames the pipeline waited for a sample after the exposure
+  int64_t wait_timeouts = 0;   // ... of which the head missed its deadline
+  int64_t not_waited_unresponsive = 0;  // not waited for: the driver is not answering
+  int64_t not_waited_missed = 0;  // not waited for: missed its last deadline, silent since
+  int64_t wait_bound_us = 0;   // its current wait bound
+};
+
+// The bound on one head's wait for an encoder sample after an exposure: the largest of its
+// recent lags (exposure -> first sample after it seen), plus a margin, never above the cap. A
+// missed deadline counts as a lag of the cap, so a head that turned slow gets the full wait
+// back for a while.
+class HeadWait {
+ public:
+  static constexpr int kWindow = 32;
+  int64_t BoundNs(int64_t cap_ns) const;
+  void Observe(int64_t lag_ns);
+
+ private:
+  int64_t lags_[kWindow] = {};
+  int count_ = 0, next_ = 0;
+};
+
 struct StatusSnapshot {
   double elapsed_s = 0;
   int64_t frames_in = 0, processed = 0, dropped_input = 0, recorded = 0;
@@ -118,6 +158,8 @@ struct StatusSnapshot {
   double mean_points = 0, mean_labeled = 0;  // per frame, last window
   std::vector<std::string> head_states;
   int64_t head_faults = 0;
+  // Non-empty once a take write failed: "RECORDING STOPPED at frame N: <why>; M frames recorded".
+  std::string recording_error;
 };
 
 class Studio {
@@ -151,6 +193,10 @@ class Studio {
   int64_t dropped_input() const { return dropped_input_; }
   int64_t recorded() const { return recorded_; }
   std::vector<std::string> errors() const;
+  std::vector<HeadCounters> head_counters() const;
+  // Empty, or what stopped the recording (see StatusSnapshot::recording_error).
+  std::string recording_error() const;
+  bool recording_failed() const { return record_failed_; }
 
  private:
   struct Work {
@@ -169,6 +215,8 @@ class Studio {
   void Process(Work& work, Output* out);
   void Evaluate(const Output& out);
   void Error(const std::string& e);
+  // "cam0:track/disabled" per head; `remember` adds the states that are not ok to states_seen_.
+  std::vector<std::string> HeadStates(bool remember);
 
   FrameSource* source_;
   HeadSystem* heads_;
@@ -188,6 +236,21 @@ class Studio {
   bool have_prior_ = false;
   std::vector<std::vector<EncoderSample>> encoder_;  // recent samples per camera
   std::vector<Eigen::Vector2d> last_angles_;
+  std::vector<HeadWait> head_wait_;          // processing thread only
+  std::vector<char> missed_;                 // the head missed its last deadline ...
+  std::vector<int64_t> missed_newest_ns_;    // ... with this newest sample
+  std::vector<HeadCounters> head_counters_;  // guarded by stats_mu_
+
+  // Lock step (StudioOptions::lockstep_frames).
+  std::mutex gate_mu_;
+  std::condition_variable gate_cv_;
+  int64_t granted_ = 1, delivered_ = 0;
+  bool source_done_ = false, stop_requested_ = false;
+
+  std::atomic<bool> record_failed_{false};
+  std::string record_error_;  // guarded by stats_mu_
+  std::vector<std::set<std::string>> states_seen_;  // per head, states not ok; stats_mu_
+  std::vector<std::string> final_head_states_;      // when the output thread ended; stats_mu_
 
   BoundedQueue<Work> input_;
   BoundedQueue<Output> output_;

@@ -1,9 +1,12 @@
 // The pipeline end to end on a small simulated studio: labels match the ground truth, drops are
-// accounted for under an artificially slowed stage, every_frame processes all frames, a late
-// camera is left out and counted, and a stopped camera does not stop the studio.
+// accounted for exactly under a stage made slow in lock step with the source, every_frame
+// processes all frames, a late camera is left out and counted, and a stopped camera does not stop
+// the studio. Nothing here depends on the machine's load.
 #include "ptm/studio/pipeline.h"
 
 #include <unistd.h>
+
+#include <algorithm>
 
 #include <gtest/gtest.h>
 
@@ -105,18 +108,61 @@ TEST(Pipeline, LabelsMatchGroundTruthOnAShortRun) {
   ::unlink(o.take_path.c_str());
 }
 
+// The frames a pipeline in lock step processes: the source delivers one frame, then `k` more
+// while each frame is processed; a frame that finds `depth` frames queued is dropped.
+std::vector<int64_t> LockstepProcessed(int64_t num_frames, int depth, int k) {
+  std::vector<int64_t> queue, processed;
+  int64_t delivered = 0;
+  auto deliver = [&] {
+    if (delivered >= num_frames) return;
+    if (static_cast<int>(queue.size()) < depth) queue.push_back(delivered);
+    ++delivered;
+  };
+  deliver();
+  while (!queue.empty()) {
+    const int64_t f = queue.front();
+    queue.erase(queue.begin());
+    for (int i = 0; i < k; ++i) deliver();
+    processed.push_back(f);
+  }
+  return processed;
+}
+
 TEST(Pipeline, DropsAtTheInputWhenAStageIsSlowAndAccountsForEveryFrame) {
-  auto src = MakeSource(true, 262);  // 1 s paced
+  // The processing stage takes 3 frame periods (lock step: the source delivers 3 frames per
+  // frame processed), the queue holds 4: after the queue fills, 2 of every 3 frames are dropped,
+  // and exactly which ones is determined.
+  const int64_t n = 262;
+  auto src = MakeSource(false, n);
   StudioOptions o = Options();
-  o.slow_stage_us = 8000;  // ~2x the frame period
+  o.lockstep_frames = 3;
   o.queue_depth = 4;
+  Studio st(src.get(), src.get(), Cameras(), Model(), {}, o);
+  std::vector<int64_t> seen;
+  st.SetFrameCallback([&](const FrameRecord& r) { seen.push_back(r.frame_index); });
+  std::string why;
+  ASSERT_TRUE(st.Start(&why));
+  st.Wait();
+  const std::vector<int64_t> want = LockstepProcessed(n, 4, 3);
+  EXPECT_EQ(seen, want);
+  EXPECT_EQ(st.processed(), static_cast<int64_t>(want.size()));
+  EXPECT_EQ(st.dropped_input(), n - static_cast<int64_t>(want.size()));
+  EXPECT_EQ(st.dropped_input(), 171);  // from frame 6 on, 2 of every 3
+  EXPECT_EQ(st.processed() + st.dropped_input(), n);
+  EXPECT_EQ(st.Status().frames_in, n);
+}
+
+TEST(Pipeline, LockstepOfOneFrameDropsNothing) {
+  auto src = MakeSource(false, 50);
+  StudioOptions o = Options();
+  o.lockstep_frames = 1;
+  o.queue_depth = 1;
   Studio st(src.get(), src.get(), Cameras(), Model(), {}, o);
   std::string why;
   ASSERT_TRUE(st.Start(&why));
   st.Wait();
-  EXPECT_GT(st.dropped_input(), 50);
-  EXPECT_EQ(st.processed() + st.dropped_input(), 262);
-  EXPECT_EQ(st.Status().frames_in, 262);
+  EXPECT_EQ(st.processed(), 50);
+  EXPECT_EQ(st.dropped_input(), 0);
 }
 
 TEST(Pipeline, EveryFrameProcessesAllFramesLate) {
@@ -177,14 +223,29 @@ TEST(Pipeline, LateCameraInReplayIsLeftOutNotWaitedFor) {
   StudioOptions o = Options();
   o.every_frame = true;
   Studio st(&replay, &replay, Cameras(), Model(), {}, o);
+  std::vector<FrameRecord> records;
+  st.SetFrameCallback([&](const FrameRecord& r) { records.push_back(r); });
   std::string why;
   ASSERT_TRUE(st.Start(&why));
   st.Wait();
   EXPECT_EQ(st.processed(), 60);
+  ASSERT_EQ(records.size(), 60u);
+  // Camera 1's frames 0, 20 and 40 come after their frames were assembled, whatever the load: left
+  // out as late. (A loaded machine may make other camera-frames late too; each is counted.)
+  for (int k : {0, 20, 40}) EXPECT_EQ(records[k].cameras[1].state, CameraState::kLate) << k;
+  int64_t late = 0, used = 0;
+  for (const auto& r : records)
+    for (const auto& c : r.cameras) {
+      late += c.state == CameraState::kLate;
+      used += c.state == CameraState::kUsed;
+    }
   const auto snap = st.Status();
-  EXPECT_GE(snap.late_camera_frames, 3);  // frames 0, 20, 40 at least
-  EXPECT_LE(snap.late_camera_frames, 45);  // the camera catches up in between
+  EXPECT_EQ(snap.late_camera_frames, late);
+  EXPECT_EQ(late + used, 60 * 4);  // every camera-frame used or late: none missing, pose known
   EXPECT_EQ(snap.missing_camera_frames, 0);
+  EXPECT_EQ(st.head_counters()[1].late, std::count_if(records.begin(), records.end(), [](const FrameRecord& r) {
+              return r.cameras[1].state == CameraState::kLate;
+            }));
 }
 
 }  // namespace

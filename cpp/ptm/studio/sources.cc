@@ -174,6 +174,10 @@ void MemoryReplaySource::CameraLoop(int c) {
         std::this_thread::sleep_for(std::chrono::nanoseconds(static_cast<int64_t>(faults_.late_ms * 1e6)));
       }
     }
+    if (c == faults_.late_camera && faults_.late_every > 0 && k % faults_.late_every == 0) {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return stop_ || next_emit_ > k; });  // late, however busy the machine
+    }
     if (stop_) break;
     const Frame& fr = frames_[k % frames_.size()];
     if (c == faults_.stop_camera && k >= faults_.stop_after_frames) continue;

@@ -68,8 +68,16 @@ class HeadSystem {
   // frames (SourceFrame::encoder), appended to *out.
   virtual void DrainSamples(int c, std::vector<EncoderSampleRecord>* out) = 0;
   virtual void Command(int c, double pan_rad, double tilt_rad) = 0;
-  // "ok" or what is wrong (shown on the status line).
+  // "ok" or what is wrong (shown on the status line): the link ("unknown", "reconnecting") or,
+  // with the link up, the driver ("disabled", "alarm", ...).
   virtual std::string State(int c) const = 0;
+  // Head c's driver is answering (its encoder samples keep coming), so the pipeline may wait,
+  // boundedly, for its sample after an exposure. False while its link is down or it has stopped
+  // answering: the pipeline does not wait for it (its camera is left out, pose unknown, as soon
+  // as its samples are too old to extrapolate from).
+  virtual bool Responsive(int c) const { return true; }
+  // Head c follows commands (link up, driver enabled, no alarm): the tracker may aim it.
+  virtual bool Aimable(int c) const { return true; }
   virtual int64_t fault_count() const { return 0; }
   // Hold position, then disable.
   virtual void Shutdown() {}
@@ -80,8 +88,8 @@ struct SourceFaults {
   int stop_camera = -1;          // this camera delivers no images ...
   int64_t stop_after_frames = 0; // ... from this many frames into the run on
   int late_camera = -1;          // this camera's images are delayed by late_ms ...
-  double late_ms = 0.0;          // ... every late_every-th frame
-  int late_every = 0;
+  double late_ms = 0.0;          // ... every late_every-th frame (replay: and at least until the
+  int late_every = 0;            // frame was assembled without it, so it is late whatever the load)
 };
 
 // The simulated studio rendering live, and its heads (in-process motor models).

@@ -118,21 +118,32 @@ TakeWriter::~TakeWriter() {
   Close(&why);
 }
 
+bool TakeWriter::WriteAll(const uint8_t* data, size_t n, int* err) {
+  size_t done = 0;
+  while (done < n) {
+    const ssize_t w = ::write(fd_, data + done, n - done);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      *err = errno;
+      return false;
+    }
+    if (w == 0) {
+      *err = EIO;
+      return false;
+    }
+    done += static_cast<size_t>(w);
+  }
+  return true;
+}
+
 bool TakeWriter::Open(const std::string& path, const TakeHeader& h, int flush_every,
                       std::string* why) {
   // O_EXCL: an existing take is never overwritten here (the caller decides about --force).
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
-  if (fd < 0) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
     *why = path + ": cannot create take file (" + std::strerror(errno) + ")";
     return false;
   }
-  file_ = ::fdopen(fd, "wb");
-  if (!file_) {
-    ::close(fd);
-    *why = path + ": fdopen failed";
-    return false;
-  }
-  std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
   path_ = path;
   flush_every_ = flush_every > 0 ? flush_every : 1;
   std::ostringstream js;
@@ -148,40 +159,53 @@ bool TakeWriter::Open(const std::string& path, const TakeHeader& h, int flush_ev
   js << ",\"metadata\":" << (h.metadata_json.empty() ? "{}" : h.metadata_json) << "}";
   const std::string header = js.str();
   const uint32_t n = static_cast<uint32_t>(header.size());
-  if (std::fwrite("PTMTAKE1", 1, 8, file_) != 8 || std::fwrite(&n, 4, 1, file_) != 1 ||
-      std::fwrite(header.data(), 1, n, file_) != n) {
-    *why = path + ": write failed (" + std::strerror(errno) + ")";
+  std::vector<uint8_t> buf(12 + header.size());
+  std::memcpy(buf.data(), "PTMTAKE1", 8);
+  std::memcpy(buf.data() + 8, &n, 4);
+  std::memcpy(buf.data() + 12, header.data(), n);
+  int err = 0;
+  if (!WriteAll(buf.data(), buf.size(), &err)) {
+    *why = path + ": writing the header failed (" + std::strerror(err) + ")";
+    failed_ = true;
     return false;
   }
-  bytes_ = 12 + n;
+  bytes_ = static_cast<int64_t>(buf.size());
   return Flush(why);
 }
 
 bool TakeWriter::Append(const FrameRecord& frame, std::string* why) {
-  if (!file_) {
-    *why = "take file is not open";
+  if (fd_ < 0 || failed_) {
+    *why = fd_ < 0 ? "take file is not open" : path_ + ": recording stopped after an earlier error";
     return false;
   }
   SerializeFrame(frame, &scratch_);
   const uint32_t len = static_cast<uint32_t>(scratch_.size());
   const uint32_t crc = Crc32(scratch_.data(), scratch_.size());
-  if (std::fwrite("FRM1", 1, 4, file_) != 4 || std::fwrite(&len, 4, 1, file_) != 1 ||
-      std::fwrite(&crc, 4, 1, file_) != 1 ||
-      std::fwrite(scratch_.data(), 1, len, file_) != len) {
+  uint8_t head[12];
+  std::memcpy(head, "FRM1", 4);
+  std::memcpy(head + 4, &len, 4);
+  std::memcpy(head + 8, &crc, 4);
+  scratch_.insert(scratch_.begin(), head, head + 12);
+  int err = 0;
+  if (!WriteAll(scratch_.data(), scratch_.size(), &err)) {
+    failed_ = true;
+    // Cut a partly written record off, so that the file ends with the last complete one.
+    const bool cut = ::ftruncate(fd_, bytes_) == 0;
     *why = path_ + ": write failed at frame " + std::to_string(frame.frame_index) + " (" +
-           std::strerror(errno) + ")";
+           std::strerror(err) + ")" + (cut ? "" : "; a partial record remains at the end");
     return false;
   }
-  bytes_ += 12 + len;
+  bytes_ += static_cast<int64_t>(scratch_.size());
   ++frames_;
   if (frames_ % flush_every_ == 0) return Flush(why);
   return true;
 }
 
 bool TakeWriter::Flush(std::string* why) {
-  if (!file_) return true;
-  if (std::fflush(file_) != 0 || ::fdatasync(::fileno(file_)) != 0) {
-    *why = path_ + ": flush failed (" + std::strerror(errno) + ")";
+  if (fd_ < 0) return true;
+  if (::fdatasync(fd_) != 0) {
+    *why = path_ + ": sync failed (" + std::strerror(errno) + ")";
+    failed_ = true;
     return false;
   }
   flushed_ = frames_;
@@ -189,11 +213,12 @@ bool TakeWriter::Flush(std::string* why) {
 }
 
 bool TakeWriter::Close(std::string* why) {
-  if (!file_) return true;
-  const bool ok = Flush(why);
-  std::fclose(file_);
-  file_ = nullptr;
-  return ok;
+  if (fd_ < 0) return true;
+  const bool failed_before = failed_;  // already reported by Append
+  const bool synced = Flush(why);
+  ::close(fd_);
+  fd_ = -1;
+  return synced || failed_before;
 }
 
 }  // namespace ptm::studio

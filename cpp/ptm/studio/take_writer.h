@@ -13,9 +13,12 @@
 //   u32 n_points,    per point:  f64 x y z  f32 rms_px  f32 rms_mm  f32 quality  i32 label  u16 views
 //   u32 n_estimated, per marker: i32 marker  f64 x y z
 //   u32 n_parts,     per part:   u8 found  f32 rms_mm  f64 R[9] (row-major)  f64 t[3]
-// Frames are buffered and written (fflush) every `flush_every_frames` frames, then fdatasync'd.
-// After a kill -9 everything up to the last flush reads back; a reader stops at the first
-// record that is incomplete or fails its CRC (python/ptmocap/studio_take.py).
+// Each frame is written (write(2)) as it is appended, so it survives the process being killed;
+// every `flush_every_frames` frames the file is fdatasync'd, so it survives a power loss up to
+// there. A write that fails (disk full, file size limit, I/O error) is undone: the file is cut
+// back to its last complete record, so every frame Append accepted reads back, and the writer
+// refuses further frames (failed()). A reader stops at the first record that is incomplete or
+// fails its CRC (python/ptmocap/studio_take.py).
 #pragma once
 
 #include <cstdint>
@@ -48,18 +51,23 @@ class TakeWriter {
   // Creates `path` (refuses to overwrite an existing file); false with *why on error.
   bool Open(const std::string& path, const TakeHeader& header, int flush_every_frames,
             std::string* why);
-  // Appends one frame; flushes every flush_every_frames frames. False on an I/O error (*why).
+  // Appends one frame; syncs every flush_every_frames frames. False on an I/O error (*why: the
+  // file, the frame, the cause and how many frames are in the file); the frame is then not in
+  // the file, and every later Append fails at once.
   bool Append(const FrameRecord& frame, std::string* why);
-  // Writes everything buffered to disk (fflush + fdatasync).
+  // Makes everything written durable (fdatasync).
   bool Flush(std::string* why);
   bool Close(std::string* why);
 
   int64_t frames_written() const { return frames_; }
   int64_t frames_flushed() const { return flushed_; }
   int64_t bytes_written() const { return bytes_; }
+  bool failed() const { return failed_; }
 
  private:
-  FILE* file_ = nullptr;
+  bool WriteAll(const uint8_t* data, size_t n, int* err);
+  int fd_ = -1;
+  bool failed_ = false;
   std::string path_;
   int flush_every_ = 1;
   int64_t frames_ = 0, flushed_ = 0, bytes_ = 0;

@@ -1,8 +1,10 @@
 #include "ptm/studio/take_writer.h"
 
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -46,7 +48,7 @@ TEST(Crc32, KnownValue) {
   EXPECT_EQ(Crc32(reinterpret_cast<const uint8_t*>(s), 9), 0xCBF43926u);
 }
 
-TEST(TakeWriter, WritesHeaderAndFramesFlushedEveryN) {
+TEST(TakeWriter, WritesEveryFrameAtOnceAndSyncsEveryN) {
   const std::string path = TempPath("take1.ptmt");
   ::unlink(path.c_str());
   TakeHeader h;
@@ -57,8 +59,8 @@ TEST(TakeWriter, WritesHeaderAndFramesFlushedEveryN) {
   ASSERT_TRUE(w.Open(path, h, 3, &why)) << why;
   const auto header_size = ReadAll(path).size();
   for (int k = 0; k < 5; ++k) ASSERT_TRUE(w.Append(MakeFrame(k), &why)) << why;
-  EXPECT_EQ(w.frames_flushed(), 3);
-  // What is on disk now: the header and exactly the 3 flushed frames, each with a valid CRC.
+  EXPECT_EQ(w.frames_flushed(), 3);  // synced
+  // What is in the file now (a kill -9 keeps it): the header and all 5 frames, valid CRCs.
   const auto bytes = ReadAll(path);
   size_t off = header_size;
   int frames = 0;
@@ -75,9 +77,11 @@ TEST(TakeWriter, WritesHeaderAndFramesFlushedEveryN) {
     off += 12 + len;
     ++frames;
   }
-  EXPECT_EQ(frames, 3);
+  EXPECT_EQ(frames, 5);
+  EXPECT_EQ(off, bytes.size());
   ASSERT_TRUE(w.Close(&why));
-  EXPECT_GT(ReadAll(path).size(), bytes.size());  // the last 2 frames came with Close
+  EXPECT_EQ(w.frames_flushed(), 5);
+  EXPECT_EQ(ReadAll(path).size(), bytes.size());
   const std::string head(bytes.begin() + 12, bytes.begin() + header_size);
   EXPECT_NE(head.find("\"marker_names\":[\"A\",\"B\\\"quoted\\\"\"]"), std::string::npos) << head;
   ::unlink(path.c_str());
@@ -94,6 +98,56 @@ TEST(TakeWriter, RefusesToOverwrite) {
   std::string s;
   f >> s;
   EXPECT_EQ(s, "precious");
+  ::unlink(path.c_str());
+}
+
+// A real write failure: the file size limit (RLIMIT_FSIZE, SIGXFSZ ignored: write(2) fails with
+// EFBIG, as on a full disk it fails with ENOSPC) set 10.5 frames past the header.
+TEST(TakeWriter, AWriteErrorKeepsEveryFrameBeforeItAndRefusesTheRest) {
+  const std::string path = TempPath("take3.ptmt");
+  ::unlink(path.c_str());
+  std::vector<uint8_t> payload;
+  SerializeFrame(MakeFrame(0), &payload);
+  const size_t record = 12 + payload.size();
+  TakeWriter w;
+  std::string why;
+  ASSERT_TRUE(w.Open(path, TakeHeader{}, 4, &why)) << why;
+  const size_t header = ReadAll(path).size();
+  rlimit old{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old), 0);
+  rlimit lim = old;
+  lim.rlim_cur = static_cast<rlim_t>(header + 10 * record + record / 2);
+  void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &lim), 0);
+  int appended = 0;
+  bool ok = true;
+  while (ok && appended < 100) {
+    ok = w.Append(MakeFrame(appended), &why);
+    if (ok) ++appended;
+  }
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &old), 0);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_EQ(appended, 10);
+  EXPECT_EQ(why, path + ": write failed at frame 10 (File too large)");
+  EXPECT_TRUE(w.failed());
+  EXPECT_EQ(w.frames_written(), 10);
+  EXPECT_FALSE(w.Append(MakeFrame(11), &why));
+  EXPECT_EQ(why, path + ": recording stopped after an earlier error");
+  EXPECT_TRUE(w.Close(&why)) << why;  // the error was already reported; what is there is synced
+  // The file ends with the last complete record: the partial one was cut off.
+  const auto bytes = ReadAll(path);
+  ASSERT_EQ(bytes.size(), header + 10 * record);
+  for (int k = 0; k < 10; ++k) {
+    const size_t off = header + k * record;
+    ASSERT_EQ(std::memcmp(bytes.data() + off, "FRM1", 4), 0);
+    uint32_t len, crc;
+    std::memcpy(&len, bytes.data() + off + 4, 4);
+    std::memcpy(&crc, bytes.data() + off + 8, 4);
+    EXPECT_EQ(Crc32(bytes.data() + off + 12, len), crc);
+    int64_t index;
+    std::memcpy(&index, bytes.data() + off + 12, 8);
+    EXPECT_EQ(index, k);
+  }
   ::unlink(path.c_str());
 }
 
