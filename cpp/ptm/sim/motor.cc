@@ -144,6 +144,7 @@ void MotorAxis::Reset(double angle_rad, int64_t timestamp_ns) {
                                          options_.max_torque_nm)
                             : 0.0;
   last_counts_ = Quantise(angle_rad);
+  history_.clear();  // the past before a reset is not this axis's
 }
 
 void MotorAxis::SetTarget(double angle_rad) {
@@ -163,23 +164,42 @@ EncoderReading MotorAxis::ReadEncoder() const {
   return r;
 }
 
-void MotorAxis::Integrate(int64_t dt_ns) {
+void MotorAxis::Propagate(double tau, int64_t dt_ns, double* angle, double* velocity) const {
   if (dt_ns <= 0) return;
   const double t = dt_ns * 1e-9;
   const double J = options_.inertia_kgm2, b = options_.damping_nms;
-  const double tau = torque_ - options_.load_torque_nm;
   if (b > 1e-12) {
     // w(t) = w_inf + (w0 - w_inf) e^{-a t},  a = b / J,  w_inf = tau / b.
     const double a = b / J;
     const double w_inf = tau / b;
     const double decay = -std::expm1(-a * t);  // 1 - e^{-a t}
-    angle_ += w_inf * t + (velocity_ - w_inf) * decay / a;
-    velocity_ = w_inf + (velocity_ - w_inf) * (1.0 - decay);
+    *angle += w_inf * t + (*velocity - w_inf) * decay / a;
+    *velocity = w_inf + (*velocity - w_inf) * (1.0 - decay);
   } else {
     const double acc = tau / J;
-    angle_ += velocity_ * t + 0.5 * acc * t * t;
-    velocity_ += acc * t;
+    *angle += *velocity * t + 0.5 * acc * t * t;
+    *velocity += acc * t;
   }
+}
+
+void MotorAxis::Integrate(int64_t dt_ns) {
+  Propagate(torque_ - options_.load_torque_nm, dt_ns, &angle_, &velocity_);
+}
+
+void MotorAxis::KeepHistory(int64_t history_ns) {
+  history_ns_ = std::max<int64_t>(0, history_ns);
+  if (history_ns_ == 0) history_.clear();
+}
+
+double MotorAxis::AngleAt(int64_t t_ns) const {
+  if (t_ns == time_ns_) return angle_;
+  if (t_ns > time_ns_ || history_.empty() || t_ns < history_.front().timestamp_ns) return NAN;
+  auto it = std::upper_bound(history_.begin(), history_.end(), t_ns,
+                             [](int64_t t, const TickState& s) { return t < s.timestamp_ns; });
+  const TickState& s = *(it - 1);
+  double angle = s.angle_rad, velocity = s.velocity_rad_s;
+  Propagate(s.net_torque_nm, t_ns - s.timestamp_ns, &angle, &velocity);
+  return angle;
 }
 
 void MotorAxis::ControlTick() {
@@ -242,6 +262,10 @@ void MotorAxis::AdvanceTo(int64_t timestamp_ns) {
     time_ns_ = next_tick_ns_;
     ControlTick();
     next_tick_ns_ += period_ns_;
+    if (history_ns_ > 0) {
+      history_.push_back({time_ns_, angle_, velocity_, torque_ - options_.load_torque_nm});
+      while (history_.front().timestamp_ns < time_ns_ - history_ns_) history_.pop_front();
+    }
   }
   if (timestamp_ns > time_ns_) {
     Integrate(timestamp_ns - time_ns_);
@@ -276,6 +300,17 @@ void PanTiltUnit::Step(double dt_s) {
 void PanTiltUnit::AdvanceTo(int64_t timestamp_ns) {
   pan_.AdvanceTo(timestamp_ns);
   tilt_.AdvanceTo(timestamp_ns);
+}
+
+void PanTiltUnit::KeepHistory(int64_t history_ns) {
+  pan_.KeepHistory(history_ns);
+  tilt_.KeepHistory(history_ns);
+}
+
+bool PanTiltUnit::AnglesAt(int64_t timestamp_ns, double* pan_rad, double* tilt_rad) const {
+  *pan_rad = pan_.AngleAt(timestamp_ns);
+  *tilt_rad = tilt_.AngleAt(timestamp_ns);
+  return std::isfinite(*pan_rad) && std::isfinite(*tilt_rad);
 }
 
 }  // namespace ptm::sim

@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 
 namespace ptm::sim {
@@ -106,6 +107,14 @@ class MotorAxis {
   void AdvanceTo(int64_t timestamp_ns);
   // The encoder reading at the current time.
   EncoderReading ReadEncoder() const;
+  // Keeps the state of every controller tick of the last `history_ns` (0 = none, the default),
+  // so AngleAt can give the true angle at a time the axis has already advanced past (a renderer
+  // that runs late must draw the pose at the exposure time, not at the time it runs).
+  void KeepHistory(int64_t history_ns);
+  // True angle at timestamp_ns, for timestamp_ns in [oldest kept tick, timestamp_ns()]: the plant
+  // re-integrated from the last tick at or before it with that tick's torque (what AdvanceTo
+  // computes); NaN outside (or without a history, unless timestamp_ns == timestamp_ns()).
+  double AngleAt(int64_t timestamp_ns) const;
 
   // True (continuous, unquantised) state.
   double angle_rad() const { return angle_; }
@@ -120,6 +129,8 @@ class MotorAxis {
 
  private:
   void Init(double angle_rad);
+  // Plant over dt_ns with the net torque (drive - load) held: angle and velocity in place.
+  void Propagate(double net_torque_nm, int64_t dt_ns, double* angle_rad, double* velocity_rad_s) const;
   void Integrate(int64_t dt_ns);
   void ControlTick();
   int64_t Quantise(double angle) const;
@@ -135,6 +146,13 @@ class MotorAxis {
   double target_ = 0.0, ref_ = 0.0, ref_vel_ = 0.0, ref_acc_ = 0.0;
   double integral_ = 0.0, velocity_est_ = 0.0;
   int64_t last_counts_ = 0;
+  // Controller ticks kept for AngleAt (oldest first).
+  struct TickState {
+    int64_t timestamp_ns;
+    double angle_rad, velocity_rad_s, net_torque_nm;
+  };
+  int64_t history_ns_ = 0;
+  std::deque<TickState> history_;
 };
 
 // Angles of both axes of a head at one time.
@@ -154,6 +172,10 @@ class PanTiltUnit {
   void Step(double dt_s);
   void AdvanceTo(int64_t timestamp_ns);
   PanTiltReading ReadEncoders() const { return {pan_.ReadEncoder(), tilt_.ReadEncoder()}; }
+  // Both axes (see MotorAxis::KeepHistory / AngleAt).
+  void KeepHistory(int64_t history_ns);
+  // True angles at timestamp_ns; false (NaN) outside either axis's history.
+  bool AnglesAt(int64_t timestamp_ns, double* pan_rad, double* tilt_rad) const;
 
   MotorAxis& pan() { return pan_; }
   MotorAxis& tilt() { return tilt_; }

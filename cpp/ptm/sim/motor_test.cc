@@ -141,6 +141,32 @@ TEST(MotorAxis, StartsHoldingItsLoadWithoutSag) {
   EXPECT_LE(worst, 2.0 * 2.0 * M_PI / o.counts_per_rev);
 }
 
+TEST(MotorAxis, AngleAtAPastTimeIsTheAngleTheAxisHadThen) {
+  // A twin advanced exactly to each probe time gives the angle there; the axis under test runs
+  // past it first (in uneven steps, as a server thread does) and must still give that angle.
+  MotorAxisOptions o;
+  o.load_torque_nm = 0.05;
+  MotorAxis late(o, 0.0), twin(o, 0.0);
+  late.KeepHistory(50'000'000);
+  late.SetTarget(0.8);
+  twin.SetTarget(0.8);
+  for (int64_t t = 0; t < 100'000'000; t += 3'700'000) {  // while the axis moves
+    const int64_t probe = t + 1'234'567;  // between controller ticks
+    late.AdvanceTo(probe + 9'876'543);    // ~10 ms "late"
+    twin.AdvanceTo(probe);
+    ASSERT_GT(std::abs(late.angle_rad() - twin.angle_rad()), 1e-6) << "not moving at " << t;
+    EXPECT_NEAR(late.AngleAt(probe), twin.angle_rad(), 1e-12) << t;
+    EXPECT_EQ(late.AngleAt(late.timestamp_ns()), late.angle_rad());
+  }
+  // Outside the kept span (too old, or ahead of the axis): unknown, never a guess.
+  EXPECT_TRUE(std::isnan(late.AngleAt(late.timestamp_ns() - 60'000'000)));
+  EXPECT_TRUE(std::isnan(late.AngleAt(late.timestamp_ns() + 1)));
+  MotorAxis plain(o, 0.0);
+  plain.AdvanceTo(10'000'000);
+  EXPECT_TRUE(std::isnan(plain.AngleAt(5'000'000)));  // no history kept
+  EXPECT_EQ(plain.AngleAt(10'000'000), plain.angle_rad());
+}
+
 TEST(MotorAxis, StepAndAdvanceToAgree) {
   MotorAxisOptions o;
   MotorAxis a(o, 0.0), b(o, 0.0);
