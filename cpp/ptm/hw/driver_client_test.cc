@@ -358,5 +358,94 @@ TEST(DriverClient, UnknownUnitIdIsAnException) {
   EXPECT_EQ(c.ReadAxis(Axis::kTilt, &r).code, StatusCode::kException);
 }
 
+
+// The simulated driver's own faults, read back through a real client.
+TEST(SimDriverServer, AnAlarmTurnsTheServoOffAndRefusesEnableUntilCleared) {
+  auto server = StartServer();
+  DriverClient c(ClientOptions(*server), RegisterMap::Default());
+  ASSERT_TRUE(c.Connect().ok());
+  ASSERT_TRUE(c.SetEnabled(Axis::kTilt, true).ok());
+  AxisReading r;
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_TRUE(r.enabled);
+  EXPECT_FALSE(r.alarm);
+  EXPECT_EQ(r.alarm_code, 0);
+  EXPECT_THROW(server->SetAlarm(Axis::kTilt, 0), std::invalid_argument);
+  server->SetAlarm(Axis::kTilt, 0x31);
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_TRUE(r.alarm);
+  EXPECT_EQ(r.alarm_code, 0x31);
+  EXPECT_FALSE(r.enabled);
+  EXPECT_EQ((r.status_word >> RegisterMap::Default().status_alarm_bit) & 1, 1);
+  ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());  // the other axis is untouched
+  EXPECT_FALSE(r.alarm);
+  // Enable and home are refused while the alarm lasts.
+  ASSERT_TRUE(c.SetEnabled(Axis::kTilt, true).ok());
+  ASSERT_TRUE(c.Home(Axis::kTilt).ok());
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_FALSE(r.enabled);
+  EXPECT_FALSE(server->enabled(Axis::kTilt));
+  // Cleared, the servo stays off until enabled again.
+  server->ClearAlarm(Axis::kTilt);
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_FALSE(r.alarm);
+  EXPECT_EQ(r.alarm_code, 0);
+  EXPECT_FALSE(r.enabled);
+  ASSERT_TRUE(c.SetEnabled(Axis::kTilt, true).ok());
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_TRUE(r.enabled);
+}
+
+TEST(SimDriverServer, AResetDropsTheConnectionRestartsTheClockAndTurnsTheServosOff) {
+  SimDriverServerOptions so;
+  so.realtime = false;  // lock-step: the driver's clock is exactly the simulated time
+  auto server = StartServer(RegisterMap::Default(), so);
+  DriverClient c(ClientOptions(*server), RegisterMap::Default());
+  ASSERT_TRUE(c.Connect().ok());
+  ASSERT_TRUE(c.SetEnabled(Axis::kPan, true).ok());
+  ASSERT_TRUE(c.WriteTarget(Axis::kPan, 0.3).ok());
+  server->AdvanceTo(2'000'000'000);
+  AxisReading before;
+  ASSERT_TRUE(c.ReadAxis(Axis::kPan, &before).ok());
+  ASSERT_TRUE(before.has_driver_timestamp);
+  EXPECT_EQ(before.driver_timestamp_ns, 2'000'000'000);
+  EXPECT_NEAR(before.position_rad, 0.3, 1e-3);
+  server->SetAlarm(Axis::kTilt, 7);
+  server->Reset(20.0);
+  EXPECT_EQ(server->num_resets(), 1);
+  AxisReading r;
+  const Status s = c.ReadAxis(Axis::kPan, &r);
+  EXPECT_EQ(s.code, StatusCode::kConnection) << s.message;
+  EXPECT_FALSE(c.connected());
+  ASSERT_TRUE(WaitFor([&] { return c.Connect().ok(); }, 10.0));  // after the boot time
+  ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
+  EXPECT_FALSE(r.enabled);
+  EXPECT_EQ(r.driver_timestamp_ns, 0);            // the clock restarted from 0
+  EXPECT_NEAR(r.position_rad, 0.3, 1e-3);         // at rest where it was
+  EXPECT_EQ(server->target_rad(Axis::kPan), server->true_angle_rad(Axis::kPan));
+  ASSERT_TRUE(c.ReadAxis(Axis::kTilt, &r).ok());
+  EXPECT_FALSE(r.alarm);  // a reset clears alarms
+  EXPECT_FALSE(r.enabled);
+}
+
+TEST(SimDriverServer, AStuckAxisHoldsWithItsServoOnAndGoesOnWhenReleased) {
+  auto server = StartServer();
+  DriverClient c(ClientOptions(*server), RegisterMap::Default());
+  ASSERT_TRUE(c.Connect().ok());
+  ASSERT_TRUE(c.SetEnabled(Axis::kPan, true).ok());
+  server->SetStuck(Axis::kPan, true);
+  EXPECT_TRUE(server->stuck(Axis::kPan));
+  const double at = server->true_angle_rad(Axis::kPan);
+  ASSERT_TRUE(c.WriteTarget(Axis::kPan, at + 0.5).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // far longer than the move takes
+  AxisReading r;
+  ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
+  EXPECT_TRUE(r.enabled);
+  EXPECT_NEAR(r.position_rad, at, 1e-3);
+  server->SetStuck(Axis::kPan, false);
+  EXPECT_TRUE(WaitFor(
+      [&] { return std::abs(server->true_angle_rad(Axis::kPan) - (at + 0.5)) < 1e-3; }, 10.0));
+}
+
 }  // namespace
 }  // namespace ptm::hw

@@ -19,6 +19,16 @@ const char* HeadStateName(HeadState state) {
   return "?";
 }
 
+const char* DriveStateName(DriveState state) {
+  switch (state) {
+    case DriveState::kOk: return "ok";
+    case DriveState::kDisabled: return "disabled";
+    case DriveState::kAlarm: return "alarm";
+    case DriveState::kNotFollowing: return "not-following";
+  }
+  return "?";
+}
+
 bool HeadLinkOptions::Check(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -31,6 +41,17 @@ bool HeadLinkOptions::Check(std::string* why) const {
   if (clock_sync_window < 1) return fail("clock_sync_window: must be >= 1");
   if (!(min_pan_rad < max_pan_rad)) return fail("min_pan_rad: must be < max_pan_rad");
   if (!(min_tilt_rad < max_tilt_rad)) return fail("min_tilt_rad: must be < max_tilt_rad");
+  if (!(max_following_error_rad > 0)) {
+    return fail("max_following_error_rad: must be > 0, got " +
+                std::to_string(max_following_error_rad));
+  }
+  if (!(not_following_ms > 0 && not_following_ms <= 3.6e6)) {
+    return fail("not_following_ms: must be in (0, 3600000], got " +
+                std::to_string(not_following_ms));
+  }
+  if (!(enable_settle_ms >= 0 && enable_settle_ms <= 60000)) {
+    return fail("enable_settle_ms: must be in [0, 60000], got " + std::to_string(enable_settle_ms));
+  }
   return true;
 }
 
@@ -74,26 +95,171 @@ void HeadLink::ResetClocks() {
   tilt_clock_.emplace(clock_wrap_ns_, options_.clock_sync_window);
 }
 
-Status HeadLink::ConnectAndEnable() {
+Status HeadLink::EnableBoth(int64_t now_ns) {
+  for (Axis a : {Axis::kPan, Axis::kTilt}) {
+    if (Status s = client_.SetEnabled(a, true); !s.ok()) return s;
+  }
+  enabled_by_link_ = true;
+  enabled_at_ns_ = now_ns;
+  awaiting_servo_on_ = true;
+  has_target_ = false;  // a servo turned on holds where it is
+  std::lock_guard<std::mutex> lock(mutex_);
+  command_sent_ = !has_command_;  // so the latched target goes out again
+  return Status::Ok();
+}
+
+Status HeadLink::ConnectAndEnable(int64_t now_ns) {
   if (Status s = client_.Connect(); !s.ok()) return s;
   ResetClocks();  // a driver that was restarted has restarted its clock
-  if (options_.enable_on_connect) {
-    for (Axis a : {Axis::kPan, Axis::kTilt}) {
-      if (Status s = client_.SetEnabled(a, true); !s.ok()) return s;
-    }
+  // After a stop seen behind the link's back, a reconnection must not clear it (header comment).
+  if (options_.enable_on_connect && !hold_enable_) {
+    if (Status s = EnableBoth(now_ns); !s.ok()) return s;
   }
-  if (options_.home_on_connect && !homed_once_) {
+  if (options_.home_on_connect && !homed_once_ && !hold_enable_) {
     for (Axis a : {Axis::kPan, Axis::kTilt}) {
       if (Status s = client_.Home(a); !s.ok()) return s;
     }
     homed_once_ = true;
+    enabled_by_link_ = true;  // homing turns the servo on
+    enabled_at_ns_ = now_ns;
+    awaiting_servo_on_ = true;
   }
+  has_target_ = false;
   std::lock_guard<std::mutex> lock(mutex_);
   command_sent_ = !has_command_;  // re-send the latched target after every (re)connection
   return Status::Ok();
 }
 
+bool HeadLink::Following(FollowWatch* w, double target, double actual, int64_t now_ns) const {
+  const double e = target - actual;
+  if (!(std::abs(e) > options_.max_following_error_rad)) {
+    w->off_target = false;
+    return true;
+  }
+  const int direction = e > 0 ? 1 : -1;
+  if (!w->off_target) {
+    *w = {true, direction, actual, now_ns};
+    return true;
+  }
+  if (direction != w->direction) {  // the target moved past the axis: measure progress anew
+    w->direction = direction;
+    w->mark_rad = actual;
+  } else if (direction * (actual - w->mark_rad) >= options_.max_following_error_rad) {
+    w->mark_rad = actual;  // closing on the target: a slew, not a fault
+    w->mark_ns = now_ns;
+  }
+  return static_cast<double>(now_ns - w->mark_ns) <= options_.not_following_ms * 1e6;
+}
+
+void HeadLink::UpdateDrive(const AxisReading& rp, const AxisReading& rt, int64_t now_ns) {
+  const RegisterMap& m = client_.map();
+  const bool servo_known = m.status.present() && m.status_enabled_bit >= 0;
+  // Until the servos are first read on after the link's enable, an off is not yet a fault.
+  const double since_enable_ms = static_cast<double>(now_ns - enabled_at_ns_) * 1e-6;
+  if (awaiting_servo_on_ && ((servo_known && rp.enabled && rt.enabled) ||
+                             since_enable_ms >= options_.enable_settle_ms)) {
+    awaiting_servo_on_ = false;
+  }
+  std::string alarms, off, lagging;
+  auto add = [](std::string* list, const std::string& item) {
+    if (!list->empty()) *list += ", ";
+    *list += item;
+  };
+  const struct {
+    const char* name;
+    const AxisReading& r;
+    double target;
+    FollowWatch* watch;
+  } axes[] = {{"pan", rp, target_pan_, &pan_watch_}, {"tilt", rt, target_tilt_, &tilt_watch_}};
+  for (const auto& a : axes) {
+    char buf[96];
+    if (a.r.alarm) {
+      if (a.r.alarm_code != 0) {
+        std::snprintf(buf, sizeof(buf), "%s alarm 0x%04X", a.name, a.r.alarm_code & 0xFFFF);
+      } else {
+        std::snprintf(buf, sizeof(buf), "%s alarm (status 0x%04X)", a.name,
+                      a.r.status_word & 0xFFFF);
+      }
+      add(&alarms, buf);
+    }
+    const bool servo_on = servo_known ? a.r.enabled : enabled_by_link_;
+    if (!servo_on && enabled_by_link_ && !awaiting_servo_on_) {
+      add(&off, std::string(a.name) + " servo off");
+    }
+    if (servo_on && has_target_ && !a.r.alarm) {
+      if (!Following(a.watch, a.target, a.r.position_rad, now_ns)) {
+        std::snprintf(buf, sizeof(buf), "%s not following: %.3f rad off target for %.0f ms", a.name,
+                      std::abs(a.target - a.r.position_rad), (now_ns - a.watch->mark_ns) * 1e-6);
+        add(&lagging, buf);
+      }
+    } else {
+      a.watch->off_target = false;
+    }
+  }
+  DriveState state = DriveState::kOk;
+  std::string detail;
+  if (!alarms.empty()) {
+    state = DriveState::kAlarm;
+    detail = alarms;
+  } else if (!off.empty()) {
+    state = DriveState::kDisabled;
+    detail = off;
+  } else if (!lagging.empty()) {
+    state = DriveState::kNotFollowing;
+    detail = lagging;
+  }
+  if (state == DriveState::kAlarm || state == DriveState::kDisabled) {
+    hold_enable_ = true;
+  } else if (hold_enable_ && servo_known && rp.enabled && rt.enabled) {
+    // Someone else lifted the stop (servos on, no alarm): aim again, from where it holds.
+    hold_enable_ = false;
+    has_target_ = false;
+    std::lock_guard<std::mutex> lock(mutex_);
+    command_sent_ = !has_command_;
+  }
+  DriveState previous;
+  std::string previous_detail;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    previous = drive_;
+    previous_detail = drive_detail_;
+    drive_ = state;
+    drive_detail_ = detail;
+    if (previous == DriveState::kOk && state != DriveState::kOk) ++num_drive_faults_;
+  }
+  if (state == previous) return;
+  std::ostringstream line;
+  line << camera_id_ << ": ";
+  if (previous == DriveState::kOk) {
+    drive_fault_start_ns_ = now_ns;
+    line << "drive " << DriveStateName(state) << ": " << detail
+         << "; the head is not aimed until it recovers";
+    if (hold_enable_) line << "; its servos are not re-enabled automatically";
+  } else if (state == DriveState::kOk) {
+    line << "drive ok again after " << (now_ns - drive_fault_start_ns_) / 1e6 << " ms (was "
+         << DriveStateName(previous) << ": " << previous_detail << ")";
+  } else {
+    line << "drive now " << DriveStateName(state) << ": " << detail;
+  }
+  Log(line.str());
+}
+
 Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
+  bool enable = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    enable = enable_requested_;
+    enable_requested_ = false;
+  }
+  if (enable) {
+    if (Status s = EnableBoth(now_ns); !s.ok()) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      enable_requested_ = true;  // not done: try again on the next poll
+      return s;
+    }
+    hold_enable_ = false;
+    Log(camera_id_ + ": servos enabled on request");
+  }
   bool send = false;
   double pan = 0, tilt = 0;
   {
@@ -102,9 +268,13 @@ Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
     pan = command_pan_;
     tilt = command_tilt_;
   }
-  if (send) {
+  // A stopped drive gets no targets (a driver may execute a stored one when re-enabled).
+  if (send && !hold_enable_) {
     if (Status s = client_.WriteTarget(Axis::kPan, pan); !s.ok()) return s;
     if (Status s = client_.WriteTarget(Axis::kTilt, tilt); !s.ok()) return s;
+    has_target_ = true;
+    target_pan_ = pan;
+    target_tilt_ = tilt;
     std::lock_guard<std::mutex> lock(mutex_);
     if (command_pan_ == pan && command_tilt_ == tilt) command_sent_ = true;
   }
@@ -139,6 +309,7 @@ Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
   h.tilt_status = rt.status_word;
   h.pan_alarm = rp.alarm_code;
   h.tilt_alarm = rt.alarm_code;
+  UpdateDrive(rp, rt, now_ns);
   return Status::Ok();
 }
 
@@ -175,7 +346,7 @@ HeadState HeadLink::Poll(int64_t now_ns) {
     ++num_polls_;
   }
   if (!client_.connected()) {
-    if (Status s = ConnectAndEnable(); !s.ok()) {
+    if (Status s = ConnectAndEnable(now_ns); !s.ok()) {
       Fail(s, now_ns);
       return State();
     }
@@ -226,6 +397,21 @@ HeadState HeadLink::State() const {
   return state_;
 }
 
+DriveState HeadLink::Drive() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return drive_;
+}
+
+std::string HeadLink::drive_detail() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return drive_detail_;
+}
+
+void HeadLink::RequestEnable() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  enable_requested_ = true;
+}
+
 InterpolatedAngles HeadLink::AnglesAt(int64_t t_ns, const InterpolationOptions& options) const {
   std::lock_guard<std::mutex> lock(mutex_);
   return InterpolateHeadAngles(history_, t_ns, options);
@@ -262,6 +448,7 @@ Status HeadLink::Shutdown() {
   }
   if (!result.ok()) m << camera_id_ << ": shutdown incomplete: " << result.message;
   client_.Close();
+  enabled_by_link_ = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     state_ = HeadState::kShutdown;
@@ -282,6 +469,10 @@ int64_t HeadLink::num_polls() const {
 int64_t HeadLink::num_faults() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return num_faults_;
+}
+int64_t HeadLink::num_drive_faults() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_drive_faults_;
 }
 int64_t HeadLink::num_failed_attempts() const {
   std::lock_guard<std::mutex> lock(mutex_);

@@ -14,8 +14,25 @@
 // frame. Poll never throws and never blocks longer than the driver's response timeout times the
 // number of requests of one poll; attempts during back-off return immediately.
 //
-// Threading: Poll and Shutdown do I/O and must be called from one thread; Command, State,
-// LatestSample, History and the counters may be called from any thread.
+// Drive state. Every successful poll also interprets the status word and alarm code it read
+// (DriveState, Drive(), drive_detail()): alarm (status alarm bit or a non-zero alarm code),
+// disabled (the enabled bit off on an axis the link had enabled: an operator's stop, a second
+// Modbus client, a driver that dropped its enable), not following (servo on, but the axis stays
+// beyond max_following_error_rad from the target the link wrote and has not moved that far
+// towards it for not_following_ms: a jam, a load beyond the drive's torque; a slew closes on its
+// target and so never trips it). The pose stays known while the encoders answer: a faulted
+// head's camera is still usable, it must only not be aimed. A drive fault is logged once when it
+// starts (and when it changes kind) and once when it ends.
+// Re-enabling is deliberate: the link enables the servos when it (re)connects, so a driver that
+// reset (which drops the connection) comes back enabled; but once it has seen a servo off or an
+// alarm behind its back it never enables again by itself, not even after a reconnection (a real
+// alarm or an operator's stop must not be cleared silently), until RequestEnable() or until the
+// servos are read back on without an alarm (re-enabled by whoever stopped them). While the servo
+// is off or in alarm, commands are latched but not written; they go out after re-enabling.
+//
+// Threading: Poll and Shutdown do I/O and must be called from one thread; Command,
+// RequestEnable, State, Drive, LatestSample, History and the counters may be called from any
+// thread.
 #pragma once
 
 #include <cmath>
@@ -34,6 +51,12 @@ namespace ptm::hw {
 
 enum class HeadState { kIdle, kOk, kUnknown, kReconnecting, kShutdown };
 const char* HeadStateName(HeadState state);
+
+// What the driver reports about its servo (see the header comment). Independent of HeadState:
+// a head can be kOk (pose known) with its drive kDisabled.
+enum class DriveState { kOk, kDisabled, kAlarm, kNotFollowing };
+// "ok", "disabled", "alarm", "not-following".
+const char* DriveStateName(DriveState state);
 
 struct HeadLinkOptions {
   // First retry delay after a fault, ms.
@@ -60,6 +83,18 @@ struct HeadLinkOptions {
   // plausible range, whichever is narrower).
   double min_pan_rad = -M_PI, max_pan_rad = M_PI;
   double min_tilt_rad = -M_PI, max_tilt_rad = M_PI;
+  // An axis farther than this from the target the link wrote is off target, rad (0.05 = 2.9 deg:
+  // well above a servo's lag behind the tracking controller's profile, well inside a lens's
+  // half field of view).
+  double max_following_error_rad = 0.05;
+  // An axis off target that has not moved max_following_error_rad towards its target for this
+  // long is not following, ms (a slew moves that far in a few ms; 500 ms is far beyond a start
+  // from rest, and short against a take).
+  double not_following_ms = 500.0;
+  // A servo read as off after the link enabled it is not yet a fault until it was read on, or
+  // for at most this long, ms (a real driver takes tens of ms to turn its servo on and release
+  // its brake).
+  double enable_settle_ms = 200.0;
 
   bool Check(std::string* why = nullptr) const;
 };
@@ -83,6 +118,13 @@ class HeadLink {
   // The last sample, only while the pose is known (state kOk).
   std::optional<HeadSample> LatestSample() const;
   HeadState State() const;
+  // The drive state from the last successful poll; kOk while no poll succeeded.
+  DriveState Drive() const;
+  // What is wrong, e.g. "tilt alarm 0x0031", "pan servo off"; empty when kOk.
+  std::string drive_detail() const;
+  // An operator's explicit re-enable: the next poll writes enable to both axes and lifts the
+  // hold on re-enabling (a driver still in alarm refuses it and shows kAlarm again).
+  void RequestEnable();
   // The angles at t_ns from the sample history (see InterpolateHeadAngles).
   InterpolatedAngles AnglesAt(int64_t t_ns, const InterpolationOptions& options = {}) const;
   std::vector<HeadSample> History() const;
@@ -93,15 +135,27 @@ class HeadLink {
   std::string last_error() const;
   int64_t num_polls() const;
   int64_t num_faults() const;        // ok -> unknown transitions
+  int64_t num_drive_faults() const;  // transitions from DriveState::kOk to another drive state
   int64_t num_failed_attempts() const;
   int64_t num_log_lines() const;
   const DriverClient& client() const { return client_; }
 
  private:
-  Status ConnectAndEnable();
+  Status ConnectAndEnable(int64_t now_ns);
+  Status EnableBoth(int64_t now_ns);
   Status Cycle(int64_t now_ns, HeadSample* sample);
   void Fail(const Status& s, int64_t now_ns);
   void Log(const std::string& line);
+  // One axis' following check (Poll's thread): not following after not_following_ms off target
+  // without moving max_following_error_rad towards it.
+  struct FollowWatch {
+    bool off_target = false;
+    int direction = 0;         // sign of target - actual when the mark was set
+    double mark_rad = 0.0;     // position at the last progress
+    int64_t mark_ns = 0;       // time of the last progress (or of leaving the target)
+  };
+  bool Following(FollowWatch* w, double target_rad, double actual_rad, int64_t now_ns) const;
+  void UpdateDrive(const AxisReading& pan, const AxisReading& tilt, int64_t now_ns);
 
   std::string camera_id_;
   HeadLinkOptions options_;
@@ -112,6 +166,16 @@ class HeadLink {
   int64_t next_attempt_ns_ = 0;
   int64_t fault_start_ns_ = 0;
   int64_t attempts_in_fault_ = 0;
+
+  // Drive state, Poll's thread only.
+  bool enabled_by_link_ = false;  // the link enabled the servos (a servo off is then a fault)
+  bool hold_enable_ = false;      // a stop was seen: never re-enable until RequestEnable
+  bool has_target_ = false;       // a target was written since the servos were enabled
+  int64_t enabled_at_ns_ = 0;     // when the link last wrote enable
+  bool awaiting_servo_on_ = false;  // since then, the servos were not yet read on
+  double target_pan_ = 0.0, target_tilt_ = 0.0;
+  FollowWatch pan_watch_, tilt_watch_;
+  int64_t drive_fault_start_ns_ = 0;
 
   void ResetClocks();
   int64_t clock_wrap_ns_ = 0;
@@ -124,7 +188,11 @@ class HeadLink {
   std::optional<HeadSample> latest_;
   std::deque<HeadSample> history_;
   std::string last_error_;
+  DriveState drive_ = DriveState::kOk;
+  std::string drive_detail_;
+  bool enable_requested_ = false;
   int64_t num_polls_ = 0, num_faults_ = 0, num_failed_attempts_ = 0, num_log_lines_ = 0;
+  int64_t num_drive_faults_ = 0;
 };
 
 }  // namespace ptm::hw

@@ -2,6 +2,9 @@
 #include "ptm/hw/head_link.h"
 
 #include <gtest/gtest.h>
+#include <modbus.h>
+
+#include <cerrno>
 
 #include <algorithm>
 #include <cmath>
@@ -22,12 +25,13 @@ struct Fixture {
   std::vector<std::string> lines;
   std::unique_ptr<HeadLink> link;
 
-  // Normal tests use a generous response timeout (a loaded test machine must not fail them);
-  // fault tests a short one, so that the back-off is exercised within their duration.
-  explicit Fixture(HeadLinkOptions o = {}, double timeout_ms = 200.0) {
+  // Normal tests use a response timeout no loaded test machine reaches; the fault test of a
+  // silent driver a shorter one, since every attempt then waits for it.
+  explicit Fixture(HeadLinkOptions o = {}, double timeout_ms = 2000.0, bool realtime = true) {
     SimDriverServerOptions so;
     so.initial_pan_rad = 0.1;
     so.initial_tilt_rad = 0.5;
+    so.realtime = realtime;
     server = StartServer(RegisterMap::Default(), so);
     o.backoff_initial_ms = 5.0;
     o.backoff_max_ms = 40.0;
@@ -74,30 +78,33 @@ TEST(HeadLink, ConnectsEnablesCommandsAndSamples) {
 }
 
 // One fault scenario: poll through the fault, check the state, the single log line and the
-// absence of a pose; then clear the fault and check recovery with one more line.
+// absence of a pose; then clear the fault and check recovery with one more line. During the
+// fault, Poll gets a synthetic clock advancing 1 ms per call: back-off is scheduled on it, so the
+// number of attempts is exact however slow the machine.
 void CheckFaultAndRecovery(ServerFault fault, HeadState expected_state) {
   SCOPED_TRACE(ServerFaultName(fault));
-  Fixture f({}, 30.0);
-  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0)) << f.link->last_error();
+  Fixture f({}, fault == ServerFault::kSilent ? 100.0 : 2000.0);
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  f.lines.clear();
+  const int64_t faults = f.link->num_faults();
   f.server->SetFault(fault);
-  ASSERT_TRUE(WaitFor([&] {
-    const HeadState s = f.link->Poll(SteadyNowNs());
-    return s != HeadState::kOk;
-  }, 2.0));
-  f.Run(0.4);  // many frames' worth of polls while the fault lasts
+  int64_t t = SteadyNowNs();
+  ASSERT_TRUE(WaitFor([&] { return f.link->Poll(t += 1'000'000) != HeadState::kOk; }, 10.0));
+  const int64_t first_failure = f.link->num_failed_attempts();
+  for (int i = 0; i < 200; ++i) f.link->Poll(t += 1'000'000);  // 200 frames' worth of polls
   const HeadState during = f.link->State();
   EXPECT_EQ(during, expected_state) << HeadStateName(during);
   EXPECT_FALSE(f.link->LatestSample().has_value());
-  EXPECT_EQ(f.link->num_faults(), 1);
+  EXPECT_EQ(f.link->num_faults(), faults + 1);
   ASSERT_EQ(f.lines.size(), 1u) << "a fault is logged once, not every poll";
   EXPECT_NE(f.lines[0].find("cam3"), std::string::npos) << f.lines[0];
   EXPECT_NE(f.lines[0].find("pose unknown"), std::string::npos) << f.lines[0];
-  // Back-off: far fewer attempts than polls (0.4 s at 1 kHz, back-off capped at 40 ms).
-  EXPECT_LT(f.link->num_failed_attempts(), 40);
-  EXPECT_GE(f.link->num_failed_attempts(), 5);
+  // Back-off 5, 10, 20, 40, 40, ... ms: retries at +5, 15, 35, 75, 115, 155, 195 ms.
+  EXPECT_EQ(f.link->num_failed_attempts() - first_failure, 7);
 
   f.server->SetFault(ServerFault::kNone);
-  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 2.0)) << f.link->last_error();
+  ASSERT_TRUE(WaitFor([&] { return f.link->Poll(t += 1'000'000) == HeadState::kOk; }, 10.0))
+      << f.link->last_error();
   ASSERT_TRUE(f.link->LatestSample().has_value());
   EXPECT_NEAR(f.link->LatestSample()->pan_rad, 0.1, 1e-3);
   ASSERT_EQ(f.lines.size(), 2u);
@@ -105,9 +112,9 @@ void CheckFaultAndRecovery(ServerFault fault, HeadState expected_state) {
   // Commands latched during the fault reach the driver after it returns.
   f.link->Command(0.6, 0.2);
   ASSERT_TRUE(WaitFor([&] {
-    f.link->Poll(SteadyNowNs());
+    f.link->Poll(t += 1'000'000);
     return std::abs(f.server->target_rad(Axis::kPan) - 0.6) < 1e-4;
-  }, 1.0));
+  }, 10.0));
 }
 
 TEST(HeadLink, DriverStopsAnswering) { CheckFaultAndRecovery(ServerFault::kSilent, HeadState::kReconnecting); }
@@ -124,35 +131,43 @@ TEST(HeadLink, JointRangeBeyondTheMapIsAFault) {
   EXPECT_EQ(f.lines.size(), 1u);
 }
 
+// True once the server refuses connections (its thread has applied kDisconnect).
+bool Refuses(const SimDriverServer& server) {
+  return WaitFor([&] { return !DriverClient(ClientOptions(server), RegisterMap::Default()).Connect().ok(); },
+                 10.0);
+}
+
 TEST(HeadLink, StartsWithTheDriverDownAndConnectsWhenItComesUp) {
   Fixture f;
   f.server->SetFault(ServerFault::kDisconnect);
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(Refuses(*f.server));
   f.Run(0.1);
   EXPECT_EQ(f.link->State(), HeadState::kReconnecting);
   EXPECT_EQ(f.lines.size(), 1u);
   f.server->SetFault(ServerFault::kNone);
-  EXPECT_TRUE(f.RunUntil(HeadState::kOk, 2.0)) << f.link->last_error();
+  EXPECT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
 }
 
 TEST(HeadLink, ShutdownHoldsThenDisables) {
-  Fixture f;
-  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0));
+  // Lock-step motors: "in the middle of the move" is an exact simulated time.
+  Fixture f({}, 2000.0, /*realtime=*/false);
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0));
   f.link->Command(-1.5, 0.5);  // a long move; shut down in the middle of it
-  ASSERT_TRUE(WaitFor([&] {
-    f.link->Poll(SteadyNowNs());
-    return f.server->true_angle_rad(Axis::kPan) < -0.4;
-  }, 2.0));
+  f.link->Poll(SteadyNowNs());
+  ASSERT_NEAR(f.server->target_rad(Axis::kPan), -1.5, 1e-4);
+  f.server->AdvanceTo(f.server->now_ns() + 150'000'000);
+  const double mid = f.server->true_angle_rad(Axis::kPan);
+  ASSERT_LT(mid, -0.2);
+  ASSERT_GT(mid, -1.3);
   const Status s = f.link->Shutdown();
   ASSERT_TRUE(s.ok()) << s.message;
   EXPECT_EQ(f.link->State(), HeadState::kShutdown);
   EXPECT_FALSE(f.server->enabled(Axis::kPan));
   EXPECT_FALSE(f.server->enabled(Axis::kTilt));
   // Held short of the commanded -1.5: the target became the measured angle mid-move.
-  const double held = f.server->target_rad(Axis::kPan);
-  EXPECT_GT(held, -1.4);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  EXPECT_GT(f.server->true_angle_rad(Axis::kPan), -1.45);
+  EXPECT_NEAR(f.server->target_rad(Axis::kPan), mid, 1e-3);
+  f.server->AdvanceTo(f.server->now_ns() + 1'000'000'000);
+  EXPECT_NEAR(f.server->true_angle_rad(Axis::kPan), mid, 0.05);
   EXPECT_EQ(f.link->Poll(SteadyNowNs()), HeadState::kShutdown);  // no more I/O
   ASSERT_FALSE(f.lines.empty());
   EXPECT_NE(f.lines.back().find("disabled"), std::string::npos) << f.lines.back();
@@ -160,13 +175,197 @@ TEST(HeadLink, ShutdownHoldsThenDisables) {
 
 TEST(HeadLink, ShutdownWithTheDriverDownReportsAndStillStops) {
   Fixture f;
-  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0));
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0));
   f.server->SetFault(ServerFault::kDisconnect);
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(Refuses(*f.server));
   const Status s = f.link->Shutdown();
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message.find("cam3"), std::string::npos) << s.message;
   EXPECT_EQ(f.link->State(), HeadState::kShutdown);
+}
+
+// ---- Drive state read back ----
+
+bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+TEST(HeadLink, RejectsBadDriveOptions) {
+  auto server = StartServer();
+  for (auto edit : {+[](HeadLinkOptions* o) { o->max_following_error_rad = 0; },
+                    +[](HeadLinkOptions* o) { o->not_following_ms = -1; },
+                    +[](HeadLinkOptions* o) { o->not_following_ms = NAN; },
+                    +[](HeadLinkOptions* o) { o->enable_settle_ms = -5; }}) {
+    HeadLinkOptions o;
+    edit(&o);
+    std::string why;
+    EXPECT_FALSE(o.Check(&why));
+    EXPECT_THROW(HeadLink("cam0", ClientOptions(*server), RegisterMap::Default(), o),
+                 std::invalid_argument);
+  }
+  EXPECT_STREQ(DriveStateName(DriveState::kOk), "ok");
+  EXPECT_STREQ(DriveStateName(DriveState::kDisabled), "disabled");
+  EXPECT_STREQ(DriveStateName(DriveState::kAlarm), "alarm");
+  EXPECT_STREQ(DriveStateName(DriveState::kNotFollowing), "not-following");
+}
+
+// Polls until the drive state is `want` (or 10 s pass).
+bool PollUntilDrive(Fixture& f, DriveState want) {
+  return WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    return f.link->Drive() == want;
+  }, 10.0);
+}
+
+TEST(HeadLink, AnAlarmShowsWithItsCodeKeepsThePoseAndIsNotClearedByTheLink) {
+  Fixture f;
+  EXPECT_EQ(f.link->Drive(), DriveState::kOk);  // no poll yet
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  f.server->SetAlarm(Axis::kTilt, 0x31);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kAlarm));
+  EXPECT_EQ(f.link->drive_detail(), "tilt alarm 0x0031");
+  EXPECT_EQ(f.link->State(), HeadState::kOk);  // the encoders answer: the pose is known
+  EXPECT_TRUE(f.link->LatestSample().has_value());
+  EXPECT_EQ(f.link->LatestSample()->tilt_alarm, 0x31);
+  EXPECT_EQ(f.link->num_drive_faults(), 1);
+  ASSERT_EQ(f.lines.size(), 1u);
+  EXPECT_TRUE(Contains(f.lines[0], "cam3: drive alarm: tilt alarm 0x0031")) << f.lines[0];
+  // Commands are latched, not written, while the drive is stopped.
+  f.link->Command(0.4, 0.6);
+  f.server->ClearAlarm(Axis::kTilt);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kDisabled));
+  EXPECT_EQ(f.link->drive_detail(), "tilt servo off");
+  ASSERT_EQ(f.lines.size(), 2u);
+  EXPECT_TRUE(Contains(f.lines[1], "drive now disabled: tilt servo off")) << f.lines[1];
+  f.Run(0.3);
+  EXPECT_FALSE(f.server->enabled(Axis::kTilt)) << "the link must not clear a stop by itself";
+  EXPECT_NEAR(f.server->target_rad(Axis::kPan), 0.1, 1e-3) << "no target goes to a stopped drive";
+  EXPECT_EQ(f.link->num_drive_faults(), 1);
+  EXPECT_EQ(f.lines.size(), 2u) << "logged once, not per poll";
+  // The operator re-enables: the servos come on and the latched command goes out.
+  f.link->RequestEnable();
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kOk));
+  EXPECT_TRUE(f.server->enabled(Axis::kTilt));
+  EXPECT_TRUE(f.link->drive_detail().empty());
+  ASSERT_TRUE(WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    return std::abs(f.server->target_rad(Axis::kPan) - 0.4) < 1e-4;
+  }, 10.0));
+  ASSERT_EQ(f.lines.size(), 4u);
+  EXPECT_TRUE(Contains(f.lines[2], "servos enabled on request")) << f.lines[2];
+  EXPECT_TRUE(Contains(f.lines[3], "drive ok again")) << f.lines[3];
+}
+
+TEST(HeadLink, AnAlarmRefusesTheOperatorsReEnable) {
+  Fixture f;
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  f.server->SetAlarm(Axis::kPan, 0x7);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kAlarm));
+  f.link->RequestEnable();
+  f.Run(0.1);
+  EXPECT_EQ(f.link->Drive(), DriveState::kAlarm);
+  EXPECT_FALSE(f.server->enabled(Axis::kPan));
+}
+
+// Another Modbus client (an operator's tool, a PLC) writes control = disable to the pan axis.
+TEST(HeadLink, ADisableBySecondClientShowsAsDisabledAndSurvivesAReconnection) {
+  Fixture f;
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  const RegisterMap map = RegisterMap::Default();
+  auto write_control = [&](int value) {
+    modbus_t* other = modbus_new_tcp("127.0.0.1", f.server->port());
+    ASSERT_NE(other, nullptr);
+    modbus_set_response_timeout(other, 5, 0);
+    ASSERT_EQ(modbus_connect(other), 0) << modbus_strerror(errno);
+    ASSERT_EQ(modbus_set_slave(other, 1), 0);  // the pan axis' unit id
+    ASSERT_EQ(modbus_write_register(other, map.control.address, value), 1)
+        << modbus_strerror(errno);
+    modbus_close(other);
+    modbus_free(other);
+  };
+  write_control(map.control_disable);
+
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kDisabled));
+  EXPECT_EQ(f.link->drive_detail(), "pan servo off");
+  EXPECT_EQ(f.link->State(), HeadState::kOk);
+  EXPECT_TRUE(f.link->LatestSample().has_value());
+  EXPECT_EQ(f.link->num_drive_faults(), 1);
+  ASSERT_EQ(f.lines.size(), 1u);
+  EXPECT_TRUE(Contains(f.lines[0], "drive disabled: pan servo off")) << f.lines[0];
+  EXPECT_TRUE(Contains(f.lines[0], "not re-enabled automatically")) << f.lines[0];
+  // A reconnection (here: the connection dropped) does not clear the operator's stop.
+  f.server->SetFault(ServerFault::kDisconnect);
+  ASSERT_TRUE(WaitFor([&] { return f.link->Poll(SteadyNowNs()) != HeadState::kOk; }, 10.0));
+  f.server->SetFault(ServerFault::kNone);
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  f.link->Command(0.5, 0.5);
+  f.Run(0.1);
+  EXPECT_FALSE(f.server->enabled(Axis::kPan));
+  EXPECT_EQ(f.link->Drive(), DriveState::kDisabled);
+  EXPECT_NEAR(f.server->target_rad(Axis::kPan), 0.1, 1e-3) << "no target goes to a stopped drive";
+  // Whoever stopped it enables it again: the link aims it again.
+  write_control(map.control_enable);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kOk));
+  ASSERT_TRUE(WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    return std::abs(f.server->target_rad(Axis::kPan) - 0.5) < 1e-4;
+  }, 10.0));
+  EXPECT_EQ(f.link->num_drive_faults(), 1);
+}
+
+TEST(HeadLink, ADriverThatResetsIsReconnectedAndReEnabled) {
+  Fixture f;
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  f.link->Command(0.3, 0.4);
+  ASSERT_TRUE(WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    return std::abs(f.server->true_angle_rad(Axis::kPan) - 0.3) < 1e-3;
+  }, 10.0));
+  f.server->Reset(20.0);
+  ASSERT_TRUE(WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    return f.link->num_faults() == 1 && f.link->State() == HeadState::kOk &&
+           f.server->enabled(Axis::kPan) && f.server->enabled(Axis::kTilt);
+  }, 10.0)) << f.link->last_error();
+  // A reset is a lost connection (pose unknown, then known again), not a drive fault: the link
+  // re-enabled the driver it reconnected to and sent the latched target again.
+  EXPECT_EQ(f.link->Drive(), DriveState::kOk) << f.link->drive_detail();
+  EXPECT_EQ(f.link->num_drive_faults(), 0);
+  EXPECT_NEAR(f.server->target_rad(Axis::kPan), 0.3, 1e-4);
+  ASSERT_TRUE(f.link->LatestSample().has_value());
+  ASSERT_EQ(f.lines.size(), 2u);
+  EXPECT_TRUE(Contains(f.lines[0], "pose unknown")) << f.lines[0];
+  EXPECT_TRUE(Contains(f.lines[1], "known again")) << f.lines[1];
+}
+
+TEST(HeadLink, AStuckAxisIsNotFollowingButASlewIsNot) {
+  Fixture f;
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0)) << f.link->last_error();
+  // A long slew (1.6 rad, ~0.3 s): beyond the error bound most of the way, never a fault.
+  f.link->Command(-1.5, 0.5);
+  bool arrived = WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    EXPECT_EQ(f.link->Drive(), DriveState::kOk) << f.link->drive_detail();
+    return std::abs(f.server->true_angle_rad(Axis::kPan) + 1.5) < 1e-3;
+  }, 10.0);
+  ASSERT_TRUE(arrived);
+  EXPECT_EQ(f.link->num_drive_faults(), 0);
+  // Jammed, the same kind of move is not followed.
+  f.server->SetStuck(Axis::kPan, true);
+  f.link->Command(0.0, 0.5);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kNotFollowing));
+  EXPECT_TRUE(Contains(f.link->drive_detail(), "pan not following: 1.")) << f.link->drive_detail();
+  EXPECT_TRUE(Contains(f.link->drive_detail(), "rad off target for")) << f.link->drive_detail();
+  EXPECT_EQ(f.link->State(), HeadState::kOk);
+  EXPECT_EQ(f.link->num_drive_faults(), 1);
+  ASSERT_EQ(f.lines.size(), 1u);
+  EXPECT_TRUE(Contains(f.lines[0], "drive not-following")) << f.lines[0];
+  EXPECT_FALSE(Contains(f.lines[0], "re-enabled")) << "not a stop: the servo stays on";
+  // Released, it closes on its target and the fault ends.
+  f.server->SetStuck(Axis::kPan, false);
+  ASSERT_TRUE(PollUntilDrive(f, DriveState::kOk));
+  ASSERT_EQ(f.lines.size(), 2u);
+  EXPECT_TRUE(Contains(f.lines[1], "drive ok again")) << f.lines[1];
 }
 
 }  // namespace
@@ -181,7 +380,7 @@ TEST(DriverClockSync, MapsTheSimulatedDriversLatchClock) {
   // (it changes only when a shorter round trip arrives); from request midpoints it jitters with
   // every request.
   auto server = StartServer();
-  DriverClient c(ClientOptions(*server, 200.0), RegisterMap::Default());
+  DriverClient c(ClientOptions(*server, 5000.0), RegisterMap::Default());
   ASSERT_TRUE(c.Connect().ok());
   DriverClockSync sync((int64_t{1} << 32) * 1000 /* 32-bit us counter, ns */, 256);
   std::vector<int64_t> mapped, midpoint;
@@ -206,7 +405,7 @@ TEST(DriverClockSync, MapsTheSimulatedDriversLatchClock) {
 
 TEST(HeadLink, StampsSamplesWithTheDriversLatchClock) {
   Fixture f;
-  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 1.0));
+  ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0));
   f.Run(0.3);
   const auto h = f.link->History();
   ASSERT_GT(h.size(), 50u);

@@ -35,6 +35,9 @@ struct SimDriverServer::AxisState {
   double home_rad = 0.0;
   double stored_target_rad = 0.0;  // last target written (executed only while enabled)
   double target_velocity_rad_s = 0.0;  // stored; the motor model's profile limits are fixed
+  bool alarm = false;
+  int alarm_code = 0;
+  bool stuck = false;  // the axis holds where it is whatever the target
   std::vector<int> clients;
 };
 
@@ -191,6 +194,85 @@ void SimDriverServer::AdvanceWall() {
   unit_.AdvanceTo(SteadyNowNs() - start_ns_);
 }
 
+void SimDriverServer::DoReset() {
+  CloseAll();
+  std::lock_guard<std::mutex> lock(mutex_);
+  const double pan = unit_.pan().angle_rad(), tilt = unit_.tilt().angle_rad();
+  unit_.Reset(pan, tilt, 0);
+  start_ns_ = SteadyNowNs();
+  boot_until_ns_ = start_ns_ + reset_boot_ns_.load();
+  for (int a = 0; a < 2; ++a) {
+    AxisState& s = *axes_[a];
+    s.enabled = s.homed = s.homing = s.alarm = s.stuck = false;
+    s.alarm_code = 0;
+    s.stored_target_rad = a == 0 ? pan : tilt;
+    Put(s.mapping, map_.control, map_.control_disable);
+    Put(s.mapping, map_.target_position, s.stored_target_rad);
+    UpdateInputs(a);
+  }
+  ++num_resets_;
+}
+
+void SimDriverServer::Reset(double boot_ms) {
+  reset_boot_ns_ = static_cast<int64_t>(std::max(0.0, boot_ms) * 1e6);
+  if (!running_) {
+    DoReset();
+    return;
+  }
+  const int64_t done = num_resets_.load() + 1;
+  reset_requested_ = true;
+  while (num_resets_.load() < done && running_) usleep(200);
+}
+
+void SimDriverServer::SetAlarm(Axis axis, int code) {
+  if (code < 1 || code > 65535) {
+    throw std::invalid_argument("SimDriverServer::SetAlarm: code must be 1..65535, got " +
+                                std::to_string(code));
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  const int a = static_cast<int>(axis);
+  AxisState& s = *axes_[a];
+  sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
+  s.alarm = true;
+  s.alarm_code = code;
+  s.enabled = s.homing = false;  // a driver in alarm turns its servo off
+  m.SetTarget(m.angle_rad());
+  Put(s.mapping, map_.control, map_.control_disable);
+  UpdateInputs(a);
+}
+
+void SimDriverServer::ClearAlarm(Axis axis) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const int a = static_cast<int>(axis);
+  axes_[a]->alarm = false;
+  axes_[a]->alarm_code = 0;
+  UpdateInputs(a);
+}
+
+void SimDriverServer::SetStuck(Axis axis, bool stuck) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const int a = static_cast<int>(axis);
+  AxisState& s = *axes_[a];
+  sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
+  if (stuck == s.stuck) return;
+  s.stuck = stuck;
+  if (stuck) {
+    m.SetTarget(m.angle_rad());
+  } else if (s.enabled) {
+    m.SetTarget(s.homing ? s.home_rad : s.stored_target_rad);
+  }
+}
+
+int SimDriverServer::alarm_code(Axis axis) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return axes_[static_cast<int>(axis)]->alarm_code;
+}
+
+bool SimDriverServer::stuck(Axis axis) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return axes_[static_cast<int>(axis)]->stuck;
+}
+
 int64_t SimDriverServer::now_ns() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return unit_.pan().timestamp_ns();
@@ -244,9 +326,9 @@ void SimDriverServer::UpdateInputs(int a) {
   set(map_.status_enabled_bit, s.enabled);
   set(map_.status_homed_bit, s.homed);
   set(map_.status_moving_bit, moving);
-  set(map_.status_alarm_bit, false);
+  set(map_.status_alarm_bit, s.alarm);
   Put(s.mapping, map_.status, word);
-  Put(s.mapping, map_.alarm, 0);
+  Put(s.mapping, map_.alarm, s.alarm_code);
 }
 
 // Called with mutex_ held, after a write request touched [first, first + count).
@@ -255,7 +337,9 @@ void SimDriverServer::ApplyWrites(int a) {
   sim::MotorAxis& m = a == 0 ? unit_.pan() : unit_.tilt();
   if (map_.control.present()) {
     const int64_t c = map_.control.DecodeCounts(Words(s.mapping, map_.control));
-    if (c == map_.control_enable && !s.enabled) {
+    if (s.alarm && (c == map_.control_enable || c == map_.control_home)) {
+      // Refused while in alarm: the control word reads back disabled below.
+    } else if (c == map_.control_enable && !s.enabled) {
       s.enabled = true;
       m.SetTarget(m.angle_rad());  // servo on: hold where it is
     } else if (c == map_.control_disable && s.enabled) {
@@ -266,7 +350,7 @@ void SimDriverServer::ApplyWrites(int a) {
       s.enabled = true;
       s.homing = true;
       s.homed = false;
-      m.SetTarget(s.home_rad);
+      if (!s.stuck) m.SetTarget(s.home_rad);
     }
     Put(s.mapping, map_.control, s.enabled ? map_.control_enable : map_.control_disable);
   }
@@ -337,7 +421,7 @@ void SimDriverServer::Serve(int fd) {
         map_.target_position.DecodeCounts(Words(s.mapping, map_.target_position)));
     if (s.enabled) {
       s.homing = false;
-      m.SetTarget(s.stored_target_rad);
+      if (!s.stuck) m.SetTarget(s.stored_target_rad);
     }
   }
 }
@@ -345,12 +429,16 @@ void SimDriverServer::Serve(int fd) {
 void SimDriverServer::Run() {
   bool listening = true;
   while (!stop_) {
+    if (reset_requested_.exchange(false)) {
+      DoReset();
+      listening = false;
+    }
     AdvanceWall();
     const ServerFault fault = fault_.load();
     if (fault == ServerFault::kDisconnect && listening) {
       CloseAll();
       listening = false;
-    } else if (fault != ServerFault::kDisconnect && !listening) {
+    } else if (fault != ServerFault::kDisconnect && !listening && SteadyNowNs() >= boot_until_ns_) {
       std::string why;
       listening = OpenListener(&why);
       if (!listening) {

@@ -17,7 +17,10 @@
 //
 // Fault injection (tests): stop answering (requests are read and dropped), answer every request
 // with exception 0x04 (server failure), drop every connection and refuse new ones, report an
-// actual position outside the map's plausible range; and answer late (DelayReplies).
+// actual position outside the map's plausible range; and answer late (DelayReplies). Driver
+// faults, as a real driver shows them: a reset (Reset: connections dropped, clock restarted from
+// 0, servos off), an axis alarm (SetAlarm: servo off, alarm bit and code, enable refused until
+// ClearAlarm), a stuck axis (SetStuck: servo on, the axis does not move).
 #pragma once
 
 #include <atomic>
@@ -79,6 +82,23 @@ class SimDriverServer {
   void DelayReplies(int count, double delay_ms);
   ServerFault fault() const { return fault_.load(); }
 
+  // The driver resets (a power cycle, a watchdog): it drops every connection, refuses new ones
+  // for boot_ms, restarts its clock from 0 and comes back with both servos off and not homed,
+  // the axes at rest where they were, alarms cleared. Returns once the reset is done.
+  void Reset(double boot_ms = 0.0);
+  // An alarm on one axis with the driver's code (1..65535): the servo turns off, the status
+  // word's alarm bit and the alarm register report it, enable and home are refused.
+  void SetAlarm(Axis axis, int code);  // throws std::invalid_argument on a bad code
+  // Clears the alarm; the servo stays off until it is enabled again, as on a real driver.
+  void ClearAlarm(Axis axis);
+  // The axis no longer moves (a jam, a load beyond the drive's torque) while the driver answers
+  // and reports its servo on: it holds where it is and stores the targets written; released, it
+  // goes to the last one.
+  void SetStuck(Axis axis, bool stuck);
+  int alarm_code(Axis axis) const;
+  bool stuck(Axis axis) const;
+  int64_t num_resets() const { return num_resets_.load(); }
+
   // Real-time mode: advances the motors to the wall clock now, whatever the server thread's
   // schedule (a renderer reading the true angles needs them at this instant).
   void AdvanceToNow() { AdvanceWall(); }
@@ -102,6 +122,7 @@ class SimDriverServer {
   void UpdateInputs(int axis);  // motor -> registers
   void ApplyWrites(int axis);   // registers -> motor
   void AdvanceWall();
+  void DoReset();  // on the server thread (or with it stopped)
 
   SimDriverServerOptions options_;
   RegisterMap map_;
@@ -117,7 +138,10 @@ class SimDriverServer {
   std::atomic<int64_t> num_requests_{0};
   std::atomic<int> delayed_replies_{0};
   std::atomic<int64_t> reply_delay_us_{0};
-  int64_t start_ns_ = 0;
+  int64_t start_ns_ = 0;  // steady clock at the motors' time 0 (guarded by mutex_)
+  std::atomic<bool> reset_requested_{false};
+  std::atomic<int64_t> reset_boot_ns_{0}, num_resets_{0};
+  int64_t boot_until_ns_ = 0;  // server thread: no listener before this steady time
 };
 
 }  // namespace ptm::hw
