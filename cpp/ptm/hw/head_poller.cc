@@ -1,5 +1,7 @@
 #include "ptm/hw/head_poller.h"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,13 +10,15 @@
 
 namespace ptm::hw {
 
-HeadPoller::HeadPoller(std::vector<HeadLink*> links, double rate_hz) : links_(std::move(links)) {
+HeadPoller::HeadPoller(std::vector<HeadLink*> links, double rate_hz) {
   if (!(rate_hz > 0 && rate_hz <= 100000)) {
     throw std::invalid_argument("HeadPoller: rate_hz must be in (0, 100000], got " +
                                 std::to_string(rate_hz));
   }
-  for (size_t i = 0; i < links_.size(); ++i) {
-    if (links_[i] == nullptr) throw std::invalid_argument("HeadPoller: link " + std::to_string(i) + " is null");
+  for (size_t i = 0; i < links.size(); ++i) {
+    if (links[i] == nullptr) throw std::invalid_argument("HeadPoller: link " + std::to_string(i) + " is null");
+    workers_.push_back(std::make_unique<Worker>());
+    workers_.back()->link = links[i];
   }
   period_ns_ = static_cast<int64_t>(std::llround(1e9 / rate_hz));
 }
@@ -25,27 +29,60 @@ void HeadPoller::Start() {
   if (running_) return;
   stop_ = false;
   running_ = true;
-  thread_ = std::thread([this] { Run(); });
+  for (auto& w : workers_) {
+    w->thread = std::thread([this, p = w.get()] { Run(p); });
+    // "hw <camera id>" in top -H / perf (at most 15 characters).
+    pthread_setname_np(w->thread.native_handle(), ("hw " + w->link->camera_id()).substr(0, 15).c_str());
+  }
 }
 
 void HeadPoller::Stop() {
   stop_ = true;
-  if (thread_.joinable()) thread_.join();
+  for (auto& w : workers_) {
+    if (w->thread.joinable()) w->thread.join();
+  }
   running_ = false;
 }
 
-void HeadPoller::Run() {
+int64_t HeadPoller::num_cycles() const {
+  if (workers_.empty()) return 0;
+  int64_t n = INT64_MAX;
+  for (const auto& w : workers_) n = std::min(n, w->cycles.load());
+  return n;
+}
+
+int64_t HeadPoller::link_cycles(int i) const {
+  if (i < 0 || i >= num_links()) {
+    throw std::invalid_argument("HeadPoller::link_cycles: link " + std::to_string(i) +
+                                " out of range [0, " + std::to_string(num_links()) + ")");
+  }
+  return workers_[i]->cycles.load();
+}
+
+int64_t HeadPoller::num_overruns() const {
+  int64_t n = 0;
+  for (const auto& w : workers_) n += w->overruns.load();
+  return n;
+}
+
+int64_t HeadPoller::max_cycle_ns() const {
+  int64_t n = 0;
+  for (const auto& w : workers_) n = std::max(n, w->max_cycle_ns.load());
+  return n;
+}
+
+void HeadPoller::Run(Worker* w) {
   int64_t next = SteadyNowNs();
   while (!stop_) {
     const int64_t start = SteadyNowNs();
-    for (HeadLink* link : links_) link->Poll(SteadyNowNs());
+    w->link->Poll(start);
     const int64_t end = SteadyNowNs();
-    ++num_cycles_;
+    ++w->cycles;
     const int64_t took = end - start;
-    if (took > max_cycle_ns_) max_cycle_ns_ = took;
+    if (took > w->max_cycle_ns) w->max_cycle_ns = took;
     next += period_ns_;
     if (end > next) {
-      ++num_overruns_;
+      ++w->overruns;
       next = end;  // re-anchor
       continue;
     }
