@@ -48,6 +48,8 @@ TrackingController::TrackingController(std::vector<PanTiltHead> heads,
   }
   const int n = num_cameras();
   regions_.resize(n);
+  available_.assign(n, true);
+  resume_.assign(n, false);
   commands_.resize(n);
   pan_.resize(n);
   tilt_.resize(n);
@@ -85,6 +87,32 @@ void TrackingController::SetRegion(int camera, AimRegion region) {
     if (i < 0) throw std::invalid_argument("TrackingController::SetRegion: negative marker index");
   }
   regions_[camera] = std::move(region);
+}
+
+void TrackingController::SetAvailable(int camera, bool available) {
+  if (camera < 0 || camera >= num_cameras()) {
+    throw std::invalid_argument("TrackingController::SetAvailable: camera " + std::to_string(camera) +
+                                " out of range [0, " + std::to_string(num_cameras()) + ")");
+  }
+  if (available && !available_[camera]) resume_[camera] = true;
+  if (!available) resume_[camera] = false;
+  available_[camera] = available;
+}
+
+bool TrackingController::available(int camera) const {
+  if (camera < 0 || camera >= num_cameras()) {
+    throw std::invalid_argument("TrackingController::available: camera " + std::to_string(camera) +
+                                " out of range [0, " + std::to_string(num_cameras()) + ")");
+  }
+  return available_[camera];
+}
+
+int TrackingController::num_covering() const {
+  int n = 0;
+  for (const HeadCommand& c : commands_) {
+    n += c.available && c.mode == TrackMode::kTracking && c.reachable;
+  }
+  return n;
 }
 
 bool TrackingController::Centroid(const Eigen::Ref<const PointsX3>& markers, const AimRegion* region,
@@ -161,6 +189,18 @@ const std::vector<HeadCommand>& TrackingController::Update(const Eigen::Ref<cons
   has_last_ = true;
   last_ns_ = timestamp_ns;
   const int n = num_cameras();
+  const bool has_measured = static_cast<int>(measured.size()) == n;
+  for (int c = 0; c < n; ++c) {
+    if (!resume_[c]) continue;
+    resume_[c] = false;
+    // Back from a fault: restart the profile at rest where the head is.
+    HeadCommand& cmd = commands_[c];
+    if (has_measured && measured[c].allFinite()) {
+      cmd.goal_pan_rad = pan_[c].q = measured[c].x();
+      cmd.goal_tilt_rad = tilt_[c].q = measured[c].y();
+    }
+    pan_[c].v = tilt_[c].v = 0.0;
+  }
 
   Eigen::Vector3d centroid;
   const bool seen = Centroid(markers, nullptr, &centroid);
@@ -179,6 +219,7 @@ const std::vector<HeadCommand>& TrackingController::Update(const Eigen::Ref<cons
     const Eigen::Vector3d lead = velocity_ * options_.latency_s;
     predicted_ = centroid + lead;
     for (int c = 0; c < n; ++c) {
+      if (!available_[c]) continue;
       Eigen::Vector3d target = predicted_;
       if (regions_[c]) {
         Eigen::Vector3d rc;
@@ -202,6 +243,7 @@ const std::vector<HeadCommand>& TrackingController::Update(const Eigen::Ref<cons
       const Eigen::Vector2d mid = 0.5 * (options_.search_min_mm + options_.search_max_mm);
       const Eigen::Vector2d half = 0.5 * (options_.search_max_mm - options_.search_min_mm);
       for (int c = 0; c < n; ++c) {
+        if (!available_[c]) continue;
         const double phi = 2 * M_PI * c / n;
         const Eigen::Vector3d target(mid.x() + half.x() * std::sin(3 * phase + phi),
                                      mid.y() + half.y() * std::sin(2 * phase + 1.5 * phi),
@@ -212,10 +254,13 @@ const std::vector<HeadCommand>& TrackingController::Update(const Eigen::Ref<cons
   }
   for (int c = 0; c < n; ++c) {
     HeadCommand& cmd = commands_[c];
-    Follow(&pan_[c], cmd.goal_pan_rad, dt, options_.max_velocity_rad_s, options_.max_acceleration_rad_s2);
-    Follow(&tilt_[c], cmd.goal_tilt_rad, dt, options_.max_velocity_rad_s, options_.max_acceleration_rad_s2);
-    cmd.pan_rad = pan_[c].q;
-    cmd.tilt_rad = tilt_[c].q;
+    cmd.available = available_[c];
+    if (cmd.available) {
+      Follow(&pan_[c], cmd.goal_pan_rad, dt, options_.max_velocity_rad_s, options_.max_acceleration_rad_s2);
+      Follow(&tilt_[c], cmd.goal_tilt_rad, dt, options_.max_velocity_rad_s, options_.max_acceleration_rad_s2);
+      cmd.pan_rad = pan_[c].q;
+      cmd.tilt_rad = tilt_[c].q;
+    }
     cmd.mode = mode_;
     if (options_.log_capacity > 0) {
       if (static_cast<int>(log_.size()) >= options_.log_capacity) {
@@ -227,7 +272,8 @@ const std::vector<HeadCommand>& TrackingController::Update(const Eigen::Ref<cons
       e.mode = mode_;
       e.commanded_pan_rad = cmd.pan_rad;
       e.commanded_tilt_rad = cmd.tilt_rad;
-      if (static_cast<int>(measured.size()) == n && measured[c].allFinite()) {
+      e.available = cmd.available;
+      if (has_measured && measured[c].allFinite()) {
         e.has_measured = true;
         e.measured_pan_rad = measured[c].x();
         e.measured_tilt_rad = measured[c].y();

@@ -20,6 +20,11 @@
 //     lost_hold_s, then run a search pattern: the target sweeps a Lissajous figure over the
 //     search rectangle at search_height_mm (each camera at a different phase) until the subject
 //     is found again.
+//  6. Availability: a head that cannot follow (its drive disabled, in alarm or not following:
+//     HeadLink::Drive) is set unavailable by the caller; it gets no new command (its entry is
+//     marked available = false and keeps the last one; the caller sends it nothing) and does
+//     not count as covering the subject. Made available again, its profile restarts at rest from
+//     its measured angle (the head may have been moved meanwhile).
 // Every update logs, per camera, the commanded angles and the measured ones (when given) with
 // the frame timestamp.
 #pragma once
@@ -80,6 +85,7 @@ struct HeadCommand {
   Eigen::Vector3d target_in_world = Eigen::Vector3d::Zero();  // mm
   bool reachable = true;  // the target is reachable within the joint limits
   TrackMode mode = TrackMode::kHolding;
+  bool available = true;  // false: the head cannot follow; send it nothing (pan/tilt are stale)
 };
 
 struct TrackingLogEntry {
@@ -89,6 +95,7 @@ struct TrackingLogEntry {
   double commanded_pan_rad = 0.0, commanded_tilt_rad = 0.0;
   bool has_measured = false;
   double measured_pan_rad = NAN, measured_tilt_rad = NAN;
+  bool available = true;
 };
 
 class TrackingController {
@@ -101,6 +108,12 @@ class TrackingController {
   const TrackingOptions& options() const { return options_; }
   void SetLatency(double latency_s);
   void SetRegion(int camera, AimRegion region);
+  // Whether head `camera` can follow commands (see 6. above); all are available at start.
+  // Throws std::invalid_argument on a bad index.
+  void SetAvailable(int camera, bool available);
+  bool available(int camera) const;
+  // Cameras of the last update aiming at the subject: available, tracking, target reachable.
+  int num_covering() const;
 
   // One frame. `measured` (optional; empty or one per camera) are the heads' measured angles at
   // this frame, NaN = unknown; they are logged, and a camera whose pose is unknown keeps its
@@ -129,6 +142,7 @@ class TrackingController {
   std::vector<PanTiltHead> unlimited_heads_;  // same chain, joint limits opened (for clamping)
   TrackingOptions options_;
   std::vector<std::optional<AimRegion>> regions_;
+  std::vector<bool> available_, resume_;  // resume_: made available since the last update
   std::vector<HeadCommand> commands_;
   std::vector<AxisProfile> pan_, tilt_;
   TrackMode mode_ = TrackMode::kHolding;

@@ -58,7 +58,9 @@ struct Loop {
     std::vector<Eigen::Vector2d> measured;
     for (auto& m : motors) measured.emplace_back(m.pan().ReadEncoder().angle_rad, m.tilt().ReadEncoder().angle_rad);
     const auto& cmds = ctl.Update(markers, Now(), measured);
-    for (int i = 0; i < 4; ++i) motors[i].SetTarget(cmds[i].pan_rad, cmds[i].tilt_rad);
+    for (int i = 0; i < 4; ++i) {
+      if (cmds[i].available) motors[i].SetTarget(cmds[i].pan_rad, cmds[i].tilt_rad);
+    }
     ++frame;
     for (auto& m : motors) m.AdvanceTo(Now());
     return cmds;
@@ -234,6 +236,47 @@ TEST(TrackingController, UnreachableTargetIsApproachedWithinTheLimits) {
   EXPECT_FALSE(c.reachable);
   EXPECT_LE(c.tilt_rad, loop.heads[0].tilt_limits.max + 1e-12);
   EXPECT_NEAR(c.tilt_rad, loop.heads[0].tilt_limits.max, 0.05);
+}
+
+TEST(TrackingController, AnUnavailableHeadIsNotAimedAndResumesFromWhereItIs) {
+  Loop loop;
+  const Eigen::Vector3d c1(-1000, 500, 1000), c2(1500, -1000, 1000);
+  for (int k = 0; k < 262; ++k) loop.Step(Body(c1));
+  EXPECT_EQ(loop.ctl.num_covering(), 4);
+  EXPECT_TRUE(loop.ctl.available(1));
+  EXPECT_THROW(loop.ctl.SetAvailable(4, false), std::invalid_argument);
+  EXPECT_THROW(loop.ctl.available(-1), std::invalid_argument);
+
+  loop.ctl.SetAvailable(1, false);  // e.g. its drive went into alarm
+  const HeadCommand frozen = loop.ctl.commands()[1];
+  loop.ctl.ClearLog();
+  loop.motors[1].SetTarget(frozen.pan_rad + 0.6, frozen.tilt_rad);  // meanwhile turned by hand
+  for (int k = 0; k < 262; ++k) {
+    const auto& cmds = loop.Step(Body(c2));
+    ASSERT_FALSE(cmds[1].available);
+    ASSERT_EQ(cmds[1].pan_rad, frozen.pan_rad);
+    ASSERT_EQ(cmds[1].tilt_rad, frozen.tilt_rad);
+  }
+  EXPECT_EQ(loop.ctl.num_covering(), 3);
+  for (int i : {0, 2, 3}) {
+    const auto& m = loop.motors[i];
+    EXPECT_LT(AxisErrorRad(loop.heads[i], m.pan().angle_rad(), m.tilt().angle_rad(), c2), 0.02) << i;
+  }
+  int unavailable_entries = 0;
+  for (const TrackingLogEntry& e : loop.ctl.log()) unavailable_entries += !e.available;
+  EXPECT_EQ(unavailable_entries, 262);
+
+  // Available again, it starts from where it was turned to.
+  const double moved_pan = loop.motors[1].pan().ReadEncoder().angle_rad;
+  ASSERT_NEAR(moved_pan, frozen.pan_rad + 0.6, 1e-3);
+  loop.ctl.SetAvailable(1, true);
+  const auto& first = loop.Step(Body(c2));
+  EXPECT_TRUE(first[1].available);
+  EXPECT_NEAR(first[1].pan_rad, moved_pan, 0.01) << "restarted from the measured angle";
+  for (int k = 0; k < 262; ++k) loop.Step(Body(c2));
+  const auto& m = loop.motors[1];
+  EXPECT_LT(AxisErrorRad(loop.heads[1], m.pan().angle_rad(), m.tilt().angle_rad(), c2), 0.02);
+  EXPECT_EQ(loop.ctl.num_covering(), 4);
 }
 
 }  // namespace
