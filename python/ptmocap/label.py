@@ -332,14 +332,14 @@ class BodyModel:
                     raise err(f"{key}.marker_tolerance_mm", f"part '{name}': tolerances must be numbers") from None
             parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol, mt)
         links = []
+        if not isinstance(d.get("links") or [], list):
+            raise err("links", "expected a list of {parts: [a, b], bands: [...]}")
+        if not isinstance(d.get("extras") or {}, dict):
+            raise err("extras", "expected a mapping of marker -> [[part, marker, min_mm, max_mm], ...]")
         for i, lk in enumerate(d.get("links") or []):
             if not isinstance(lk, dict) or not isinstance(lk.get("parts"), list) or len(lk["parts"]) != 2:
                 raise err(f"links[{i}]", "expected {parts: [a, b], bands: [[marker_a, marker_b, min, max], ...]}")
-            bands = []
-            for b in lk.get("bands") or []:
-                if not (isinstance(b, (list, tuple)) and len(b) == 4):
-                    raise err(f"links[{i}].bands", f"expected [marker_a, marker_b, min_mm, max_mm], got {b!r}")
-                bands.append((str(b[0]), str(b[1]), float(b[2]), float(b[3])))
+            bands = _bands(lk.get("bands"), f"links[{i}].bands", "[marker_a, marker_b, min_mm, max_mm]", err)
             joints = []
             for j, jt in enumerate(lk.get("joints") or []):
                 jkey = f"links[{i}].joints[{j}]"
@@ -354,12 +354,7 @@ class BodyModel:
             links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands, joints))
         extras: dict[str, list] = {}
         for m, bands in (d.get("extras") or {}).items():
-            out = []
-            for b in bands or []:
-                if not (isinstance(b, (list, tuple)) and len(b) == 4):
-                    raise err(f"extras.{m}", f"expected [part, marker, min_mm, max_mm], got {b!r}")
-                out.append((str(b[0]), str(b[1]), float(b[2]), float(b[3])))
-            extras[str(m)] = out
+            extras[str(m)] = _bands(bands, f"extras.{m}", "[part, marker, min_mm, max_mm]", err)
         return cls(parts, links, extras, source=source)
 
     @classmethod
@@ -373,6 +368,8 @@ class BodyModel:
                 d = yaml.safe_load(f)
         except OSError as e:
             raise FileFormatError(path, f"cannot read body model: {e.strerror}") from None
+        except UnicodeDecodeError as e:
+            raise FileFormatError(path, f"not a text (UTF-8) file: byte {e.start}") from None
         except yaml.YAMLError as e:
             raise FileFormatError(path, yaml_problem(e)) from None
         return cls.from_dict(d, source=str(path))
@@ -390,6 +387,24 @@ class BodyModel:
     def __repr__(self) -> str:
         return (f"BodyModel({len(self.parts)} parts, {len(self.marker_names)} markers, "
                 f"{len(self.links)} links, {len(self.extras)} extras)")
+
+
+def _bands(items, key: str, shape: str, err) -> list[tuple[str, str, float, float]]:
+    """Distance bands ``[name, name, min_mm, max_mm]`` of a body model; ``err(key, msg)`` for a
+    malformed one (not a list, not four entries, bounds that are not numbers)."""
+    if items is None:
+        return []
+    if not isinstance(items, list):
+        raise err(key, f"expected a list of {shape}, got {items!r}")
+    out = []
+    for b in items:
+        if not (isinstance(b, (list, tuple)) and len(b) == 4):
+            raise err(key, f"expected {shape}, got {b!r}")
+        lo, hi = b[2], b[3]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (lo, hi)):
+            raise err(key, f"{b!r}: min_mm and max_mm must be numbers")
+        out.append((str(b[0]), str(b[1]), float(lo), float(hi)))
+    return out
 
 
 def yaml_problem(e: Exception) -> str:

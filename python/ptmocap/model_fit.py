@@ -93,6 +93,10 @@ def parse_segments(d: Any, source: Optional[str] = None) -> Segments:
         if len(set(ms)) != len(ms):
             raise err(f"parts.{name}", f"part '{name}' lists a marker twice")
         parts[str(name)] = ms
+    if not isinstance(d.get("links") or [], list):
+        raise err("links", "expected a list of [part_a, part_b]")
+    if not isinstance(d.get("extras") or {}, dict):
+        raise err("extras", "expected a mapping of marker -> list of parts")
     links = []
     for i, lk in enumerate(d.get("links") or []):
         if not (isinstance(lk, list) and len(lk) == 2):
@@ -103,6 +107,8 @@ def parse_segments(d: Any, source: Optional[str] = None) -> Segments:
         links.append((str(lk[0]), str(lk[1])))
     extras: dict[str, list[str]] = {}
     for m, ps in (d.get("extras") or {}).items():
+        if ps is not None and not isinstance(ps, list):
+            raise err(f"extras.{m}", f"extra marker '{m}': expected a list of parts, got {ps!r}")
         ps = [str(p) for p in (ps or [])]
         if not ps:
             raise err(f"extras.{m}", f"extra marker '{m}' needs at least one part")
@@ -125,6 +131,8 @@ def load_segments(path: "str | os.PathLike[str]") -> Segments:
             d = yaml.safe_load(f)
     except OSError as e:
         raise FileFormatError(path, f"cannot read segments file: {e.strerror}") from None
+    except UnicodeDecodeError as e:
+        raise FileFormatError(path, f"not a text (UTF-8) file: byte {e.start}") from None
     except yaml.YAMLError as e:
         from .label import yaml_problem
 

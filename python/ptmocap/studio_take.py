@@ -197,6 +197,9 @@ def _check_header(p: Path, header: object) -> None:
         v = header.get(key, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise FileFormatError(p, f"header: {key} must be a list of names")
+    names = header.get("marker_names", [])
+    if len(set(names)) != len(names) or not all(n.strip() for n in names):
+        raise FileFormatError(p, "header: marker_names must be unique, non-empty names")
     rate = header.get("frame_rate_hz", 262.0)
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (
             math.isfinite(rate) and rate > 0):

@@ -385,3 +385,64 @@ def test_reprocess_of_a_take_file_without_its_folder_names_what_is_missing(recor
                          "-o", tmp_path / "o.c3d")
     assert code == EXIT_ERROR and "body.yaml: no such file" in err and "--model" in err
     assert not (tmp_path / "o.c3d").exists()
+
+
+# --- malformed body models, segments files and take headers (found by tests/python/test_fuzz.py)
+
+def _take_with_header(path: Path, header: dict) -> Path:
+    import json
+
+    h = json.dumps(header).encode()
+    path.write_bytes(b"PTMTAKE1" + struct.pack("<I", len(h)) + h)
+    return path
+
+
+@pytest.mark.parametrize("names", [["A", "A"], [""], ["A", " "]])
+def test_take_header_with_bad_marker_names_is_a_file_error(tmp_path, names):
+    from ptmocap.errors import FileFormatError
+
+    p = _take_with_header(tmp_path / "take.ptmt", {"frame_rate_hz": 262.0, "camera_ids": ["c"],
+                                                   "marker_names": names, "part_names": []})
+    with pytest.raises(FileFormatError) as e:
+        read_studio_take(p)
+    assert str(e.value) == f"{p}: header: marker_names must be unique, non-empty names"
+
+
+@pytest.mark.parametrize("band, message", [
+    (["A", "D", None, 300], "['A', 'D', None, 300]: min_mm and max_mm must be numbers"),
+    (["A", "D", "wide", 300], "['A', 'D', 'wide', 300]: min_mm and max_mm must be numbers"),
+    (["A", "D", 10], "expected [marker_a, marker_b, min_mm, max_mm], got ['A', 'D', 10]"),
+])
+def test_body_model_band_that_is_not_numbers_names_the_key(tmp_path, band, message):
+    import yaml
+
+    from ptmocap.label import BodyModel
+
+    path = tmp_path / "body.yaml"
+    tri = {"A": [0, 0, 0], "B": [100, 0, 0], "C": [0, 100, 0]}
+    path.write_text(yaml.safe_dump({
+        "parts": {"p": {"markers": tri}, "q": {"markers": {k.lower(): v for k, v in tri.items()}}},
+        "links": [{"parts": ["p", "q"], "bands": [band]}]}))
+    with pytest.raises(ConfigError) as e:
+        BodyModel.load(path)
+    assert e.value.key_path == "links[0].bands" and e.value.reason == message
+
+
+def test_yaml_files_that_are_not_utf8_or_have_wrong_containers(tmp_path):
+    from ptmocap.errors import FileFormatError
+    from ptmocap.label import BodyModel
+    from ptmocap.model_fit import load_segments
+
+    p = tmp_path / "x.yaml"
+    p.write_bytes(b"\x80parts: {}\n")
+    for load in (BodyModel.load, load_segments):
+        with pytest.raises(FileFormatError) as e:
+            load(p)
+        assert str(e.value) == f"{p}: not a text (UTF-8) file: byte 0"
+    p.write_text("parts:\n  p: [A, B, C]\nextras:\n  M: true\n")
+    with pytest.raises(ConfigError) as e:
+        load_segments(p)
+    assert e.value.key_path == "extras.M" and "expected a list of parts, got True" in e.value.reason
+    p.write_text("parts:\n  p: [A, B, C]\nlinks: 7\n")
+    with pytest.raises(ConfigError, match="links: expected a list"):
+        load_segments(p)
