@@ -106,9 +106,71 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fault-late-every", type=int, default=0)
     p.add_argument("--slow-stage-us", type=int, default=0,
                    help="testing: extra busy time in the processing stage per frame")
+    _add_health_options(p)
     return p
 
 
+# --- H2 (issue 21): per-head health, recording faults, lock step. Options and spec entries only.
+_DRIVER_FAULT_KINDS = ("silent", "disconnect", "reset", "disable", "alarm", "exception")
+
+
+def _add_health_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--on-record-error", choices=["stop", "continue"],
+                   help="a take write error (disk full, I/O error) stops the studio (stop, the "
+                   "default: outputs.on_record_error) or only the recording (continue: capture "
+                   "and the stream go on); either way it is reported at once and the exit "
+                   "status is 1")
+    p.add_argument("--fault-driver", action="append", default=[],
+                   metavar="CAM:KIND:START_S:DURATION_S",
+                   help="simulated Modbus heads: the driver of camera CAM turns KIND ("
+                   + ", ".join(_DRIVER_FAULT_KINDS) + ") START_S seconds into the run for "
+                   "DURATION_S seconds (repeatable)")
+    p.add_argument("--lockstep-frames", type=int, default=0,
+                   help="testing: the source delivers exactly this many frames per frame "
+                   "processed (a stage that many frame periods slow, whatever the machine's "
+                   "load); 0 = off")
+
+
+def _health_spec(args: argparse.Namespace, cfg: StudioConfig, ids: Sequence[str],
+                 options: dict[str, Any]) -> list[dict[str, Any]]:
+    """Adds the options' entries to ``options``; returns the driver faults, checked."""
+    if args.lockstep_frames < 0:
+        raise ConfigError("--lockstep-frames", f"must be >= 0, got {args.lockstep_frames}")
+    if options["every_frame"] and args.lockstep_frames > 1:
+        raise ConfigError("--lockstep-frames", f"with --every-frame 0 or 1 (nothing is dropped), "
+                          f"got {args.lockstep_frames}")
+    options["lockstep_frames"] = int(args.lockstep_frames)
+    policy = args.on_record_error or getattr(cfg.outputs, "on_record_error", "stop")
+    if policy not in ("stop", "continue"):
+        raise ConfigError("outputs.on_record_error", f"must be stop or continue, got {policy!r}")
+    options["on_record_error"] = policy
+    faults = []
+    for text in args.fault_driver:
+        parts = text.split(":")
+        if len(parts) != 4:
+            raise ConfigError("--fault-driver", f"{text!r}: expected CAM:KIND:START_S:DURATION_S")
+        cam, kind, start, duration = parts
+        if cam not in ids:
+            raise ConfigError("--fault-driver", f"{text!r}: no camera '{cam}' (cameras: {list(ids)})")
+        if kind not in _DRIVER_FAULT_KINDS:
+            raise ConfigError("--fault-driver", f"{text!r}: kind must be one of "
+                              f"{', '.join(_DRIVER_FAULT_KINDS)}")
+        try:
+            start_s, duration_s = float(start), float(duration)
+        except ValueError:
+            raise ConfigError("--fault-driver", f"{text!r}: START_S and DURATION_S must be "
+                              "numbers") from None
+        if not (math.isfinite(start_s) and start_s >= 0 and math.isfinite(duration_s)
+                and duration_s > 0):
+            raise ConfigError("--fault-driver", f"{text!r}: START_S must be >= 0 and DURATION_S "
+                              "> 0")
+        if not options["modbus_heads"]:
+            raise ConfigError("--fault-driver", "needs the simulated Modbus heads (--source sim, "
+                              "--heads modbus, paced)")
+        faults.append({"camera": list(ids).index(cam), "kind": kind, "start_s": start_s,
+                       "duration_s": duration_s})
+    return faults
+# --- end H2
 
 
 # The studio sets these itself (--label-threads, --no-prior) or they are offline-only.
@@ -401,6 +463,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "replay_frames": int(args.replay_frames),
         "report_json": args.report_json or "",
     }
+    out["driver_faults"] = _health_spec(args, cfg, ids, out["options"])  # H2
     d = _take_dir(args, cfg)
     out["take_dir"] = ""
     if d is not None:

@@ -42,18 +42,19 @@ def test_qtm_rt_client_streams_the_studio(tmp_path):
         labels = [e.text for e in root.findall("The_3D/Label/Name")]
         bodies = [e.text for e in root.findall("The_6D/Body/Name")]
         try:
+            # Counts, not time: a loaded machine makes the studio slower, not the packets fewer.
             tcp = []
             await conn.stream_frames(components=["3d", "6d"], on_packet=tcp.append)
-            await asyncio.sleep(1.5)
+            until = time.monotonic() + 60
+            while len(tcp) < 101 and time.monotonic() < until:
+                await asyncio.sleep(0.1)
             await conn.stream_frames_stop()
             await asyncio.sleep(0.2)
             await conn._protocol.send_command(
                 f"streamframes allframes udp:{udp.getsockname()[1]} 3d 6d", callback=False)
             datagrams = []
-            end = None  # one second of datagrams from the first one on
-            while end is None or time.monotonic() < end:
+            while len(datagrams) < 51:
                 data = await asyncio.get_running_loop().run_in_executor(None, udp.recv, 65536)
-                end = end or time.monotonic() + 1.0
                 size, kind = struct.unpack_from("<II", data, 0)
                 assert size == len(data) and kind == 3
                 datagrams.append(qtm_rt.QRTPacket(data[8:]))

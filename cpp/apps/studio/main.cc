@@ -17,8 +17,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -154,8 +156,13 @@ class HwTracker : public studio::Tracker {
               const std::vector<Eigen::Vector2d>& measured, studio::HeadSystem* heads) override {
     PointsX3 m(static_cast<Eigen::Index>(points.size()), 3);
     for (size_t i = 0; i < points.size(); ++i) m.row(static_cast<Eigen::Index>(i)) = points[i].transpose();
+    // A head that is not aimable (link down, servo off, alarm, not following) is left out of
+    // the tracking until it recovers, and not commanded.
+    for (int c = 0; c < controller_.num_cameras() && c < heads->num_heads(); ++c)
+      controller_.SetAvailable(c, heads->Aimable(c));
     const auto& cmds = controller_.Update(m, t_ns, measured);
-    for (size_t c = 0; c < cmds.size(); ++c) heads->Command(static_cast<int>(c), cmds[c].pan_rad, cmds[c].tilt_rad);
+    for (size_t c = 0; c < cmds.size(); ++c)
+      if (cmds[c].available) heads->Command(static_cast<int>(c), cmds[c].pan_rad, cmds[c].tilt_rad);
     controller_.ClearLog();
   }
   std::string State(int) const override { return hw::TrackModeName(controller_.mode()); }
@@ -250,6 +257,7 @@ void PrintStatus(const studio::StatusSnapshot& s, bool tty) {
   std::string line = buf;
   for (const auto& h : s.head_states) line += " " + h;
   if (s.head_faults) line += " | driver faults " + std::to_string(s.head_faults);
+  if (!s.recording_error.empty()) line += " | " + s.recording_error;
   std::fprintf(stderr, tty ? "\r\033[K%s" : "%s\n", line.c_str());
   std::fflush(stderr);
 }
@@ -392,6 +400,9 @@ int Run(const py::dict& spec) {
   so.every_frame = opt["every_frame"].cast<bool>();
   so.use_prior = opt["use_prior"].cast<bool>();
   so.slow_stage_us = opt["slow_stage_us"].cast<int64_t>();
+  if (opt.contains("lockstep_frames")) so.lockstep_frames = opt["lockstep_frames"].cast<int>();
+  if (opt.contains("on_record_error"))
+    so.stop_on_record_error = opt["on_record_error"].cast<std::string>() != "continue";
   so.flush_every_frames = opt["flush_every_frames"].cast<int>();
   so.label.num_threads = opt["label_threads"].cast<int>();
   if (opt.contains("label_options"))
@@ -436,6 +447,26 @@ int Run(const py::dict& spec) {
     });
     srv->SendEvent(stream::Event::kCaptureStarted);
   }
+  // Injected driver faults (--fault-driver): each begins and ends at its time into the run.
+  struct PendingFault {
+    int camera;
+    studio::DriverFault kind;
+    std::string name;
+    double start_s, duration_s;
+    int phase = 0;  // 0 not begun, 1 on, 2 over
+  };
+  std::vector<PendingFault> driver_faults;
+  if (spec.contains("driver_faults"))
+    for (const auto& d : spec["driver_faults"]) {
+      PendingFault pf{d["camera"].cast<int>(), studio::DriverFault::kSilent, d["kind"].cast<std::string>(),
+                      d["start_s"].cast<double>(), d["duration_s"].cast<double>()};
+      if (!studio::ParseDriverFault(pf.name, &pf.kind) || !modbus || !modbus->server(pf.camera)) {
+        std::fprintf(stderr, "ptmocap-studio: error: --fault-driver %s: needs the simulated Modbus heads\n",
+                     pf.name.c_str());
+        return 2;
+      }
+      driver_faults.push_back(pf);
+    }
   std::string why;
   {
     py::gil_scoped_release release;  // the realtime part holds no Python lock
@@ -453,6 +484,8 @@ int Run(const py::dict& spec) {
       std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
       return 1;
     }
+    const auto run_start = std::chrono::steady_clock::now();
+    bool told_record_error = false;
     std::fprintf(stderr, "ptmocap-studio: %s, %s%s\n", source->Describe().c_str(),
                  seconds > 0 ? (std::to_string(seconds) + " s").c_str() : "until Ctrl-C",
                  so.take_path.empty() ? "" : (", recording " + so.take_path).c_str());
@@ -468,6 +501,24 @@ int Run(const py::dict& spec) {
         break;
       }
       if (st.finished()) break;
+      const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+      for (auto& pf : driver_faults) {
+        const bool begin = pf.phase == 0 && run_s >= pf.start_s;
+        const bool end = pf.phase == 1 && run_s >= pf.start_s + pf.duration_s;
+        if (!begin && !end) continue;
+        std::string err;
+        if (!modbus->InjectFault(pf.camera, pf.kind, begin, pf.duration_s * 1e3, &err))
+          std::fprintf(stderr, "%sptmocap-studio: warning: fault %s: %s\n", tty ? "\n" : "", pf.name.c_str(),
+                       err.c_str());
+        std::fprintf(stderr, "%sptmocap-studio: fault injected: %s driver %s %s at %.2f s\n", tty ? "\n" : "",
+                     cameras[pf.camera].id().c_str(), pf.name.c_str(), begin ? "begins" : "ends", run_s);
+        pf.phase = begin ? 1 : 2;
+      }
+      if (!told_record_error && st.recording_failed()) {
+        // Loud at once, whatever --quiet says; the status line repeats it from now on.
+        told_record_error = true;
+        std::fprintf(stderr, "%sptmocap-studio: error: %s\n", tty ? "\n" : "", st.recording_error().c_str());
+      }
       if (std::chrono::steady_clock::now() >= next_status) {
         next_status += std::chrono::duration<double>(status_s);
         const auto snap = st.Status();
@@ -489,8 +540,20 @@ int Run(const py::dict& spec) {
   const std::string report = st.Report();
   std::fputs(report.c_str(), stdout);
   std::fflush(stdout);
+  if (!st.recording_error().empty()) std::fprintf(stderr, "ptmocap-studio: error: %s\n", st.recording_error().c_str());
   if (!take_dir.empty()) {
-    std::ofstream(take_dir + "/report.txt") << report;
+    const std::string path = take_dir + "/report.txt";
+    {
+      std::ofstream rt(path);
+      rt << report;
+      rt.flush();
+      if (!rt) {
+        rt.close();
+        ::unlink(path.c_str());  // no half-written report: it is on stdout
+        std::fprintf(stderr, "ptmocap-studio: error: %s could not be written (%s); the report is on "
+                     "stdout only\n", path.c_str(), std::strerror(errno));
+      }
+    }
     std::printf("take: %s (%lld frames)\n", take_dir.c_str(), (long long)st.recorded());
   }
   if (!report_json.empty()) {
@@ -512,7 +575,16 @@ int Run(const py::dict& spec) {
        << ",\"points\":" << a.points << ",\"ghost_points\":" << a.ghost_points
        << ",\"labeled_correct\":" << a.labeled_correct << ",\"labeled_wrong\":" << a.labeled_wrong
        << ",\"unlabeled_matched\":" << a.unlabeled_matched << ",\"findable\":" << a.findable
-       << ",\"findable_correct\":" << a.findable_correct << "}\n";
+       << ",\"findable_correct\":" << a.findable_correct
+       << ",\"recording_failed\":" << (st.recording_failed() ? "true" : "false") << ",\"heads\":[";
+    const auto hc = st.head_counters();
+    for (size_t c = 0; c < hc.size(); ++c)
+      js << (c ? "," : "") << "{\"id\":" << studio::JsonQuote(cameras[c].id()) << ",\"late\":" << hc[c].late
+         << ",\"no_image\":" << hc[c].no_image << ",\"pose_unknown\":" << hc[c].pose_unknown
+         << ",\"waits\":" << hc[c].waits << ",\"wait_timeouts\":" << hc[c].wait_timeouts
+         << ",\"not_waited_unresponsive\":" << hc[c].not_waited_unresponsive
+         << ",\"not_waited_missed\":" << hc[c].not_waited_missed << "}";
+    js << "]}\n";
   }
   return st.errors().empty() ? 0 : 1;
 }

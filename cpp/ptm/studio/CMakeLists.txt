@@ -8,4 +8,5 @@ target_include_directories(ptm_studio SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 ptm_add_test(studio_test
   SRCS bounded_queue_test.cc latency_test.cc take_writer_test.cc pipeline_test.cc
+    head_health_test.cc
   DEPS ptm_studio)

@@ -88,8 +88,78 @@ void ModbusHeads::DrainSamples(int c, std::vector<EncoderSampleRecord>* out) {
 void ModbusHeads::Command(int c, double pan, double tilt) { links_.at(c)->Command(pan, tilt); }
 
 std::string ModbusHeads::State(int c) const {
-  const hw::HeadState s = links_.at(c)->State();
-  return s == hw::HeadState::kOk ? "ok" : hw::HeadStateName(s);
+  const hw::HeadLink& l = *links_.at(c);
+  const hw::HeadState s = l.State();
+  if (s != hw::HeadState::kOk) return hw::HeadStateName(s);
+  const hw::DriveState d = l.Drive();
+  return d == hw::DriveState::kOk ? "ok" : hw::DriveStateName(d);
+}
+
+bool ModbusHeads::Responsive(int c) const { return links_.at(c)->State() == hw::HeadState::kOk; }
+
+bool ModbusHeads::Aimable(int c) const {
+  const hw::HeadLink& l = *links_.at(c);
+  return l.State() == hw::HeadState::kOk && l.Drive() == hw::DriveState::kOk;
+}
+
+bool ParseDriverFault(const std::string& kind, DriverFault* out) {
+  static const std::pair<const char*, DriverFault> kKinds[] = {
+      {"silent", DriverFault::kSilent},   {"disconnect", DriverFault::kDisconnect},
+      {"reset", DriverFault::kReset},     {"disable", DriverFault::kDisable},
+      {"alarm", DriverFault::kAlarm},     {"exception", DriverFault::kException}};
+  for (const auto& [name, f] : kKinds)
+    if (kind == name) {
+      *out = f;
+      return true;
+    }
+  return false;
+}
+
+bool ModbusHeads::InjectFault(int c, DriverFault fault, bool begin, double duration_ms,
+                              std::string* why) {
+  hw::SimDriverServer* s = server(c);
+  if (!s) {
+    *why = "driver faults can be injected into simulated drivers only";
+    return false;
+  }
+  switch (fault) {
+    case DriverFault::kSilent:
+      s->SetFault(begin ? hw::ServerFault::kSilent : hw::ServerFault::kNone);
+      return true;
+    case DriverFault::kDisconnect:
+      s->SetFault(begin ? hw::ServerFault::kDisconnect : hw::ServerFault::kNone);
+      return true;
+    case DriverFault::kException:
+      s->SetFault(begin ? hw::ServerFault::kException : hw::ServerFault::kNone);
+      return true;
+    case DriverFault::kReset:
+      // A power cycle: back after the boot time, and the link re-enables it as it reconnects.
+      if (begin) s->Reset(duration_ms);
+      return true;
+    case DriverFault::kAlarm:
+      if (begin) {
+        s->SetAlarm(hw::Axis::kTilt, 0x31);
+      } else {
+        s->ClearAlarm(hw::Axis::kTilt);
+        links_.at(c)->RequestEnable();  // the operator's re-enable after clearing it
+      }
+      return true;
+    case DriverFault::kDisable: {
+      if (!begin) {
+        links_.at(c)->RequestEnable();
+        return true;
+      }
+      // A second Modbus client turns both servos off behind the link's back.
+      hw::DriverOptions d = links_.at(c)->client().options();
+      hw::DriverClient other(d, hw::RegisterMap::Default());
+      hw::Status st = other.Connect();
+      if (st.ok()) st = other.SetEnabled(hw::Axis::kPan, false);
+      if (st.ok()) st = other.SetEnabled(hw::Axis::kTilt, false);
+      if (!st.ok()) *why = "disabling " + links_.at(c)->camera_id() + "'s driver: " + st.message;
+      return st.ok();
+    }
+  }
+  return false;
 }
 
 int64_t ModbusHeads::fault_count() const {

@@ -1,9 +1,10 @@
-// Pan-tilt heads over Modbus: one hw::HeadLink per camera polled by one hardware thread
-// (hw::HeadPoller), so encoder samples carry host timestamps independent of the frames, and the
-// pipeline takes each head's angle at the exposure time by interpolation. For the simulated studio
-// each link talks to a real libmodbus TCP server on 127.0.0.1 (hw::SimDriverServer) running the
-// motor model in real time; the renderer reads the true angles from those servers, so what the
-// cameras see and what the encoders report come from the same motors.
+// Pan-tilt heads over Modbus: one hw::HeadLink per camera, each polled by its own hardware thread
+// (hw::HeadPoller runs one per link), so encoder samples carry host timestamps independent of
+// the frames, and the pipeline takes each head's angle at the exposure time by interpolation.
+// For the simulated studio each link talks to a real libmodbus TCP server on 127.0.0.1
+// (hw::SimDriverServer) running the motor model in real time; the renderer reads the true angles
+// from those servers, so what the cameras see and what the encoders report come from the same
+// motors.
 #pragma once
 
 #include <memory>
@@ -26,6 +27,11 @@ struct ModbusHeadsOptions {
   double response_timeout_ms = 20.0;
 };
 
+// Faults a simulated driver can be given (testing, demos; --fault-driver).
+enum class DriverFault { kSilent, kDisconnect, kReset, kDisable, kAlarm, kException };
+// "silent", "disconnect", "reset", "disable", "alarm", "exception".
+bool ParseDriverFault(const std::string& kind, DriverFault* fault);
+
 class ModbusHeads : public HeadSystem {
  public:
   // Real drivers: one DriverOptions per camera (the studio YAML's driver blocks).
@@ -46,8 +52,19 @@ class ModbusHeads : public HeadSystem {
   void DrainSamples(int c, std::vector<EncoderSampleRecord>* out) override;
   void Command(int c, double pan_rad, double tilt_rad) override;
   std::string State(int c) const override;
+  // The link is up (HeadLink state ok): the driver answers.
+  bool Responsive(int c) const override;
+  // The link is up and the driver is enabled without alarm (HeadLink::Drive()).
+  bool Aimable(int c) const override;
   int64_t fault_count() const override;
   void Shutdown() override;
+
+  // Simulated drivers only: begins or ends a fault of head c's driver. silent / disconnect /
+  // exception: SimDriverServer::SetFault while it lasts; reset: a reset with a boot time of
+  // duration_ms (it ends by itself); disable: a second Modbus client turns the servos off, and at
+  // the end the link is asked to re-enable; alarm: a tilt alarm, cleared at the end, then
+  // re-enabled. False with *why if not possible.
+  bool InjectFault(int c, DriverFault fault, bool begin, double duration_ms, std::string* why);
 
   // Simulated drivers only: the motors' true angles now (what the renderer uses).
   bool TrueAngles(int c, double* pan_rad, double* tilt_rad) const;
@@ -58,6 +75,7 @@ class ModbusHeads : public HeadSystem {
   ModbusHeads() = default;
   std::vector<std::unique_ptr<hw::SimDriverServer>> servers_;
   std::vector<std::unique_ptr<hw::HeadLink>> links_;
+  // Its one thread per link: a driver that stops answering blocks only its own polls.
   std::unique_ptr<hw::HeadPoller> poller_;
   std::vector<int64_t> drained_until_;
   std::mutex mu_;
