@@ -49,6 +49,13 @@ void BindHw(py::module_& m) {
       .value("UNKNOWN", HeadState::kUnknown)
       .value("RECONNECTING", HeadState::kReconnecting)
       .value("SHUTDOWN", HeadState::kShutdown);
+  py::enum_<DriveState>(m, "DriveState", "What a head's driver reports about its servo")
+      .value("OK", DriveState::kOk)
+      .value("DISABLED", DriveState::kDisabled)
+      .value("ALARM", DriveState::kAlarm)
+      .value("NOT_FOLLOWING", DriveState::kNotFollowing);
+  m.def("drive_state_name", &DriveStateName, py::arg("state"),
+        "'ok', 'disabled', 'alarm' or 'not-following'");
   py::enum_<ServerFault>(m, "ServerFault")
       .value("NONE", ServerFault::kNone)
       .value("SILENT", ServerFault::kSilent)
@@ -224,6 +231,16 @@ void BindHw(py::module_& m) {
       .def("true_angle_rad", &SimDriverServer::true_angle_rad, py::arg("axis"))
       .def("target_rad", &SimDriverServer::target_rad, py::arg("axis"))
       .def("enabled", &SimDriverServer::enabled, py::arg("axis"))
+      .def("reset", &SimDriverServer::Reset, py::arg("boot_ms") = 0.0, GilFree(),
+           "The driver resets: connections dropped, refused for boot_ms, clock from 0, servos off")
+      .def("set_alarm", &SimDriverServer::SetAlarm, py::arg("axis"), py::arg("code"),
+           "An alarm (code 1..65535) on one axis: servo off, enable refused until clear_alarm")
+      .def("clear_alarm", &SimDriverServer::ClearAlarm, py::arg("axis"))
+      .def("set_stuck", &SimDriverServer::SetStuck, py::arg("axis"), py::arg("stuck"),
+           "The axis no longer moves (servo on): a jam, a load beyond the drive's torque")
+      .def("alarm_code", &SimDriverServer::alarm_code, py::arg("axis"))
+      .def("stuck", &SimDriverServer::stuck, py::arg("axis"))
+      .def_property_readonly("num_resets", &SimDriverServer::num_resets)
       .def_property_readonly("num_requests", &SimDriverServer::num_requests);
 
   py::class_<HeadSample>(m, "HeadSample")
@@ -281,7 +298,15 @@ void BindHw(py::module_& m) {
       .def_readwrite("min_pan_rad", &HeadLinkOptions::min_pan_rad)
       .def_readwrite("max_pan_rad", &HeadLinkOptions::max_pan_rad)
       .def_readwrite("min_tilt_rad", &HeadLinkOptions::min_tilt_rad)
-      .def_readwrite("max_tilt_rad", &HeadLinkOptions::max_tilt_rad);
+      .def_readwrite("max_tilt_rad", &HeadLinkOptions::max_tilt_rad)
+      .def_readwrite("max_following_error_rad", &HeadLinkOptions::max_following_error_rad)
+      .def_readwrite("not_following_ms", &HeadLinkOptions::not_following_ms)
+      .def_readwrite("enable_settle_ms", &HeadLinkOptions::enable_settle_ms)
+      .def("check", [](const HeadLinkOptions& o) {
+        std::string why;
+        const bool ok = o.Check(&why);
+        return CheckTuple(ok, why);
+      });
 
   py::class_<HeadLink>(m, "HeadLink", "One camera's pan-tilt head: driver link + ok/unknown/reconnecting state")
       .def(py::init([](std::string id, DriverOptions d, RegisterMap map, HeadLinkOptions o,
@@ -303,21 +328,29 @@ void BindHw(py::module_& m) {
       .def("command", &HeadLink::Command, py::arg("pan_rad"), py::arg("tilt_rad"))
       .def("latest_sample", &HeadLink::LatestSample)
       .def_property_readonly("state", &HeadLink::State)
+      .def_property_readonly("drive", &HeadLink::Drive, "DriveState from the last successful poll")
+      .def_property_readonly("drive_detail", &HeadLink::drive_detail,
+                             "e.g. 'tilt alarm 0x0031', 'pan servo off'; '' when ok")
+      .def("request_enable", &HeadLink::RequestEnable,
+           "An operator's re-enable: the next poll enables both axes")
       .def("angles_at", &HeadLink::AnglesAt, py::arg("t_ns"), py::arg("options") = InterpolationOptions{})
       .def("history", &HeadLink::History)
       .def("shutdown", &HeadLink::Shutdown, GilFree())
       .def_property_readonly("last_error", &HeadLink::last_error)
       .def_property_readonly("num_polls", &HeadLink::num_polls)
       .def_property_readonly("num_faults", &HeadLink::num_faults)
+      .def_property_readonly("num_drive_faults", &HeadLink::num_drive_faults)
       .def_property_readonly("num_failed_attempts", &HeadLink::num_failed_attempts)
       .def_property_readonly("num_log_lines", &HeadLink::num_log_lines);
-  py::class_<HeadPoller>(m, "HeadPoller", "Polls HeadLinks from one C++ thread at a fixed rate")
+  py::class_<HeadPoller>(m, "HeadPoller", "Polls HeadLinks at a fixed rate, one C++ thread per link")
       .def(py::init<std::vector<HeadLink*>, double>(), py::arg("links"), py::arg("rate_hz"),
            py::keep_alive<1, 2>())
       .def("start", &HeadPoller::Start)
       .def("stop", &HeadPoller::Stop, GilFree())
       .def_property_readonly("running", &HeadPoller::running)
-      .def_property_readonly("num_cycles", &HeadPoller::num_cycles)
+      .def_property_readonly("num_links", &HeadPoller::num_links)
+      .def_property_readonly("num_cycles", &HeadPoller::num_cycles, "cycles of the least polled link")
+      .def("link_cycles", &HeadPoller::link_cycles, py::arg("link"))
       .def_property_readonly("num_overruns", &HeadPoller::num_overruns)
       .def_property_readonly("max_cycle_ns", &HeadPoller::max_cycle_ns);
   m.def("steady_now_ns", &SteadyNowNs, "The steady clock HeadLink stamps samples with, ns");
@@ -357,7 +390,8 @@ void BindHw(py::module_& m) {
       .def_readonly("goal_tilt_rad", &HeadCommand::goal_tilt_rad)
       .def_readonly("target_in_world", &HeadCommand::target_in_world)
       .def_readonly("reachable", &HeadCommand::reachable)
-      .def_readonly("mode", &HeadCommand::mode);
+      .def_readonly("mode", &HeadCommand::mode)
+      .def_readonly("available", &HeadCommand::available);
 
   py::class_<TrackingController>(m, "TrackingController",
                                  "Aims every pan-tilt camera at the predicted subject (tracking.h)")
@@ -373,6 +407,10 @@ void BindHw(py::module_& m) {
       .def_property_readonly("options", &TrackingController::options)
       .def("set_latency", &TrackingController::SetLatency, py::arg("latency_s"))
       .def("set_region", &TrackingController::SetRegion, py::arg("camera"), py::arg("region"))
+      .def("set_available", &TrackingController::SetAvailable, py::arg("camera"), py::arg("available"),
+           "False: the head cannot follow (drive fault); it gets no command until True again")
+      .def("available", &TrackingController::available, py::arg("camera"))
+      .def_property_readonly("num_covering", &TrackingController::num_covering)
       .def("update",
            [](TrackingController& c, const Eigen::Ref<const PointsX3>& markers, int64_t t_ns,
               std::optional<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> measured) {
@@ -404,6 +442,8 @@ void BindHw(py::module_& m) {
              const auto n = static_cast<py::ssize_t>(log.size());
              py::array_t<int64_t> t(n);
              py::array_t<int32_t> cam(n), mode(n);
+             py::array_t<bool> available(n);
+             auto av = available.mutable_unchecked<1>();
              py::array_t<double> cmd({n, py::ssize_t{2}}), meas({n, py::ssize_t{2}});
              auto tt = t.mutable_unchecked<1>();
              auto cc = cam.mutable_unchecked<1>();
@@ -415,6 +455,7 @@ void BindHw(py::module_& m) {
                tt(i) = e.timestamp_ns;
                cc(i) = e.camera;
                mm(i) = static_cast<int32_t>(e.mode);
+               av(i) = e.available;
                cd(i, 0) = e.commanded_pan_rad;
                cd(i, 1) = e.commanded_tilt_rad;
                me(i, 0) = e.measured_pan_rad;
@@ -424,11 +465,13 @@ void BindHw(py::module_& m) {
              d["timestamp_ns"] = t;
              d["camera"] = cam;
              d["mode"] = mode;
+             d["available"] = available;
              d["commanded_rad"] = cmd;
              d["measured_rad"] = meas;
              return d;
            },
-           "The log as arrays: timestamp_ns (K,), camera (K,), mode (K,), commanded_rad (K, 2), "
+           "The log as arrays: timestamp_ns (K,), camera (K,), mode (K,), available (K,), "
+           "commanded_rad (K, 2), "
            "measured_rad (K, 2) (NaN where unknown)")
       .def("clear_log", &TrackingController::ClearLog);
 }

@@ -39,6 +39,7 @@ __all__ = [
     "SimDrivers",
     "open_head_links",
     "shutdown_all",
+    "drive_status",
 ]
 
 _TYPES = {"int16": (1, True), "uint16": (1, False), "int32": (2, True), "uint32": (2, False)}
@@ -285,6 +286,9 @@ def head_link_options(cam: CameraConfig, **overrides: Any) -> _core.HeadLinkOpti
         if not hasattr(o, k):
             raise TypeError(f"head_link_options: unknown option {k!r}")
         setattr(o, k, v)
+    ok, why = o.check()
+    if not ok:
+        raise ValueError(f"head_link_options (camera '{cam.id}'): {why}")
     return o
 
 
@@ -370,6 +374,14 @@ def open_head_links(
             d.protocol = _core.ModbusProtocol.TCP
         links.append(_core.HeadLink(cam.id, d, m, head_link_options(cam, **options), log))
     return links
+
+
+def drive_status(link: _core.HeadLink) -> str:
+    """What the head's driver reports, for a status line: ``'ok'``, or the drive state and what
+    is wrong, e.g. ``'alarm: tilt alarm 0x0031'``, ``'disabled: pan servo off'``."""
+    if link.drive == _core.DriveState.OK:
+        return "ok"
+    return f"{_core.drive_state_name(link.drive)}: {link.drive_detail}"
 
 
 def shutdown_all(links: Sequence[_core.HeadLink]) -> list[_core.HwStatus]:

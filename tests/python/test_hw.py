@@ -257,7 +257,102 @@ def test_head_poller_samples_from_its_own_thread():
         time.sleep(0.3)
         poller.stop()
         assert not poller.running
-        assert poller.num_cycles > 50
-        assert all(len(link.history()) == poller.num_cycles for link in links)
+        assert poller.num_links == 2
+        assert poller.num_cycles == min(poller.link_cycles(i) for i in range(2))
+        assert poller.num_cycles > 0
+        # One thread per link: each link's history holds exactly its own cycles' samples.
+        assert all(len(link.history()) == poller.link_cycles(i) for i, link in enumerate(links))
         assert all(link.state == _core.HeadState.OK for link in links)
         hw.shutdown_all(links)
+
+
+def _poll_until_drive(link, want, timeout_s=10.0):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        link.poll(_core.steady_now_ns())
+        if link.drive == want:
+            return True
+        time.sleep(0.001)
+    return False
+
+
+def test_drive_faults_read_back_through_the_binding():
+    cfg = load_studio_config()
+    cfg.cameras = cfg.cameras[:1]
+    cam = cfg.cameras[0]
+    cam.driver.response_timeout_ms = 1000.0
+    lines: list[str] = []
+    with hw.SimDrivers(cfg) as sims:
+        server = sims.servers[cam.id]
+        (link,) = hw.open_head_links(cfg, sims, log=lines.append, backoff_max_ms=40.0)
+        assert link.drive == _core.DriveState.OK and hw.drive_status(link) == "ok"
+        assert _poll_until([link], _core.HeadState.OK, 10.0), link.last_error
+
+        # An alarm: shown with its code, the pose stays known, the link does not clear it.
+        server.set_alarm(_core.Axis.TILT, 0x31)
+        assert server.alarm_code(_core.Axis.TILT) == 0x31
+        assert _poll_until_drive(link, _core.DriveState.ALARM)
+        assert link.drive_detail == "tilt alarm 0x0031"
+        assert hw.drive_status(link) == "alarm: tilt alarm 0x0031"
+        assert link.state == _core.HeadState.OK and link.latest_sample() is not None
+        assert link.num_drive_faults == 1
+        server.clear_alarm(_core.Axis.TILT)
+        assert _poll_until_drive(link, _core.DriveState.DISABLED)
+        assert link.drive_detail == "tilt servo off"
+        assert not server.enabled(_core.Axis.TILT)
+        link.request_enable()
+        assert _poll_until_drive(link, _core.DriveState.OK)
+        assert server.enabled(_core.Axis.TILT)
+
+        # A second Modbus client writes control = disable.
+        register_map = hw.load_register_map(cfg, cam.driver.register_map)
+        other = _core.DriverClient(hw.driver_options(cam, server.port), register_map)
+        assert other.connect().ok
+        assert other.set_enabled(_core.Axis.PAN, False).ok
+        other.close()
+        assert _poll_until_drive(link, _core.DriveState.DISABLED)
+        assert hw.drive_status(link) == "disabled: pan servo off"
+        assert link.num_drive_faults == 2
+        link.request_enable()
+        assert _poll_until_drive(link, _core.DriveState.OK)
+
+        # A reset: the connection drops, the link reconnects and enables the driver again.
+        faults = link.num_faults
+        server.reset(20.0)
+        assert server.num_resets == 1
+        end = time.monotonic() + 10
+        while time.monotonic() < end:
+            link.poll(_core.steady_now_ns())
+            if (
+                link.num_faults == faults + 1
+                and link.state == _core.HeadState.OK
+                and server.enabled(_core.Axis.PAN)
+                and server.enabled(_core.Axis.TILT)
+            ):
+                break
+            time.sleep(0.001)
+        assert link.state == _core.HeadState.OK and server.enabled(_core.Axis.PAN)
+        assert link.drive == _core.DriveState.OK and link.num_drive_faults == 2
+
+        # A stuck axis does not follow its target.
+        server.set_stuck(_core.Axis.PAN, True)
+        assert server.stuck(_core.Axis.PAN)
+        s = link.latest_sample()
+        link.command(s.pan_rad + 0.5, s.tilt_rad)
+        assert _poll_until_drive(link, _core.DriveState.NOT_FOLLOWING)
+        assert link.drive_detail.startswith("pan not following: ")
+        assert "rad off target for" in link.drive_detail
+        server.set_stuck(_core.Axis.PAN, False)
+        assert _poll_until_drive(link, _core.DriveState.OK)
+        assert link.num_drive_faults == 3
+        assert sum("drive ok again" in line for line in lines) == 3, lines
+        hw.shutdown_all([link])
+
+
+def test_drive_options_are_checked():
+    cam = load_studio_config().cameras[0]
+    with pytest.raises(ValueError, match="not_following_ms"):
+        hw.head_link_options(cam, not_following_ms=-1.0)
+    with pytest.raises(ValueError, match="max_following_error_rad"):
+        hw.head_link_options(cam, max_following_error_rad=0.0)
+    assert _core.drive_state_name(_core.DriveState.NOT_FOLLOWING) == "not-following"

@@ -73,3 +73,42 @@ def test_closed_loop_through_modbus_keeps_every_camera_on_the_subject():
     assert log["commanded_rad"].shape == (6 * int(2.5 * rate), 2)
     assert np.isfinite(log["measured_rad"]).all()
     assert set(np.unique(log["mode"])) == {int(_core.TrackMode.TRACKING)}
+
+
+def test_an_unavailable_head_gets_no_command_until_available_again():
+    cfg = load_studio_config()
+    cams = cfg.nominal_cameras()
+    home = np.array([c.home for c in cfg.cameras])
+    ctl = _core.TrackingController([c.head for c in cams], home)
+    rate = cfg.frame_rate_hz
+    k = 0
+
+    def step(centre: np.ndarray, n: int) -> list:
+        nonlocal k
+        cmds = []
+        for _ in range(n):
+            cmds = ctl.update(_body(centre), round(k * 1e9 / rate))
+            k += 1
+        return cmds
+
+    step(np.array([-1000.0, 500.0, 1000.0]), int(rate))
+    assert ctl.num_covering == 6
+    ctl.set_available(2, False)
+    # Plain floats: the commands' entries are views of the controller's own state.
+    frozen = (ctl.commands[2].pan_rad, ctl.commands[2].tilt_rad)
+    before0 = ctl.commands[0].pan_rad
+    ctl.clear_log()
+    cmds = step(np.array([1500.0, -1000.0, 1000.0]), int(rate))
+    assert not cmds[2].available and all(c.available for i, c in enumerate(cmds) if i != 2)
+    assert (cmds[2].pan_rad, cmds[2].tilt_rad) == frozen
+    assert abs(cmds[0].pan_rad - before0) > 0.1  # the others follow the subject
+    assert ctl.num_covering == 5 and not ctl.available(2)
+    log = ctl.log()
+    assert not log["available"][log["camera"] == 2].any()
+    assert log["available"][log["camera"] != 2].all()
+    ctl.set_available(2, True)
+    cmds = step(np.array([1500.0, -1000.0, 1000.0]), int(rate))
+    assert cmds[2].available and ctl.num_covering == 6
+    assert cmds[2].pan_rad != frozen[0]
+    with pytest.raises(ValueError, match="camera 6 out of range"):
+        ctl.set_available(6, False)
