@@ -238,6 +238,22 @@ def test_cut_last_record_is_truncated_at_the_end(recorded, tmp_path):
                              "bytes of an unfinished record ignored"]
 
 
+def test_damaged_last_record_is_not_an_unfinished_write(recorded, tmp_path):
+    # Complete (its length reaches the end of the file) but failing its CRC: damage, reported
+    # as a skipped record, not as the unfinished end of a crash.
+    d0, raw, recs = recorded
+    off, end = recs[-1]
+    bad = bytearray(raw)
+    bad[end - 3] ^= 0x10
+    d = _take_copy(recorded, tmp_path, bytes(bad))
+    st = read_studio_take(d)
+    assert len(st.frames) == len(recs) - 1 and st.truncated_bytes == 0
+    before = read_studio_take(d0).frames[-2].frame_index
+    assert st.warnings() == [f"{d / 'take.ptmt'}: skipped 1 damaged record(s), {end - off} bytes "
+                             f"at byte offset {off} (CRC or framing error), between frame "
+                             f"{before} and the end"]
+
+
 def test_export_of_a_damaged_take_warns_and_keeps_every_other_frame(recorded, tmp_path, capsys):
     d0, raw, recs = recorded
     off, end = recs[10]
