@@ -155,15 +155,27 @@ void SixDXml(const Parameters& p, const ProtocolVersion& v, std::ostringstream& 
 }  // namespace
 
 bool IsSupportedVersion(const ProtocolVersion& v) {
-  auto key = [](const ProtocolVersion& p) { return p.major * 1000 + p.minor; };
-  return key(v) >= key(kMinVersion) && key(v) <= key(kMaxVersion);
+  auto less = [](const ProtocolVersion& a, const ProtocolVersion& b) {
+    return a.major != b.major ? a.major < b.major : a.minor < b.minor;
+  };
+  return !less(v, kMinVersion) && !less(kMaxVersion, v);
 }
 
 bool ParseVersion(const std::string& text, ProtocolVersion* v) {
+  // "<major>.<minor>", each 1..4 decimal digits (sscanf's %d overflows on longer ones).
+  const size_t dot = text.find('.');
+  auto number = [&](size_t from, size_t to, int* out) {
+    if (to <= from || to - from > 4) return false;
+    int n = 0;
+    for (size_t i = from; i < to; ++i) {
+      if (text[i] < '0' || text[i] > '9') return false;
+      n = 10 * n + (text[i] - '0');
+    }
+    *out = n;
+    return true;
+  };
   int major = 0, minor = 0;
-  char tail = 0;
-  if (text.size() > 16 || std::sscanf(text.c_str(), "%d.%d%c", &major, &minor, &tail) != 2) return false;
-  if (major < 0 || minor < 0) return false;
+  if (dot == std::string::npos || !number(0, dot, &major) || !number(dot + 1, text.size(), &minor)) return false;
   *v = {major, minor};
   return true;
 }
@@ -253,10 +265,12 @@ bool ParseStreamFrames(const std::vector<std::string>& args, StreamRequest* r, s
     r->stop = true;
     return true;
   }
-  auto parse_positive = [&](const std::string& s, double* out) {
+  // A number in [lo, hi]: the bounds keep the dispatcher's period (1e6 / Hz, in us) and divisor
+  // counter within integer range.
+  auto parse_in = [&](const std::string& s, double lo, double hi, double* out) {
     char* end = nullptr;
     const double v = std::strtod(s.c_str(), &end);
-    if (s.empty() || *end != '\0' || !(v > 0.0) || !std::isfinite(v)) return false;
+    if (s.empty() || *end != '\0' || !(v >= lo && v <= hi)) return false;
     *out = v;
     return true;
   };
@@ -264,14 +278,17 @@ bool ParseStreamFrames(const std::vector<std::string>& args, StreamRequest* r, s
     r->rate.kind = StreamRate::Kind::kAllFrames;
   } else if (rate.rfind("frequencydivisor:", 0) == 0) {
     r->rate.kind = StreamRate::Kind::kFrequencyDivisor;
-    if (!parse_positive(rate.substr(17), &r->rate.value) || r->rate.value != std::floor(r->rate.value)) {
-      *error = "StreamFrames: bad frequency divisor in " + args[0];
+    if (!parse_in(rate.substr(17), 1.0, kMaxFrequencyDivisor, &r->rate.value) ||
+        r->rate.value != std::floor(r->rate.value)) {
+      *error = "StreamFrames: bad frequency divisor in " + args[0].substr(0, 64) + " (expected a whole number 1.." +
+               std::to_string(static_cast<int64_t>(kMaxFrequencyDivisor)) + ")";
       return false;
     }
   } else if (rate.rfind("frequency:", 0) == 0) {
     r->rate.kind = StreamRate::Kind::kFrequency;
-    if (!parse_positive(rate.substr(10), &r->rate.value)) {
-      *error = "StreamFrames: bad frequency in " + args[0];
+    if (!parse_in(rate.substr(10), kMinStreamFrequencyHz, kMaxStreamFrequencyHz, &r->rate.value)) {
+      *error = "StreamFrames: bad frequency in " + args[0].substr(0, 64) + " (expected " + Num(kMinStreamFrequencyHz) +
+               " to " + Num(kMaxStreamFrequencyHz) + " Hz)";
       return false;
     }
   } else {

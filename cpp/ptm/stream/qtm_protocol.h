@@ -74,8 +74,14 @@ inline constexpr ProtocolVersion kDefaultVersion{1, 25};  // until the client se
 
 // True if min <= v <= max.
 bool IsSupportedVersion(const ProtocolVersion& v);
-// Parses "1.25". Returns false on anything else.
+// Parses "1.25" (each part 1 to 4 digits). Returns false on anything else.
 bool ParseVersion(const std::string& text, ProtocolVersion* v);
+
+// Bounds of StreamFrames Frequency:n (Hz) and FrequencyDivisor:n; outside them the command is
+// answered with an error.
+inline constexpr double kMinStreamFrequencyHz = 1e-3;
+inline constexpr double kMaxStreamFrequencyHz = 1e6;
+inline constexpr double kMaxFrequencyDivisor = 1e6;
 
 // How often a streaming client receives frames.
 struct StreamRate {

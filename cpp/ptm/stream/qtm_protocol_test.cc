@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
+#include <random>
 
 namespace ptm::stream {
 namespace {
@@ -202,6 +205,130 @@ TEST(QtmProtocol, VersionParsingAndRange) {
   EXPECT_FALSE(IsSupportedVersion({2, 0}));
   EXPECT_FALSE(ParseVersion("1.25x", &v));
   EXPECT_FALSE(ParseVersion("banana", &v));
+  // Digits beyond int range were undefined behaviour in sscanf and in the range check.
+  EXPECT_FALSE(ParseVersion("99999999999.1", &v));
+  EXPECT_FALSE(ParseVersion("1.", &v));
+  EXPECT_FALSE(ParseVersion(".25", &v));
+  EXPECT_FALSE(ParseVersion("-1.25", &v));
+  EXPECT_FALSE(IsSupportedVersion({2147483647, 2147483647}));
+  EXPECT_TRUE(IsSupportedVersion(kMaxVersion));
+  EXPECT_FALSE(IsSupportedVersion({kMaxVersion.major, kMaxVersion.minor + 1}));
+}
+
+TEST(QtmProtocol, StreamRatesOutsideTheirBoundsAreRefused) {
+  StreamRequest r;
+  std::string err;
+  for (const char* bad : {"Frequency:1e-300 3D", "Frequency:1e300 3D", "Frequency:inf 3D", "Frequency:nan 3D",
+                          "FrequencyDivisor:1e300 3D", "FrequencyDivisor:18446744073709551616 3D",
+                          "FrequencyDivisor:inf 3D"}) {
+    EXPECT_FALSE(ParseStreamFrames(SplitWords(bad), &r, &err)) << bad;
+    EXPECT_NE(err.find("StreamFrames: bad frequency"), std::string::npos) << err;
+  }
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("Frequency:0.001 3D"), &r, &err)) << err;
+  ASSERT_TRUE(ParseStreamFrames(SplitWords("FrequencyDivisor:1000000 3D"), &r, &err)) << err;
+}
+
+// Seeded random command lines (protocol words, numbers at and beyond every bound, random bytes)
+// through every parsing function the server runs on client input. Each either parses into a
+// value within its documented range or fails with a message; the sanitizer pass makes any
+// overflow or out-of-bounds read here a failure.
+TEST(QtmProtocolFuzz, RandomCommandLinesParseOrSayWhy) {
+  static const char* kWords[] = {
+      "Version", "QTMVersion", "ByteOrder", "GetState", "GetParameters", "StreamFrames", "GetCurrentFrame",
+      "1.25", "1.8", "1.27", "1.28", "0.0", "99999999.1", "2147483647.2147483647", "-1.5", "1.", ".", "1..2",
+      "All", "General", "3D", "6D", "Image", "Skeleton:global", "Calibration", "AllFrames", "Stop",
+      "Frequency:", "Frequency:100", "Frequency:1e-300", "Frequency:1e300", "Frequency:nan", "Frequency:-5",
+      "FrequencyDivisor:4", "FrequencyDivisor:0", "FrequencyDivisor:1e300", "FrequencyDivisor:2.5",
+      "FrequencyDivisor:18446744073709551617", "UDP", "UDP:", "UDP:1", "UDP:65536", "UDP:-1", "UDP:4545",
+      "UDP:127.0.0.1:4545", "UDP:10.0.0.1:4545", "UDP:::", "udp:a:b:c", "3DRes", "3DNoLabels",
+      "3DNoLabelsRes", "6DRes", "6DEuler", "6DEulerRes", "2D", "Analog:1", "", "\t", "\n"};
+  Parameters params;
+  params.frequency_hz = 262;
+  params.labels = {"A", "B<&>\""};
+  params.bones = {{"A", "B<&>\""}};
+  BodyDefinition body;
+  body.name = "p";
+  body.point_names = {"A", "B<&>\"", "C"};
+  body.points_mm = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  params.bodies = {body};
+  std::mt19937_64 rng(21);
+  auto pick = [&](size_t n) { return static_cast<size_t>(rng() % n); };
+  constexpr size_t kNumWords = sizeof kWords / sizeof kWords[0];
+  int parsed = 0, refused = 0;
+  for (int iter = 0; iter < 20000; ++iter) {
+    std::string line;
+    const size_t n = pick(6);
+    for (size_t w = 0; w < n; ++w) {
+      if (pick(8) == 0) {
+        for (size_t b = pick(12); b > 0; --b) line += static_cast<char>(rng() & 0xff);
+      } else {
+        line += kWords[pick(kNumWords)];
+      }
+      line += " \t\n"[pick(3)];
+    }
+    const std::vector<std::string> words = SplitWords(line);
+    for (const std::string& w : words) {
+      ASSERT_FALSE(w.empty());
+      ASSERT_TRUE(std::none_of(w.begin(), w.end(), [](char c) { return std::isspace(static_cast<unsigned char>(c)); }));
+    }
+    std::string err;
+    ProtocolVersion v;
+    for (const std::string& w : words) {
+      if (ParseVersion(w, &v)) {
+        ASSERT_GE(v.major, 0);
+        ASSERT_LE(v.major, 9999);
+        ASSERT_GE(v.minor, 0);
+        ASSERT_LE(v.minor, 9999);
+        (void)IsSupportedVersion(v);
+      }
+    }
+    StreamRequest r;
+    err.clear();
+    if (ParseStreamFrames(words, &r, &err)) {
+      ++parsed;
+      if (!r.stop) {
+        ASSERT_FALSE(r.components.empty()) << line;
+        for (ComponentType c : r.components) ASSERT_STRNE(ComponentName(c), "?") << line;
+        if (r.rate.kind == StreamRate::Kind::kFrequency) {
+          ASSERT_GE(r.rate.value, kMinStreamFrequencyHz) << line;
+          ASSERT_LE(r.rate.value, kMaxStreamFrequencyHz) << line;
+        } else if (r.rate.kind == StreamRate::Kind::kFrequencyDivisor) {
+          ASSERT_GE(r.rate.value, 1.0) << line;
+          ASSERT_LE(r.rate.value, kMaxFrequencyDivisor) << line;
+          ASSERT_EQ(r.rate.value, std::floor(r.rate.value)) << line;
+        }
+        if (r.udp) {
+          ASSERT_GT(r.udp_port, 0) << line;
+        }
+      }
+    } else {
+      ++refused;
+      ASSERT_FALSE(err.empty()) << line;
+    }
+    std::vector<ComponentType> comps;
+    err.clear();
+    if (!ParseComponents(words, 1, &comps, &err)) {
+      ASSERT_FALSE(err.empty()) << line;
+    }
+    std::vector<std::string> sections;
+    for (size_t i = 1; i < words.size(); ++i) sections.push_back(ToLower(words[i]));
+    std::string xml;
+    err.clear();
+    if (ParametersXml(params, sections, pick(2) ? kDefaultVersion : ProtocolVersion{1, 19}, &xml, &err)) {
+      ASSERT_EQ(xml.rfind("<QTM_Parameters_Ver_", 0), 0u);
+    } else {
+      ASSERT_FALSE(err.empty()) << line;
+    }
+    const std::string reply = MakeStringPacket(PacketType::kError, err);
+    ASSERT_EQ(U32(reply, 0), reply.size());
+    uint16_t port = 0;
+    if (ParseDiscoveryRequest(line.data(), line.size(), &port)) {
+      ASSERT_NE(port, 0);
+    }
+  }
+  // The generator reaches both outcomes (a generator that only makes garbage tests nothing).
+  EXPECT_GT(parsed, 100);
+  EXPECT_GT(refused, 100);
 }
 
 TEST(QtmProtocol, ParametersXmlHasLabelsBonesAndVersionedBodies) {

@@ -425,6 +425,95 @@ TEST_F(ServerTest, CommandFloodDoesNotStarveOtherClients) {
   EXPECT_GT(server_->Stats().commands, 10000u);
 }
 
+// Seeded random sessions on the command port: each client sends a few packets (grammar-built
+// commands with arguments at and beyond every bound, random text, random bytes, bad sizes and
+// types, packets cut short), then "QTMVersion". The server must answer it or close the
+// connection (a stalled or violating client is dropped), never hang, and stay up for the next
+// client. Bounds are generous (seconds) and only catch a hang; nothing here measures speed.
+TEST(ServerFuzz, RandomSessionsAreAnsweredOrClosedAndTheServerStaysUp) {
+  ServerOptions o = TestOptions();
+  o.partial_packet_timeout_ms = 50;  // packets cut short are dropped quickly
+  Server server(o);
+  std::string err;
+  ASSERT_TRUE(server.Start(&err)) << err;
+  server.SetParameters(TwoMarkersOneBody());
+  server.Publish(MakeFrame(1, 2));  // so that GetCurrentFrame has data
+  static const char* kCommands[] = {"Version", "QTMVersion", "ByteOrder", "GetState", "GetLastEvent",
+                                    "GetParameters", "StreamFrames", "GetCurrentFrame", "TakeControl",
+                                    "Start", "Quit", "Bogus", "version", "streamframes", "Disconnect"};
+  static const char* kArgs[] = {
+      "1.25", "1.8", "1.99", "99999999.1", "2147483647.2147483647", "-1.5", "All", "General", "3D", "6D",
+      "Image", "Skeleton:global", "AllFrames", "Stop", "Frequency:1e-300", "Frequency:1e300",
+      "Frequency:nan", "FrequencyDivisor:0", "FrequencyDivisor:1e300", "FrequencyDivisor:3", "UDP:",
+      "UDP:65536", "UDP:127.0.0.1:9", "UDP:10.0.0.1:9", "UDP:::", "3DRes", "6DEulerRes", "3DNoLabels", "2D"};
+  std::mt19937_64 rng(2121);
+  auto pick = [&](size_t n) { return static_cast<size_t>(rng() % n); };
+  auto packet = [](uint32_t size, uint32_t type, const std::string& body) {
+    std::string p(8, '\0');
+    std::memcpy(&p[0], &size, 4);
+    std::memcpy(&p[4], &type, 4);
+    return p + body;
+  };
+  int answered = 0, closed = 0;
+  for (int session = 0; session < 150; ++session) {
+    TestClient c(server.command_port());
+    ASSERT_TRUE(c.connected()) << "session " << session << ": the server stopped accepting";
+    ASSERT_EQ(c.Read(5000ms).type, 1u) << "session " << session << ": no welcome";
+    std::string sent;
+    for (size_t k = 1 + pick(3); k > 0; --k) {
+      std::string text;
+      switch (pick(8)) {
+        case 0: {  // random bytes, no framing
+          for (size_t b = 1 + pick(40); b > 0; --b) text += static_cast<char>(rng() & 0xff);
+          sent += text;
+          continue;
+        }
+        case 1:  // a size out of range or below the header
+          sent += packet(pick(2) ? static_cast<uint32_t>(pick(8)) : 0x7fffffffu + static_cast<uint32_t>(pick(9)), 1,
+                         "Version");
+          continue;
+        case 2:  // an unknown or server-to-client packet type
+          sent += packet(8 + 4, static_cast<uint32_t>(pick(2) ? 3 + pick(6) : rng()), "abcd");
+          continue;
+        case 3:  // framed random text, with NULs inside
+          for (size_t b = pick(60); b > 0; --b) text += static_cast<char>(rng() & 0xff);
+          break;
+        default:  // a command from the grammar
+          text = kCommands[pick(sizeof kCommands / sizeof kCommands[0])];
+          for (size_t a = pick(4); a > 0; --a) text += std::string(" ") + kArgs[pick(sizeof kArgs / sizeof kArgs[0])];
+      }
+      text += '\0';
+      const uint32_t type = pick(10) == 0 ? 2u : 1u;  // XML packets are refused
+      std::string p = packet(static_cast<uint32_t>(8 + text.size()), type, text);
+      if (pick(12) == 0) p.resize(pick(p.size()));  // cut short: the rest never comes
+      sent += p;
+    }
+    c.SendRaw(sent);
+    c.Command("QTMVersion");
+    bool done = false;
+    while (!done) {
+      const Packet p = c.Read(5000ms);
+      ASSERT_NE(p.type, 99u) << "session " << session << ": neither answered nor closed";
+      if (p.type == 98) {
+        ++closed;
+        done = true;
+      } else {
+        ASSERT_LE(p.type, 6u) << "session " << session;
+        if (p.type == 1 && Text(p).rfind("QTM Version is", 0) == 0) {
+          ++answered;
+          done = true;
+        }
+      }
+    }
+  }
+  EXPECT_GT(answered, 20);  // both outcomes were reached
+  EXPECT_GT(closed, 20);
+  TestClient after(server.command_port());
+  Handshake(after);
+  EXPECT_TRUE(server.running());
+  EXPECT_EQ(server.Stats().clients_accepted, 151u);
+}
+
 TEST(ServerStall, ClientStuckMidPacketIsDropped) {
   ServerOptions o = TestOptions();
   o.partial_packet_timeout_ms = 200;
