@@ -329,7 +329,9 @@ int Run(const py::dict& spec) {
         return 1;
       }
       studio::ModbusHeads* mh = modbus.get();
-      s->SetExternalHeads([mh](int c, double* p, double* t) { return mh->TrueAngles(c, p, t); });
+      s->SetExternalHeads([mh](int c, int64_t t_ns, double* p, double* t) {
+        return mh->TrueAnglesAt(c, t_ns, p, t);
+      });
       heads = mh;
     }
     source = std::move(s);

@@ -91,6 +91,7 @@ SimDriverServer::SimDriverServer(SimDriverServerOptions options, RegisterMap map
   std::string why;
   if (!options_.Check(&why)) throw std::invalid_argument("SimDriverServer: " + why);
   if (!map_.Check(&why)) throw std::invalid_argument("SimDriverServer: register map: " + why);
+  unit_.KeepHistory(kTrueAngleHistoryNs);
   const int nh = MappingSize(map_, RegisterTable::kHolding);
   const int ni = MappingSize(map_, RegisterTable::kInput);
   for (int a = 0; a < 2; ++a) {
@@ -192,6 +193,16 @@ void SimDriverServer::AdvanceWall() {
   if (!options_.realtime) return;
   std::lock_guard<std::mutex> lock(mutex_);
   unit_.AdvanceTo(SteadyNowNs() - start_ns_);
+}
+
+bool SimDriverServer::TrueAnglesAt(int64_t t_ns, double* pan_rad, double* tilt_rad) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  int64_t t = t_ns;
+  if (options_.realtime) {
+    t = t_ns - start_ns_;
+    unit_.AdvanceTo(std::min(t, SteadyNowNs() - start_ns_));  // never ahead of the wall clock
+  }
+  return unit_.AnglesAt(t, pan_rad, tilt_rad);
 }
 
 void SimDriverServer::DoReset() {

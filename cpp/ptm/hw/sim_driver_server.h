@@ -102,6 +102,11 @@ class SimDriverServer {
   // Real-time mode: advances the motors to the wall clock now, whatever the server thread's
   // schedule (a renderer reading the true angles needs them at this instant).
   void AdvanceToNow() { AdvanceWall(); }
+  // The true angles at a past steady-clock time (real-time mode; simulated time in lock-step
+  // mode), exact although the motors may have advanced past it: a late renderer draws the pose at
+  // the exposure time. False (NaN) if t_ns is older than kTrueAngleHistoryNs or still ahead.
+  bool TrueAnglesAt(int64_t t_ns, double* pan_rad, double* tilt_rad);
+  static constexpr int64_t kTrueAngleHistoryNs = 1'000'000'000;
   // Lock-step mode: advances both motors to simulated time t_ns (no-op if already past).
   void AdvanceTo(int64_t t_ns);
   // Simulated time of the motors, ns since Start (real-time mode) or as advanced.

@@ -7,6 +7,6 @@ ptm_add_library(studio
 target_include_directories(ptm_studio SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 ptm_add_test(studio_test
-  SRCS bounded_queue_test.cc latency_test.cc take_writer_test.cc pipeline_test.cc
+  SRCS bounded_queue_test.cc latency_test.cc take_writer_test.cc pipeline_test.cc sim_heads_test.cc
     head_health_test.cc
   DEPS ptm_studio)

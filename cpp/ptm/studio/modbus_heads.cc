@@ -185,4 +185,9 @@ bool ModbusHeads::TrueAngles(int c, double* pan, double* tilt) const {
   return true;
 }
 
+bool ModbusHeads::TrueAnglesAt(int c, int64_t t_ns, double* pan, double* tilt) const {
+  if (c >= static_cast<int>(servers_.size())) return false;
+  return servers_[c]->TrueAnglesAt(t_ns, pan, tilt);
+}
+
 }  // namespace ptm::studio

@@ -66,8 +66,11 @@ class ModbusHeads : public HeadSystem {
   // re-enabled. False with *why if not possible.
   bool InjectFault(int c, DriverFault fault, bool begin, double duration_ms, std::string* why);
 
-  // Simulated drivers only: the motors' true angles now (what the renderer uses).
+  // Simulated drivers only: the motors' true angles now.
   bool TrueAngles(int c, double* pan_rad, double* tilt_rad) const;
+  // ... at steady-clock time t_ns, even if the motors have run past it (what the renderer uses:
+  // the pose at the exposure time, however late the render).
+  bool TrueAnglesAt(int c, int64_t t_ns, double* pan_rad, double* tilt_rad) const;
   hw::SimDriverServer* server(int c) { return c < static_cast<int>(servers_.size()) ? servers_[c].get() : nullptr; }
   hw::HeadLink* link(int c) { return links_.at(c).get(); }
 

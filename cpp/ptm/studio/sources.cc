@@ -68,13 +68,18 @@ bool SimStudioSource::Next(SourceFrame* f) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (external_) {
-      // The exposure is now: a renderer that runs late must not pair angles read now with the
-      // nominal frame time (the encoders would disagree with the image).
+      // The exposure is now; the heads are drawn at their pose at this instant, however late the
+      // reading of the angles comes (a preempted source thread).
       exposure_wall_ns = NowNs();
+      if (render_delay_hook_) render_delay_hook_(k, exposure_wall_ns);
       const int64_t t_k = studio_->FrameTimestampNs(k);
       for (int c = 0; c < num_cameras(); ++c) {
         double pan, tilt;
-        if (external_(c, &pan, &tilt)) studio_->unit(c).Reset(pan, tilt, t_k);
+        if (external_(c, exposure_wall_ns, &pan, &tilt)) {
+          studio_->unit(c).Reset(pan, tilt, t_k);
+        } else {
+          ++stale_head_frames_;
+        }
       }
     }
     log_.clear();

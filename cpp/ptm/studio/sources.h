@@ -112,16 +112,24 @@ class SimStudioSource : public FrameSource, public HeadSystem {
 
   int num_motion_frames() const { return num_motion_frames_; }
 
-  // Renders with the head angles `angles(camera, &pan, &tilt)` reads at each frame (the motors of
-  // simulated Modbus drivers) instead of the studio's own motors; frame timestamps are then on
-  // the steady clock like the drivers' encoder samples (paced sources only). Commands must go to
-  // the drivers, not to this source.
-  void SetExternalHeads(std::function<bool(int, double*, double*)> angles) {
-    external_ = std::move(angles);
+  // Renders with the head angles `angles(camera, t_ns, &pan, &tilt)` gives at each frame's
+  // exposure time t_ns (the motors of simulated Modbus drivers) instead of the studio's own
+  // motors; frame timestamps are then on the steady clock like the drivers' encoder samples
+  // (paced sources only). Commands must go to the drivers, not to this source.
+  using ExternalHeads = std::function<bool(int camera, int64_t t_ns, double* pan_rad, double* tilt_rad)>;
+  void SetExternalHeads(ExternalHeads angles) { external_ = std::move(angles); }
+  // Testing: called with the frame index and exposure time after the exposure time is taken and
+  // before the heads are read (to stand for a starved source thread).
+  void SetRenderDelayHook(std::function<void(int64_t, int64_t)> hook) {
+    render_delay_hook_ = std::move(hook);
   }
+  // Camera-frames whose head angles could not be had at the exposure time (drawn at the last).
+  int64_t stale_head_frames() const { return stale_head_frames_; }
 
  private:
-  std::function<bool(int, double*, double*)> external_;
+  ExternalHeads external_;
+  std::function<void(int64_t, int64_t)> render_delay_hook_;
+  std::atomic<int64_t> stale_head_frames_{0};
   std::unique_ptr<sim::SimStudio> studio_;
   std::vector<double> motion_;
   int num_markers_;

@@ -1,0 +1,108 @@
+// The simulated studio with its heads behind simulated Modbus drivers: a render that comes late
+// (a starved source thread, injected) still draws each head at its pose at the frame's exposure
+// time, the time the frame is stamped with and the pipeline takes the encoders at.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "ptm/studio/latency.h"
+#include "ptm/studio/modbus_heads.h"
+#include "ptm/studio/sources.h"
+
+namespace ptm::studio {
+namespace {
+
+std::vector<Camera> Cameras(int n) {
+  std::vector<Camera> cams;
+  for (int i = 0; i < n; ++i) {
+    const double ang = M_PI / 4 + i * M_PI / 2;
+    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
+    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
+    Intrinsics in;
+    in.alpha = 600;
+    Camera c("cam" + std::to_string(i), in, h);
+    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
+    c.SetAngles(a.pan, a.tilt);
+    cams.push_back(c);
+  }
+  return cams;
+}
+
+// Calls `done` every 0.2 ms until it returns true or 10 s pass.
+bool WaitFor(const std::function<bool()>& done) {
+  const int64_t end = NowNs() + 10'000'000'000;
+  while (NowNs() < end) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  return done();
+}
+
+TEST(SimStudioSource, ALateRenderDrawsTheHeadsAtTheExposureTime) {
+  const int n = 2;
+  std::vector<Camera> cams = Cameras(n);
+  std::vector<sim::MotorPair> motors(n);
+  for (auto& m : motors) m.pan.max_velocity_rad_s = m.tilt.max_velocity_rad_s = 1.0;  // slow moves
+  std::vector<Eigen::Vector2d> home;
+  std::vector<std::string> ids;
+  for (const auto& c : cams) {
+    home.emplace_back(c.pan(), c.tilt());
+    ids.push_back(c.id());
+  }
+  std::string why;
+  auto heads = ModbusHeads::Simulated(ids, motors, home, cams, {}, &why);
+  ASSERT_TRUE(heads) << why;
+  heads->Start();
+  // Each head on a 1 rad pan move lasting about a second.
+  for (int c = 0; c < n; ++c) heads->Command(c, home[c].x() + 1.0, home[c].y());
+  for (int c = 0; c < n; ++c) {
+    ASSERT_TRUE(WaitFor([&] {
+      return std::abs(heads->server(c)->true_angle_rad(hw::Axis::kPan) - home[c].x()) > 0.01;
+    })) << "head " << c << " never started its move";
+  }
+
+  sim::SimStudioOptions so;
+  auto studio = std::make_unique<sim::SimStudio>(cams, motors, home, so);
+  std::vector<double> motion = {0.0, 0.0, 1000.0};  // one marker at the aim point
+  SimStudioSource source(std::move(studio), motion, 1, /*paced=*/false, /*max_frames=*/3);
+  ModbusHeads* mh = heads.get();
+  source.SetExternalHeads([mh](int c, int64_t t_ns, double* p, double* t) {
+    return mh->TrueAnglesAt(c, t_ns, p, t);
+  });
+  // The starved source thread: the pose at the exposure is noted, then the render waits until
+  // every head has moved on by 5 mrad (at 1 rad/s, 5 ms or more late).
+  std::vector<std::vector<double>> at_exposure_pan(3, std::vector<double>(n, NAN));
+  source.SetRenderDelayHook([&](int64_t k, int64_t exposure_ns) {
+    for (int c = 0; c < n; ++c) {
+      double p = NAN, t = NAN;
+      ASSERT_TRUE(mh->TrueAnglesAt(c, exposure_ns, &p, &t));
+      at_exposure_pan[k][c] = p;
+    }
+    for (int c = 0; c < n; ++c) {
+      ASSERT_TRUE(WaitFor([&] {
+        double p, t;
+        mh->TrueAngles(c, &p, &t);
+        return std::abs(p - at_exposure_pan[k][c]) > 5e-3;
+      })) << "head " << c << " stopped moving";
+    }
+  });
+  SourceFrame f;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(source.Next(&f));
+    ASSERT_TRUE(f.truth);
+    for (int c = 0; c < n; ++c) {
+      double now_pan, now_tilt;
+      mh->TrueAngles(c, &now_pan, &now_tilt);
+      EXPECT_GT(std::abs(now_pan - at_exposure_pan[k][c]), 5e-3) << "frame " << k << " head " << c;
+      // Drawn at the pose of the exposure time, not at the pose of the (late) render.
+      EXPECT_NEAR(f.truth->cameras[c].pan_rad, at_exposure_pan[k][c], 1e-9) << "frame " << k << " head " << c;
+    }
+  }
+  EXPECT_EQ(source.stale_head_frames(), 0);
+  heads->Shutdown();
+}
+
+}  // namespace
+}  // namespace ptm::studio
