@@ -101,6 +101,33 @@ std::string Text(const Packet& p) {
   return s;
 }
 
+// Returns once the server has handled every command `c` sent before, and dispatched every frame
+// published before: it answers one client's commands in order, and a frame published before a
+// command was read is dispatched at the latest on the loop after it. Returns the packets that
+// came first (without the two "ByteOrder" replies). No sleep, whatever the machine's load.
+std::vector<Packet> Drain(TestClient& c) {
+  std::vector<Packet> before;
+  for (int round = 0; round < 2; ++round) {
+    c.Command("ByteOrder");
+    for (;;) {
+      const Packet p = c.Read(10000ms);
+      if (p.type == 99 || p.type == 98) {
+        ADD_FAILURE() << (p.type == 99 ? "no answer to ByteOrder" : "closed before ByteOrder was answered");
+        return before;
+      }
+      if (p.type == 1 && Text(p) == "Byte order is little endian") break;
+      before.push_back(p);
+    }
+  }
+  return before;
+}
+
+int CountData(const std::vector<Packet>& packets) {
+  int n = 0;
+  for (const Packet& p : packets) n += p.type == 3;
+  return n;
+}
+
 uint32_t FrameNumber(const Packet& p) {
   uint32_t f;
   std::memcpy(&f, p.body.data() + 8, 4);
@@ -195,7 +222,7 @@ TEST_F(ServerTest, StreamsEveryFrameOverTcpWithThePublishersNumbers) {
   TestClient c(server_->command_port());
   Handshake(c);
   c.Command("StreamFrames AllFrames 3D 6D");
-  std::this_thread::sleep_for(50ms);
+  Drain(c);
   for (uint32_t n = 100; n < 120; ++n) server_->Publish(MakeFrame(n));
   for (uint32_t n = 100; n < 120; ++n) {
     Packet p = c.ReadReply();
@@ -203,9 +230,9 @@ TEST_F(ServerTest, StreamsEveryFrameOverTcpWithThePublishersNumbers) {
     EXPECT_EQ(FrameNumber(p), n);
   }
   c.Command("StreamFrames Stop");
-  std::this_thread::sleep_for(50ms);
+  Drain(c);
   server_->Publish(MakeFrame(200));
-  EXPECT_EQ(c.ReadReply(300ms).type, 99u);  // nothing after Stop
+  EXPECT_EQ(CountData(Drain(c)), 0);  // nothing after Stop
 }
 
 TEST_F(ServerTest, FrequencyDivisorAndFrequencyThinTheStream) {
@@ -214,20 +241,16 @@ TEST_F(ServerTest, FrequencyDivisorAndFrequencyThinTheStream) {
   Handshake(b);
   a.Command("StreamFrames FrequencyDivisor:4 3D");
   b.Command("StreamFrames Frequency:25 3D");  // frames are 10 ms apart -> every 4th
-  std::this_thread::sleep_for(50ms);
+  Drain(a);
+  Drain(b);
   for (uint32_t n = 0; n < 40; ++n) server_->Publish(MakeFrame(n));
   int got_a = 0, got_b = 0;
-  for (;;) {
-    Packet p = a.ReadReply(300ms);
-    if (p.type != 3) break;
+  for (const Packet& p : Drain(a)) {
+    if (p.type != 3) continue;
     EXPECT_EQ(FrameNumber(p) % 4, 0u);
     ++got_a;
   }
-  for (;;) {
-    Packet p = b.ReadReply(300ms);
-    if (p.type != 3) break;
-    ++got_b;
-  }
+  got_b = CountData(Drain(b));
   EXPECT_EQ(got_a, 10);
   EXPECT_EQ(got_b, 10);
 }
@@ -243,7 +266,7 @@ TEST_F(ServerTest, StreamsOverUdpToTheClientsAddress) {
   TestClient c(server_->command_port());
   Handshake(c);
   c.Command("StreamFrames AllFrames UDP:" + std::to_string(ntohs(a.sin_port)) + " 3DRes 6DEuler");
-  std::this_thread::sleep_for(50ms);
+  Drain(c);
   for (uint32_t n = 1; n <= 5; ++n) server_->Publish(MakeFrame(n));
   for (uint32_t n = 1; n <= 5; ++n) {
     pollfd pfd{udp, POLLIN, 0};
@@ -273,7 +296,7 @@ TEST_F(ServerTest, GetCurrentFrameBeforeAndAfterData) {
   c.Command("GetCurrentFrame 3D");
   EXPECT_EQ(c.ReadReply().type, 4u);  // no more data
   server_->Publish(MakeFrame(7));
-  std::this_thread::sleep_for(50ms);
+  Drain(c);  // frame 7 is dispatched, so it is the latest
   c.Command("GetCurrentFrame 3D 6DRes");
   Packet p = c.ReadReply();
   ASSERT_EQ(p.type, 3u);
@@ -306,43 +329,29 @@ TEST_F(ServerTest, MismatchedFramesAreRejectedAndCounted) {
 }
 
 TEST_F(ServerTest, SlowClientDropsOldestAndNeverSlowsThePublisherOrOthers) {
-  // A client that streams big frames but never reads.
+  // A client that streams big frames but never reads, beside one that reads every frame. The
+  // publisher goes in lockstep with the reading client (so its own pace never matters); the
+  // slow one's queue fills and drops oldest-first. Publish's latency is in stream_benchmark.
   TestClient slow(server_->command_port());
   Handshake(slow);
   slow.Command("StreamFrames AllFrames 3DNoLabels");
+  Drain(slow);
   TestClient fast(server_->command_port());
   Handshake(fast);
   fast.Command("StreamFrames AllFrames 3D");
-  std::this_thread::sleep_for(50ms);
+  Drain(fast);
   const int kFrames = 600;
-  double worst_us = 0;
-  std::atomic<int> fast_got{0};
-  std::atomic<bool> in_order{true};
-  std::thread reader([&] {
-    uint32_t expect = 0;
-    for (;;) {
-      Packet p = fast.ReadReply(1000ms);
-      if (p.type != 3) break;
-      if (FrameNumber(p) != expect++) in_order = false;
-      if (++fast_got == kFrames) break;
-    }
-  });
   for (int n = 0; n < kFrames; ++n) {
-    const Frame f = MakeFrame(static_cast<uint32_t>(n), 2000);  // ~32 kB per packet for the slow client
-    const auto t0 = std::chrono::steady_clock::now();
-    server_->Publish(f);
-    worst_us = std::max(worst_us, std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-    std::this_thread::sleep_for(2ms);  // ~500 fps, twice the studio's rate
+    server_->Publish(MakeFrame(static_cast<uint32_t>(n), 2000));  // ~32 kB per packet for the slow client
+    const Packet p = fast.ReadReply(10000ms);
+    ASSERT_EQ(p.type, 3u) << "frame " << n;
+    ASSERT_EQ(FrameNumber(p), static_cast<uint32_t>(n));
   }
-  reader.join();
-  EXPECT_TRUE(in_order);
-  EXPECT_EQ(fast_got, kFrames);
-  // Publish copies the frame (4000 unlabeled markers) and never waits for the network.
-  EXPECT_LT(worst_us, 20000.0);
   const auto clients = server_->Clients();
   ASSERT_EQ(clients.size(), 2u);
   EXPECT_GT(clients[0].frames_dropped, 0u);
   EXPECT_EQ(clients[1].frames_dropped, 0u);
+  EXPECT_EQ(clients[1].frames_sent, static_cast<uint64_t>(kFrames));
   EXPECT_EQ(server_->Stats().ingress_dropped, 0u);
 }
 
@@ -355,10 +364,10 @@ TEST_F(ServerTest, GarbageHugeAndTruncatedPacketsDropOnlyThatClient) {
   for (int k = 0; k < 20; ++k) {
     TestClient bad(server_->command_port());
     ASSERT_TRUE(bad.connected());
-    std::string junk(1 + rng() % 300, '\0');
+    std::string junk(8 + rng() % 300, '\0');  // at least a header, so it is judged at once
     for (char& ch : junk) ch = static_cast<char>(rng());
     bad.SendRaw(junk);
-    if (bad.ClosedWithin(200ms)) ++dropped;
+    if (bad.ClosedWithin(10000ms)) ++dropped;  // a bound on a hang only
   }
   {  // a header claiming 2 GB
     TestClient bad(server_->command_port());
@@ -381,7 +390,8 @@ TEST_F(ServerTest, GarbageHugeAndTruncatedPacketsDropOnlyThatClient) {
     std::memcpy(&h[4], &type, 4);
     bad.SendRaw(h + "StreamFr");
   }
-  EXPECT_GE(dropped, 15);  // almost any random header is invalid; a few may wait for more bytes
+  // Each is dropped: an invalid header at once, a valid one as stalled mid-packet.
+  EXPECT_EQ(dropped, 20);
   for (uint32_t n = 0; n < 10; ++n) server_->Publish(MakeFrame(n));
   for (uint32_t n = 0; n < 10; ++n) {
     Packet p = good.ReadReply();
@@ -395,6 +405,7 @@ TEST_F(ServerTest, CommandFloodDoesNotStarveOtherClients) {
   TestClient good(server_->command_port());
   Handshake(good);
   good.Command("StreamFrames AllFrames 3D");
+  Drain(good);
   TestClient flood(server_->command_port());
   ASSERT_TRUE(flood.connected());
   std::string burst;
@@ -410,19 +421,22 @@ TEST_F(ServerTest, CommandFloodDoesNotStarveOtherClients) {
   std::thread flooder([&] {
     while (!stop) flood.SendRaw(burst);
   });
-  std::this_thread::sleep_for(50ms);
+  // Frames go out once the flood is in full flow (counted by the server, not timed).
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (server_->Stats().commands < 10000u && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(1ms);
+  ASSERT_GE(server_->Stats().commands, 10000u);
   for (uint32_t n = 0; n < 100; ++n) {
     server_->Publish(MakeFrame(n));
     std::this_thread::sleep_for(2ms);
   }
   for (uint32_t n = 0; n < 100; ++n) {
-    Packet p = good.ReadReply();
+    Packet p = good.ReadReply(10000ms);
     ASSERT_EQ(p.type, 3u) << "frame " << n;
     EXPECT_EQ(FrameNumber(p), n);
   }
   stop = true;
   flooder.join();
-  EXPECT_GT(server_->Stats().commands, 10000u);
 }
 
 // Seeded random sessions on the command port: each client sends a few packets (grammar-built
