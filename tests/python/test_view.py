@@ -128,8 +128,9 @@ def test_snapshot_writes_a_png(tmp_path, data_dir, capsys):
     img = mpimg.imread(out)
     assert img.shape[0] > 200 and img.shape[1] > 400
     assert img[..., :3].std() > 0.05  # not a blank canvas
-    with pytest.raises(ValueError, match="frame 9999"):
-        cli.main(["snapshot", str(data_dir / TAKE), "--frame", "9999", "--out", str(out)])
+    assert cli.main(["snapshot", str(data_dir / TAKE), "--frame", "9999", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "ptmocap snapshot: error: --frame: frame 9999 is not in" in err and "Traceback" not in err
 
 
 def test_view_connect_cli_saves_a_live_recording(tmp_path, data_dir, capsys):

@@ -26,6 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from ..errors import ConfigError
     from ..io import read_take
     from ..io.atomic import check_output_folder
     from ..view import snapshot_png
@@ -33,6 +34,9 @@ def run(args: argparse.Namespace) -> int:
     check_output_folder(args.out)
     take = read_take(args.take)
     k = take.num_frames // 2 if args.frame is None else args.frame
+    if not 0 <= k < take.num_frames:
+        raise ConfigError("--frame", f"frame {k} is not in {args.take} "
+                          f"(it has frames 0..{take.num_frames - 1})")
     title = f"{Path(args.take).name}, frame {take.first_frame + k}"
     out = snapshot_png(take, args.out, frame=k, config=args.config, dpi=args.dpi, title=title)
     print(f"snapshot: {out}")
