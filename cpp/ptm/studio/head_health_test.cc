@@ -130,11 +130,16 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
     ids.push_back(c.id());
   }
   std::string why;
-  auto heads = ModbusHeads::Simulated(ids, motors, home, cams, {}, &why);
+  // A response timeout far beyond any scheduling delay of a loaded machine: the only driver
+  // faults here are the injected ones (a silent driver is still caught at once by the pipeline,
+  // which waits for it at most its own bound).
+  ModbusHeadsOptions ho;
+  ho.response_timeout_ms = 1000.0;
+  auto heads = ModbusHeads::Simulated(ids, motors, home, cams, ho, &why);
   ASSERT_TRUE(heads) << why;
   heads->Start();
   for (int c = 0; c < n; ++c) {
-    const int64_t end = NowNs() + 10'000'000'000;
+    const int64_t end = NowNs() + 30'000'000'000;
     while (heads->State(c) != "ok" && NowNs() < end) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     ASSERT_EQ(heads->State(c), "ok") << "head " << c << " did not come up";
   }
@@ -161,18 +166,31 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
   // unknown as soon as the exposure is beyond its last sample by the extrapolation bound.
   o.max_encoder_gap_ms = 1000.0;
   Studio st(&source, mh, cams, Model(), {}, o);
+  // Diagnostics: each healthy camera-frame of unknown pose, with its samples' times relative to
+  // the exposure, us.
+  std::string unknown;
+  st.SetFrameCallback([&](const FrameRecord& r) {
+    for (const auto& c : r.cameras)
+      if (c.state == CameraState::kPoseUnknown && c.camera != faulted) {
+        unknown += "\n  frame " + std::to_string(r.frame_index) + " cam" + std::to_string(c.camera) + ":";
+        for (const auto& e : c.encoder) unknown += " " + std::to_string((e.timestamp_ns - r.timestamp_ns) / 1000);
+      }
+  });
   ASSERT_TRUE(st.Start(&why)) << why;
   st.Wait();
   ASSERT_EQ(st.processed(), frames);
   const std::vector<HeadCounters> hc = st.head_counters();
   for (int c = 0; c < n; ++c) {
     if (c == faulted) continue;
-    EXPECT_EQ(hc[c].pose_unknown, 0) << "head " << c;  // never left out for the faulted one
+    EXPECT_EQ(hc[c].pose_unknown, 0) << "head " << c << unknown;  // never left out for the faulted one
     EXPECT_EQ(hc[c].waits, 0) << "head " << c;  // its sample was always there
     EXPECT_TRUE(mh->Aimable(c)) << "head " << c;
     EXPECT_EQ(mh->State(c), "ok") << "head " << c;
   }
   const HeadCounters& f = hc[faulted];
+  // The link itself notices a silent driver only after its response timeout.
+  for (int64_t end = NowNs() + 20'000'000'000; NowNs() < end && mh->Aimable(faulted);)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_FALSE(mh->Aimable(faulted)) << fc.name;
   if (fc.head_answers) {
     // Disabled or in alarm: the encoders still answer, so the pose stays known and the camera
@@ -193,6 +211,7 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
     EXPECT_NE(mh->State(faulted), "ok") << fc.name;
     EXPECT_FALSE(mh->Responsive(faulted)) << fc.name;
   }
+  if (!mh->InjectFault(faulted, fc.fault, false, 0.0, &why)) ADD_FAILURE() << why;  // a quick shutdown
   heads->Shutdown();
 }
 
