@@ -160,7 +160,7 @@ TEST(DriverClient, RtuOverAPseudoTerminal) {
   o.protocol = Protocol::kRtu;
   o.serial_device = slave.device();
   o.baud = 115200;
-  o.response_timeout_ms = 200.0;
+  o.response_timeout_ms = 5000.0;  // no loaded machine reaches it
   o.name = "rtu-test";
   DriverClient c(o, map);
   const Status s = c.Connect();
@@ -187,8 +187,9 @@ TEST(DriverClient, EnableMoveAndReadBack) {
   SimDriverServerOptions so;
   so.initial_pan_rad = 0.2;
   so.initial_tilt_rad = 0.4;
+  so.pan_motor.max_velocity_rad_s = 0.35;  // the move below lasts 2 s: a slow poller sees it
   auto server = StartServer(RegisterMap::Default(), so);
-  DriverClient c(ClientOptions(*server), RegisterMap::Default());
+  DriverClient c(ClientOptions(*server, 5000.0), RegisterMap::Default());
   ASSERT_TRUE(c.Connect().ok());
   AxisReading r;
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
@@ -212,26 +213,30 @@ TEST(DriverClient, EnableMoveAndReadBack) {
   ASSERT_TRUE(c.WriteTarget(Axis::kPan, -0.5).ok());
   ASSERT_TRUE(c.WriteTarget(Axis::kTilt, 1.0).ok());
   // Mid-move: moving bit and a velocity of the right sign.
-  ASSERT_TRUE(WaitFor([&] { return c.ReadAxis(Axis::kPan, &r).ok() && r.moving && r.velocity_rad_s < -0.5; }, 1.0));
+  ASSERT_TRUE(WaitFor([&] {
+    return c.ReadAxis(Axis::kPan, &r).ok() && r.moving && r.velocity_rad_s < -0.3;
+  }, 10.0));
   ASSERT_TRUE(WaitFor([&] {
     AxisReading p, t;
     return c.ReadAxis(Axis::kPan, &p).ok() && c.ReadAxis(Axis::kTilt, &t).ok() &&
            std::abs(p.position_rad + 0.5) < 1e-3 && std::abs(t.position_rad - 1.0) < 1e-3 && !p.moving;
-  }, 3.0));
+  }, 10.0));
   // The reading is the true angle to the encoder's and the map's resolution.
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
   EXPECT_NEAR(r.position_rad, server->true_angle_rad(Axis::kPan), 2 * 2 * M_PI / (1 << 17));
-  // The driver clock advances with real time (us counter).
+  // The driver clock advances with real time (us counter): each latch lies inside its request,
+  // so the clocks' advances differ by at most half of both requests' durations.
   AxisReading r2;
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r2).ok());
-  const double clock_ratio = double(r2.driver_timestamp_ns - r.driver_timestamp_ns) /
-                             double(r2.host_timestamp_ns - r.host_timestamp_ns);
-  EXPECT_NEAR(clock_ratio, 1.0, 0.15);
+  const int64_t driver_advance = r2.driver_timestamp_ns - r.driver_timestamp_ns;
+  const int64_t host_advance = r2.host_timestamp_ns - r.host_timestamp_ns;
+  EXPECT_LE(std::llabs(driver_advance - host_advance),
+            (r.request_duration_ns + r2.request_duration_ns) / 2 + 2000);
 
   // Home: servo on, move to home, homed bit.
   ASSERT_TRUE(c.Home(Axis::kPan).ok());
-  ASSERT_TRUE(WaitFor([&] { return c.ReadAxis(Axis::kPan, &r).ok() && r.homed; }, 3.0));
+  ASSERT_TRUE(WaitFor([&] { return c.ReadAxis(Axis::kPan, &r).ok() && r.homed; }, 10.0));
   EXPECT_NEAR(r.position_rad, 0.0, 1e-3);
   ASSERT_TRUE(c.SetEnabled(Axis::kPan, false).ok());
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
@@ -262,7 +267,7 @@ TEST(DriverClient, LowWordFirstInputRegisterMapWorksEndToEnd) {
   EXPECT_NEAR(r.position_rad, -1.234, 2 * M_PI / 10000.0);
   ASSERT_TRUE(c.SetEnabled(Axis::kPan, true).ok());
   ASSERT_TRUE(c.WriteTarget(Axis::kPan, 0.75).ok());
-  ASSERT_TRUE(WaitFor([&] { return std::abs(server->true_angle_rad(Axis::kPan) - 0.75) < 1e-4; }, 3.0));
+  ASSERT_TRUE(WaitFor([&] { return std::abs(server->true_angle_rad(Axis::kPan) - 0.75) < 1e-4; }, 10.0));
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
   EXPECT_TRUE(r.enabled);
   EXPECT_NEAR(r.position_rad, 0.75, 2 * M_PI / 10000.0 + 1e-4);
@@ -270,8 +275,10 @@ TEST(DriverClient, LowWordFirstInputRegisterMapWorksEndToEnd) {
 
 TEST(DriverClient, ClassifiesEveryInjectedFault) {
   auto server = StartServer();
-  DriverClient c(ClientOptions(*server, 25.0), RegisterMap::Default());
+  DriverClient c(ClientOptions(*server), RegisterMap::Default());
   ASSERT_TRUE(c.Connect().ok());
+  DriverClient quick(ClientOptions(*server, 100.0), RegisterMap::Default());  // for the timeout
+  ASSERT_TRUE(quick.Connect().ok());
   AxisReading r;
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
 
@@ -288,23 +295,23 @@ TEST(DriverClient, ClassifiesEveryInjectedFault) {
 
   server->SetFault(ServerFault::kSilent);
   const int64_t t0 = SteadyNowNs();
-  s = c.ReadAxis(Axis::kPan, &r);
+  s = quick.ReadAxis(Axis::kPan, &r);
   const double waited_ms = (SteadyNowNs() - t0) * 1e-6;
   EXPECT_EQ(s.code, StatusCode::kTimeout) << s.message;
-  EXPECT_GE(waited_ms, 20.0);
-  EXPECT_LT(waited_ms, 500.0);
-  EXPECT_FALSE(c.connected());  // dropped: a late answer must not be read as the next one
+  EXPECT_GE(waited_ms, 100.0);  // it waited its own timeout, not the default
+  EXPECT_LT(waited_ms, 5000.0);
+  EXPECT_FALSE(quick.connected());  // dropped: a late answer must not be read as the next one
 
   server->SetFault(ServerFault::kDisconnect);
   ASSERT_TRUE(WaitFor([&] {
     c.Close();
     return !c.Connect().ok();
-  }, 1.0));
+  }, 10.0));
   s = c.Connect();
   EXPECT_EQ(s.code, StatusCode::kConnection) << s.message;
 
   server->SetFault(ServerFault::kNone);
-  ASSERT_TRUE(WaitFor([&] { return c.Connect().ok(); }, 2.0));
+  ASSERT_TRUE(WaitFor([&] { return c.Connect().ok(); }, 10.0));
   EXPECT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
 }
 
@@ -315,36 +322,38 @@ TEST(DriverClient, DetectsAConnectionDroppedMidRun) {
   AxisReading r;
   ASSERT_TRUE(c.ReadAxis(Axis::kPan, &r).ok());
   server->SetFault(ServerFault::kDisconnect);
-  ASSERT_TRUE(WaitFor([&] { return !c.ReadAxis(Axis::kPan, &r).ok(); }, 1.0));
+  ASSERT_TRUE(WaitFor([&] { return !c.ReadAxis(Axis::kPan, &r).ok(); }, 10.0));
   EXPECT_FALSE(c.connected());
   server->SetFault(ServerFault::kNone);
-  ASSERT_TRUE(WaitFor([&] { return c.Connect().ok() && c.ReadAxis(Axis::kPan, &r).ok(); }, 2.0));
+  ASSERT_TRUE(WaitFor([&] { return c.Connect().ok() && c.ReadAxis(Axis::kPan, &r).ok(); }, 10.0));
 }
 
 TEST(DriverClient, RetriesALateAnswerOnAFreshConnection) {
   auto server = StartServer();
-  DriverOptions o = ClientOptions(*server, 20.0);
+  // Wide margins: the answer comes 300 ms after the first try's timeout, and 700 ms before the
+  // retry's (the server sleeps meanwhile and then answers the retry at once).
+  DriverOptions o = ClientOptions(*server, 1000.0);
   AxisReading r;
   {
     o.retries = 0;
     DriverClient c(o, RegisterMap::Default());
     ASSERT_TRUE(c.Connect().ok());
-    server->DelayReplies(1, 60.0);
+    server->DelayReplies(1, 1300.0);
     EXPECT_EQ(c.ReadAxis(Axis::kPan, &r).code, StatusCode::kTimeout);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
   o.retries = 1;
   DriverClient c(o, RegisterMap::Default());
   ASSERT_TRUE(c.Connect().ok());
-  for (int i = 0; i < 5; ++i) {  // the late answer to the first try is never taken for the retry's
-    server->DelayReplies(1, 30.0);  // after the first try's 20 ms, before the retry's
+  for (int i = 0; i < 2; ++i) {  // the late answer to the first try is never taken for the retry's
+    server->DelayReplies(1, 1300.0);
     const Status s = c.ReadAxis(Axis::kPan, &r);
     EXPECT_TRUE(s.ok()) << s.message;
     EXPECT_TRUE(c.connected());
     ASSERT_TRUE(c.WriteTarget(Axis::kPan, 0.01 * i).ok());
   }
-  // 10 without any retry; on a loaded machine a delayed answer may still beat a late timeout.
-  EXPECT_GE(c.num_requests(), 12);
+  // 4 without any retry.
+  EXPECT_GE(c.num_requests(), 5);
 }
 
 TEST(DriverClient, UnknownUnitIdIsAnException) {

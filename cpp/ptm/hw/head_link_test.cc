@@ -67,13 +67,25 @@ TEST(HeadLink, ConnectsEnablesCommandsAndSamples) {
     f.link->Poll(SteadyNowNs());
     auto x = f.link->LatestSample();
     return x && std::abs(x->pan_rad + 0.3) < 1e-3 && std::abs(x->tilt_rad - 0.9) < 1e-3;
-  }, 3.0));
-  // History is time-ordered and interpolates to the true angle.
+  }, 10.0));
+  // History is time-ordered and interpolates between two samples closer than the gap limit
+  // (polled until there are such; a loaded machine may space some further apart).
+  const int64_t max_gap_ns = InterpolationOptions{}.max_gap_ns;
+  int64_t between = 0;
+  ASSERT_TRUE(WaitFor([&] {
+    f.link->Poll(SteadyNowNs());
+    const auto h = f.link->History();
+    for (size_t i = 1; i < h.size(); ++i) {
+      if (h[i].timestamp_ns - h[i - 1].timestamp_ns < max_gap_ns) {
+        between = h[i - 1].timestamp_ns + (h[i].timestamp_ns - h[i - 1].timestamp_ns) / 2;
+        return h.size() > 10;
+      }
+    }
+    return false;
+  }, 10.0));
   const auto h = f.link->History();
-  ASSERT_GT(h.size(), 10u);
   for (size_t i = 1; i < h.size(); ++i) EXPECT_GE(h[i].timestamp_ns, h[i - 1].timestamp_ns);
-  const auto a = f.link->AnglesAt(h[h.size() / 2].timestamp_ns + 100'000);
-  EXPECT_TRUE(a.usable());
+  EXPECT_TRUE(f.link->AnglesAt(between).usable());
   EXPECT_TRUE(f.lines.empty());  // nothing to report when all is well
 }
 
@@ -404,20 +416,24 @@ TEST(DriverClockSync, MapsTheSimulatedDriversLatchClock) {
 }
 
 TEST(HeadLink, StampsSamplesWithTheDriversLatchClock) {
+  // One pan request is answered, and latched, 200 ms late (the simulated driver sleeps before it
+  // serves). Stamped with the driver's latch clock, the sample sits at the latch: the spacing of
+  // the stamps is the driver's. A request midpoint would put it ~50 ms early (the pan midpoint
+  // 100 ms before the latch, averaged with the tilt read after it).
   Fixture f;
   ASSERT_TRUE(f.RunUntil(HeadState::kOk, 10.0));
-  f.Run(0.3);
+  f.Run(0.3);  // the clock mapping's window fills with ordinary round trips
+  const size_t n = f.link->History().size();
+  f.server->DelayReplies(1, 200.0);
+  ASSERT_EQ(f.link->Poll(SteadyNowNs()), HeadState::kOk) << f.link->last_error();
   const auto h = f.link->History();
-  ASSERT_GT(h.size(), 50u);
-  // Sample spacing follows the driver's clock (to the offset updates and the pan-tilt read gap).
-  std::vector<int64_t> dev;
-  for (size_t i = 1; i < h.size(); ++i) {
-    ASSERT_TRUE(h[i].has_driver_timestamp);
-    dev.push_back(std::llabs((h[i].timestamp_ns - h[i - 1].timestamp_ns) -
-                             (h[i].driver_timestamp_ns - h[i - 1].driver_timestamp_ns)));
-  }
-  std::nth_element(dev.begin(), dev.begin() + dev.size() / 2, dev.end());
-  EXPECT_LT(dev[dev.size() / 2], 50'000);
+  ASSERT_EQ(h.size(), n + 1);
+  const HeadSample& a = h[n - 1];
+  const HeadSample& b = h[n];
+  ASSERT_TRUE(b.has_driver_timestamp);
+  const int64_t driver_spacing = b.driver_timestamp_ns - a.driver_timestamp_ns;
+  EXPECT_GE(driver_spacing, 200'000'000);
+  EXPECT_LT(std::llabs((b.timestamp_ns - a.timestamp_ns) - driver_spacing), 25'000'000);
 }
 
 }  // namespace

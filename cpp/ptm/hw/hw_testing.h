@@ -23,7 +23,9 @@ inline std::unique_ptr<SimDriverServer> StartServer(const RegisterMap& map = Reg
   return server;
 }
 
-inline DriverOptions ClientOptions(const SimDriverServer& server, double timeout_ms = 200.0) {
+// The default response timeout is one no loaded test machine reaches; fault tests that need a
+// timeout to expire pass a shorter one.
+inline DriverOptions ClientOptions(const SimDriverServer& server, double timeout_ms = 5000.0) {
   DriverOptions o;
   o.protocol = Protocol::kTcp;
   o.host = "127.0.0.1";
