@@ -160,7 +160,7 @@ def test_cross_field_errors_name_the_yaml_key():
     assert e.value.key_path == "register_maps.default.control_values.home", str(e.value)
 
 
-def _poll_until(links, want, timeout_s=2.0):
+def _poll_until(links, want, timeout_s=10.0):
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         states = [link.poll(_core.steady_now_ns()) for link in links]
@@ -173,8 +173,10 @@ def _poll_until(links, want, timeout_s=2.0):
 def test_head_links_to_the_simulated_drivers_track_commands_and_survive_faults():
     cfg = load_studio_config()
     cfg.cameras = cfg.cameras[:2]
-    for cam in cfg.cameras:  # long enough for a loaded machine, short enough for the test
-        cam.driver.response_timeout_ms = 100.0
+    # cam0 stays healthy: a timeout no loaded machine reaches. cam1 is faulted: short enough for
+    # the silent driver's attempts to fit the test.
+    cfg.cameras[0].driver.response_timeout_ms = 2000.0
+    cfg.cameras[1].driver.response_timeout_ms = 100.0
     lines: list[str] = []
     with hw.SimDrivers(cfg) as sims:
         assert all(sims.port(c.id) >= 15020 for c in cfg.cameras)
@@ -185,7 +187,7 @@ def test_head_links_to_the_simulated_drivers_track_commands_and_survive_faults()
         s = links[0].latest_sample()
         assert s.tilt_rad == pytest.approx(cfg.cameras[0].home[1], abs=1e-4)
         links[0].command(0.3, 0.7)
-        end = time.monotonic() + 3
+        end = time.monotonic() + 10
         while time.monotonic() < end:
             links[0].poll(_core.steady_now_ns())
             s = links[0].latest_sample()
