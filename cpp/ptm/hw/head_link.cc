@@ -303,6 +303,12 @@ Status HeadLink::Cycle(int64_t now_ns, HeadSample* sample) {
   h.driver_timestamp_ns = rp.driver_timestamp_ns;
   h.pan_rad = rp.position_rad;
   h.tilt_rad = rt.position_rad;
+  // Each axis was latched at its own time, a request apart (ms apart when the poller is preempted
+  // between the two reads): bring both to the sample's one stamp with the velocity latched along.
+  if (!options_.stamp_with_poll_time) {
+    if (rp.has_velocity) h.pan_rad += rp.velocity_rad_s * 1e-9 * static_cast<double>(h.timestamp_ns - t_pan);
+    if (rt.has_velocity) h.tilt_rad += rt.velocity_rad_s * 1e-9 * static_cast<double>(h.timestamp_ns - t_tilt);
+  }
   h.pan_velocity_rad_s = rp.has_velocity ? rp.velocity_rad_s : NAN;
   h.tilt_velocity_rad_s = rt.has_velocity ? rt.velocity_rad_s : NAN;
   h.pan_status = rp.status_word;

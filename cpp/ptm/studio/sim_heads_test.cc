@@ -1,12 +1,16 @@
 // The simulated studio with its heads behind simulated Modbus drivers: a render that comes late
 // (a starved source thread, injected) still draws each head at its pose at the frame's exposure
-// time, the time the frame is stamped with and the pipeline takes the encoders at.
+// time, the time the frame is stamped with and the pipeline takes the encoders at; and an encoder
+// sample whose two axes were read far apart (a preempted poller, injected) gives both axes at its
+// one timestamp.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <thread>
 
+#include "ptm/hw/hw_testing.h"
 #include "ptm/studio/latency.h"
 #include "ptm/studio/modbus_heads.h"
 #include "ptm/studio/sources.h"
@@ -102,6 +106,35 @@ TEST(SimStudioSource, ALateRenderDrawsTheHeadsAtTheExposureTime) {
   }
   EXPECT_EQ(source.stale_head_frames(), 0);
   heads->Shutdown();
+}
+
+TEST(HeadLink, ASampleWhoseAxesWereReadFarApartHoldsBothAtItsTimestamp) {
+  hw::SimDriverServerOptions so;
+  so.start_enabled = true;
+  so.pan_motor.max_velocity_rad_s = so.tilt_motor.max_velocity_rad_s = 1.0;
+  auto server = hw::testing::StartServer(hw::RegisterMap::Default(), so);
+  hw::HeadLink link("cam0", hw::testing::ClientOptions(*server), hw::RegisterMap::Default());
+  for (int i = 0; i < 40; ++i) {  // connect, fill the clock sync
+    link.Poll(NowNs());
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  ASSERT_EQ(link.State(), hw::HeadState::kOk) << link.last_error();
+  link.Command(2.5, -2.5);  // 2.5 rad at 1 rad/s on both axes
+  ASSERT_TRUE(WaitFor([&] {
+    link.Poll(NowNs());
+    return std::abs(server->true_angle_rad(hw::Axis::kPan)) > 0.05 &&
+           std::abs(server->true_angle_rad(hw::Axis::kTilt)) > 0.05;
+  }));
+  // Every request of the next poll answered 10 ms late: the tilt is latched >= 10 ms after the
+  // pan, so stamping both at the midpoint unaligned would be >= 5 mrad off on each axis.
+  server->DelayReplies(4, 10.0);
+  ASSERT_EQ(link.Poll(NowNs()), hw::HeadState::kOk) << link.last_error();
+  const std::optional<hw::HeadSample> s = link.LatestSample();
+  ASSERT_TRUE(s);
+  double pan = NAN, tilt = NAN;
+  ASSERT_TRUE(server->TrueAnglesAt(s->timestamp_ns, &pan, &tilt));
+  EXPECT_NEAR(s->pan_rad, pan, 2e-3);
+  EXPECT_NEAR(s->tilt_rad, tilt, 2e-3);
 }
 
 }  // namespace
