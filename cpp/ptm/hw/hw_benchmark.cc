@@ -13,7 +13,9 @@
 //                             every link in turn (the previous HeadPoller), 2: HeadPoller (one
 //                             thread per link); counters cpu_pct (whole process, % of one
 //                             core), poll_cpu_pct (the polling threads only, from
-//                             /proc/self/task), samples_per_head_s.
+//                             /proc/self/task), samples_per_head_s, poll_cpu_us_per_sample
+//                             (the polling threads' CPU per encoder sample of one head; on a
+//                             loaded machine the poll rates differ, this does not).
 // The simulated drivers run in the same process (their threads share the cores).
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
@@ -195,6 +197,10 @@ void BM_PollerCpu(benchmark::State& state) {
     int64_t samples = 0;
     for (HeadLink* l : raw) samples += static_cast<int64_t>(l->History().size());
     state.counters["samples_per_head_s"] = samples / (kHeads * wall_s);
+    if (samples > 0 && state.counters.count("poll_cpu_pct")) {
+      const double poll_cpu_s = state.counters["poll_cpu_pct"] * 0.01 * kSeconds;
+      state.counters["poll_cpu_us_per_sample"] = 1e6 * poll_cpu_s / static_cast<double>(samples);
+    }
   }
 }
 BENCHMARK(BM_PollerCpu)->Arg(0)->Arg(1)->Arg(2)->Iterations(1)->UseRealTime()->Unit(benchmark::kSecond);
