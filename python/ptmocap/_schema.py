@@ -31,6 +31,14 @@ def length(n: int) -> dict:
     return {"length": n}
 
 
+def _key_path(path: str, key: Any) -> str:
+    """``path.key``, or ``path['odd key']`` for a key that is not a plain name (empty, not a
+    string, with spaces or dots), so that every error names a findable place."""
+    if isinstance(key, str) and key and key.isprintable() and not any(c in key for c in " .[]"):
+        return f"{path}.{key}" if path else key
+    return f"{path}[{key!r}]" if path else f"[{key!r}]"
+
+
 def _type_name(tp: Any) -> str:
     return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
         tp, getattr(tp, "__name__", str(tp))
@@ -57,7 +65,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict, source: Any) -> Any:
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(path, f"expected a mapping, got {value!r}", source)
-        return {str(k): _convert(args[1], v, f"{path}.{k}", {}, source) for k, v in value.items()}
+        return {str(k): _convert(args[1], v, _key_path(path, k), {}, source)
+                for k, v in value.items()}
     if tp is Any:
         return value
     if tp is float:
@@ -69,6 +78,9 @@ def _convert(tp: Any, value: Any, path: str, meta: dict, source: Any) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(path, f"expected an integer, got {value!r}", source)
+        # Integers go to C++ `int` fields unless the field is marked wide (seeds: uint64).
+        if not meta.get("wide_int") and not -2**31 <= value < 2**31:
+            raise ConfigError(path, f"{value} is out of range (a 32-bit integer)", source)
         return int(value)
     if tp is bool:
         if not isinstance(value, bool):
@@ -89,12 +101,12 @@ def load_dataclass(cls: type, data: Any, path: str = "", source: Any = None) -> 
     if not isinstance(data, dict):
         raise ConfigError(where, f"expected a mapping, got {data!r}", source)
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(cls)
+              if f.init and not f.metadata.get("internal")}
     for key in data:
         if key not in fields:
             known = ", ".join(sorted(fields))
-            raise ConfigError(f"{path}.{key}" if path else str(key),
-                              f"unknown key (known keys: {known})", source)
+            raise ConfigError(_key_path(path, key), f"unknown key (known keys: {known})", source)
     kwargs = {}
     for name, f in fields.items():
         sub = f"{path}.{name}" if path else name

@@ -52,6 +52,8 @@ __all__ = [
 ]
 
 _positive = check(lambda v: v > 0, "must be > 0")
+# Seeds are unsigned 64-bit in C++ and numpy's generators.
+_seed = dict(check(lambda v: 0 <= v < 2**64, "must be in 0..2**64-1"), wide_int=True)
 
 
 @dataclass
@@ -196,7 +198,7 @@ class CameraConfig:
 class SimTruthConfig:
     """How the simulator's true cameras differ from the nominal ones (seeded)."""
 
-    seed: int = 2002
+    seed: int = field(default=2002, metadata=_seed)
     dh_sigma_mm: float = 1.5  # sigma of every DH / pose translation error
     dh_sigma_deg: float = 0.15  # sigma of every DH / pose angle error
     alpha_sigma_px: float = 4.0  # focal length error
@@ -314,7 +316,7 @@ class SimMotionConfig:
 
 @dataclass
 class SimulationConfig:
-    seed: int = 1  # renderer / noise / motion seed
+    seed: int = field(default=1, metadata=_seed)  # renderer / noise / motion seed
     truth: SimTruthConfig = field(default_factory=SimTruthConfig)
     # Who aims the heads: follow (the simulator aims the nominal heads at the true markers'
     # centroid, an oracle tracker), home (heads stay at home), external (the caller commands).
@@ -360,7 +362,9 @@ class StudioConfig:
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     outputs: OutputsConfig = field(default_factory=OutputsConfig)
     register_maps: dict[str, Any] = field(default_factory=dict)
-    source: Optional[str] = field(default=None, compare=False, repr=False)
+    # The file it was loaded from (set by the loader, not a key of the file).
+    source: Optional[str] = field(default=None, compare=False, repr=False,
+                                  metadata={"internal": True})
 
     def _validate(self, path: str, source: Any) -> None:
         if not self.cameras:
@@ -437,11 +441,18 @@ def load_studio_config(path: str | os.PathLike | None = None) -> StudioConfig:
     if not p.is_file():
         raise ConfigError("(file)", "no such file", p)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+        data = yaml.safe_load(p.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise ConfigError("(file)", f"cannot read ({e.strerror})", p) from None
+    except UnicodeDecodeError as e:
+        line = p.read_bytes()[:e.start].count(b"\n") + 1
+        raise ConfigError(f"line {line}", f"not UTF-8 text (byte {e.start})", p) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "(file)"
         raise ConfigError(where, f"not valid YAML ({getattr(e, 'problem', e)})", p) from None
+    except RecursionError:
+        raise ConfigError("(file)", "not valid YAML (nested too deeply)", p) from None
     cfg = load_dataclass(StudioConfig, data, "", p)
     cfg.source = str(p)
     return cfg

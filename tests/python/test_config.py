@@ -79,6 +79,15 @@ def test_save_then_load_round_trip(tmp_path):
         (lambda d: d.__setitem__("cameras", []), "cameras", "at least one camera"),
         (lambda d: d["cameras"][0]["driver"].__setitem__("port", 70000), "cameras[0].driver.port",
          "1..65535"),
+        # Found by tests/python/test_fuzz.py: each passed the loader and failed later in C++ or
+        # numpy, or named no place.
+        (lambda d: d["cameras"][0]["intrinsics"].__setitem__("width", 10**30),
+         "cameras[0].intrinsics.width", "out of range (a 32-bit integer)"),
+        (lambda d: d["simulation"]["truth"].__setitem__("seed", -1), "simulation.truth.seed",
+         "must be in 0..2**64-1"),
+        (lambda d: d.__setitem__("source", "elsewhere.yaml"), "source", "unknown key"),
+        (lambda d: d.__setitem__("", 1), "['']", "unknown key"),
+        (lambda d: d["pipeline"].__setitem__(3, 1), "pipeline[3]", "unknown key"),
     ],
 )
 def test_errors_name_the_key_path(tmp_path, raw, mutate, key, message):
@@ -98,3 +107,23 @@ def test_invalid_yaml_and_missing_file(tmp_path):
         load_studio_config(p)
     with pytest.raises(ConfigError, match="no such file"):
         load_studio_config(tmp_path / "none.yaml")
+
+
+def test_config_that_is_not_utf8_names_the_line(tmp_path):
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(b"studio:\n  name: caf\xe9\n")
+    with pytest.raises(ConfigError) as e:
+        load_studio_config(p)
+    assert e.value.key_path == "line 2"
+    assert str(e.value) == f"{p}: line 2: not UTF-8 text (byte 19)"
+
+
+def test_a_loaded_config_converts_to_cameras_and_truth(tmp_path, raw):
+    """What the loader accepts, the studio can use: the widest seeds and integers pass through
+    to C++ and numpy."""
+    data = copy.deepcopy(raw)
+    data["simulation"]["seed"] = 2**64 - 1
+    data["simulation"]["truth"]["seed"] = 2**64 - 1
+    cfg = _load(tmp_path, data)
+    assert len(cfg.nominal_cameras()) == 6
+    assert len(cfg.true_cameras()) == 6
