@@ -131,9 +131,8 @@ def _add_health_options(p: argparse.ArgumentParser) -> None:
                    "load); 0 = off")
 
 
-def _health_spec(args: argparse.Namespace, cfg: StudioConfig, ids: Sequence[str],
-                 options: dict[str, Any]) -> list[dict[str, Any]]:
-    """Adds the options' entries to ``options``; returns the driver faults, checked."""
+def _health_options(args: argparse.Namespace, cfg: StudioConfig, options: dict[str, Any]) -> None:
+    """Adds the options' entries to ``options``, checked."""
     if args.lockstep_frames < 0:
         raise ConfigError("--lockstep-frames", f"must be >= 0, got {args.lockstep_frames}")
     if options["every_frame"] and args.lockstep_frames > 1:
@@ -144,6 +143,11 @@ def _health_spec(args: argparse.Namespace, cfg: StudioConfig, ids: Sequence[str]
     if policy not in ("stop", "continue"):
         raise ConfigError("outputs.on_record_error", f"must be stop or continue, got {policy!r}")
     options["on_record_error"] = policy
+
+
+def _driver_faults(args: argparse.Namespace, ids: Sequence[str]) -> list[dict[str, Any]]:
+    """--fault-driver values, checked (ConfigError naming --fault-driver)."""
+    modbus_heads = args.heads == "modbus" and args.source == "sim" and not args.unpaced
     faults = []
     for text in args.fault_driver:
         parts = text.split(":")
@@ -164,7 +168,7 @@ def _health_spec(args: argparse.Namespace, cfg: StudioConfig, ids: Sequence[str]
                 and duration_s > 0):
             raise ConfigError("--fault-driver", f"{text!r}: START_S must be >= 0 and DURATION_S "
                               "> 0")
-        if not options["modbus_heads"]:
+        if not modbus_heads:
             raise ConfigError("--fault-driver", "needs the simulated Modbus heads (--source sim, "
                               "--heads modbus, paced)")
         faults.append({"camera": list(ids).index(cam), "kind": kind, "start_s": start_s,
@@ -365,6 +369,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz}
     rate = cfg.frame_rate_hz
     ids = [c.id for c in cfg.cameras]
+    driver_faults = _driver_faults(args, ids)  # H2: checked before the motion and model load
 
     def cam_index(name: Optional[str], key: str) -> int:
         if name is None:
@@ -463,7 +468,8 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         "replay_frames": int(args.replay_frames),
         "report_json": args.report_json or "",
     }
-    out["driver_faults"] = _health_spec(args, cfg, ids, out["options"])  # H2
+    _health_options(args, cfg, out["options"])  # H2
+    out["driver_faults"] = driver_faults
     d = _take_dir(args, cfg)
     out["take_dir"] = ""
     if d is not None:
