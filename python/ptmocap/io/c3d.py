@@ -32,6 +32,7 @@ def read_c3d(path: str | os.PathLike) -> Take:
         raise FileFormatError(p, "no such file")
     if p.stat().st_size < 512:
         raise FileFormatError(p, f"truncated: {p.stat().st_size} bytes is less than a C3D header")
+    _check_structure(p)
     try:
         c = ezc3d.c3d(str(p))
     except Exception as e:  # ezc3d raises RuntimeError/IndexError on garbage
@@ -72,6 +73,71 @@ def read_c3d(path: str | os.PathLike) -> Take:
                 flags=flags, metadata={"source": str(p)})
 
 
+def _check_structure(p: Path) -> None:
+    """Checks the header and walks the parameter section before ezc3d reads the file: ezc3d
+    trusts both, and on a damaged file reads for tens of seconds (a parameter section or data
+    block past the end of the file) or raises only after that. Layout: C3D.org, "The C3D File
+    Format User Guide", ch. 3 (header) and 4 (parameter records)."""
+    import struct
+
+    size = p.stat().st_size
+    with open(p, "rb") as f:
+        raw = f.read()
+    param_block, magic = raw[0], raw[1]
+    if magic != 0x50:
+        raise FileFormatError(p, f"not a C3D file (header byte 2 is {magic}, C3D has 80)")
+    start = (param_block - 1) * 512
+    if param_block < 2 or start + 4 > size:
+        raise FileFormatError(p, f"header: the parameter section at block {param_block} is "
+                              f"{'inside the header' if param_block < 2 else 'past the end'} "
+                              f"(the file has {size} bytes)")
+    processor = raw[start + 3]
+    if processor not in (84, 85, 86):
+        raise FileFormatError(p, f"parameter section (byte {start}): processor type {processor} "
+                              "is not 84, 85 or 86 (Intel, DEC, MIPS)")
+    i16 = struct.Struct(">h" if processor == 86 else "<h")
+    off = start + 4
+
+    def past_end(what: str, at: int) -> FileFormatError:
+        return FileFormatError(p, f"parameter section: the {what} of the record at byte {off} "
+                               f"ends at byte {at}, past the end of the file ({size} bytes)")
+
+    while off + 2 <= size:
+        n_chars, group = struct.unpack_from("<bb", raw, off)
+        if n_chars == 0:
+            break
+        name_end = off + 2 + abs(n_chars)
+        if name_end + 2 > size:
+            raise past_end("name", name_end + 2)
+        (step,) = i16.unpack_from(raw, name_end)
+        body = name_end + 2
+        if group >= 0:  # a parameter: type, dimensions, data
+            if body + 2 > size:
+                raise past_end("type", body + 2)
+            dtype, ndims = struct.unpack_from("<bB", raw, body)
+            if dtype not in (-1, 1, 2, 4) or ndims > 7:
+                raise FileFormatError(p, f"parameter section: the record at byte {off} has data "
+                                      f"type {dtype} and {ndims} dimensions (C3D: type -1, 1, 2 or"
+                                      " 4, at most 7 dimensions)")
+            if body + 2 + ndims > size:
+                raise past_end("dimensions", body + 2 + ndims)
+            count = int(np.prod(np.frombuffer(raw, np.uint8, ndims, body + 2), dtype=np.int64))
+            body += 2 + ndims + abs(dtype) * count
+        if body + 1 > size or body + 1 + raw[body] > size:
+            raise past_end("data and description", body + 1 + (raw[body] if body < size else 0))
+        if step == 0:  # the last record
+            break
+        if step < 0 or name_end + step <= off:
+            raise FileFormatError(p, f"parameter section: the record at byte {off} points "
+                                  f"backwards (offset {step})")
+        off = name_end + step
+    n_points, analog, first, last = struct.unpack_from("<HHHH", raw, 2)
+    data_block = struct.unpack_from("<H", raw, 16)[0]
+    if last >= first and (n_points or analog) and (data_block - 1) * 512 > size:
+        raise FileFormatError(p, f"truncated: the header puts the data at block {data_block} "
+                              f"(byte {(data_block - 1) * 512}) but the file has {size} bytes")
+
+
 def _check_size(p: Path, c) -> None:
     """ezc3d reads a truncated file without complaint (it shortens the frame range): compare the
     size that the file's own header and parameters promise with the size on disk."""
@@ -83,7 +149,7 @@ def _check_size(p: Path, c) -> None:
         n_pts, analog_per_frame, first, last = struct.unpack_from("<HHHH", head, 2)
         start = int(c["parameters"]["POINT"]["DATA_START"]["value"][0])
         scale = float(c["parameters"]["POINT"]["SCALE"]["value"][0])
-    except (KeyError, IndexError, TypeError, ValueError, struct.error):
+    except (KeyError, IndexError, TypeError, ValueError, OverflowError, struct.error):
         return
     n_frames = last - first + 1  # the raw header's range (ezc3d rewrites its copy to what it read)
     if last == 65535 or n_frames <= 0:  # capped 16-bit header: nothing reliable to compare
