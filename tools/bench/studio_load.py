@@ -10,9 +10,14 @@ Prints per run and as medians: 3D RMS error, ghost points, marker-frames reconst
 seen by >= 2 cameras in use, camera-frames left out (late, unknown pose), processed fps and input
 drops. Exits 1 when a goal is missed: the loaded median 3D RMS within --max-rms-ratio of the clean
 median (+ 0.05 mm), and the loaded median reconstructed-of-seen-by-2 within --max-recon-drop
-percentage points of the clean median.
+percentage points of the clean median; and the loaded median 3D RMS at most --max-rms-mm (the
+clean figure of issue 21, 0.76 mm: a machine already busy makes the clean runs degrade too).
 
     python tools/bench/studio_load.py [--seconds 10] [--repeats 3] [--load-procs 4]
+
+Measured on a 2-core VM already at load average 8-18 (other builds), medians, clean / loaded:
+before the exposure-time renderer and the aligned axes 3D RMS 1.07 / 0.95 mm, ghosts 0.87 /
+0.88 %; after 0.54 / 0.48 mm, ghosts 0.08 / 0.25 %, reconstructed-of-seen-by-2 99.98 / 99.92 %.
 """
 
 from __future__ import annotations
@@ -120,6 +125,8 @@ def main() -> int:
                     help="busy loops of the load (default: two per core)")
     ap.add_argument("--max-rms-ratio", type=float, default=1.15,
                     help="goal: loaded median 3D RMS <= this x the clean median + 0.05 mm")
+    ap.add_argument("--max-rms-mm", type=float, default=0.76,
+                    help="goal: loaded median 3D RMS <= this, mm")
     ap.add_argument("--max-recon-drop", type=float, default=1.0,
                     help="goal: loaded median reconstructed-of-seen-by-2 >= clean - this, points")
     ap.add_argument("--exe", type=Path, default=Path(sys.executable).parent / "ptmocap-studio",
@@ -153,13 +160,16 @@ def main() -> int:
         print(f"GOAL MISSED: loaded 3D RMS {ml['rms_mm']:.3f} mm > {rms_goal:.3f} mm "
               f"({a.max_rms_ratio:g} x clean {mc['rms_mm']:.3f} + 0.05)")
         ok = False
+    if ml["rms_mm"] > a.max_rms_mm:
+        print(f"GOAL MISSED: loaded 3D RMS {ml['rms_mm']:.3f} mm > {a.max_rms_mm:g} mm")
+        ok = False
     recon_goal = mc["recon2_pct"] - a.max_recon_drop
     if ml["recon2_pct"] < recon_goal:
         print(f"GOAL MISSED: loaded reconstructed-of-seen-by-2 {ml['recon2_pct']:.2f} % < "
               f"{recon_goal:.2f} % (clean {mc['recon2_pct']:.2f} - {a.max_recon_drop:g})")
         ok = False
     if ok:
-        print(f"goals met: 3D RMS {ml['rms_mm']:.3f} <= {rms_goal:.3f} mm, reconstructed-of-seen-"
+        print(f"goals met: 3D RMS {ml['rms_mm']:.3f} <= {min(rms_goal, a.max_rms_mm):.3f} mm, reconstructed-of-seen-"
               f"by-2 {ml['recon2_pct']:.2f} >= {recon_goal:.2f} %")
     return 0 if ok else 1
 
