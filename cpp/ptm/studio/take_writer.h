@@ -17,8 +17,8 @@
 // every `flush_every_frames` frames the file is fdatasync'd, so it survives a power loss up to
 // there. A write that fails (disk full, file size limit, I/O error) is undone: the file is cut
 // back to its last complete record, so every frame Append accepted reads back, and the writer
-// refuses further frames (failed()). A reader stops at the first record that is incomplete or
-// fails its CRC (python/ptmocap/studio_take.py).
+// refuses further frames (failed()). A reader skips a record that fails its CRC, resynchronising
+// on the next marker, and stops at one cut by the end of the file (python/ptmocap/studio_take.py).
 #pragma once
 
 #include <cstdint>
