@@ -585,7 +585,8 @@ int Run(const py::dict& spec) {
          << ",\"no_image\":" << hc[c].no_image << ",\"pose_unknown\":" << hc[c].pose_unknown
          << ",\"waits\":" << hc[c].waits << ",\"wait_timeouts\":" << hc[c].wait_timeouts
          << ",\"not_waited_unresponsive\":" << hc[c].not_waited_unresponsive
-         << ",\"not_waited_missed\":" << hc[c].not_waited_missed << "}";
+         << ",\"not_waited_missed\":" << hc[c].not_waited_missed << ",\"wide_gap\":" << hc[c].wide_gap
+         << ",\"held_past_newest\":" << hc[c].held_past_newest << "}";
     js << "]}\n";
   }
   return st.errors().empty() ? 0 : 1;

@@ -285,6 +285,15 @@ void Studio::Process(Work& w, Output* out) {
       continue;  // centroids recorded but not used while the angle is unknown
     }
     cr.state = CameraState::kUsed;
+    const int64_t doubtful_ns = static_cast<int64_t>(options_.doubtful_encoder_gap_ms * 1e6);
+    if (it == hist.end()) {
+      // Held past the newest sample: as doubtful as the middle of a gap twice as wide.
+      if (!hist.empty() && 2 * (f.timestamp_ns - hist.back().timestamp_ns) > doubtful_ns)
+        ++counted[c].held_past_newest;
+    } else if (it != hist.begin() && it->timestamp_ns != f.timestamp_ns &&
+               it->timestamp_ns - (it - 1)->timestamp_ns > doubtful_ns) {
+      ++counted[c].wide_gap;
+    }
     CameraFrame cf;
     cf.camera = c;
     cf.pan_rad = a.pan_rad;
@@ -386,6 +395,8 @@ void Studio::Process(Work& w, Output* out) {
       h.wait_timeouts += d.wait_timeouts;
       h.not_waited_unresponsive += d.not_waited_unresponsive;
       h.not_waited_missed += d.not_waited_missed;
+      h.wide_gap += d.wide_gap;
+      h.held_past_newest += d.held_past_newest;
       h.wait_bound_us = head_wait_[c].BoundNs(cap_ns) / 1000;
     }
   }
@@ -640,6 +651,28 @@ std::string Studio::Report() const {
                   (long long)h.pose_unknown, (long long)h.waits, (long long)h.wait_timeouts,
                   (long long)h.not_waited_unresponsive, (long long)h.not_waited_missed);
     o << buf;
+  }
+  // Poses used but doubtful: what a loaded machine costs in accuracy, said where it happened.
+  {
+    int64_t wide = 0, held = 0;
+    std::string where;
+    for (size_t c = 0; c < head_counters_.size(); ++c) {
+      const HeadCounters& h = head_counters_[c];
+      wide += h.wide_gap;
+      held += h.held_past_newest;
+      if (h.wide_gap + h.held_past_newest > 0)
+        where += " " + cameras_[c].id() + " " + std::to_string(h.wide_gap) + "+" +
+                 std::to_string(h.held_past_newest);
+    }
+    if (wide + held > 0) {
+      std::snprintf(buf, sizeof buf,
+                    "head pose doubtful: %lld camera-frames interpolated across an encoder gap > %.1f ms, "
+                    "%lld held past the newest sample by > %.1f ms (the poller fell behind: expect ghosts and mm-class "
+                    "errors around them); per head gap+held:",
+                    (long long)wide, options_.doubtful_encoder_gap_ms, (long long)held,
+                    options_.doubtful_encoder_gap_ms / 2);
+      o << buf << where << "\n";
+    }
   }
   if (!final_head_states_.empty()) {
     o << "heads at the end:";

@@ -61,6 +61,10 @@ struct StudioOptions {
   double max_encoder_gap_ms = 25.0;
   // ... and so does a frame time further than this outside the samples, ms.
   double max_encoder_extrapolation_ms = 6.0;
+  // A pose interpolated across a sample gap wider than this, or held past the newest sample by
+  // more than half of it, is used but counted as doubtful in the report (a starved poller;
+  // 3 periods at 500 Hz), ms.
+  double doubtful_encoder_gap_ms = 6.0;
   // Longest wait for an encoder sample after the exposure from an asynchronous head system, ms.
   // Each head is waited for at most its own recent bound (HeadWait), all heads at once; a head
   // that is not responsive, or missed its last deadline and has not answered since, is not
@@ -131,6 +135,9 @@ struct HeadCounters {
   int64_t not_waited_unresponsive = 0;  // not waited for: the driver is not answering
   int64_t not_waited_missed = 0;  // not waited for: missed its last deadline, silent since
   int64_t wait_bound_us = 0;   // its current wait bound
+  // Camera-frames used with a doubtful pose: interpolated across a gap wider than
+  // doubtful_encoder_gap_ms, or held past the newest sample by more than half of it.
+  int64_t wide_gap = 0, held_past_newest = 0;
 };
 
 // The bound on one head's wait for an encoder sample after an exposure: the largest of its

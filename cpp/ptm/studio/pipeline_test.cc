@@ -68,12 +68,14 @@ std::vector<double> Motion(int frames) {
   return out;
 }
 
-std::unique_ptr<SimStudioSource> MakeSource(bool paced, int64_t frames, SourceFaults faults = {}) {
+std::unique_ptr<SimStudioSource> MakeSource(bool paced, int64_t frames, SourceFaults faults = {},
+                                            double encoder_rate_hz = 0) {
   std::vector<Camera> cams = Cameras();
   std::vector<sim::MotorPair> motors(cams.size());
   std::vector<Eigen::Vector2d> home;
   for (const auto& c : cams) home.emplace_back(c.pan(), c.tilt());
   sim::SimStudioOptions so;
+  if (encoder_rate_hz > 0) so.encoder_rate_hz = encoder_rate_hz;
   auto studio = std::make_unique<sim::SimStudio>(cams, motors, home, so);
   return std::make_unique<SimStudioSource>(std::move(studio), Motion(300), 8, paced, frames, faults);
 }
@@ -246,6 +248,28 @@ TEST(Pipeline, LateCameraInReplayIsLeftOutNotWaitedFor) {
   EXPECT_EQ(st.head_counters()[1].late, std::count_if(records.begin(), records.end(), [](const FrameRecord& r) {
               return r.cameras[1].state == CameraState::kLate;
             }));
+}
+
+// Encoder samples 10 ms apart (a poller that fell behind) give poses that are used but counted
+// as doubtful, per head, and said in the report; samples 1 ms apart give none.
+TEST(Pipeline, PosesAcrossWideEncoderGapsAreCountedAsDoubtful) {
+  for (const double rate_hz : {100.0, 1000.0}) {
+    auto src = MakeSource(false, 40, {}, rate_hz);
+    Studio st(src.get(), src.get(), Cameras(), Model(), {}, Options());
+    std::string why;
+    ASSERT_TRUE(st.Start(&why)) << why;
+    st.Wait();
+    int64_t doubtful = 0;
+    for (const HeadCounters& h : st.head_counters()) doubtful += h.wide_gap + h.held_past_newest;
+    if (rate_hz < 150) {
+      // The source delivers the samples up to each exposure: held by 0-10 ms, beyond 3 ms doubtful.
+      EXPECT_GT(doubtful, 40) << "4 cameras x 40 frames";
+      EXPECT_NE(st.Report().find("head pose doubtful:"), std::string::npos) << st.Report();
+    } else {
+      EXPECT_EQ(doubtful, 0);
+      EXPECT_EQ(st.Report().find("head pose doubtful:"), std::string::npos) << st.Report();
+    }
+  }
 }
 
 }  // namespace
