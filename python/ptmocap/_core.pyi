@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkJoint', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'random_polyhedron', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
+__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriveState', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkJoint', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'drive_state_name', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'random_polyhedron', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
 class Intrinsics:
     @staticmethod
     def from_params(arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[7, 1]"], arg1: typing.SupportsInt | typing.SupportsIndex, arg2: typing.SupportsInt | typing.SupportsIndex) -> Intrinsics:
@@ -2261,6 +2261,59 @@ class HeadState:
     @property
     def value(self) -> int:
         ...
+class DriveState:
+    """
+    What a head's driver reports about its servo
+
+    Members:
+
+      OK
+
+      DISABLED
+
+      ALARM
+
+      NOT_FOLLOWING
+    """
+    ALARM: typing.ClassVar[DriveState]
+    DISABLED: typing.ClassVar[DriveState]
+    NOT_FOLLOWING: typing.ClassVar[DriveState]
+    OK: typing.ClassVar[DriveState]
+    __members__: typing.ClassVar[dict[str, DriveState]]
+    @typing.overload
+    def __eq__(self, other: DriveState) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DriveState) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class ServerFault:
     """
     Members:
@@ -2750,11 +2803,29 @@ class SimDriverServer:
         ...
     def advance_to(self, t_ns: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    def alarm_code(self, axis: Axis) -> int:
+        ...
+    def clear_alarm(self, axis: Axis) -> None:
+        ...
     def enabled(self, axis: Axis) -> bool:
         ...
+    def reset(self, boot_ms: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        """
+        The driver resets: connections dropped, refused for boot_ms, clock from 0, servos off
+        """
+    def set_alarm(self, axis: Axis, code: typing.SupportsInt | typing.SupportsIndex) -> None:
+        """
+        An alarm (code 1..65535) on one axis: servo off, enable refused until clear_alarm
+        """
+    def set_stuck(self, axis: Axis, stuck: bool) -> None:
+        """
+        The axis no longer moves (servo on): a jam, a load beyond the drive's torque
+        """
     def start(self) -> HwStatus:
         ...
     def stop(self) -> None:
+        ...
+    def stuck(self, axis: Axis) -> bool:
         ...
     def target_rad(self, axis: Axis) -> float:
         ...
@@ -2765,6 +2836,9 @@ class SimDriverServer:
         ...
     @property
     def num_requests(self) -> int:
+        ...
+    @property
+    def num_resets(self) -> int:
         ...
     @property
     def port(self) -> int:
@@ -2890,6 +2964,8 @@ class HeadLinkOptions:
     use_driver_clock: bool
     def __init__(self) -> None:
         ...
+    def check(self) -> tuple:
+        ...
     @property
     def backoff_factor(self) -> float:
         ...
@@ -2915,10 +2991,22 @@ class HeadLinkOptions:
     def clock_sync_window(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
+    def enable_settle_ms(self) -> float:
+        ...
+    @enable_settle_ms.setter
+    def enable_settle_ms(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def history_size(self) -> int:
         ...
     @history_size.setter
     def history_size(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_following_error_rad(self) -> float:
+        ...
+    @max_following_error_rad.setter
+    def max_following_error_rad(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def max_pan_rad(self) -> float:
@@ -2944,6 +3032,12 @@ class HeadLinkOptions:
     @min_tilt_rad.setter
     def min_tilt_rad(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    @property
+    def not_following_ms(self) -> float:
+        ...
+    @not_following_ms.setter
+    def not_following_ms(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class HeadLink:
     """
     One camera's pan-tilt head: driver link + ok/unknown/reconnecting state
@@ -2960,13 +3054,30 @@ class HeadLink:
         ...
     def poll(self, now_ns: typing.SupportsInt | typing.SupportsIndex) -> HeadState:
         ...
+    def request_enable(self) -> None:
+        """
+        An operator's re-enable: the next poll enables both axes
+        """
     def shutdown(self) -> HwStatus:
         ...
     @property
     def camera_id(self) -> str:
         ...
     @property
+    def drive(self) -> DriveState:
+        """
+        DriveState from the last successful poll
+        """
+    @property
+    def drive_detail(self) -> str:
+        """
+        e.g. 'tilt alarm 0x0031', 'pan servo off'; '' when ok
+        """
+    @property
     def last_error(self) -> str:
+        ...
+    @property
+    def num_drive_faults(self) -> int:
         ...
     @property
     def num_failed_attempts(self) -> int:
@@ -2985,9 +3096,11 @@ class HeadLink:
         ...
 class HeadPoller:
     """
-    Polls HeadLinks from one C++ thread at a fixed rate
+    Polls HeadLinks at a fixed rate, one C++ thread per link
     """
     def __init__(self, links: collections.abc.Sequence[HeadLink], rate_hz: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    def link_cycles(self, link: typing.SupportsInt | typing.SupportsIndex) -> int:
         ...
     def start(self) -> None:
         ...
@@ -2998,6 +3111,11 @@ class HeadPoller:
         ...
     @property
     def num_cycles(self) -> int:
+        """
+        cycles of the least polled link
+        """
+    @property
+    def num_links(self) -> int:
         ...
     @property
     def num_overruns(self) -> int:
@@ -3109,6 +3227,9 @@ class AimRegion:
         ...
 class HeadCommand:
     @property
+    def available(self) -> bool:
+        ...
+    @property
     def goal_pan_rad(self) -> float:
         ...
     @property
@@ -3137,11 +3258,17 @@ class TrackingController:
         """
         heads: list of PanTiltHead; start: (C, 2) pan, tilt rad
         """
+    def available(self, camera: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        ...
     def clear_log(self) -> None:
         ...
     def log(self) -> dict:
         """
-        The log as arrays: timestamp_ns (K,), camera (K,), mode (K,), commanded_rad (K, 2), measured_rad (K, 2) (NaN where unknown)
+        The log as arrays: timestamp_ns (K,), camera (K,), mode (K,), available (K,), commanded_rad (K, 2), measured_rad (K, 2) (NaN where unknown)
+        """
+    def set_available(self, camera: typing.SupportsInt | typing.SupportsIndex, available: bool) -> None:
+        """
+        False: the head cannot follow (drive fault); it gets no command until True again
         """
     def set_latency(self, latency_s: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
@@ -3159,6 +3286,9 @@ class TrackingController:
         ...
     @property
     def num_cameras(self) -> int:
+        ...
+    @property
+    def num_covering(self) -> int:
         ...
     @property
     def options(self) -> TrackingOptions:
@@ -3380,6 +3510,10 @@ def centre_error_mm(estimate: Camera, truth: Camera, pan: typing.SupportsFloat |
     """
 def circle_rect_area(r: typing.SupportsFloat | typing.SupportsIndex, x0: typing.SupportsFloat | typing.SupportsIndex, x1: typing.SupportsFloat | typing.SupportsIndex, y0: typing.SupportsFloat | typing.SupportsIndex, y1: typing.SupportsFloat | typing.SupportsIndex) -> float:
     ...
+def drive_state_name(state: DriveState) -> str:
+    """
+    'ok', 'disabled', 'alarm' or 'not-following'
+    """
 def estimate_background(image: numpy.ndarray, row_step: typing.SupportsInt | typing.SupportsIndex = 16, col_step: typing.SupportsInt | typing.SupportsIndex = 8) -> tuple[float, float]:
     """
     Background level and noise sigma (DN) of an image from a sparse histogram.
