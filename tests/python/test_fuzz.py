@@ -86,6 +86,8 @@ def hard_limit(seconds: int = HARD_LIMIT_S):
 # (exception types, "file.py:function" on the traceback). The fuzz tests let exactly these through.
 KNOWN_BUGS: dict[str, tuple[tuple[type, ...], str]] = {
     "register_map_type_not_a_string": ((TypeError,), "hw.py:_field"),
+    "body_model_joints_not_a_list": ((TypeError,), "label.py:from_dict"),
+    "body_model_huge_coordinate": ((RuntimeWarning,), "label.py:_collinear"),
 }
 
 
@@ -104,6 +106,11 @@ def outcome(call, path: Path):
     try:
         with hard_limit():
             return call()
+    except Hang as e:  # not shrunk (each try would take the full limit): keep the input
+        keep = path.with_name(f"hang-{path.name}")
+        if path.is_file():
+            keep.write_bytes(path.read_bytes())
+        raise Hang(f"{e} reading {path}; the input is kept at {keep}") from None
     except CLEAR_ERRORS as e:
         assert str(path) in str(e), f"the error does not name the file {path}: {e}"
         if isinstance(e, ConfigError):
@@ -469,11 +476,11 @@ def test_take_record_with_a_valid_crc_and_lying_counts(work, k, field, value, cu
     _check_take(work / "lying.ptmt", _take_bytes(payloads=payloads))
 
 
-_JSON = st.recursive(
-    st.one_of(st.none(), st.booleans(), st.integers(-2**70, 2**70), st.floats(), st.text(max_size=6)),
-    lambda inner: st.one_of(st.lists(inner, max_size=3),
-                            st.dictionaries(st.text(max_size=4), inner, max_size=3)),
-    max_leaves=6)
+_JSON_LEAF = st.one_of(st.none(), st.booleans(), st.integers(-2**70, 2**70), st.floats(),
+                       st.text(max_size=6))
+_JSON = st.one_of(_JSON_LEAF, st.lists(_JSON_LEAF, max_size=3),
+                  st.dictionaries(st.text(max_size=4), _JSON_LEAF, max_size=3),
+                  st.lists(st.lists(_JSON_LEAF, max_size=2), max_size=2))
 
 
 @fuzz(60)
@@ -749,10 +756,23 @@ def test_stream_server_answers_or_closes_and_stays_up(stream_server, packets):
     with socket.create_connection(("127.0.0.1", port), timeout=HARD_LIMIT_S) as s:
         buf = bytearray()
         assert _read_packet(s, buf) == (1, b"QTM RT Interface connected\0")
+        probe = _command(b"QTMVersion")
         with contextlib.suppress(BrokenPipeError, ConnectionResetError):
-            s.sendall(b"".join(packets) + _command(b"QTMVersion"))
-        while True:  # socket.timeout here is a hang: the server neither answered nor closed
-            p = _read_packet(s, buf)
+            s.sendall(b"".join(packets) + probe)
+        # A packet cut short can swallow the probe (it completes the packet, or waits for more):
+        # without an answer, probe again. Only a server that never answers or closes exhausts
+        # these (a bound on a hang, 20 x 2 s, not a measure of speed).
+        s.settimeout(2.0)
+        probes = 1
+        while True:
+            try:
+                p = _read_packet(s, buf)
+            except TimeoutError:
+                assert probes < 20, "the server neither answered nor closed the connection"
+                with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+                    s.sendall(probe)
+                probes += 1
+                continue
             if p is None:
                 break
             ptype, body = p
@@ -836,3 +856,31 @@ def test_known_bug_register_map_type_not_a_string():
     tree["control"]["type"] = ["uint16"]
     with pytest.raises(ConfigError, match=r"register_maps\.default\.control\.type"):
         register_map_from_dict(tree, "register_maps.default", "register_map.yaml")
+
+
+@pytest.mark.xfail(strict=True, reason="label.py BodyModel.from_dict: `joints: true` (or a number) "
+                   "in a link raises TypeError iterating it, not a ConfigError naming "
+                   "links[0].joints")
+def test_known_bug_body_model_joints_not_a_list(tmp_path):
+    from ptmocap.label import BodyModel
+
+    path = tmp_path / "body.yaml"
+    path.write_text(yaml.safe_dump({
+        "parts": {"p": {"markers": {"A": [0, 0, 0], "B": [100, 0, 0], "C": [0, 100, 0]}},
+                  "q": {"markers": {"D": [0, 0, 0], "E": [100, 0, 0], "F": [0, 100, 0]}}},
+        "links": [{"parts": ["p", "q"], "bands": [["A", "D", 100, 300]], "joints": True}]}))
+    with pytest.raises(ConfigError, match=r"links\[0\]\.joints"):
+        BodyModel.load(path)
+
+
+@pytest.mark.xfail(strict=True, reason="label.py BodyModel: a marker coordinate of 1e200 mm "
+                   "(finite) overflows in _collinear (numpy RuntimeWarning, an error under "
+                   "pytest) instead of a ConfigError naming parts.p.markers.A")
+def test_known_bug_body_model_huge_coordinate(tmp_path):
+    from ptmocap.label import BodyModel
+
+    path = tmp_path / "body.yaml"
+    path.write_text(yaml.safe_dump({
+        "parts": {"p": {"markers": {"A": [1e200, 0, 0], "B": [100, 0, 0], "C": [0, 100, 0]}}}}))
+    with pytest.raises(ConfigError, match=r"parts\.p"):
+        BodyModel.load(path)

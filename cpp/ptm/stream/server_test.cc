@@ -504,10 +504,18 @@ TEST(ServerFuzz, RandomSessionsAreAnsweredOrClosedAndTheServerStaysUp) {
     }
     c.SendRaw(sent);
     c.Command("QTMVersion");
+    // A packet cut short can swallow the probe (it completes that packet, or waits for more):
+    // without an answer, probe again. Only a server that never answers or closes exhausts these.
     bool done = false;
+    int probes = 1;
     while (!done) {
-      const Packet p = c.Read(5000ms);
-      ASSERT_NE(p.type, 99u) << "session " << session << ": neither answered nor closed";
+      const Packet p = c.Read(2000ms);
+      if (p.type == 99) {
+        ASSERT_LT(probes, 20) << "session " << session << ": neither answered nor closed";
+        c.Command("QTMVersion");
+        ++probes;
+        continue;
+      }
       if (p.type == 98) {
         ++closed;
         done = true;
