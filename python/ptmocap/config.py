@@ -343,6 +343,10 @@ class PipelineConfig:
 class OutputsConfig:
     take_dir: str = "takes"  # where recordings go
     flush_every_frames: int = field(default=262, metadata=_positive)
+    # On a write error (disk full, I/O error): stop the studio (keeps the take and makes the
+    # failure impossible to miss), or continue streaming without recording.
+    on_record_error: str = field(default="stop", metadata=check(
+        lambda v: v in ("stop", "continue"), "must be stop or continue"))
 
 
 @dataclass

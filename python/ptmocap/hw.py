@@ -101,7 +101,7 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
     if "type" not in d:
         raise ConfigError(f"{path}.type", f"required ({' | '.join(_TYPES)})", source)
     address = _integer(d["address"], f"{path}.address", source)
-    if d["type"] not in _TYPES:
+    if not isinstance(d["type"], str) or d["type"] not in _TYPES:
         raise ConfigError(
             f"{path}.type", f"must be one of {', '.join(_TYPES)}, got {d['type']!r}", source
         )
@@ -112,7 +112,7 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
         )
     f.address = address
     order = d.get("word_order", "high_first")
-    if order not in ("high_first", "low_first"):
+    if not isinstance(order, str) or order not in ("high_first", "low_first"):
         raise ConfigError(
             f"{path}.word_order", f"must be high_first or low_first, got {order!r}", source
         )
@@ -120,7 +120,7 @@ def _field(data: Any, kind: str, path: str, source: Any) -> _core.RegisterField:
         _core.WordOrder.HIGH_FIRST if order == "high_first" else _core.WordOrder.LOW_FIRST
     )
     table = d.get("table", "holding")
-    if table not in ("holding", "input"):
+    if not isinstance(table, str) or table not in ("holding", "input"):
         raise ConfigError(f"{path}.table", f"must be holding or input, got {table!r}", source)
     f.table = _core.RegisterTable.HOLDING if table == "holding" else _core.RegisterTable.INPUT
 

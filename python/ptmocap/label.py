@@ -50,6 +50,7 @@ parts that were not observed), ``parts`` ({part name: :class:`PartPose`}), ``can
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Sequence
@@ -62,6 +63,8 @@ from .errors import ConfigError
 __all__ = ["BodyModel", "Part", "Link", "Joint", "Labeler", "LabelResult", "PartPose", "FORMAT"]
 
 FORMAT = "ptmocap-body-model"
+# Largest marker coordinate in a part's own frame, mm.
+MAX_LOCAL_MM = 1e6
 
 
 @dataclass
@@ -313,9 +316,14 @@ class BodyModel:
                 if not (isinstance(x, (list, tuple)) and len(x) == 3):
                     raise err(f"{key}.markers.{m}", f"part '{name}', marker '{m}': expected [x, y, z]")
                 try:
-                    coords.append([float(v) for v in x])
+                    xyz = [float(v) for v in x]
                 except (TypeError, ValueError):
                     raise err(f"{key}.markers.{m}", f"part '{name}', marker '{m}': coordinates must be numbers") from None
+                # A part's own frame spans centimetres; a km is a unit or sign mistake.
+                if not all(math.isfinite(v) and abs(v) <= MAX_LOCAL_MM for v in xyz):
+                    raise err(f"{key}.markers.{m}", f"part '{name}', marker '{m}': coordinates must be "
+                              f"finite and within +-{MAX_LOCAL_MM:g} mm, got {x}")
+                coords.append(xyz)
                 names.append(str(m))
             try:
                 tol = float(p.get("tolerance_mm", 5.0))
@@ -341,6 +349,8 @@ class BodyModel:
                 raise err(f"links[{i}]", "expected {parts: [a, b], bands: [[marker_a, marker_b, min, max], ...]}")
             bands = _bands(lk.get("bands"), f"links[{i}].bands", "[marker_a, marker_b, min_mm, max_mm]", err)
             joints = []
+            if not isinstance(lk.get("joints") or [], list):
+                raise err(f"links[{i}].joints", "expected a list of {a: [x, y, z], b: [x, y, z], tolerance_mm: t}")
             for j, jt in enumerate(lk.get("joints") or []):
                 jkey = f"links[{i}].joints[{j}]"
                 if not (isinstance(jt, dict) and all(isinstance(jt.get(k), (list, tuple)) and len(jt[k]) == 3

@@ -139,7 +139,7 @@ def _health_options(args: argparse.Namespace, cfg: StudioConfig, options: dict[s
         raise ConfigError("--lockstep-frames", f"with --every-frame 0 or 1 (nothing is dropped), "
                           f"got {args.lockstep_frames}")
     options["lockstep_frames"] = int(args.lockstep_frames)
-    policy = args.on_record_error or getattr(cfg.outputs, "on_record_error", "stop")
+    policy = args.on_record_error or cfg.outputs.on_record_error
     if policy not in ("stop", "continue"):
         raise ConfigError("outputs.on_record_error", f"must be stop or continue, got {policy!r}")
     options["on_record_error"] = policy

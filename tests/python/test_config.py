@@ -79,6 +79,8 @@ def test_save_then_load_round_trip(tmp_path):
         (lambda d: d.__setitem__("cameras", []), "cameras", "at least one camera"),
         (lambda d: d["cameras"][0]["driver"].__setitem__("port", 70000), "cameras[0].driver.port",
          "1..65535"),
+        (lambda d: d["outputs"].__setitem__("on_record_error", "ignore"),
+         "outputs.on_record_error", "must be stop or continue"),
         # Found by tests/python/test_fuzz.py: each passed the loader and failed later in C++ or
         # numpy, or named no place.
         (lambda d: d["cameras"][0]["intrinsics"].__setitem__("width", 10**30),

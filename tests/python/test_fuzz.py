@@ -18,9 +18,9 @@ only to turn a hang into a failure; nothing here measures speed.
 C3D goes through ezc3d (C++): those inputs are read in a worker subprocess, so that a crash in
 C++ is reported with its input instead of killing the test run.
 
-Bugs found in files other helpers own are listed in ``KNOWN_BUGS``, each with a strict xfail
-holding its minimal reproducer; the fuzz tests tolerate exactly those signatures (exception type
-and the function that raised it) and nothing else.
+A bug found but not yet fixed goes into ``KNOWN_BUGS`` with a strict xfail holding its minimal
+reproducer; the fuzz tests tolerate exactly those signatures (exception type and the function
+that raised it) and nothing else. Fixed ones keep their reproducer as a test.
 """
 
 from __future__ import annotations
@@ -82,13 +82,10 @@ def hard_limit(seconds: int = HARD_LIMIT_S):
         signal.signal(signal.SIGALRM, old)
 
 
-# Bugs in files owned elsewhere, each with a strict xfail below (test_known_bug_<name>): name ->
-# (exception types, "file.py:function" on the traceback). The fuzz tests let exactly these through.
-KNOWN_BUGS: dict[str, tuple[tuple[type, ...], str]] = {
-    "register_map_type_not_a_string": ((TypeError,), "hw.py:_field"),
-    "body_model_joints_not_a_list": ((TypeError,), "label.py:from_dict"),
-    "body_model_huge_coordinate": ((RuntimeWarning,), "label.py:_collinear"),
-}
+# Known, not yet fixed bugs, each with a strict xfail holding its reproducer: name ->
+# (exception types, "file.py:function" on the traceback). The fuzz tests let exactly these
+# through. Empty: every bug the fuzzers found is fixed (its reproducer is a test below).
+KNOWN_BUGS: dict[str, tuple[tuple[type, ...], str]] = {}
 
 
 def _known(e: BaseException) -> str | None:
@@ -841,15 +838,11 @@ def test_c3d_worker_reports_a_crash_with_its_input(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# Minimal reproducers of the bugs the fuzzers found in files owned elsewhere (see KNOWN_BUGS).
-# Each fails today; when its bug is fixed it passes, strict xfail turns that into a failure, and
-# the fix removes the xfail here and the entry in KNOWN_BUGS. (Those found earlier in label.py,
-# model_fit.py and studio_take.py are fixed; their reproducers are in test_bad_input.py.)
+# Minimal reproducers of bugs the fuzzers found in other files, fixed there; they stay as
+# regression tests (those found earlier in label.py, model_fit.py and studio_take.py are in
+# test_bad_input.py).
 
-@pytest.mark.xfail(strict=True, reason="hw.py _field: a register field whose `type` (or "
-                   "word_order, table) is a list or mapping raises TypeError (unhashable) in the "
-                   "`in` test, not a ConfigError naming register_maps.default.<field>.type")
-def test_known_bug_register_map_type_not_a_string():
+def test_fuzz_found_register_map_type_not_a_string():
     from ptmocap.hw import register_map_from_dict
 
     tree = _yaml_tree(PACKAGE_DATA / "register_map.yaml")["register_maps"]["default"]
@@ -858,10 +851,7 @@ def test_known_bug_register_map_type_not_a_string():
         register_map_from_dict(tree, "register_maps.default", "register_map.yaml")
 
 
-@pytest.mark.xfail(strict=True, reason="label.py BodyModel.from_dict: `joints: true` (or a number) "
-                   "in a link raises TypeError iterating it, not a ConfigError naming "
-                   "links[0].joints")
-def test_known_bug_body_model_joints_not_a_list(tmp_path):
+def test_fuzz_found_body_model_joints_not_a_list(tmp_path):
     from ptmocap.label import BodyModel
 
     path = tmp_path / "body.yaml"
@@ -873,10 +863,7 @@ def test_known_bug_body_model_joints_not_a_list(tmp_path):
         BodyModel.load(path)
 
 
-@pytest.mark.xfail(strict=True, reason="label.py BodyModel: a marker coordinate of 1e200 mm "
-                   "(finite) overflows in _collinear (numpy RuntimeWarning, an error under "
-                   "pytest) instead of a ConfigError naming parts.p.markers.A")
-def test_known_bug_body_model_huge_coordinate(tmp_path):
+def test_fuzz_found_body_model_huge_coordinate(tmp_path):
     from ptmocap.label import BodyModel
 
     path = tmp_path / "body.yaml"

@@ -185,4 +185,4 @@ simulation:
     # capsules: [{a: [LASI, LPSI], b: [LTH1, LTB1], radius_mm: 75.0}, ...]
     #                            # body occlusion capsules; absent = the shipped take's default set
 pipeline: {label_threads: 0, queue_depth: 8, late_frame_ms: 20.0, every_frame: false, encoder_wait_ms: 5.0}
-outputs: {take_dir: takes, flush_every_frames: 262}
+outputs: {take_dir: takes, flush_every_frames: 262, on_record_error: stop}  # or continue (stream only)
