@@ -9,14 +9,12 @@ import shutil
 import socket
 import struct
 import subprocess
-import sys
 import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, REPO
-
+from conftest import DATA, REPO, studio_binary
 from ptmocap import cli
 from ptmocap.cli import EXIT_ERROR
 from ptmocap.errors import ConfigError
@@ -27,17 +25,8 @@ STUDIO_ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
     [str(REPO / "python")] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}
 
 
-def _binary() -> str:
-    exe = Path(sys.executable).parent / "ptmocap-studio"
-    if exe.exists():
-        return str(exe)
-    found = shutil.which("ptmocap-studio")
-    assert found, "ptmocap-studio is not installed next to the interpreter (tools/setup.sh)"
-    return found
-
-
 def _studio(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([_binary(), "--quiet", *args], capture_output=True, text=True,
+    return subprocess.run([studio_binary(), "--quiet", *args], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO, env=STUDIO_ENV)
 
 
@@ -431,7 +420,6 @@ def test_take_header_with_bad_marker_names_is_a_file_error(tmp_path, names):
 ])
 def test_body_model_band_that_is_not_numbers_names_the_key(tmp_path, band, message):
     import yaml
-
     from ptmocap.label import BodyModel
 
     path = tmp_path / "body.yaml"

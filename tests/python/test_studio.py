@@ -12,7 +12,6 @@ latched with the frames, the heads commanded before each next frame is rendered)
 from __future__ import annotations
 
 import json
-import os
 import re
 import resource
 import shutil
@@ -20,30 +19,16 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO
-
+from conftest import REPO, studio_binary
 from ptmocap import read_take
 from ptmocap.studio_take import read_studio_take, studio_take_to_take
 
 
-def _binary() -> str:
-    override = os.environ.get("PTM_STUDIO_BINARY")  # a development build
-    if override:
-        return override
-    exe = Path(sys.executable).parent / "ptmocap-studio"
-    if exe.exists():
-        return str(exe)
-    found = shutil.which("ptmocap-studio")
-    assert found, "ptmocap-studio is not installed next to the interpreter (tools/setup.sh)"
-    return found
-
-
 def _run(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
-    return subprocess.run([_binary(), "--quiet", *args], capture_output=True, text=True,
+    return subprocess.run([studio_binary(), "--quiet", *args], capture_output=True, text=True,
                           timeout=timeout, cwd=REPO)
 
 
@@ -155,7 +140,7 @@ def test_export_c3d_and_trc(short_run, tmp_path):
 
 def test_kill9_keeps_everything_up_to_the_last_flush(tmp_path):
     d = tmp_path / "crash"
-    p = subprocess.Popen([_binary(), "--quiet", "--seconds", "0", "--every-frame", "--flush-every",
+    p = subprocess.Popen([studio_binary(), "--quiet", "--seconds", "0", "--every-frame", "--flush-every",
                           "25", "--take-dir", str(d)], stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL, cwd=REPO)
     try:
@@ -179,7 +164,7 @@ def test_kill9_keeps_everything_up_to_the_last_flush(tmp_path):
 
 def test_sigint_drains_flushes_and_exits_zero(tmp_path):
     d = tmp_path / "int"
-    p = subprocess.Popen([_binary(), "--quiet", "--seconds", "0", "--every-frame", "--flush-every",
+    p = subprocess.Popen([studio_binary(), "--quiet", "--seconds", "0", "--every-frame", "--flush-every",
                           "25", "--take-dir", str(d)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, cwd=REPO)
     deadline = time.time() + 120  # until it records (set-up takes seconds on a loaded machine)
@@ -362,7 +347,7 @@ def _file_size_limit(limit_bytes: int):
 @pytest.mark.parametrize("policy", ["stop", "continue"])
 def test_write_error_is_loud_and_keeps_what_was_recorded(tmp_path, policy):
     d = tmp_path / "full"
-    r = subprocess.run([_binary(), "--seconds", "3", "--unpaced", "--every-frame", "--no-stream",
+    r = subprocess.run([studio_binary(), "--seconds", "3", "--unpaced", "--every-frame", "--no-stream",
                         "--take-dir", str(d), "--on-record-error", policy, "--status-interval",
                         "0.1"], capture_output=True, text=True, timeout=180, cwd=REPO,
                        preexec_fn=_file_size_limit(200_000))

@@ -13,16 +13,14 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import qtm_rt
-from conftest import REPO
-from test_studio import _binary
-
+from conftest import REPO, studio_binary
 from ptmocap.label import BodyModel
 from ptmocap.studio_take import read_studio_take
 
 
 def test_qtm_rt_client_streams_the_studio(tmp_path):
     d = tmp_path / "take"
-    proc = subprocess.Popen([_binary(), "--quiet", "--seconds", "0", "--every-frame",
+    proc = subprocess.Popen([studio_binary(), "--quiet", "--seconds", "0", "--every-frame",
                              "--take-dir", str(d)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, cwd=REPO)
     udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

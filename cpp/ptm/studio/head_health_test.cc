@@ -18,25 +18,10 @@
 #include "ptm/studio/modbus_heads.h"
 #include "ptm/studio/pipeline.h"
 #include "ptm/studio/sources.h"
+#include "ptm/studio/studio_testing.h"
 
 namespace ptm::studio {
 namespace {
-
-std::vector<Camera> Cameras(int n) {
-  std::vector<Camera> cams;
-  for (int i = 0; i < n; ++i) {
-    const double ang = M_PI / 4 + i * 2 * M_PI / n;
-    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
-    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
-    Intrinsics in;
-    in.alpha = 600;
-    Camera c("cam" + std::to_string(i), in, h);
-    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
-    c.SetAngles(a.pan, a.tilt);
-    cams.push_back(c);
-  }
-  return cams;
-}
 
 label::BodyModel Model() {
   label::BodyModel m;
@@ -121,7 +106,7 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
   const FaultCase fc = GetParam();
   const int n = 4, faulted = 2;
   const int64_t frames = 400, fault_frame = 100;
-  std::vector<Camera> cams = Cameras(n);
+  std::vector<Camera> cams = testing::RingOfCameras(n);
   std::vector<sim::MotorPair> motors(n);
   std::vector<Eigen::Vector2d> home;
   std::vector<std::string> ids;

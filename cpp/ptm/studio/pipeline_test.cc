@@ -10,28 +10,16 @@
 
 #include <gtest/gtest.h>
 
+#include "ptm/studio/studio_testing.h"
+
 namespace ptm::studio {
 namespace {
+
+std::vector<Camera> Cameras() { return testing::RingOfCameras(4); }
 
 // Two asymmetric rigid parts (4 + 4 markers), mm, in their own frames.
 const double kPartA[4][3] = {{0, 0, 0}, {130, 0, 0}, {20, 95, 0}, {40, 30, 70}};
 const double kPartB[4][3] = {{0, 0, 0}, {0, 160, 0}, {75, 20, 0}, {-30, 60, 85}};
-
-std::vector<Camera> Cameras() {
-  std::vector<Camera> cams;
-  for (int i = 0; i < 4; ++i) {
-    const double ang = M_PI / 4 + i * M_PI / 2;
-    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
-    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
-    Intrinsics in;
-    in.alpha = 600;
-    Camera c("cam" + std::to_string(i), in, h);
-    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
-    c.SetAngles(a.pan, a.tilt);
-    cams.push_back(c);
-  }
-  return cams;
-}
 
 label::BodyModel Model() {
   label::BodyModel m;

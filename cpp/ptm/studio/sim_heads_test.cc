@@ -14,25 +14,10 @@
 #include "ptm/studio/latency.h"
 #include "ptm/studio/modbus_heads.h"
 #include "ptm/studio/sources.h"
+#include "ptm/studio/studio_testing.h"
 
 namespace ptm::studio {
 namespace {
-
-std::vector<Camera> Cameras(int n) {
-  std::vector<Camera> cams;
-  for (int i = 0; i < n; ++i) {
-    const double ang = M_PI / 4 + i * M_PI / 2;
-    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
-    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
-    Intrinsics in;
-    in.alpha = 600;
-    Camera c("cam" + std::to_string(i), in, h);
-    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
-    c.SetAngles(a.pan, a.tilt);
-    cams.push_back(c);
-  }
-  return cams;
-}
 
 // Calls `done` every 0.2 ms until it returns true or 10 s pass.
 bool WaitFor(const std::function<bool()>& done) {
@@ -46,7 +31,7 @@ bool WaitFor(const std::function<bool()>& done) {
 
 TEST(SimStudioSource, ALateRenderDrawsTheHeadsAtTheExposureTime) {
   const int n = 2;
-  std::vector<Camera> cams = Cameras(n);
+  std::vector<Camera> cams = testing::RingOfCameras(n, M_PI / 2);
   std::vector<sim::MotorPair> motors(n);
   for (auto& m : motors) m.pan.max_velocity_rad_s = m.tilt.max_velocity_rad_s = 1.0;  // slow moves
   std::vector<Eigen::Vector2d> home;

@@ -1,0 +1,31 @@
+// Test helpers shared by the studio's tests.
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "ptm/geometry/camera.h"
+
+namespace ptm::studio::testing {
+
+// `n` ceiling-mounted pan-tilt cameras on a 3 m ring, 3 m up, `spacing_rad` apart from 45 deg
+// (default: evenly round the ring), each aimed at (0, 0, 1000) mm.
+inline std::vector<Camera> RingOfCameras(int n, double spacing_rad = 0) {
+  if (spacing_rad <= 0) spacing_rad = 2 * M_PI / n;
+  std::vector<Camera> cams;
+  for (int i = 0; i < n; ++i) {
+    const double ang = M_PI / 4 + i * spacing_rad;
+    const Eigen::Vector3d pos(3000 * std::cos(ang), 3000 * std::sin(ang), 3000);
+    PanTiltHead h = PanTiltHead::CeilingMounted(pos, std::atan2(-pos.y(), -pos.x()));
+    Intrinsics in;
+    in.alpha = 600;
+    Camera c("cam" + std::to_string(i), in, h);
+    const AimResult a = AimAt(h, {0, 0, 1000}, 0, 0.5);
+    c.SetAngles(a.pan, a.tilt);
+    cams.push_back(c);
+  }
+  return cams;
+}
+
+}  // namespace ptm::studio::testing
