@@ -110,10 +110,7 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
   std::vector<sim::MotorPair> motors(n);
   std::vector<Eigen::Vector2d> home;
   std::vector<std::string> ids;
-  for (const auto& c : cams) {
-    home.emplace_back(c.pan(), c.tilt());
-    ids.push_back(c.id());
-  }
+  testing::HomesAndIds(cams, &home, &ids);
   std::string why;
   // A response timeout far beyond any scheduling delay of a loaded machine: the only driver
   // faults here are the injected ones (a silent driver is still caught at once by the pipeline,

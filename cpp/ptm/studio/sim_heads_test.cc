@@ -36,10 +36,7 @@ TEST(SimStudioSource, ALateRenderDrawsTheHeadsAtTheExposureTime) {
   for (auto& m : motors) m.pan.max_velocity_rad_s = m.tilt.max_velocity_rad_s = 1.0;  // slow moves
   std::vector<Eigen::Vector2d> home;
   std::vector<std::string> ids;
-  for (const auto& c : cams) {
-    home.emplace_back(c.pan(), c.tilt());
-    ids.push_back(c.id());
-  }
+  testing::HomesAndIds(cams, &home, &ids);
   std::string why;
   auto heads = ModbusHeads::Simulated(ids, motors, home, cams, {}, &why);
   ASSERT_TRUE(heads) << why;

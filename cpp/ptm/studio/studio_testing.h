@@ -28,4 +28,13 @@ inline std::vector<Camera> RingOfCameras(int n, double spacing_rad = 0) {
   return cams;
 }
 
+// Each camera's current angles (its home pose) and id, as ModbusHeads::Simulated takes them.
+inline void HomesAndIds(const std::vector<Camera>& cams, std::vector<Eigen::Vector2d>* home,
+                        std::vector<std::string>* ids) {
+  for (const auto& c : cams) {
+    home->emplace_back(c.pan(), c.tilt());
+    ids->push_back(c.id());
+  }
+}
+
 }  // namespace ptm::studio::testing
