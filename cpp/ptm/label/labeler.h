@@ -44,17 +44,12 @@ struct LabelerOptions {
   // Pool size including the calling thread; <= 0: hardware concurrency.
   int num_threads = 1;
   // Label() with num_threads > 1: the part searches go to the pool only while the recent frames
-  // (a moving average) take at least this long, us, and come back to back (within
-  // pool_spin_us of the previous one). On 2 cores, frames back to back, forced onto the pool:
-  // 0.8-1.3x on walking2's 23 us and pyCGM's 35 us frames, 1.1-1.5x on the other takes' 80-330
-  // us ones. Frames 3.8 ms apart (262 fps): 0.75-1.0x even at 330 us, so those stay serial
-  // (tools/bench/label_threads.py). 0: the pool for every frame whatever the timing. Labels are
-  // the same either way.
+  // take at least this long (moving average), us, and come within pool_spin_us of the previous
+  // one; lighter or spaced-out frames lose more to the hand-off than they gain. 0: always.
   double parallel_min_us = 60.0;
-  // After a parallel loop the pool's workers spin this long, us, before they sleep: a frame
-  // that comes sooner starts on them at once instead of waiting for a wake-up (5-50 us on a VM,
-  // more than a light frame's whole search). Costs up to this much of a core per worker per
-  // loop. 0: workers sleep at once (and adaptive Label() stays serial).
+  // After a parallel loop the pool's workers spin this long, us, before they sleep: a wake-up
+  // (5-50 us on a VM) costs more than a light frame's search. Costs up to this much of a core
+  // per worker per loop. 0: workers sleep at once (and adaptive Label() stays serial).
   double pool_spin_us = 100.0;
   Method method = Method::kFast;
   // Triangles ranked per part (most distinctive first); 0 = all.
@@ -79,15 +74,11 @@ struct LabelerOptions {
   double track_radius_mm = 25.0;
   // Temporal prior: the part and marker tolerances of the re-confirmation, in search tolerances.
   // A part re-found within track_radius_mm of its previous pose is no chance match, so its
-  // markers may deform beyond what the fit saw (skin motion in poses the fit frames lack): 2
-  // raised the stream's findable labels on all five real takes and lowered its wrong labels.
+  // markers may deform beyond what the fit saw (skin motion in poses the fit frames lack).
   double track_tolerance_factor = 2.0;
-  // Temporal prior: a part found in the prior and in the prior's own prior is looked for where
-  // its motion between those two frames carries it next (constant velocity, rotation included;
-  // PartResult::motion), not where it was. A running foot moves up to 100 mm per frame at
-  // 100 Hz, four times track_radius_mm: on the real takes, 23 % of marker steps of
-  // dataWithNaNs (running, 100 Hz) and 2.4 % of constraintTest's exceed 25 mm, and 0.07 % and
-  // 0.03 % miss their constant-velocity prediction by that much.
+  // Temporal prior: a part found in the prior and in the prior's prior is looked for where its
+  // motion between them carries it (constant velocity, rotation included; PartResult::motion),
+  // not where it was: a running foot moves up to 100 mm a frame at 100 Hz.
   bool predict_motion = true;
   // Temporal prior: a part lost for up to this many frames (one marker too few for a frame,
   // dropped by the whole-body check) is still looked for near its predicted pose.
@@ -96,132 +87,65 @@ struct LabelerOptions {
   // parallel with results independent of the pool size.
   int prior_chunk = 64;
   // LabelBatch with use_prior, offline (a recorded take, not realtime): each chunk is labeled
-  // forward and backward (the prior then comes from the next frame) and the two are merged. A
-  // part that only becomes unambiguous later (a lone near-symmetric cluster whose neighbour
-  // comes into view) is then labeled from its first frame. Merge, per input point: the label
-  // both passes agree on, or the one pass that labeled it; two different labels leave it
-  // unlabeled, and so does a marker given to two points. Per part, the pass that found it
-  // unambiguously (forward first); estimates only for markers left unobserved.
+  // forward and backward and the two merged (MergeDirections), so a part that becomes
+  // unambiguous only later (its neighbour comes into view) is labeled from its first frame.
   bool bidirectional = false;
   // Extras need at least this many of their bands checkable (parts found).
   int extra_min_bands = 2;
   // A chosen part's vertices stay unlabeled when a rival candidate (same support) scores within
   // this margin, in units of rms / tolerance; < 0 disables the check.
   double ambiguity_margin = 0.3;
-  // A chosen part with no chosen linked neighbour (isolated: nothing corroborates it; a part
-  // tracked from the previous frame counts as corroborated) keeps its vertices unlabeled unless
-  // it has at least this many observed markers. 3 labels every found
-  // part; 4 leaves isolated single triangles unlabeled, which on real takes removes nearly every
-  // wrong label (a lone 3-marker match is often a congruent cluster of another segment, or a
-  // triangle of unrelated points) at the price of those parts' correct labels.
+  // A chosen part with no chosen linked neighbour (isolated; tracked from the previous frame
+  // counts as corroborated) stays unlabeled unless it has this many observed markers. 3: every
+  // found part; 4: no lone triangle (often a congruent cluster elsewhere), fewer right labels too.
   int isolated_min_found = 3;
-  // An isolated part found from exactly three markers (a lone triangle, not tracked) has only
-  // its own shape as evidence: its vertices stay unlabeled unless its rms residual is at most
-  // this fraction of the part tolerance (the search accepts a triangle anywhere inside the
-  // tolerance). In the five real takes labeled as streams, 346 lone triangles were labeled
-  // right and 37 wrong (a chance triangle of other segments' markers); above 0.3 lay 4 of the
-  // right ones and 22 of the wrong. >= 1 disables the check.
+  // An isolated, untracked part found from exactly three markers (a lone triangle) has only its
+  // shape as evidence: it stays unlabeled unless its rms is at most this fraction of the part
+  // tolerance (the search accepts a triangle anywhere inside it). >= 1 disables the check.
   double isolated_max_rms = 0.3;
-  // ... and at most this many mm. A lone triangle of the right part fits about as well as the
-  // system's noise and the part's skin motion allow; a chance triangle fits anywhere inside the
-  // tolerance, which for a trunk or a thigh cluster is 13-20 mm. On the five real takes (with
-  // the benchmark's 0.5 mm noise), of the lone triangles within 0.3 of their tolerance, 675
-  // were right and 19 wrong per frame (338 and 14 as streams); also within 3 mm, 614 and 6 (319
-  // and 2). Scale it with the labeling system's noise.
+  // ... and at most this many mm: the right triangle fits about as well as noise and skin motion
+  // allow, a chance one anywhere inside the tolerance (13-20 mm for a trunk or thigh cluster).
+  // Set for the benchmark's 0.5 mm noise: scale it with the labeling system's noise.
   double isolated_max_rms_mm = 3.0;
-  // ... but a lone triangle with a partly seen neighbour (partial_neighbours, below: two
-  // unlabeled points where a linked part's markers must be, with partial_at_joints at the joints
-  // its pose places) is held to this many mm instead, unless a candidate of another part on two
-  // of its points fits better (a smaller rms: walking2's left thigh plate on the shank's three
-  // markers at 4.8 mm, where the shank's own candidate fits at 0.9 mm; the one wrong label this
-  // rule was tried without). The fraction above still applies. Where a thigh cluster is alone at
-  // the edge of the volume, skin motion takes its right triangle to 3-6 mm (walking2), and what
-  // tells it from its turned-round labeling is the joint, not the fit: the shank's two visible
-  // markers lie 1-10 mm off their distance from the knee the right way round, 417-505 mm turned
-  // round. On the five real takes (seeds 0-2; per frame, stream, reversed and offline) findable
-  // rose by up to 0.52 % per frame (walking2) and 0.21 % (dataWithNaNs), as streams by up to
-  // 0.14 % (walking2), with no wrong label more in the 60 runs; with the evidence weighed also
-  // for the lone triangles this cap concerns, not only for parts a rival solution contests
-  // (WeighPartialEvidence's `also`), by up to 0.48 % more per frame (constraintTest), again with
-  // none. Never stricter than isolated_max_rms_mm (the larger applies). Only a partly seen
-  // neighbour relaxes the cap: the chained one (chain_evidence) too added a wrong label
-  // (walking2 per frame, seed 2). Scale it with the labeling system's noise, as
-  // isolated_max_rms_mm.
+  // ... but a lone triangle with a partly seen neighbour (partial_neighbours) is held to this many
+  // mm instead, unless another part's candidate on two of its points fits better (smaller rms):
+  // skin motion takes an edge-of-volume thigh cluster to 3-6 mm, and the joint decides it. The
+  // fraction still applies; never stricter than isolated_max_rms_mm; scale it with the noise.
   double isolated_supported_max_rms_mm = 6.0;
-  // An isolated part (above) with a partly seen neighbour: two unlabeled points where a linked
-  // part's markers must be (their own distance and every link band in range), too few for that
-  // part to be found (PartialEvidence). That breaks its ties with rival solutions that have no
-  // such evidence for its points (its turned-round labeling, a congruent cluster of another
-  // segment). It is no exemption from the isolated rules above: exempted, the five real takes
-  // gained up to 0.8 % findable labels, but wrong labels rose (walking2 per frame 0.23 -> 0.33 %,
-  // pyCGM's stream 0 -> 0.08 %).
+  // An isolated part with a partly seen neighbour (two unlabeled points where a linked part's
+  // markers must be, too few to find that part: PartialEvidence) wins its ties with rivals that
+  // lack such evidence (its turned-round labeling, a congruent cluster). No exemption otherwise.
   bool partial_neighbours = true;
-  // The partial evidence's two points must also lie where the link's joints put their markers
-  // (PartlySeenNeighbour's at_joints): distances between markers cannot tell a thigh plate
-  // from the congruent shank plate fitted to it, nor see a cluster turned round, and the joint
-  // placed by each hypothesis's pose can. On the real takes (seeds 0-2) findable rose by up to
-  // 0.4 % per frame and 0.25 % as a stream, and wrong labels fell (walking2's reversed stream
-  // 0.067 -> 0.017 %, seed 1's stream 0.146 -> 0.097 %), with one exception: walking2 per
-  // frame, seed 0, 0.216 -> 0.232 % (one label more).
+  // The partial evidence's two points must also lie where the link's joints, placed by each
+  // hypothesis's pose, put their markers (PartlySeenNeighbour's at_joints): distances alone
+  // cannot see a cluster turned round, nor tell a thigh plate from the congruent shank plate.
   bool partial_at_joints = true;
-  // An isolated part is also supported (as by a partly seen neighbour) when a neighbour with one
-  // marker in view is jointed to a found part and the two joints of that neighbour lie as far
-  // apart as they do in its frame, the part's joint placed by its pose, the other by the found
-  // part's, the marker at its distances from both (ChainedNeighbour; joints at most 30 mm
-  // loose). A rival the evidence outweighs must lack one of the kinds the chosen part has (a
-  // partly seen neighbour, a chained one). On the five real takes (seeds 0-2), per frame
-  // findable rose by up to 1.0 % (pyCGM, its feet and forearms) and 0.37 % (walking2), walking2's
-  // stream 98.92 -> 99.24 % (offline 99.32 -> 99.63 %, seed 0), with no wrong label more in 60 runs
-  // (five takes, seeds 0-2, per frame, stream, reversed and offline).
+  // An isolated part is also supported when a neighbour with one marker in view is jointed to a
+  // found part, its two joints (placed by the two poses) lie as far apart as in its frame and the
+  // marker at its distances from both (ChainedNeighbour; joints <= 30 mm loose). A rival it
+  // outweighs must lack one of the kinds of evidence the chosen part has.
   bool chain_evidence = true;
-  // Temporal prior: a chosen part left ambiguous (a rival solution within the margin labels its
-  // points otherwise, or a lone triangle the isolated rules hold back) that a recent frame (this
-  // one's prior, or up to continuity_coast_frames before it while the part was lost or
-  // ambiguous) labeled with no vertex ambiguous takes the mapping of its points whose every
-  // observed point lies where that frame put its marker, moved on as the part moved over the
-  // frame before it (within track_radius_mm and half the part's smallest marker spacing, so at
-  // most one mapping agrees): the same points, the same labels, a few mm on. Which points the
-  // part is on stays this frame's own choice; the prior only settles what this frame cannot.
-  // Applied after the isolated rules, so a lone triangle they hold back is labeled too.
+  // Temporal prior: a chosen part left ambiguous (a rival within the margin, or a lone triangle
+  // held back) that a recent frame labeled unambiguously takes that frame's mapping of its points
+  // if each lies where that frame, moved on, put its marker (gate: track_radius_mm and half the
+  // smallest marker spacing, so one mapping at most). Which points stays this frame's choice.
   bool continuity = true;
   // ... and, if true, only from a corroborated label: not from a lone triangle (isolated, under
-  // 4 markers, not tracked) unless that one was itself continued from a corroborated label. A
-  // lone triangle labeled through a partly seen neighbour can be a chance match, and continued
-  // it stays wrong while it stays alone: on walking2's time-reversed streams (seed 0), with the
-  // partial evidence judged by distances alone (partial_at_joints = false), wrong labels went
-  // 4 -> 16 unanchored, 4 -> 4 anchored. With the joint check (the default) that chance match
-  // is gone, and unanchored adds no wrong label on the five takes (seeds 0-2; forward,
-  // time-reversed and offline) while walking2's stream gains 0.3-0.75 % findable (offline
-  // 0.4-0.75 %). So false by default; true for the cautious.
+  // 4 markers, not tracked) unless that one was itself continued from a corroborated label. Off:
+  // with partial_at_joints, anchoring removed no wrong label on the real takes and cost right ones.
   bool continuity_anchored = false;
-  // How many frames continuity (above) remembers a part's last unambiguous labels. The motion
-  // of the frame before those labels is carried on once per frame of the gap (constant
-  // velocity, as tracking predicts; none if that frame had no motion). A walking subject's
-  // head lost for 4 frames (two markers in view) moves some 50 mm: without the motion carried
-  // on, outside the gate; remembered for only 3 frames (track_coast_frames), forgotten. Either
-  // alone changed nothing on the five real takes; the two together raised walking2's stream by
-  // 0.48 % (seed 2: its lone head, 3 of 4 markers, whose turned-round labeling fits better),
-  // with no wrong label more in 60 runs (five takes, seeds 0-2; per frame, stream, reversed,
-  // offline). 10 frames gave the same labels.
+  // How many frames continuity remembers a part's last unambiguous labels; the motion of the
+  // frame before them is carried on once per frame of the gap (constant velocity). A walking
+  // head lost for 4 frames moves some 50 mm, beyond the gate and beyond track_coast_frames.
   int continuity_coast_frames = 6;
-  // Continuity across parts: a chosen part left ambiguous, isolated, on points a recent frame
-  // gave (unambiguously) to another part that is not chosen now, whose candidate on those same
-  // points lies where that frame put it (one such candidate only): the other part is taken
-  // instead, with its labels (ContinueAcrossParts).
+  // Continuity across parts: a chosen part left ambiguous, isolated, on points a recent frame gave
+  // unambiguously to another part not chosen now, whose one candidate on those points lies where
+  // that frame put it: the other part is taken instead, with its labels (ContinueAcrossParts).
   bool continuity_across_parts = true;
-  // A linked part the whole-body solution left out is searched again, after it, with its part,
-  // marker and edge tolerances times this factor (1: never): a marker that drifts beyond what
-  // the fit frames showed (walking2's T10 moves 6.5 mm from its fitted place late in the take,
-  // its tolerance 4.35 mm) leaves the part unfound however clearly it is seen. The search looks
-  // only among the points where a corroborating joint could hold, and a widened candidate fills
-  // its part only where it fits the solution (free points, bands), its rms is within half the
-  // part's tolerance, a chosen, fully labeled linked neighbour corroborates it (every joint of
-  // that link, itself at most 50 mm loose, within its own tolerance, not the search's wider
-  // gate), and no other widened candidate is as good within ambiguity_margin (AddCorroborated).
-  // Not for parts the prior still tracks. The solution and its ambiguities are weighed without
-  // them. On the five real takes (seeds 0-2) findable rose per frame by up to 1.7 % (walking2)
-  // and 0.5 % (dataWithNaNs), as streams by up to 0.77 % (walking2), offline by up to 0.43 %,
-  // and no wrong label was added in any of the 60 runs.
+  // A linked part the whole-body solution left out (and the prior does not track) is searched
+  // again with its tolerances times this factor (1: never), for markers drifted beyond what the
+  // fit saw. Kept only if it fits the solution within half its tolerance, a fully labeled
+  // neighbour's joints vouch for it and no rival is within ambiguity_margin (AddCorroborated).
   double widen_factor = 1.5;
 
   bool IsValid(std::string* why) const;
@@ -313,8 +237,10 @@ class Labeler {
   };
   std::vector<std::vector<CandidateInfo>> LastCandidates() const;
 
-  // Offline LabelBatch: the merge of a forward and a backward pass over the same frame (see
-  // LabelerOptions::bidirectional).
+  // Offline LabelBatch (LabelerOptions::bidirectional): the merge of a forward and a backward
+  // pass over the same frame. Per point the label both agree on, or the one pass that labeled it;
+  // two labels, or a marker on two points, leave it unlabeled. Per part the pass that found it
+  // unambiguously (forward first); estimates only for markers left unobserved.
   static LabelResult MergeDirections(const LabelResult& fwd, const LabelResult& bwd, int num_markers);
 
  private:
