@@ -1,4 +1,5 @@
-"""Marker files: C3D (through ezc3d) and OpenSim TRC, to and from one in-memory :class:`Take`."""
+"""Marker files: C3D (through ezc3d) and OpenSim TRC, to and from one in-memory :class:`Take`;
+Qualisys QTM TSV exports (read only)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from .atomic import OutputError, check_output_folder
 from .c3d import read_c3d, write_c3d
 from .take import FLAG_ESTIMATED, Take
 from .trc import read_trc, write_trc
+from .tsv import read_qualisys_tsv
 
 __all__ = [
     "Take",
@@ -19,6 +21,7 @@ __all__ = [
     "read_c3d",
     "write_c3d",
     "read_trc",
+    "read_qualisys_tsv",
     "write_trc",
     "check_output_path",
     "OutputError",
@@ -39,7 +42,9 @@ def check_output_path(path: str | os.PathLike) -> None:
 
 
 def read_take(path: str | os.PathLike) -> Take:
-    """Reads a .c3d or .trc file into a :class:`Take` (positions in mm)."""
+    """Reads a .c3d, .trc or QTM .tsv file into a :class:`Take` (positions in mm)."""
+    if Path(path).suffix.lower() == ".tsv":
+        return read_qualisys_tsv(path)
     return read_c3d(path) if _kind(path) == ".c3d" else read_trc(path)
 
 
