@@ -1,4 +1,5 @@
 # Segments of auto-marker-label_KneeltoProne01.c3d (cluster-based whole body, 62 markers).
+up: z
 parts:
   head: [FHD, RHD, BHD, LHD]
   back: [LBUL, LBLL, LBUR, LBLR]

@@ -1,6 +1,7 @@
 # Segments of opensim-core_constraintTest.trc (treadmill running, 42 physical markers; the
 # computed R_HJC/L_HJC are not used). Elbows are shared by upper arm and forearm; knees and
 # ankles are extras.
+up: y
 parts:
   trunk: [R.Clavicle, L.Clavicle, L.Scapula]
   pelvis: [R.ASIS, R.PSIS, S2, L.PSIS, L.ASIS]

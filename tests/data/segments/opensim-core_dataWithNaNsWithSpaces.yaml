@@ -1,5 +1,6 @@
 # Segments of opensim-core_dataWithNaNsWithSpaces.trc (Stanford running set, 42 markers).
 # Elbow epicondyles are extras of the upper arm and forearm.
+up: y
 parts:
   trunk: [LACR, RACR, CLAV, C7]
   pelvis: [LASI, RASI, LPSI, RPSI]

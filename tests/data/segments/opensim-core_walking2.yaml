@@ -1,5 +1,6 @@
 # Segments of opensim-core_walking2.c3d (FULLBODY_2009: head, trunk, pelvis, 3-marker thigh and
 # shank clusters, feet). All 30 physical markers; the 14 virtual points are not used.
+up: z
 parts:
   head: [LFHD, RFHD, LBHD, RBHD]
   trunk: [C7, T10, CLAV, STRN]

@@ -1,6 +1,7 @@
 # Segments of pyCGM_Movement_trial.c3d (Plug-in Gait full body, 39 markers). Joint markers are
 # shared: LELB/RELB by upper arm and forearm, LANK/RANK by shank and foot. Thigh wands and
 # fingers are extras. The *NNN unlabeled trajectories and virtual points are not used.
+up: z
 parts:
   head: [LFHD, RFHD, LBHD, RBHD]
   trunk: [C7, T10, CLAV, STRN, RBAK]
