@@ -46,9 +46,13 @@ _HEADER_LINES = ("PathFileType", "the header keys (DataRate CameraRate NumFrames
                  "the coordinate names (X1 Y1 Z1 ...)")
 
 
-def read_trc(path: str | os.PathLike, allow_truncated: bool = False) -> Take:
+def read_trc(path: str | os.PathLike, allow_truncated: bool = False,
+             skip_bad_rows: bool = False) -> Take:
     """Reads a TRC file; FileFormatError naming the file and the line for a malformed one, and
-    for one cut short (fewer complete rows than NumFrames) unless ``allow_truncated``."""
+    for one cut short (fewer complete rows than NumFrames) unless ``allow_truncated``.
+    ``skip_bad_rows``: a row with more values than markers (some exporters pad gaps with extra
+    tabs, so its columns cannot be placed) reads as all missing, its line listed in
+    ``metadata["trc_bad_rows"]``, instead of an error."""
     p = Path(path)
     if not p.is_file():
         raise FileFormatError(p, "no such file")
@@ -88,7 +92,7 @@ def read_trc(path: str | os.PathLike, allow_truncated: bool = False) -> Take:
     if declared != m:
         raise FileFormatError(p, f"line 3 says NumMarkers {declared} but line 4 names {m}")
     promised = _int_or_none(header.get("NumFrames"))
-    rows, frame_numbers = [], []
+    rows, frame_numbers, bad_rows = [], [], []
     last_line = len(lines)
     unterminated = not text.endswith(("\n", "\r"))
     for lineno, line in enumerate(lines[5:], start=6):
@@ -101,7 +105,10 @@ def read_trc(path: str | os.PathLike, allow_truncated: bool = False) -> Take:
             # rows (its last number may be cut), it is where the file was cut.
             break
         if len(fields) - 2 > 3 * m and any(f.strip() for f in fields[2 + 3 * m:]):
-            raise FileFormatError(p, f"line {lineno}: more values than {m} markers x 3")
+            if not skip_bad_rows:
+                raise FileFormatError(p, f"line {lineno}: more values than {m} markers x 3")
+            bad_rows.append(lineno)
+            fields = fields[:2]
         try:
             frame_numbers.append(int(float(fields[0])))
             vals_row = [_num(f) for f in fields[2:2 + 3 * m]]
@@ -110,6 +117,8 @@ def read_trc(path: str | os.PathLike, allow_truncated: bool = False) -> Take:
         vals_row += [math.nan] * (3 * m - len(vals_row))
         rows.append(vals_row)
     metadata: dict = {"source": str(p), "trc_header": header}
+    if bad_rows:
+        metadata["trc_bad_rows"] = bad_rows
     if promised is not None and len(rows) < promised:
         cut = (f"cut short: line 3 promises NumFrames {promised} but the file ends at line "
                f"{last_line} after {len(rows)} complete rows")
