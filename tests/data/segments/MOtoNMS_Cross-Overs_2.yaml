@@ -1,22 +1,22 @@
 # Segments of MOtoNMS_Cross-Overs_2.c3d (UWA, FullLowerBody_Triad_ExtraPel_Par: triads on the
-# upper arms, forearms, thighs and shanks, an acromion triad per shoulder, hand markers). The 32
-# unlabeled *NN trajectories are not used (the evaluation feeds them as distractors).
+# upper arms, forearms, thighs and shanks, an acromion triad per shoulder, hand markers). The
+# subject is in view in a third of the frames; T10, RPSI, the left forearm and hand and the right
+# shank triad are not seen in the first 40 % of those frames, so a model fitted there cannot hold
+# them: they are left out, the right foot links to the right thigh. The 32 unlabeled *NN
+# trajectories are not used (the evaluation feeds them as distractors).
 up: z
 parts:
-  trunk: [C7, T10, CLAV, STRN]
-  pelvis: [LASI, RASI, LPSI, RPSI, SACR]
+  trunk: [C7, CLAV, STRN]
+  pelvis: [LASI, RASI, LPSI, SACR]
   lshoulder: [LACR, LASH, LPSH]
   rshoulder: [RACR, RASH, RPSH]
   lupperarm: [LUA1, LUA2, LUA3]
   rupperarm: [RUA1, RUA2, RUA3]
-  lforearm: [LFA1, LFA2, LFA3]
   rforearm: [RFA1, RFA2, RFA3]
-  lhand: [LCAR, LHNR, LHNU]
   rhand: [RCAR, RHNR, RHNU]
   lthigh: [LTH1, LTH2, LTH3]
   rthigh: [RTH1, RTH2, RTH3]
   lshank: [LTB1, LTB2, LTB3]
-  rshank: [RTB1, RTB2, RTB3]
   lfoot: [LCAL, LMT1, LMT5]
   rfoot: [RCAL, RMT1, RMT5]
 links:
@@ -25,13 +25,10 @@ links:
   - [trunk, rshoulder]
   - [lshoulder, lupperarm]
   - [rshoulder, rupperarm]
-  - [lupperarm, lforearm]
   - [rupperarm, rforearm]
-  - [lforearm, lhand]
   - [rforearm, rhand]
   - [pelvis, lthigh]
   - [pelvis, rthigh]
   - [lthigh, lshank]
-  - [rthigh, rshank]
+  - [rthigh, rfoot]
   - [lshank, lfoot]
-  - [rshank, rfoot]
