@@ -66,7 +66,11 @@ void BindLabel(py::module_& m) {
             p.local_mm = FromArray(a, "local_mm");
           })
       .def_readwrite("tolerance_mm", &label::PartModel::tolerance_mm)
-      .def_readwrite("marker_tolerance_mm", &label::PartModel::marker_tolerance_mm);
+      .def_readwrite("marker_tolerance_mm", &label::PartModel::marker_tolerance_mm)
+      .def_readwrite("marker_sigma_mm", &label::PartModel::marker_sigma_mm)
+      .def_readwrite("marker_seen", &label::PartModel::marker_seen)
+      .def_readwrite("up_local", &label::PartModel::up_local)
+      .def_readwrite("up_kappa", &label::PartModel::up_kappa);
   py::class_<label::LinkBand>(m, "LinkBand")
       .def(py::init<>())
       .def(py::init([](int a, int b, double lo, double hi) { return label::LinkBand{a, b, lo, hi}; }))
@@ -76,19 +80,22 @@ void BindLabel(py::module_& m) {
       .def_readwrite("max_mm", &label::LinkBand::max_mm);
   py::class_<label::LinkJoint>(m, "LinkJoint")
       .def(py::init<>())
-      .def(py::init([](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double tol) {
-             return label::LinkJoint{a, b, tol};
+      .def(py::init([](const Eigen::Vector3d& a, const Eigen::Vector3d& b, double tol, double sigma) {
+             return label::LinkJoint{a, b, tol, sigma};
            }),
-           py::arg("local_a"), py::arg("local_b"), py::arg("tolerance_mm"))
+           py::arg("local_a"), py::arg("local_b"), py::arg("tolerance_mm"), py::arg("sigma_mm") = 0.0)
       .def_readwrite("local_a", &label::LinkJoint::local_a)
       .def_readwrite("local_b", &label::LinkJoint::local_b)
-      .def_readwrite("tolerance_mm", &label::LinkJoint::tolerance_mm);
+      .def_readwrite("tolerance_mm", &label::LinkJoint::tolerance_mm)
+      .def_readwrite("sigma_mm", &label::LinkJoint::sigma_mm);
   py::class_<label::LinkModel>(m, "LinkModel")
       .def(py::init<>())
       .def_readwrite("part_a", &label::LinkModel::part_a)
       .def_readwrite("part_b", &label::LinkModel::part_b)
       .def_readwrite("bands", &label::LinkModel::bands)
-      .def_readwrite("joints", &label::LinkModel::joints);
+      .def_readwrite("joints", &label::LinkModel::joints)
+      .def_readwrite("rel_rotation", &label::LinkModel::rel_rotation)
+      .def_readwrite("rel_kappa", &label::LinkModel::rel_kappa);
   py::class_<label::ExtraBand>(m, "ExtraBand")
       .def(py::init<>())
       .def(py::init([](int part, int marker, double lo, double hi) { return label::ExtraBand{part, marker, lo, hi}; }))
@@ -106,12 +113,28 @@ void BindLabel(py::module_& m) {
       .def_readwrite("parts", &BodyModel::parts)
       .def_readwrite("links", &BodyModel::links)
       .def_readwrite("extras", &BodyModel::extras)
+      .def_readwrite("up", &BodyModel::up)
       .def("check", &BodyModel::Check)
       .def("is_valid", [](const BodyModel& b) {
         std::string why;
         const bool ok = b.IsValid(&why);
         return py::make_tuple(ok, why);
       });
+
+  m.def(
+      "pose_log_prior",
+      [](const label::PartModel& part, const Eigen::Matrix3d& world_from_part_R, const Eigen::Vector3d& up) {
+        return label::PoseLogPrior(part, world_from_part_R, up);
+      },
+      py::arg("part"), py::arg("world_from_part_R"), py::arg("up"),
+      "Log prior (nats vs a uniform orientation) of a part's rotation from its vertical prior.");
+  m.def(
+      "relative_rotation_log_prior",
+      [](const label::LinkModel& link, const Eigen::Matrix3d& ra, const Eigen::Matrix3d& rb) {
+        return label::RelativeRotationLogPrior(link, ra, rb);
+      },
+      py::arg("link"), py::arg("ra"), py::arg("rb"),
+      "Log prior (nats vs the Haar measure) of two linked parts' rotations ra, rb (world_from_part).");
 
   py::enum_<label::Method>(m, "LabelMethod")
       .value("FAST", label::Method::kFast)

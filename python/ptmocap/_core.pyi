@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriveState', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkJoint', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'drive_state_name', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'random_polyhedron', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
+__all__: list[str] = ['AimRegion', 'AimResult', 'AngleStatus', 'ArticulatedBody', 'Axis', 'AxisReading', 'BLOB_MERGED', 'BLOB_SATURATED', 'BLOB_SPLIT', 'BLOB_TOUCHES_BORDER', 'BLOB_TOUCHES_ROI', 'BodyModelData', 'CalibStatus', 'CalibrationFrame', 'Camera', 'Capsule', 'DhLink', 'DriveState', 'DriverClient', 'DriverClockSync', 'DriverOptions', 'EncoderReading', 'EncoderTrack', 'ExtraBand', 'ExtraModel', 'ExtractOptions', 'FRAME_ANGLES_OUT_OF_RANGE', 'FRAME_BAD_FLAGS_SIZE', 'FRAME_FEWER_THAN_TWO_CAMERAS', 'FRAME_INVALID_CENTROIDS', 'FRAME_UNKNOWN_CAMERA', 'FRAME_UNKNOWN_POSE', 'FixedGhost', 'HeadCommand', 'HeadLink', 'HeadLinkOptions', 'HeadPoller', 'HeadSample', 'HeadState', 'HwStatus', 'HwStatusCode', 'InterpolatedAngles', 'InterpolationFlag', 'InterpolationOptions', 'Intrinsics', 'JointCalibrationOptions', 'JointCalibrationSummary', 'JointLimits', 'LabelMethod', 'LabelResult', 'Labeler', 'LabelerOptions', 'LinkBand', 'LinkJoint', 'LinkModel', 'MarkerExtractor', 'ModbusProtocol', 'MotorAxis', 'MotorAxisOptions', 'POINT_FROM_MERGED', 'POINT_TWO_VIEWS', 'PanTiltCalibrationOptions', 'PanTiltCalibrationSummary', 'PanTiltHead', 'PanTiltUnit', 'ParameterEstimate', 'PartModel', 'PartResult', 'PidGains', 'PolyhedraScene', 'PolyhedraSceneOptions', 'ReconstructOptions', 'Reconstructor', 'RegisterField', 'RegisterMap', 'RegisterTable', 'RenderOptions', 'RobustLoss', 'SIM_FLAG_DRAWN', 'SIM_FLAG_IN_FRONT', 'SIM_FLAG_IN_VIEW', 'SIM_FLAG_MISSING', 'SIM_FLAG_OCCLUDED_BY_BODY', 'SIM_FLAG_OCCLUDED_BY_MARKER', 'ServerFault', 'SimDriverServer', 'SimDriverServerOptions', 'SimFrameData', 'SimStudio', 'SimStudioOptions', 'StreamBody', 'StreamCamera', 'StreamEvent', 'StreamServer', 'StreamServerOptions', 'ThresholdMode', 'TrackMode', 'TrackingController', 'TrackingOptions', 'WordOrder', 'angle_status_name', 'calibrate_joint', 'calibrate_pan_tilt', 'calibrate_pan_tilt_sequential', 'camera_param_names', 'canonical_head', 'centre_error_mm', 'circle_rect_area', 'drive_state_name', 'estimate_background', 'head_gauge_fixed_indices', 'interpolate_head_angles', 'make_table1_case', 'optical_axis_error_mm', 'pointing_error_mm', 'pose_log_prior', 'random_polyhedron', 'relative_rotation_log_prior', 'render_disks', 'simulate_pan_tilt_sweep', 'steady_now_ns']
 class Intrinsics:
     @staticmethod
     def from_params(arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[7, 1]"], arg1: typing.SupportsInt | typing.SupportsIndex, arg2: typing.SupportsInt | typing.SupportsIndex) -> Intrinsics:
@@ -1125,6 +1125,18 @@ class PartModel:
     def marker_tolerance_mm(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
         ...
     @property
+    def marker_seen(self) -> list[float]:
+        ...
+    @marker_seen.setter
+    def marker_seen(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def marker_sigma_mm(self) -> list[float]:
+        ...
+    @marker_sigma_mm.setter
+    def marker_sigma_mm(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
     def markers(self) -> list[int]:
         ...
     @markers.setter
@@ -1135,6 +1147,18 @@ class PartModel:
         ...
     @tolerance_mm.setter
     def tolerance_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def up_kappa(self) -> float:
+        ...
+    @up_kappa.setter
+    def up_kappa(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def up_local(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @up_local.setter
+    def up_local(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
         ...
 class LinkBand:
     @typing.overload
@@ -1172,7 +1196,7 @@ class LinkJoint:
     def __init__(self) -> None:
         ...
     @typing.overload
-    def __init__(self, local_a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], local_b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex) -> None:
+    def __init__(self, local_a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], local_b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex, sigma_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
         ...
     @property
     def local_a(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
@@ -1185,6 +1209,12 @@ class LinkJoint:
         ...
     @local_b.setter
     def local_b(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
+        ...
+    @property
+    def sigma_mm(self) -> float:
+        ...
+    @sigma_mm.setter
+    def sigma_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def tolerance_mm(self) -> float:
@@ -1206,6 +1236,18 @@ class LinkModel:
         ...
     @joints.setter
     def joints(self, arg0: collections.abc.Sequence[LinkJoint]) -> None:
+        ...
+    @property
+    def rel_kappa(self) -> float:
+        ...
+    @rel_kappa.setter
+    def rel_kappa(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def rel_rotation(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[4, 1]"]:
+        ...
+    @rel_rotation.setter
+    def rel_rotation(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[4, 1]"]) -> None:
         ...
     @property
     def part_a(self) -> int:
@@ -1295,6 +1337,12 @@ class BodyModelData:
         ...
     @parts.setter
     def parts(self, arg0: collections.abc.Sequence[PartModel]) -> None:
+        ...
+    @property
+    def up(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]:
+        ...
+    @up.setter
+    def up(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> None:
         ...
 class LabelMethod:
     """
@@ -3534,8 +3582,16 @@ def pointing_error_mm(estimate: Camera, truth: Camera, pan: typing.SupportsFloat
     """
     Lateral miss (mm) at distance_mm of the model's optical axis (ray through its principal point) from the true ray through the same pixel, both at (pan, tilt).
     """
+def pose_log_prior(part: PartModel, world_from_part_R: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"], up: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"]) -> float:
+    """
+    Log prior (nats vs a uniform orientation) of a part's rotation from its vertical prior.
+    """
 def random_polyhedron(seed: typing.SupportsInt | typing.SupportsIndex, num_markers: typing.SupportsInt | typing.SupportsIndex, size_mm: typing.SupportsFloat | typing.SupportsIndex = 200.0, min_separation_mm: typing.SupportsFloat | typing.SupportsIndex = 40.0, min_distance_gap_mm: typing.SupportsFloat | typing.SupportsIndex = 6.0, max_tries: typing.SupportsInt | typing.SupportsIndex = 10000) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]"]:
     ...
+def relative_rotation_log_prior(link: LinkModel, ra: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"], rb: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 3]"]) -> float:
+    """
+    Log prior (nats vs the Haar measure) of two linked parts' rotations ra, rb (world_from_part).
+    """
 def render_disks(width: typing.SupportsInt | typing.SupportsIndex, height: typing.SupportsInt | typing.SupportsIndex, disks: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 7]", "flags.c_contiguous"], options: RenderOptions, noise_seed: typing.SupportsInt | typing.SupportsIndex = 1, camera_seed: typing.SupportsInt | typing.SupportsIndex = 1) -> numpy.typing.NDArray[numpy.uint8]:
     """
     Renders (N, 7) disks [u0 v0 u1 v1 radius_px peak_dn depth_mm] into an (H, W) uint8 image

@@ -1,11 +1,13 @@
 #include "ptm/label/body_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 #include <unordered_map>
 
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 
 namespace ptm::label {
@@ -22,7 +24,38 @@ double PlanarSpread(const std::vector<Eigen::Vector3d>& points) {
   return s(0) > 0 ? s(1) / s(0) : 0.0;
 }
 
+double LogMatrixFisherNormalizer(double kappa) {
+  if (!(kappa > 0.0)) return 0.0;
+  if (kappa <= 50.0) return std::log(std::cyl_bessel_i(0.0, kappa) - std::cyl_bessel_i(1.0, kappa));
+  // Hankel's expansion of I_0 - I_1 (error < 1e-6 nats from kappa = 50).
+  const double z = 1.0 / kappa;
+  return kappa - 0.5 * std::log(2.0 * M_PI * kappa) +
+         std::log(z * (0.5 + z * (3.0 / 16.0 + z * (45.0 / 256.0 + z * (525.0 / 2048.0)))));
+}
+
+double PoseLogPrior(const PartModel& part, const Eigen::Matrix3d& world_from_part_R, const Eigen::Vector3d& up) {
+  const double k = part.up_kappa;
+  if (!(k > 0.0)) return 0.0;
+  const double cos_angle = part.up_local.dot(world_from_part_R.transpose() * up);
+  // log(k / sinh k), written to neither overflow for a large k nor lose digits for a small one.
+  const double log_norm = k < 1e-4 ? -k * k / 6.0 : std::log(2.0 * k) - k - std::log1p(-std::exp(-2.0 * k));
+  return log_norm + k * cos_angle;
+}
+
+double RelativeRotationLogPrior(const LinkModel& link, const Eigen::Matrix3d& Ra, const Eigen::Matrix3d& Rb) {
+  const double k = link.rel_kappa;
+  if (!(k > 0.0)) return 0.0;
+  const Eigen::Vector4d& q = link.rel_rotation;
+  const Eigen::Matrix3d mean = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).normalized().toRotationMatrix();
+  // tr(M^T Ra^T Rb) = sum of the elementwise product of (Ra M) and Rb.
+  const double trace = (Ra * mean).cwiseProduct(Rb).sum();
+  const double cos_angle = std::clamp(0.5 * (trace - 1.0), -1.0, 1.0);
+  return k * cos_angle - LogMatrixFisherNormalizer(k);
+}
+
 namespace {
+
+bool IsUnit(const Eigen::Vector3d& v) { return v.allFinite() && std::abs(v.norm() - 1.0) <= 1e-3; }
 
 std::string MarkerName(const BodyModel& m, int idx) {
   if (idx >= 0 && idx < m.num_markers()) return "'" + m.marker_names[idx] + "'";
@@ -50,6 +83,7 @@ bool BodyModel::IsValid(std::string* why) const {
       return Fail(why, "duplicate marker name '" + marker_names[i] + "'");
   }
   if (parts.empty()) return Fail(why, "body model has no parts");
+  if (!IsUnit(up)) return Fail(why, "body model: up must be a unit vector");
   std::vector<int> in_part(num_markers(), 0);
   std::set<std::string> part_names;
   for (const PartModel& part : parts) {
@@ -73,6 +107,28 @@ bool BodyModel::IsValid(std::string* why) const {
           return Fail(why, pn + ": marker " + MarkerName(*this, part.markers[k]) + " has tolerance " +
                                std::to_string(part.marker_tolerance_mm[k]) + " mm; must be > 0");
     }
+    if (!part.marker_sigma_mm.empty()) {
+      if (part.marker_sigma_mm.size() != part.markers.size())
+        return Fail(why, pn + ": " + std::to_string(part.marker_sigma_mm.size()) + " marker sigmas for " +
+                             std::to_string(part.markers.size()) + " markers");
+      for (size_t k = 0; k < part.markers.size(); ++k)
+        if (!(std::isfinite(part.marker_sigma_mm[k]) && part.marker_sigma_mm[k] > 0.0))
+          return Fail(why, pn + ": marker " + MarkerName(*this, part.markers[k]) + " has marker_sigma_mm " +
+                               std::to_string(part.marker_sigma_mm[k]) + "; must be > 0");
+    }
+    if (!part.marker_seen.empty()) {
+      if (part.marker_seen.size() != part.markers.size())
+        return Fail(why, pn + ": " + std::to_string(part.marker_seen.size()) + " marker_seen values for " +
+                             std::to_string(part.markers.size()) + " markers");
+      for (size_t k = 0; k < part.markers.size(); ++k)
+        if (!(part.marker_seen[k] >= 0.0 && part.marker_seen[k] <= 1.0))
+          return Fail(why, pn + ": marker " + MarkerName(*this, part.markers[k]) + " has marker_seen " +
+                               std::to_string(part.marker_seen[k]) + "; must be in [0, 1]");
+    }
+    if (!(std::isfinite(part.up_kappa) && part.up_kappa >= 0.0))
+      return Fail(why, pn + ": up_kappa must be >= 0, got " + std::to_string(part.up_kappa));
+    if (part.up_kappa > 0.0 ? !IsUnit(part.up_local) : !part.up_local.allFinite())
+      return Fail(why, pn + ": up_local must be a unit vector when up_kappa > 0");
     std::set<int> seen;
     for (size_t k = 0; k < part.markers.size(); ++k) {
       const int m = part.markers[k];
@@ -133,7 +189,20 @@ bool BodyModel::IsValid(std::string* why) const {
         os << ctx << ": joint tolerance_mm must be > 0, got " << joint.tolerance_mm;
         return Fail(why, os.str());
       }
+      if (!(std::isfinite(joint.sigma_mm) && joint.sigma_mm >= 0.0)) {
+        std::ostringstream os;
+        os << ctx << ": joint sigma_mm must be >= 0, got " << joint.sigma_mm;
+        return Fail(why, os.str());
+      }
     }
+    if (!(std::isfinite(link.rel_kappa) && link.rel_kappa >= 0.0)) {
+      std::ostringstream os;
+      os << ctx << ": rel_kappa must be >= 0, got " << link.rel_kappa;
+      return Fail(why, os.str());
+    }
+    if (!link.rel_rotation.allFinite() ||
+        (link.rel_kappa > 0.0 && std::abs(link.rel_rotation.norm() - 1.0) > 1e-3))
+      return Fail(why, ctx + ": rel_rotation must be a unit quaternion (w, x, y, z) when rel_kappa > 0");
   }
   std::vector<int> is_extra(num_markers(), 0);
   for (const ExtraModel& extra : extras) {
