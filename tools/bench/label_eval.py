@@ -2,7 +2,8 @@
 """The labeling evaluation of issue 22: every take with a segments file, three modes, one table.
 
 Protocol, per take (the five of tests/data and the ten of ../shared/data/real, the latter skipped
-with a note when absent; segments files in tests/data/segments/<stem>.yaml):
+with a note when absent; segments files tests/data/segments/<stem>.yaml and, for the ten,
+tests/data/segments/real/<stem>.yaml):
   * the body model is fitted with ``ptmocap.model_fit.fit_model`` as ``ptmocap model fit`` does
     (its defaults, ``margin_mm=2``) with ``noise_mm=0.5``, on the first 40 % of the take's frames
     that show a marker of the segments file (a subject walking into the volume starts late);
@@ -52,6 +53,9 @@ ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data"
 SEGMENTS = DATA / "segments"
 REAL = ROOT.parent / "shared" / "data" / "real"
+# Segments of the takes outside the repository: a folder of their own, since the tests fit every
+# file of SEGMENTS on its take in tests/data.
+REAL_SEGMENTS = SEGMENTS / "real"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # The development takes: (file, folder). The last ten live outside the repository.
@@ -80,7 +84,7 @@ RUN = 100  # consecutive test frames per run
 DEFAULT_FRAMES = 1000
 # Stream timing: each run labeled this many times, a frame's time the least of them. A busy
 # machine preempts the labeler for a scheduler tick (4 ms) now and then; that is not its worst frame.
-STREAM_REPEATS = 2
+STREAM_REPEATS = 3
 UNLABELED = re.compile(r"^\*\d+$")  # trajectories the capture software left unnamed
 
 GOAL_CORRECT = {"frame": 98.0, "stream": 99.5, "offline": 99.5}
@@ -132,17 +136,21 @@ def load(name: str, folder: Path):
     from ptmocap.model_fit import load_segments
 
     take = read_any(folder / name)
-    seg = load_segments(SEGMENTS / (Path(name).stem + ".yaml"))
+    seg_path = segments_path(name, folder)
+    seg = load_segments(seg_path)
     pts = take.points.copy()
     pts[np.all(pts == 0.0, axis=2)] = np.nan
     missing = [m for m in seg.markers if m not in take.labels]
     if missing:
         from ptmocap.errors import FileFormatError
 
-        raise FileFormatError(SEGMENTS / (Path(name).stem + ".yaml"),
-                              f"markers not in {name}: {', '.join(missing)}")
+        raise FileFormatError(seg_path, f"markers not in {name}: {', '.join(missing)}")
     distract = [i for i, n in enumerate(take.labels) if UNLABELED.match(n) and n not in seg.markers]
     return take, seg, pts, distract
+
+
+def segments_path(name: str, folder: Path) -> Path:
+    return (SEGMENTS if folder == DATA else REAL_SEGMENTS) / (Path(name).stem + ".yaml")
 
 
 def select_runs(frames: np.ndarray, max_frames: int, run: int = RUN) -> list[np.ndarray]:
@@ -320,7 +328,7 @@ def available(names: list[str] | None):
             continue
         if not (folder / name).is_file():
             notes.append(f"{name}: skipped, not found in {folder}")
-        elif not (SEGMENTS / (Path(name).stem + ".yaml")).is_file():
+        elif not segments_path(name, folder).is_file():
             notes.append(f"{name}: skipped, no segments file")
         else:
             out.append((name, folder))
