@@ -32,6 +32,7 @@ def test_a_wrong_label_is_wrong_and_an_unlabeled_ghost_is_right():
     assert c["id_unlabeled"] == 1
     assert c["labeled"] == 4 and c["wrong"] == 2  # the swapped marker and the distractor
     assert c["ghosts"] == 2 and c["ghosts_labeled"] == 1
+    assert c["id_part"] == 3 and c["id_part_correct"] == 1  # the extra is not a part marker
     row = le.summarize("t", "frame", c, [10.0])
     assert row.correct == pytest.approx(50.0)
     assert row.wrong == pytest.approx(50.0)

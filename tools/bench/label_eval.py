@@ -20,6 +20,7 @@ tests/data/segments/real/<stem>.yaml):
 Columns (per take and mode)
   correct%   identifiable markers labeled correctly; a marker is identifiable when its part has
              >= 3 markers in view (extras count through their parts: identifiable when one of them is)
+  parts%     the same, markers of parts only (label_accuracy.py's "findable"; no extras)
   wrong%     wrong labels among all labeled points (a ghost or distractor given a label is wrong)
   unlab%     identifiable markers left unlabeled
   ghost%     ghosts and real unlabeled trajectories given a label
@@ -102,6 +103,7 @@ class Row:
     mode: str
     frames: int
     correct: float
+    parts: float
     wrong: float
     unlabeled: float
     ghosts: float
@@ -220,8 +222,8 @@ def part_columns(model, seg_markers: list[str]):
 def score(truth: np.ndarray, assignment: np.ndarray, to_col: np.ndarray, parts, extra_parts) -> dict:
     """Counts for one frame: ``truth`` (N,) column of the segments file, or GHOST / DISTRACTOR /
     PAD; ``assignment`` (N,) model marker index or -1."""
-    c = dict(identifiable=0, id_correct=0, id_unlabeled=0, visible=0, right=0, labeled=0, wrong=0,
-             ghosts=0, ghosts_labeled=0)
+    c = dict(identifiable=0, id_correct=0, id_unlabeled=0, id_part=0, id_part_correct=0, visible=0,
+             right=0, labeled=0, wrong=0, ghosts=0, ghosts_labeled=0)
     real = truth >= 0
     seen = set(truth[real].tolist())
     found = [sum(col in seen for col in cols) >= 3 for cols in parts]
@@ -229,6 +231,7 @@ def score(truth: np.ndarray, assignment: np.ndarray, to_col: np.ndarray, parts, 
     for p, cols in enumerate(parts):
         if found[p]:
             ident.update(cols)
+    in_parts = set(ident)
     for col, ps in extra_parts.items():
         if any(found[p] for p in ps):
             ident.add(col)
@@ -240,6 +243,9 @@ def score(truth: np.ndarray, assignment: np.ndarray, to_col: np.ndarray, parts, 
     c["identifiable"] = int(is_id.sum())
     c["id_correct"] = int((is_id & ok).sum())
     c["id_unlabeled"] = int((is_id & ~labeled).sum())
+    is_part = np.array([bool(r) and int(t) in in_parts for r, t in zip(real, truth)], dtype=bool)
+    c["id_part"] = int(is_part.sum())
+    c["id_part_correct"] = int((is_part & ok).sum())
     c["visible"] = int(real.sum())
     c["right"] = int(ok.sum())
     c["labeled"] = int(labeled.sum())
@@ -256,6 +262,7 @@ def summarize(take: str, mode: str, counts: dict, times_us: list[float]) -> Row:
     t = np.asarray(times_us, dtype=float)
     row = Row(take=take, mode=mode, frames=len(t),
               correct=pct(counts["id_correct"], counts["identifiable"]),
+              parts=pct(counts["id_part_correct"], counts["id_part"]),
               wrong=pct(counts["wrong"], counts["labeled"]),
               unlabeled=pct(counts["id_unlabeled"], counts["identifiable"]),
               ghosts=pct(counts["ghosts_labeled"], counts["ghosts"]),
@@ -340,13 +347,13 @@ def _f(v: float, fmt: str) -> str:
 
 
 def table(rows: list[Row]) -> str:
-    head = (f"| take | mode | frames | correct % | wrong % | unlab % | ghost % | F1 % | us/f | "
-            f"p99.9 us | max us | goals |")
-    lines = [head, "|" + "---|" * 12]
+    head = (f"| take | mode | frames | correct % | parts % | wrong % | unlab % | ghost % | F1 % | "
+            f"us/f | p99.9 us | max us | goals |")
+    lines = [head, "|" + "---|" * 13]
     for r in rows:
         fails = [k for k, ok in r.passes().items() if not ok]
         lines.append(f"| {r.take} | {r.mode} | {r.frames} | {_f(r.correct, '.2f')} | "
-                     f"{_f(r.wrong, '.3f')} | {_f(r.unlabeled, '.2f')} | {_f(r.ghosts, '.2f')} | "
+                     f"{_f(r.parts, '.2f')} | {_f(r.wrong, '.3f')} | {_f(r.unlabeled, '.2f')} | {_f(r.ghosts, '.2f')} | "
                      f"{_f(r.f1, '.2f')} | {_f(r.us_mean, '.1f')} | {_f(r.us_p999, '.0f')} | "
                      f"{_f(r.us_max, '.0f')} | {'pass' if not fails else 'FAIL ' + ','.join(fails)} |")
     return "\n".join(lines)
