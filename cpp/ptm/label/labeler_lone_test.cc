@@ -35,19 +35,23 @@ std::vector<Eigen::Vector3d> PushedOut(std::vector<Eigen::Vector3d> pts, double 
   return pts;
 }
 
+// The shank's markers in the thigh's frame, straight below it at the knee joint (0, 0, -420).
+std::vector<Eigen::Vector3d> ShankAtTheKnee(const BodyModel& m) {
+  RigidTransform shank;
+  shank.translation = Eigen::Vector3d(0, 0, -420);
+  std::vector<Eigen::Vector3d> w;
+  for (const Eigen::Vector3d& x : m.parts[1].local_mm) w.push_back(shank * x);
+  return w;
+}
+
 TEST(Labeler, IsolatedSingleTrianglesCanBeLeftUnlabeled) {
   const BodyModel m = ThighAndShank();
   LabelerOptions strict;
   strict.isolated_min_found = 4;
   Labeler lab(m, {}), lab_strict(m, strict);
-  RigidTransform shank;
-  shank.translation = Eigen::Vector3d(0, 0, -420);
-  std::vector<double> both = Flatten(m.parts[0].local_mm), alone;
-  for (int k = 0; k < 3; ++k) {
-    const Eigen::Vector3d w = shank * m.parts[1].local_mm[k];
-    both.insert(both.end(), {w(0), w(1), w(2)});
-    alone.insert(alone.end(), {w(0), w(1), w(2)});
-  }
+  const std::vector<double> alone = Flatten(ShankAtTheKnee(m));
+  std::vector<double> both = Flatten(m.parts[0].local_mm);
+  both.insert(both.end(), alone.begin(), alone.end());
   EXPECT_EQ(lab.Label(both.data(), 7).assignment, (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(lab_strict.Label(both.data(), 7).assignment, (std::vector<int>{0, 1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(lab.Label(alone.data(), 3).assignment, (std::vector<int>{4, 5, 6}));
@@ -73,10 +77,7 @@ TEST(Labeler, LooseLoneTrianglesStayUnlabeled) {
   LabelerOptions off;
   off.isolated_max_rms = 1.0;
   Labeler lab(m, {}), lab_off(m, off);
-  RigidTransform shank;
-  shank.translation = Eigen::Vector3d(0, 0, -420);
-  std::vector<Eigen::Vector3d> w;
-  for (const Eigen::Vector3d& x : m.parts[1].local_mm) w.push_back(shank * x);
+  const std::vector<Eigen::Vector3d> w = ShankAtTheKnee(m);
   const std::vector<double> exact = Flatten(w), loose = Flatten(PushedOut(w, 2.5));
   const LabelResult found = lab_off.Label(loose.data(), 3);
   ASSERT_TRUE(found.parts[1].found && found.parts[1].isolated);
