@@ -12,6 +12,8 @@ Body model file (YAML, millimetres)
 
     format: ptmocap-body-model
     version: 1
+    up: z                         # optional: the lab's up axis (x|y|z|-x|-y|-z or [x, y, z]);
+                                  # the priors below refer to it (default z)
     parts:                        # name -> rigid polyhedron
       pelvis:
         tolerance_mm: 6.0         # accepted deviation of distances / fitted positions
@@ -23,16 +25,32 @@ Body model file (YAML, millimetres)
           LASI: 5.0               # distance band is then min(tolerance_mm, tol_a + tol_b)
           RASI: 4.0
           LPSI: 2.5
+        marker_sigma_mm:          # optional (learned): per-axis sd of each marker about the
+          LASI: 1.2               # rigidly fitted part, mm (skin motion + noise)
+          RASI: 0.9
+          LPSI: 0.7
+        marker_seen:              # optional (learned): fraction of the part's frames that
+          LASI: 0.98              # see the marker
+          RASI: 1.0
+          LPSI: 0.85
+        up_local: [0.02, -0.1, 0.995]  # optional (learned): the lab's up in the part frame,
+        up_kappa: 85.0            # von Mises-Fisher mean and concentration (0: no prior)
     links:                        # labeling element model: adjacent parts
       - parts: [pelvis, lthigh]
         bands:                    # [marker of first part, marker of second, min mm, max mm]
           - [LASI, LTH1, 140.0, 210.0]
         joints:                   # optional: a point fixed in both part frames (hip centre)
-          - {a: [60.1, 85.3, -90.2], b: [0.4, 2.1, 180.7], tolerance_mm: 14.0}
+          - {a: [60.1, 85.3, -90.2], b: [0.4, 2.1, 180.7], tolerance_mm: 14.0, sigma_mm: 2.5}
+        rel_rotation: [0.98, 0.1, 0.15, 0.0]  # optional (learned): mean R_a^T R_b (w, x, y, z)
+        rel_kappa: 12.0           # and its matrix Fisher concentration (0: no prior)
     extras:                       # markers in no part: [part, part marker, min mm, max mm]
       LTHI:
         - [lthigh, LTH1, 60.0, 75.0]
         - [lthigh, LTH2, 90.0, 104.0]
+
+The learned fields (``ptmocap model fit``) are the noise model and pose priors of the labeler's
+score; their densities are documented in ``cpp/ptm/label/body_model.h``. A model without them
+loads with them unknown (empty, zero), as before.
 
 A marker may belong to several parts (a joint marker); those parts must then agree on it.
 ``model.marker_names`` lists the markers in order of first appearance (parts, then extras);
@@ -67,15 +85,65 @@ FORMAT = "ptmocap-body-model"
 MAX_LOCAL_MM = 1e6
 
 
+# The lab's axes by name (``up: y``).
+AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0),
+        "-x": (-1.0, 0.0, 0.0), "-y": (0.0, -1.0, 0.0), "-z": (0.0, 0.0, -1.0)}
+
+
+def parse_up(value: Any, key: str = "up", source: Optional[str] = None) -> np.ndarray:
+    """The lab's up direction from an axis name (``x|y|z|-x|-y|-z``, ``+z`` too) or a
+    non-zero [x, y, z], as a unit (3,) vector; ConfigError naming ``key`` otherwise."""
+    if isinstance(value, str):
+        name = value.strip().lower().lstrip("+")
+        if name not in AXES:
+            raise ConfigError(key, f"expected one of x, y, z, -x, -y, -z or [x, y, z], got {value!r}", source)
+        return np.array(AXES[name])
+    v = _vector(value, 3, key, "[x, y, z] or an axis name (x, y, z, -x, -y, -z)", source)
+    n = float(np.linalg.norm(v))
+    if not n > 0:
+        raise ConfigError(key, f"the up direction must be non-zero, got {value!r}", source)
+    return v / n
+
+
+def up_name(up: np.ndarray) -> "str | list[float]":
+    """The axis name of a unit vector when it is one, else [x, y, z] (6 decimals)."""
+    for name, axis in AXES.items():
+        if np.allclose(up, axis, atol=1e-9):
+            return name
+    return [round(float(v), 6) for v in up]
+
+
+def _vector(value: Any, n: int, key: str, shape: str, source: Optional[str] = None) -> np.ndarray:
+    """(n,) finite float64 from a list of numbers; ConfigError naming ``key`` otherwise."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not (isinstance(value, (list, tuple)) and len(value) == n
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise ConfigError(key, f"expected {shape}, got {value!r}", source)
+    v = np.array([float(x) for x in value])
+    if not np.all(np.isfinite(v)):
+        raise ConfigError(key, f"expected finite numbers, got {value!r}", source)
+    return v
+
+
 @dataclass
 class Part:
     """A rigid polyhedron: marker names, (m, 3) local coordinates in mm, tolerance in mm
-    (distances and positions), optional per-marker position tolerances (m,) in mm."""
+    (distances and positions), optional per-marker position tolerances (m,) in mm.
+
+    Learned by the fit (None / 0: unknown): ``marker_sigma_mm`` (m,) the per-axis sd of each
+    marker about the rigidly fitted part, mm; ``marker_seen`` (m,) the fraction of the part's
+    frames that see each marker; ``up_local`` (3,) and ``up_kappa`` the von Mises-Fisher prior of
+    the lab's up direction in the part frame (mean, concentration; 0 = no prior)."""
 
     markers: list[str]
     local_mm: np.ndarray
     tolerance_mm: float = 5.0
     marker_tolerance_mm: Optional[np.ndarray] = None
+    marker_sigma_mm: Optional[np.ndarray] = None
+    marker_seen: Optional[np.ndarray] = None
+    up_local: Optional[np.ndarray] = None
+    up_kappa: float = 0.0
 
 
 @dataclass
@@ -86,17 +154,21 @@ class Joint:
     local_a: np.ndarray
     local_b: np.ndarray
     tolerance_mm: float
+    sigma_mm: float = 0.0  # learned: per-axis RMS gap of the two points in the fit frames (0: unknown)
 
 
 @dataclass
 class Link:
     """Adjacent parts, their distance bands ``(marker_a, marker_b, min_mm, max_mm)`` and optional
-    joints."""
+    joints; learned by the fit, ``rel_rotation`` (4,) the mean rotation R_a^T R_b as a quaternion
+    (w, x, y, z) and ``rel_kappa`` its matrix Fisher concentration (0 = no prior)."""
 
     part_a: str
     part_b: str
     bands: list[tuple[str, str, float, float]] = field(default_factory=list)
     joints: list[Joint] = field(default_factory=list)
+    rel_rotation: Optional[np.ndarray] = None
+    rel_kappa: float = 0.0
 
 
 def _collinear(local: np.ndarray) -> bool:
@@ -115,20 +187,27 @@ class BodyModel:
         links: Sequence[Link] = (),
         extras: Optional[Mapping[str, Sequence[tuple[str, str, float, float]]]] = None,
         source: Optional[str] = None,
+        up: Any = "z",
     ) -> None:
+        def arr(x: Any) -> Optional[np.ndarray]:
+            return None if x is None else np.asarray(x, dtype=np.float64)
+
         self.parts: dict[str, Part] = {}
         for name, p in parts.items():
             local = np.asarray(p.local_mm, dtype=np.float64)
-            mt = None if p.marker_tolerance_mm is None else np.asarray(p.marker_tolerance_mm, dtype=np.float64)
-            self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm), mt)
+            self.parts[str(name)] = Part([str(m) for m in p.markers], local, float(p.tolerance_mm),
+                                         arr(p.marker_tolerance_mm), arr(p.marker_sigma_mm), arr(p.marker_seen),
+                                         arr(p.up_local), float(p.up_kappa))
         self.links = [
             Link(lk.part_a, lk.part_b, [tuple(b) for b in lk.bands],  # type: ignore[misc]
                  [Joint(np.asarray(j.local_a, dtype=np.float64), np.asarray(j.local_b, dtype=np.float64),
-                        float(j.tolerance_mm)) for j in lk.joints])
+                        float(j.tolerance_mm), float(j.sigma_mm)) for j in lk.joints],
+                 arr(lk.rel_rotation), float(lk.rel_kappa))
             for lk in links
         ]
         self.extras = {str(k): [tuple(b) for b in v] for k, v in (extras or {}).items()}
         self.source = source
+        self.up = parse_up(up, "up", source)
         self.validate()
 
     # ----------------------------------------------------------------- names and checks
@@ -187,6 +266,23 @@ class BodyModel:
                 for m, t in zip(p.markers, p.marker_tolerance_mm):
                     if not (np.isfinite(t) and t > 0):
                         raise self._error(f"{key}.marker_tolerance_mm.{m}", f"part '{name}', marker '{m}': tolerance must be > 0, got {t}")
+            for fkey, vals, ok, want in (("marker_sigma_mm", p.marker_sigma_mm, lambda v: v > 0, "> 0"),
+                                         ("marker_seen", p.marker_seen, lambda v: 0 <= v <= 1, "in [0, 1]")):
+                if vals is None:
+                    continue
+                if vals.shape != (len(p.markers),):
+                    raise self._error(f"{key}.{fkey}", f"part '{name}': expected one value per marker")
+                for m, v in zip(p.markers, vals):
+                    if not (np.isfinite(v) and ok(v)):
+                        raise self._error(f"{key}.{fkey}.{m}", f"part '{name}', marker '{m}': {fkey} must be {want}, got {v}")
+            if not (np.isfinite(p.up_kappa) and p.up_kappa >= 0):
+                raise self._error(f"{key}.up_kappa", f"part '{name}': up_kappa must be >= 0, got {p.up_kappa}")
+            if p.up_local is not None or p.up_kappa > 0:
+                u = p.up_local
+                if u is None or u.shape != (3,) or not np.all(np.isfinite(u)) or (
+                        p.up_kappa > 0 and abs(float(np.linalg.norm(u)) - 1.0) > 1e-3):
+                    raise self._error(f"{key}.up_local", f"part '{name}': up_local must be a unit [x, y, z] "
+                                      f"when up_kappa > 0, got {None if u is None else u.tolist()}")
             if _collinear(p.local_mm):
                 raise self._error(key, f"part '{name}': markers {', '.join(p.markers)} are collinear")
         in_parts = {m for p in self.parts.values() for m in p.markers}
@@ -213,6 +309,19 @@ class BodyModel:
                 if not (np.isfinite(jt.tolerance_mm) and jt.tolerance_mm > 0):
                     raise self._error(jkey, f"link {lk.part_a}-{lk.part_b}: joint tolerance_mm must be > 0, "
                                       f"got {jt.tolerance_mm}")
+                if not (np.isfinite(jt.sigma_mm) and jt.sigma_mm >= 0):
+                    raise self._error(f"{jkey}.sigma_mm", f"link {lk.part_a}-{lk.part_b}: joint sigma_mm must be "
+                                      f">= 0, got {jt.sigma_mm}")
+            if not (np.isfinite(lk.rel_kappa) and lk.rel_kappa >= 0):
+                raise self._error(f"{key}.rel_kappa", f"link {lk.part_a}-{lk.part_b}: rel_kappa must be >= 0, "
+                                  f"got {lk.rel_kappa}")
+            if lk.rel_rotation is not None or lk.rel_kappa > 0:
+                q = lk.rel_rotation
+                if q is None or q.shape != (4,) or not np.all(np.isfinite(q)) or (
+                        lk.rel_kappa > 0 and abs(float(np.linalg.norm(q)) - 1.0) > 1e-3):
+                    raise self._error(f"{key}.rel_rotation", f"link {lk.part_a}-{lk.part_b}: rel_rotation must be a "
+                                      f"unit quaternion [w, x, y, z] when rel_kappa > 0, "
+                                      f"got {None if q is None else q.tolist()}")
         for m, bands in self.extras.items():
             key = f"extras.{m}"
             if m in in_parts:
@@ -246,6 +355,13 @@ class BodyModel:
             cp.tolerance_mm = float(p.tolerance_mm)
             if p.marker_tolerance_mm is not None:
                 cp.marker_tolerance_mm = [float(t) for t in p.marker_tolerance_mm]
+            if p.marker_sigma_mm is not None:
+                cp.marker_sigma_mm = [float(t) for t in p.marker_sigma_mm]
+            if p.marker_seen is not None:
+                cp.marker_seen = [float(t) for t in p.marker_seen]
+            if p.up_local is not None:
+                cp.up_local = np.asarray(p.up_local, dtype=np.float64)
+            cp.up_kappa = float(p.up_kappa)
             parts.append(cp)
         data.parts = parts
         links = []
@@ -255,7 +371,11 @@ class BodyModel:
             cl.part_b = pidx.get(lk.part_b, -1)
             cl.bands = [_core.LinkBand(index.get(a, -1), index.get(b, -1), float(lo), float(hi))
                         for a, b, lo, hi in lk.bands]
-            cl.joints = [_core.LinkJoint(j.local_a, j.local_b, float(j.tolerance_mm)) for j in lk.joints]
+            cl.joints = [_core.LinkJoint(j.local_a, j.local_b, float(j.tolerance_mm), float(j.sigma_mm))
+                         for j in lk.joints]
+            if lk.rel_rotation is not None:
+                cl.rel_rotation = np.asarray(lk.rel_rotation, dtype=np.float64)
+            cl.rel_kappa = float(lk.rel_kappa)
             links.append(cl)
         data.links = links
         extras = []
@@ -266,29 +386,43 @@ class BodyModel:
                         for pn, pm, lo, hi in bands]
             extras.append(ce)
         data.extras = extras
+        data.up = np.asarray(self.up, dtype=np.float64)
         return data
 
     def to_dict(self) -> dict:
-        def r(x: float) -> float:
-            return round(float(x), 3)
+        def r(x: float, digits: int = 3) -> float:
+            return round(float(x), digits)
+
+        def per_marker(p: Part, key: str, vals: Optional[np.ndarray], digits: int = 3) -> dict:
+            return {} if vals is None else {key: {m: r(v, digits) for m, v in zip(p.markers, vals)}}
+
+        def unit(v: np.ndarray) -> list[float]:
+            return [r(x, 6) for x in v / np.linalg.norm(v)]
+
+        def joint(j: Joint) -> dict:
+            return {"a": [r(v) for v in j.local_a], "b": [r(v) for v in j.local_b], "tolerance_mm": r(j.tolerance_mm),
+                    **({"sigma_mm": r(j.sigma_mm)} if j.sigma_mm > 0 else {})}
 
         return {
             "format": FORMAT,
             "version": 1,
+            **({} if np.allclose(self.up, AXES["z"]) else {"up": up_name(self.up)}),
             "parts": {
                 name: {
                     "tolerance_mm": r(p.tolerance_mm),
                     "markers": {m: [r(v) for v in x] for m, x in zip(p.markers, p.local_mm)},
-                    **({} if p.marker_tolerance_mm is None else
-                       {"marker_tolerance_mm": {m: r(t) for m, t in zip(p.markers, p.marker_tolerance_mm)}}),
+                    **per_marker(p, "marker_tolerance_mm", p.marker_tolerance_mm),
+                    **per_marker(p, "marker_sigma_mm", p.marker_sigma_mm),
+                    **per_marker(p, "marker_seen", p.marker_seen, 4),
+                    **({} if not p.up_kappa > 0 else {"up_local": unit(p.up_local), "up_kappa": r(p.up_kappa)}),
                 }
                 for name, p in self.parts.items()
             },
             "links": [
                 {"parts": [lk.part_a, lk.part_b], "bands": [[a, b, r(lo), r(hi)] for a, b, lo, hi in lk.bands],
-                 **({} if not lk.joints else {"joints": [
-                     {"a": [r(v) for v in j.local_a], "b": [r(v) for v in j.local_b], "tolerance_mm": r(j.tolerance_mm)}
-                     for j in lk.joints]})}
+                 **({} if not lk.joints else {"joints": [joint(j) for j in lk.joints]}),
+                 **({} if not lk.rel_kappa > 0 else {"rel_rotation": unit(lk.rel_rotation),
+                                                     "rel_kappa": r(lk.rel_kappa)})}
                 for lk in self.links
             ],
             "extras": {m: [[pn, pm, r(lo), r(hi)] for pn, pm, lo, hi in bands] for m, bands in self.extras.items()},
@@ -338,7 +472,14 @@ class BodyModel:
                     mt = np.array([float(raw[m]) for m in names])
                 except (TypeError, ValueError):
                     raise err(f"{key}.marker_tolerance_mm", f"part '{name}': tolerances must be numbers") from None
-            parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol, mt)
+            sigma = _per_marker(p.get("marker_sigma_mm"), names, f"{key}.marker_sigma_mm", name, err)
+            seen = _per_marker(p.get("marker_seen"), names, f"{key}.marker_seen", name, err)
+            up_kappa = _kappa(p.get("up_kappa"), f"{key}.up_kappa", err)
+            up_local = None
+            if p.get("up_local") is not None or up_kappa > 0:
+                up_local = _unit(p.get("up_local"), 3, f"{key}.up_local", "[x, y, z]", source)
+            parts[str(name)] = Part(names, np.array(coords, dtype=np.float64).reshape(-1, 3), tol, mt,
+                                    sigma, seen, up_local, up_kappa)
         links = []
         if not isinstance(d.get("links") or [], list):
             raise err("links", "expected a list of {parts: [a, b], bands: [...]}")
@@ -361,11 +502,17 @@ class BodyModel:
                                         float(jt.get("tolerance_mm", float("nan")))))
                 except (TypeError, ValueError):
                     raise err(jkey, "joint coordinates and tolerance_mm must be numbers") from None
-            links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands, joints))
+                joints[-1].sigma_mm = _kappa(jt.get("sigma_mm"), f"{jkey}.sigma_mm", err)
+            rel_kappa = _kappa(lk.get("rel_kappa"), f"links[{i}].rel_kappa", err)
+            rel_rotation = None
+            if lk.get("rel_rotation") is not None or rel_kappa > 0:
+                rel_rotation = _unit(lk.get("rel_rotation"), 4, f"links[{i}].rel_rotation", "[w, x, y, z]", source)
+            links.append(Link(str(lk["parts"][0]), str(lk["parts"][1]), bands, joints, rel_rotation, rel_kappa))
         extras: dict[str, list] = {}
         for m, bands in (d.get("extras") or {}).items():
             extras[str(m)] = _bands(bands, f"extras.{m}", "[part, marker, min_mm, max_mm]", err)
-        return cls(parts, links, extras, source=source)
+        up = parse_up(d["up"], "up", source) if d.get("up") is not None else AXES["z"]
+        return cls(parts, links, extras, source=source, up=up)
 
     @classmethod
     def load(cls, path: "str | os.PathLike[str]") -> "BodyModel":
@@ -415,6 +562,38 @@ def _bands(items, key: str, shape: str, err) -> list[tuple[str, str, float, floa
             raise err(key, f"{b!r}: min_mm and max_mm must be numbers")
         out.append((str(b[0]), str(b[1]), float(lo), float(hi)))
     return out
+
+
+def _per_marker(raw: Any, names: Sequence[str], key: str, part: str, err) -> Optional[np.ndarray]:
+    """An optional per-marker mapping ``{marker: number}`` of a part, in ``names`` order."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or set(map(str, raw)) != set(names):
+        raise err(key, f"part '{part}': expected a value for each of its markers ({', '.join(names)})")
+    raw = {str(k): v for k, v in raw.items()}
+    for m in names:
+        v = raw[m]
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+            raise err(f"{key}.{m}", f"part '{part}', marker '{m}': expected a number, got {v!r}")
+    return np.array([float(raw[m]) for m in names])
+
+
+def _kappa(raw: Any, key: str, err) -> float:
+    """An optional number >= 0 (a concentration, a sigma); 0 when absent."""
+    if raw is None:
+        return 0.0
+    if not (isinstance(raw, (int, float)) and not isinstance(raw, bool) and math.isfinite(raw) and raw >= 0):
+        raise err(key, f"expected a number >= 0, got {raw!r}")
+    return float(raw)
+
+
+def _unit(raw: Any, n: int, key: str, shape: str, source: Optional[str]) -> np.ndarray:
+    """A non-zero vector of ``n`` numbers, normalised (rounding in the file keeps it near unit)."""
+    v = _vector(raw, n, key, shape, source)
+    norm = float(np.linalg.norm(v))
+    if not norm > 0:
+        raise ConfigError(key, f"expected a non-zero {shape}, got {raw!r}", source)
+    return v / norm
 
 
 def yaml_problem(e: Exception) -> str:
@@ -599,17 +778,22 @@ class Labeler:
 def _from_core(data: Any, source: Optional[str] = None) -> BodyModel:
     """A :class:`BodyModel` from ``_core.BodyModelData`` (e.g. the synthetic scenes)."""
     names = list(data.marker_names)
+    def opt(v: Any) -> Optional[np.ndarray]:
+        return np.asarray(v, dtype=np.float64) if len(v) else None
+
     parts = {p.name: Part([names[i] for i in p.markers], np.asarray(p.local_mm), p.tolerance_mm,
-                          np.asarray(p.marker_tolerance_mm) if len(p.marker_tolerance_mm) else None)
+                          opt(p.marker_tolerance_mm), opt(p.marker_sigma_mm), opt(p.marker_seen),
+                          np.asarray(p.up_local).reshape(3) if p.up_kappa > 0 else None, p.up_kappa)
              for p in data.parts}
     pn = [p.name for p in data.parts]
     links = [Link(pn[lk.part_a], pn[lk.part_b],
                   [(names[b.marker_a], names[b.marker_b], b.min_mm, b.max_mm) for b in lk.bands],
-                  [Joint(np.asarray(j.local_a), np.asarray(j.local_b), j.tolerance_mm) for j in lk.joints])
+                  [Joint(np.asarray(j.local_a), np.asarray(j.local_b), j.tolerance_mm, j.sigma_mm) for j in lk.joints],
+                  np.asarray(lk.rel_rotation).reshape(4) if lk.rel_kappa > 0 else None, lk.rel_kappa)
              for lk in data.links]
     extras = {names[e.marker]: [(pn[b.part], names[b.marker], b.min_mm, b.max_mm) for b in e.bands]
               for e in data.extras}
-    return BodyModel(parts, links, extras, source=source)
+    return BodyModel(parts, links, extras, source=source, up=np.asarray(data.up).reshape(3))
 
 
 BodyModel.from_core = staticmethod(_from_core)  # type: ignore[attr-defined]

@@ -2,6 +2,7 @@
 
 Segments file (YAML)::
 
+    up: z             # optional: the lab's up axis, x|y|z|-x|-y|-z (default z; --up overrides)
     parts:            # part name -> the >= 3 markers that move (nearly) together
       pelvis: [LASI, RASI, LPSI, RPSI]
       lshank: [LKNE, LTIB, LANK]
@@ -44,6 +45,21 @@ Method
   will label is noisier (another lab's cameras, or a benchmark that adds noise), give the extra
   noise per axis, and the part and marker tolerances widen by ``4 * noise_mm`` (the 99.9 % point
   of a 3D Gaussian's norm) in quadrature.
+* Noise model, per marker: ``marker_sigma_mm`` is the per-axis sd of the marker about the part's
+  rigid fit in the frames the tolerance uses, each squared residual divided by the degrees of
+  freedom the fit leaves it (3 - its leverage: a fit of 3 markers absorbs two thirds of their
+  noise), RMS over the smallest 99 % (a mislabeled frame must not set it), ``noise_mm`` added in
+  quadrature, at least 0.05 mm. ``marker_seen``: the fraction of the frames with >= 3 of the
+  part's markers seen in which the marker is seen.
+* Vertical prior, per part: u_f = R_f^T up (the lab's up in the part frame) over the frames that
+  fit the part, mean direction ``up_local`` and von Mises-Fisher concentration ``up_kappa`` ~
+  Rbar (3 - Rbar^2) / (1 - Rbar^2) from the mean resultant length Rbar.
+* Relative rotation prior, per link: the rotation nearest the sum of R_a^T R_b over the frames that
+  fit both parts (``rel_rotation``) and the matrix Fisher concentration whose mean cos(angle)
+  matches theirs (``rel_kappa``). Both concentrations are capped at ``max_kappa`` (100, about 6
+  degrees of spread per axis: the rest of the take may lean or bend further than the fit frames),
+  and need >= 20 frames. Joints: ``sigma_mm`` is the per-axis RMS gap, ``noise_mm`` in quadrature.
+  The densities are in ``cpp/ptm/label/body_model.h``.
 The take may hold other points: only the markers named in the segments file are used.
 """
 
@@ -56,9 +72,21 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from .errors import ConfigError
-from .label import BodyModel, Joint, Link, Part
+from .label import BodyModel, Joint, Link, Part, parse_up
 
 __all__ = ["Segments", "load_segments", "fit_model", "kabsch_batch"]
+
+# Per-marker sigma: the RMS over this fraction of the frames, the largest residuals dropped (a
+# frame mislabeled in the take that the gates let through would otherwise set a marker's sigma).
+SIGMA_KEEP = 0.99
+# Floor of a learned sigma, mm: below any optical system's noise; keeps the likelihood finite on
+# takes whose markers were rebuilt from clusters (exact distances).
+MIN_SIGMA_MM = 0.05
+# Default cap of a learned concentration: 1 / sqrt(100) rad ~ 6 degrees of spread per axis; a
+# prior learned on part of a take must not forbid a lean or bend the rest of the take may hold.
+MAX_KAPPA = 100.0
+# Fewest frames that teach a pose prior.
+MIN_PRIOR_FRAMES = 20
 
 
 @dataclass
@@ -66,6 +94,7 @@ class Segments:
     parts: dict[str, list[str]]
     links: list[tuple[str, str]]
     extras: dict[str, list[str]]
+    up: Optional[str] = None  # the lab's up axis (x|y|z|-x|-y|-z) if the file gives one
 
     @property
     def markers(self) -> list[str]:
@@ -82,6 +111,11 @@ def parse_segments(d: Any, source: Optional[str] = None) -> Segments:
 
     if not isinstance(d, dict) or not isinstance(d.get("parts"), dict) or not d["parts"]:
         raise err("parts", "expected a mapping of part name -> list of >= 3 markers")
+    up = d.get("up")
+    if up is not None:
+        if not isinstance(up, str):
+            raise err("up", f"expected one of x, y, z, -x, -y, -z, got {up!r}")
+        parse_up(up, "up", source)
     parts: dict[str, list[str]] = {}
     for name, ms in d["parts"].items():
         if not isinstance(ms, list):
@@ -118,7 +152,7 @@ def parse_segments(d: Any, source: Optional[str] = None) -> Segments:
         if any(m in ms for ms in parts.values()):
             raise err(f"extras.{m}", f"extra marker '{m}' is also in a part")
         extras[str(m)] = ps
-    return Segments(parts, links, extras)
+    return Segments(parts, links, extras, None if up is None else up.strip())
 
 
 def load_segments(path: "str | os.PathLike[str]") -> Segments:
@@ -166,10 +200,40 @@ def _pair_dist(x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x[..., iu[0], :] - x[..., iu[1], :], axis=-1)
 
 
-def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float,
-              partial: bool = True) -> tuple[np.ndarray, float, np.ndarray, int, int]:
-    """pts: (F, m, 3) with NaN. Returns (local (m, 3), tolerance, marker tolerances (m,), inlier frames,
-    complete frames)."""
+def _residual_dof(local: np.ndarray) -> np.ndarray:
+    """Per vertex, the degrees of freedom (of 3) a rigid fit leaves in its residual: 3 - h_i with
+    h_i = tr(J_i (J^T J)^-1 J_i^T) the leverage of the linearised fit (J_i = [I, -[p_i]x], p_i about
+    the centroid); they sum to 3 m - 6. E|r_i|^2 = (3 - h_i) sigma^2 for isotropic noise sigma."""
+    c = local - local.mean(axis=0)
+    k = len(c)
+    a_rot = (c ** 2).sum() * np.eye(3) - c.T @ c  # sum of [p]x^T [p]x
+    inv = np.linalg.pinv(a_rot)
+    # tr([p]x inv [p]x^T) = tr(inv) |p|^2 - p^T inv p
+    h = 3.0 / k + np.trace(inv) * (c ** 2).sum(axis=1) - np.einsum("ki,ij,kj->k", c, inv, c)
+    return np.maximum(3.0 - h, 1e-3)
+
+
+@dataclass
+class _PartFit:
+    local: np.ndarray  # (m, 3) part frame
+    tolerance_mm: float
+    marker_tolerance_mm: np.ndarray  # (m,)
+    frames: int  # frames that fit it (complete inliers + partial)
+    complete_frames: int
+    sigma_mm: np.ndarray  # (m,) per-axis sd about the rigid fit, before noise_mm
+    seen: np.ndarray  # (m,) fraction of the frames with >= 3 markers that see each marker
+    rotations: np.ndarray  # (F, 3, 3) world_from_part in the frames that fit it, NaN elsewhere
+
+
+def _trimmed_rms(sq: np.ndarray, keep: float = SIGMA_KEEP) -> float:
+    """sqrt of the mean of the smallest ``keep`` fraction of the squares ``sq``."""
+    sq = np.sort(np.asarray(sq, dtype=np.float64))
+    n = max(1, int(np.ceil(keep * len(sq))))
+    return float(np.sqrt(sq[:n].mean()))
+
+
+def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float, partial: bool = True) -> _PartFit:
+    """pts: (F, m, 3) with NaN."""
     m = pts.shape[1]
     complete = np.all(np.isfinite(pts), axis=(1, 2))
     x = pts[complete]
@@ -198,34 +262,44 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float,
     local = template @ vt.T
     # Tolerance from the inlier frames (frames rejected above are mislabeled or broken in the take).
     xi = x[inliers]
-    _, _, aligned = kabsch_batch(local, xi)
+    rotations = np.full((pts.shape[0], 3, 3), np.nan)
+    ri, _, aligned = kabsch_batch(local, xi)
+    rotations[np.flatnonzero(complete)[inliers]] = ri
     dev = np.linalg.norm(aligned - xi, axis=2)
+    dof = _residual_dof(local)
+    sq_cols = [list(dev[:, k] ** 2 / dof[k]) for k in range(m)]
     ldist = _pair_dist(local[None])[0]
     ddev = np.abs(_pair_dist(xi) - ldist)
     dev_cols = [list(dev[:, k]) for k in range(m)]
     pair_dev = [list(ddev[:, q]) for q in range(ddev.shape[1])]
     used = int(inliers.sum())
+    vis = np.all(np.isfinite(pts), axis=2)
+    fitted = vis.sum(axis=1) >= 3
+    seen = vis[fitted].mean(axis=0)
     if partial:
         # Frames where >= 3 but not all markers are seen: the part is searched in those too, and
         # a marker may move differently there (a head band that slipped late in the take, where
         # the head is never complete). Each is aligned on its visible markers and gated like the
         # complete frames.
         gate = max(medr + 5 * 1.4826 * mad, 3.0 * medr, medr + 10.0)
-        vis = np.all(np.isfinite(pts), axis=2)
-        some = (vis.sum(axis=1) >= 3) & ~complete
+        some = fitted & ~complete
         iu = list(zip(*np.triu_indices(m, 1)))
         for mask in np.unique(vis[some], axis=0):
             idx = np.flatnonzero(mask)
-            xs = pts[some & np.all(vis == mask, axis=1)][:, idx]
-            _, _, al = kabsch_batch(local[idx], xs)
+            rows = np.flatnonzero(some & np.all(vis == mask, axis=1))
+            xs = pts[rows][:, idx]
+            rs, _, al = kabsch_batch(local[idx], xs)
             keep = np.sqrt(((al - xs) ** 2).sum(axis=2).mean(axis=1)) <= gate
             xs, al = xs[keep], al[keep]
             if len(xs) == 0:
                 continue
+            rotations[rows[keep]] = rs[keep]
             used += len(xs)
             d = np.linalg.norm(al - xs, axis=2)
+            dof_sub = _residual_dof(local[idx])
             for j, k in enumerate(idx):
                 dev_cols[k].extend(d[:, j])
+                sq_cols[k].extend(d[:, j] ** 2 / dof_sub[j])
             pos = {k: j for j, k in enumerate(idx)}
             for q, (a, b) in enumerate(iu):
                 if mask[a] and mask[b]:
@@ -244,7 +318,78 @@ def _fit_part(name: str, pts: np.ndarray, margin_mm: float, min_tol: float,
             if have < need:
                 marker_tol[a] *= need / have
                 marker_tol[b] *= need / have
-    return local, tol, np.minimum(marker_tol, tol), used, int(complete.sum())
+    sigma = np.array([_trimmed_rms(np.asarray(c)) for c in sq_cols])
+    return _PartFit(local, tol, np.minimum(marker_tol, tol), used, int(complete.sum()), sigma, seen, rotations)
+
+
+def _kappa_vmf(rbar: float, max_kappa: float) -> float:
+    """Concentration of a von Mises-Fisher on the sphere from the mean resultant length (Banerjee
+    et al. 2005, p = 3): kappa ~ Rbar (3 - Rbar^2) / (1 - Rbar^2), at most ``max_kappa``."""
+    if rbar >= 1.0:
+        return max_kappa
+    return float(min(rbar * (3.0 - rbar ** 2) / (1.0 - rbar ** 2), max_kappa))
+
+
+def _up_prior(rotations: np.ndarray, up: np.ndarray, max_kappa: float,
+              min_frames: int = MIN_PRIOR_FRAMES) -> tuple[Optional[np.ndarray], float]:
+    """(up_local, up_kappa) from the part's rotations (F, 3, 3) (NaN = not fitted): u_f = R_f^T up,
+    mean direction and concentration; (None, 0) with fewer than ``min_frames`` frames."""
+    ok = np.isfinite(rotations[:, 0, 0])
+    if ok.sum() < min_frames:
+        return None, 0.0
+    u = np.einsum("fji,j->fi", rotations[ok], up)
+    mean = u.mean(axis=0)
+    rbar = float(np.linalg.norm(mean))
+    if not rbar > 0:
+        return None, 0.0
+    return mean / rbar, _kappa_vmf(rbar, max_kappa)
+
+
+def _matrix_fisher_mean_cos(kappa: np.ndarray) -> np.ndarray:
+    """E[cos theta] of the isotropic matrix Fisher density exp(kappa cos theta) / (I0 - I1) on
+    SO(3): d/dkappa log(I0 - I1) = (I1 - (I0 + I2) / 2) / (I0 - I1) (scaled Bessels: no overflow)."""
+    from scipy.special import ive
+
+    i0, i1, i2 = ive(0, kappa), ive(1, kappa), ive(2, kappa)
+    return (i1 - 0.5 * (i0 + i2)) / (i0 - i1)
+
+
+def _kappa_matrix_fisher(mean_cos: float, max_kappa: float) -> float:
+    """The concentration whose E[cos theta] is ``mean_cos`` (0 at or below the uniform -1/2),
+    at most ``max_kappa``."""
+    from scipy.optimize import brentq
+
+    if mean_cos <= -0.5:
+        return 0.0
+    if mean_cos >= float(_matrix_fisher_mean_cos(np.float64(max_kappa))):
+        return max_kappa
+    return float(brentq(lambda k: float(_matrix_fisher_mean_cos(np.float64(k))) - mean_cos, 1e-12, max_kappa,
+                        xtol=1e-9))
+
+
+def _rotation_prior(rot_a: np.ndarray, rot_b: np.ndarray, max_kappa: float,
+                    min_frames: int = MIN_PRIOR_FRAMES) -> tuple[Optional[np.ndarray], float]:
+    """(rel_rotation (w, x, y, z), rel_kappa) of R_a^T R_b over the frames that fit both parts: the
+    rotation nearest (in Frobenius norm) to their sum, and the matrix Fisher concentration of the
+    angles about it; (None, 0) with fewer than ``min_frames`` frames."""
+    ok = np.isfinite(rot_a[:, 0, 0]) & np.isfinite(rot_b[:, 0, 0])
+    if ok.sum() < min_frames:
+        return None, 0.0
+    q = np.einsum("fji,fjk->fik", rot_a[ok], rot_b[ok])
+    u, _, vt = np.linalg.svd(q.sum(axis=0))
+    d = np.sign(np.linalg.det(u @ vt))
+    mean = u @ np.diag([1.0, 1.0, d]) @ vt
+    cos = np.clip((np.einsum("ij,fij->f", mean, q) - 1.0) / 2.0, -1.0, 1.0)
+    return _quaternion(mean), _kappa_matrix_fisher(float(cos.mean()), max_kappa)
+
+
+def _quaternion(r: np.ndarray) -> np.ndarray:
+    """A rotation matrix as a unit quaternion (w, x, y, z) with w >= 0."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(r).as_quat()
+    q = np.array([w, x, y, z])
+    return q if w >= 0 else -q
 
 
 def _part_poses(part: Part, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -261,7 +406,7 @@ def _part_poses(part: Part, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _fit_joint(pose_a: tuple[np.ndarray, np.ndarray], pose_b: tuple[np.ndarray, np.ndarray],
-               margin_mm: float, min_frames: int = 20) -> Optional[Joint]:
+               margin_mm: float, min_frames: int = 20, noise_mm: float = 0.0) -> Optional[Joint]:
     """The joint point of two parts (see the module docstring), or None with too few frames."""
     ra, ta = pose_a
     rb, tb = pose_b
@@ -288,7 +433,8 @@ def _fit_joint(pose_a: tuple[np.ndarray, np.ndarray], pose_b: tuple[np.ndarray, 
         c = solve(sel)
     g = gaps(c)[sel]
     tol = 1.25 * float(np.quantile(g, 0.999)) + margin_mm + 2.0
-    return Joint(c[:3].copy(), c[3:].copy(), tol)
+    sigma = max(float(np.hypot(np.sqrt(np.mean(g ** 2) / 3.0), noise_mm)), MIN_SIGMA_MM)
+    return Joint(c[:3].copy(), c[3:].copy(), tol, sigma)
 
 
 def _bands(a_pts: np.ndarray, b_pts: np.ndarray, a_names: Sequence[str], b_names: Sequence[str], keep: int,
@@ -332,6 +478,8 @@ def fit_model(
     joints: bool = True,
     noise_mm: float = 0.0,
     partial_frames: bool = True,
+    up: Any = None,
+    max_kappa: float = MAX_KAPPA,
 ) -> tuple[BodyModel, dict]:
     """Fits a :class:`BodyModel` to a labeled take.
 
@@ -341,11 +489,18 @@ def fit_model(
     points : (F, M, 3) float64, mm, NaN = missing
     labels : M marker names of ``points``
     frames : optional index array or boolean mask of the frames to use
+    up : the lab's up axis, a name (``x|y|z|-x|-y|-z``) or (3,) vector; default the segments
+        file's ``up``, else ``z``
+    max_kappa : cap of the learned pose-prior concentrations (see ``MAX_KAPPA``)
 
-    Returns (model, report) where report holds per part the frames used and the tolerance.
+    Returns (model, report) where report holds per part the frames used, the tolerance and the
+    learned noise model and priors, per link its bands, joint and rel_kappa.
     """
     if not (noise_mm >= 0.0):
         raise ConfigError("noise_mm", f"expected a number >= 0, got {noise_mm}")
+    if not (max_kappa >= 0.0 and np.isfinite(max_kappa)):
+        raise ConfigError("max_kappa", f"expected a number >= 0, got {max_kappa}")
+    up_vec = parse_up(up if up is not None else (segments.up or "z"), "up")
     index = {n: i for i, n in enumerate(labels)}
     missing = [m for m in segments.markers if m not in index]
     if missing:
@@ -354,28 +509,37 @@ def fit_model(
     if frames is not None:
         pts = pts[frames]
     parts: dict[str, Part] = {}
+    rotations: dict[str, np.ndarray] = {}
     report: dict[str, Any] = {"parts": {}, "links": [], "extras": {}}
     for name, ms in segments.parts.items():
         sub = pts[:, [index[m] for m in ms]]
-        local, tol, marker_tol, used, complete = _fit_part(name, sub, margin_mm, min_tolerance_mm, partial_frames)
+        pf = _fit_part(name, sub, margin_mm, min_tolerance_mm, partial_frames)
+        tol, marker_tol = pf.tolerance_mm, pf.marker_tolerance_mm
         if noise_mm > 0:
             # Measurement noise the take does not show (see the docstring): 4 sigma, the 99.9 %
             # point of a 3D Gaussian's norm, added in quadrature.
             tol = float(np.hypot(tol, 4.0 * noise_mm))
             marker_tol = np.minimum(np.hypot(marker_tol, 4.0 * noise_mm), tol)
-        parts[name] = Part(list(ms), local, tol, marker_tol if per_marker_tolerance else None)
-        report["parts"][name] = {"frames": used, "complete_frames": complete, "tolerance_mm": tol}
+        sigma = np.maximum(np.hypot(pf.sigma_mm, noise_mm), MIN_SIGMA_MM)
+        up_local, up_kappa = _up_prior(pf.rotations, up_vec, max_kappa)
+        rotations[name] = pf.rotations
+        parts[name] = Part(list(ms), pf.local, tol, marker_tol if per_marker_tolerance else None,
+                           sigma, pf.seen, up_local, up_kappa)
+        report["parts"][name] = {"frames": pf.frames, "complete_frames": pf.complete_frames, "tolerance_mm": tol,
+                                 "marker_sigma_mm": sigma, "marker_seen": pf.seen, "up_kappa": up_kappa}
     links = []
     poses = {name: _part_poses(p, pts[:, [index[m] for m in p.markers]]) for name, p in parts.items()}
     for a, b in segments.links:
         ma, mb = segments.parts[a], segments.parts[b]
         bands = _bands(pts[:, [index[m] for m in ma]], pts[:, [index[m] for m in mb]], ma, mb, bands_per_link,
                        margin_mm + 3.0)
-        joint = _fit_joint(poses[a], poses[b], margin_mm) if joints else None
+        joint = _fit_joint(poses[a], poses[b], margin_mm, noise_mm=noise_mm) if joints else None
+        rel_rotation, rel_kappa = _rotation_prior(rotations[a], rotations[b], max_kappa)
         if bands or joint:
-            links.append(Link(a, b, bands, [joint] if joint else []))
+            links.append(Link(a, b, bands, [joint] if joint else [], rel_rotation, rel_kappa))
         report["links"].append({"parts": [a, b], "bands": len(bands),
-                                "joint_tolerance_mm": joint.tolerance_mm if joint else None})
+                                "joint_tolerance_mm": joint.tolerance_mm if joint else None,
+                                "joint_sigma_mm": joint.sigma_mm if joint else None, "rel_kappa": rel_kappa})
     extras: dict[str, list] = {}
     for m, ps in segments.extras.items():
         bands: list[tuple[str, str, float, float]] = []
@@ -389,4 +553,4 @@ def fit_model(
         if chosen:
             extras[m] = chosen
         report["extras"][m] = len(chosen)
-    return BodyModel(parts, links, extras), report
+    return BodyModel(parts, links, extras, up=up_vec), report

@@ -21,6 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--noise-mm", type=float, default=0.0,
                    help="measurement noise (per axis, mm) of the system that will label, beyond the "
                         "take's own: tolerances widen by 4x it in quadrature (default 0)")
+    f.add_argument("--up", help="the lab's up axis in the take, x|y|z|-x|-y|-z (default: the segments "
+                                "file's 'up', else z); the learned vertical priors refer to it, and the "
+                                "labeler must be fed points in the same lab frame")
     f.set_defaults(func=run_fit)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -40,6 +43,10 @@ def run_fit(args: argparse.Namespace) -> int:
     pts[np.all(pts == 0.0, axis=2)] = np.nan
     if not (args.noise_mm >= 0.0):
         raise ConfigError("--noise-mm", f"expected a number >= 0, got {args.noise_mm}")
+    if args.up is not None:
+        from ..label import parse_up
+
+        parse_up(args.up, "--up")
     frames = None
     if args.frames:
         try:
@@ -48,14 +55,19 @@ def run_fit(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError("--frames", f"expected 'start:stop', got {args.frames!r}") from None
     model, report = fit_model(seg, pts, take.labels, frames=frames, margin_mm=args.margin_mm,
-                               noise_mm=args.noise_mm)
+                               noise_mm=args.noise_mm, up=args.up)
     model.save(args.output)
     print(f"ptmocap model fit: {model} -> {args.output}")
+    from ..label import up_name
+
+    print(f"  up: {up_name(model.up)}")
     for name, r in report["parts"].items():
+        sig = r["marker_sigma_mm"]
         print(f"  {name:14s} {len(model.parts[name].markers)} markers, tolerance {r['tolerance_mm']:5.1f} mm, "
-              f"{r['frames']} complete frames")
+              f"{r['frames']} frames, sigma {sig.min():.1f}-{sig.max():.1f} mm, "
+              f"seen {r['marker_seen'].min():.2f}-{r['marker_seen'].max():.2f}, up_kappa {r['up_kappa']:.1f}")
     for lk in report["links"]:
-        print(f"  link {lk['parts'][0]}-{lk['parts'][1]}: {lk['bands']} bands")
+        print(f"  link {lk['parts'][0]}-{lk['parts'][1]}: {lk['bands']} bands, rel_kappa {lk['rel_kappa']:.1f}")
     for m, n in report["extras"].items():
         print(f"  extra {m}: {n} bands")
     return 0
