@@ -56,9 +56,9 @@ Method
   Rbar (3 - Rbar^2) / (1 - Rbar^2) from the mean resultant length Rbar.
 * Relative rotation prior, per link: the rotation nearest the sum of R_a^T R_b over the frames that
   fit both parts (``rel_rotation``) and the matrix Fisher concentration whose mean cos(angle)
-  matches theirs (``rel_kappa``). Both concentrations are capped at ``max_kappa`` (100, about 6
-  degrees of spread per axis: the rest of the take may lean or bend further than the fit frames),
-  and need >= 20 frames. Joints: ``sigma_mm`` is the per-axis RMS gap, ``noise_mm`` in quadrature.
+  matches theirs (``rel_kappa``). Both concentrations are capped at ``max_kappa`` (10, about 18
+  degrees per axis: the rest of the take may lean or bend further than the fit frames; the cap
+  scored best on held-out frames of all takes), and need >= 20 frames. Joints: ``sigma_mm`` is the per-axis RMS gap, ``noise_mm`` in quadrature.
   The densities are in ``cpp/ptm/label/body_model.h``.
 The take may hold other points: only the markers named in the segments file are used.
 """
@@ -82,9 +82,10 @@ SIGMA_KEEP = 0.99
 # Floor of a learned sigma, mm: below any optical system's noise; keeps the likelihood finite on
 # takes whose markers were rebuilt from clusters (exact distances).
 MIN_SIGMA_MM = 0.05
-# Default cap of a learned concentration: 1 / sqrt(100) rad ~ 6 degrees of spread per axis; a
-# prior learned on part of a take must not forbid a lean or bend the rest of the take may hold.
-MAX_KAPPA = 100.0
+# Default cap of a learned concentration (1 / sqrt(10) rad ~ 18 degrees per axis): the fit frames
+# may be a static start (a subject kneels, then rolls); the cap with the highest held-out log
+# prior over all takes (tools/bench/model_priors.py --all --caps).
+MAX_KAPPA = 10.0
 # Fewest frames that teach a pose prior.
 MIN_PRIOR_FRAMES = 20
 

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 from ptmocap import ConfigError, _core
 from ptmocap.io import Take, write_take
 from ptmocap.label import BodyModel
-from ptmocap.model_fit import fit_model, kabsch_batch, load_segments, parse_segments
+from ptmocap.model_fit import MAX_KAPPA, fit_model, kabsch_batch, load_segments, parse_segments
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -52,7 +52,7 @@ def _take(n=3000, tilt_rad=0.2, rel_rad=0.2, noise=(1.0, 1.0, 1.0, 1.0, 1.5, 1.5
 @pytest.fixture(scope="module")
 def fitted():
     pts, mean_rel = _take()
-    model, report = fit_model(parse_segments(SEGMENTS), pts, NAMES)
+    model, report = fit_model(parse_segments(SEGMENTS), pts, NAMES, max_kappa=100.0)  # above the truth
     return model, report, mean_rel
 
 
@@ -120,8 +120,8 @@ def test_joint_sigma_is_learned():
 def test_up_from_segments_and_argument():
     pts, _ = _take(n=300)
     pts_y = pts[..., [1, 2, 0]]  # the same motion in a Y-up lab (x, y, z) <- (y, z, x)
-    z_model, _ = fit_model(parse_segments(SEGMENTS), pts, NAMES)
-    y_model, _ = fit_model(parse_segments({**SEGMENTS, "up": "y"}), pts_y, NAMES)
+    z_model, _ = fit_model(parse_segments(SEGMENTS), pts, NAMES, max_kappa=100.0)
+    y_model, _ = fit_model(parse_segments({**SEGMENTS, "up": "y"}), pts_y, NAMES, max_kappa=100.0)
     np.testing.assert_array_equal(y_model.up, [0.0, 1.0, 0.0])
     assert y_model.parts["trunk"].up_kappa == pytest.approx(z_model.parts["trunk"].up_kappa, rel=1e-6)
     wrong, _ = fit_model(parse_segments({**SEGMENTS, "up": "y"}), pts_y, NAMES, up="z")  # argument wins
@@ -257,7 +257,7 @@ def test_cli_fit_up(tmp_path):
     assert "up: y" in r.stdout and "up_kappa" in r.stdout and "rel_kappa" in r.stdout
     model = BodyModel.load(out)
     np.testing.assert_array_equal(model.up, [0.0, 1.0, 0.0])
-    assert model.parts["trunk"].up_kappa > 15.0
+    assert model.parts["trunk"].up_kappa == MAX_KAPPA  # 25 in truth: the default cap
     r = run("--up", "upwards")
     assert r.returncode != 0
     assert "--up: expected one of x, y, z" in r.stderr and "Traceback" not in r.stderr
