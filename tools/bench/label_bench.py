@@ -7,6 +7,9 @@ The Google Benchmark program ``<build>/bench/label_benchmark`` measures the same
 the two-thread speed-ups) and prints the same tables.
 
   PYTHONPATH=build/label/python:python .venv/bin/python tools/bench/label_bench.py [--repeat 200]
+
+Exits 1 when a goal is missed: every Table 1 cell >= 100x faster than the paper, Table 3 <= 10 us,
+the 48-marker body <= 30 us a frame cold and <= 10 us with the temporal prior.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=200, help="repeats per Table 1 cell (reference: repeat / 20)")
     args = ap.parse_args(argv)
+    missed = []
     print("Table 1: six congruent polyhedra, no links (us per frame; paper: Pentium III 1 GHz, serial)")
     print(f"{'cell':8s} {'paper_us':>9s} {'fast_us':>9s} {'ref_us':>9s} {'x_paper':>8s} {'x_ref':>7s}")
     for (m, n), ms in zip(CELLS, PAPER_MS):
@@ -49,6 +53,8 @@ def main(argv=None) -> int:
         fast = time_frames(Labeler(model), xyz[None], args.repeat)
         ref = time_frames(Labeler(model, method="reference", max_nodes=1 << 40), xyz[None], max(3, args.repeat // 20))
         print(f"{m}x6/{n:<4d} {ms * 1e3:9.0f} {fast:9.2f} {ref:9.1f} {ms * 1e3 / fast:8.0f} {ref / fast:7.1f}")
+        if ms * 1e3 / fast < 100:
+            missed.append(f"Table 1 {m}x6/{n}: x{ms * 1e3 / fast:.0f} the paper (goal >= x100)")
     body = _core.ArticulatedBody.table3(3)
     model = BodyModel.from_core(body.model)
     frames = [body.sample(s, 0.1, 2, 0.5)[0] for s in range(200)]
@@ -58,6 +64,8 @@ def main(argv=None) -> int:
     t3r = time_frames(Labeler(model, method="reference"), pad, 1)
     print(f"\nTable 3 (20 markers, 5 asymmetric parts, 10% dropout, 2 ghosts): paper 310 us, fast {t3:.2f} us "
           f"(x{310 / t3:.0f}), reference {t3r:.1f} us (x{t3r / t3:.1f}); goal <= 10 us")
+    if t3 > 10:
+        missed.append(f"Table 3: {t3:.2f} us (goal <= 10)")
     body = _core.ArticulatedBody.full_body_48(4)
     model = BodyModel.from_core(body.model)
     rand = [body.sample(s, 0.1, 2, 0.5)[0] for s in range(200)]
@@ -68,7 +76,13 @@ def main(argv=None) -> int:
     fp = time_frames(lab, motion, 5, prior=True)
     print(f"Full body, 48 markers / 15 parts, 10% dropout, 2 ghosts: random poses {fb:.2f} us (goal <= 30), "
           f"240 Hz motion {fm:.2f} us, with temporal prior {fp:.2f} us (goal <= 10)")
-    return 0
+    if fb > 30:
+        missed.append(f"full body cold: {fb:.2f} us (goal <= 30)")
+    if fp > 10:
+        missed.append(f"full body with the prior: {fp:.2f} us (goal <= 10)")
+    for m in missed:
+        print(f"goal missed: {m}")
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":

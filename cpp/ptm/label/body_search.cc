@@ -70,6 +70,12 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
       if (std::find(nb.begin(), nb.end(), q) == nb.end()) nb.push_back(q);
     }
   }
+  body.constrained = body.neighbours;
+  for (int p = 0; p < np; ++p)
+    for (const CompiledBody::SharedRef& sh : body.shared[p]) {
+      auto& cs = body.constrained[p];
+      if (std::find(cs.begin(), cs.end(), sh.other_part) == cs.end()) cs.push_back(sh.other_part);
+    }
   std::vector<char> free(np, 1);  // no links, shared markers or extras
   for (int p = 0; p < np; ++p) free[p] = body.links[p].empty() && body.joints[p].empty() && body.shared[p].empty();
   for (const ExtraModel& extra : model.extras)
@@ -227,6 +233,152 @@ void ResetWorkspace(const CompiledBody& body, int num_points, BodyWorkspace* ws)
   ws->chosen.assign(body.parts.size(), -1);
 }
 
+// The pairwise part of Compatible(): whether candidate c2 of part q fits candidate c of part p
+// through their shared markers, link bands and joints (points are checked by the caller).
+bool PairCompatible(const CompiledBody& body, const std::vector<CandidateSet>& sets, int q, int c2, int p, int c) {
+  const int* map = sets[q].mapping(c2);
+  const Eigen::Vector3d* pos = sets[q].position(c2);
+  for (const CompiledBody::SharedRef& s : body.shared[q]) {
+    if (s.other_part != p) continue;
+    const int pp = sets[p].mapping(c)[s.other_local];
+    if (map[s.local] >= 0 && pp >= 0) {
+      if (map[s.local] != pp) return false;
+    } else {
+      const double lim = body.parts[q].tolerance + body.parts[p].tolerance;
+      if ((pos[s.local] - sets[p].position(c)[s.other_local]).squaredNorm() > lim * lim) return false;
+    }
+  }
+  for (const CompiledBody::LinkRef& l : body.links[q]) {
+    if (l.other_part != p) continue;
+    const double d = (pos[l.local] - sets[p].position(c)[l.other_local]).norm();
+    const double slack = kBandSlackMm + 0.25 * (l.max_mm - l.min_mm);
+    if (d < l.min_mm - slack || d > l.max_mm + slack) return false;
+  }
+  for (const CompiledBody::JointRef& j : body.joints[q]) {
+    if (j.other_part != p) continue;
+    const double gap = (sets[q][c2].world_from_part * j.local - sets[p][c].world_from_part * j.other_local).norm();
+    if (gap > std::max(2.0 * j.tolerance_mm, j.tolerance_mm + kJointSlackMm)) return false;
+  }
+  return true;
+}
+
+// SolveBody's first try, without forward checking, at most this many nodes.
+constexpr int64_t kPlainNodes = 100;
+// Up to this many candidates in a frame, the pairwise checks are cached (a total^2 byte table).
+constexpr int kMaxCachedCandidates = 256;
+
+// Forward checking for the branch and bound: every candidate of an undecided part that cannot
+// fit the parts decided so far is dead, and the bound of what the undecided parts can add counts
+// only their best live candidate. Call after ws->order, depth_of and links_at are set; returns
+// the bound of all parts (the sum of ws->term).
+double InitForward(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+                   BodyWorkspace* ws) {
+  const int np = static_cast<int>(body.parts.size());
+  ws->cand_offset.assign(np + 1, 0);
+  for (int p = 0; p < np; ++p) ws->cand_offset[p + 1] = ws->cand_offset[p] + sets[p].size();
+  ws->alive.assign(ws->cand_offset[np], 1);
+  ws->best_live.assign(np, -1);
+  ws->term.assign(np, 0.0);
+  ws->trail.clear();
+  double open = 0.0;
+  for (int p = 0; p < np; ++p) {
+    const int d = ws->depth_of[p];
+    if (d < 0 || sets[p].size() == 0) continue;
+    ws->best_live[p] = 0;
+    ws->term[p] = std::max(0.0, sets[p][0].score + kLinkBonus * ws->links_at[d]);
+    open += ws->term[p];
+  }
+  // Candidates by point: (part, candidate, marker) triples, grouped per point.
+  ws->point_cands_offset.assign(num_points + 1, 0);
+  for (int p = 0; p < np; ++p)
+    for (int c = 0; c < sets[p].size(); ++c)
+      for (int v = 0; v < body.parts[p].num_markers; ++v) {
+        const int pt = sets[p].mapping(c)[v];
+        if (pt >= 0 && pt < num_points) ++ws->point_cands_offset[pt + 1];
+      }
+  for (int k = 0; k < num_points; ++k) ws->point_cands_offset[k + 1] += ws->point_cands_offset[k];
+  ws->point_cands.assign(3 * static_cast<size_t>(ws->point_cands_offset[num_points]), 0);
+  std::vector<int>& fill = ws->chosen;  // scratch, reset below
+  fill.assign(ws->point_cands_offset.begin(), ws->point_cands_offset.end() - 1);
+  for (int p = 0; p < np; ++p)
+    for (int c = 0; c < sets[p].size(); ++c)
+      for (int v = 0; v < body.parts[p].num_markers; ++v) {
+        const int pt = sets[p].mapping(c)[v];
+        if (pt < 0 || pt >= num_points) continue;
+        int* e = &ws->point_cands[3 * static_cast<size_t>(fill[pt]++)];
+        e[0] = p, e[1] = c, e[2] = body.part_markers[p][v];
+      }
+  ws->chosen.assign(np, -1);
+  const int total = ws->cand_offset[np];
+  bool constrained = false;
+  for (int p = 0; p < np; ++p) constrained = constrained || !body.constrained[p].empty();
+  if (constrained && total <= kMaxCachedCandidates)
+    ws->pair_fit.assign(static_cast<size_t>(total) * total, 0);
+  else
+    ws->pair_fit.clear();
+  return open;
+}
+
+// Kills (forward checking) the candidates of parts after `depth` in the search order that
+// candidate c of part p, just decided, rules out; returns the change of their bound.
+double KillRuledOut(const CompiledBody& body, const std::vector<CandidateSet>& sets, int p, int c, int depth,
+                    BodyWorkspace* ws) {
+  double delta = 0.0;
+  auto kill = [&](int q, int c2) {
+    char& a = ws->alive[ws->cand_offset[q] + c2];
+    if (!a) return;
+    a = 0;
+    ws->trail.push_back({q, c2, ws->best_live[q], ws->term[q]});
+    if (ws->best_live[q] != c2) return;
+    int next = c2 + 1;
+    while (next < sets[q].size() && !ws->alive[ws->cand_offset[q] + next]) ++next;
+    ws->best_live[q] = next < sets[q].size() ? next : -1;
+    const double term =
+        next < sets[q].size() ? std::max(0.0, sets[q][next].score + kLinkBonus * ws->links_at[ws->depth_of[q]]) : 0.0;
+    delta += term - ws->term[q];
+    ws->term[q] = term;
+  };
+  const int* map = sets[p].mapping(c);
+  const int num_points = static_cast<int>(ws->point_cands_offset.size()) - 1;
+  for (int v = 0; v < body.parts[p].num_markers; ++v) {
+    const int pt = map[v];
+    if (pt < 0 || pt >= num_points) continue;
+    const int marker = body.part_markers[p][v];
+    for (int i = ws->point_cands_offset[pt]; i < ws->point_cands_offset[pt + 1]; ++i) {
+      const int* e = &ws->point_cands[3 * static_cast<size_t>(i)];
+      if (e[0] != p && ws->depth_of[e[0]] > depth && e[2] != marker) kill(e[0], e[1]);
+    }
+  }
+  const int total = ws->cand_offset.back();
+  const bool cached = !ws->pair_fit.empty();
+  for (int q : body.constrained[p]) {
+    if (ws->depth_of[q] <= depth) continue;
+    for (int c2 = 0; c2 < sets[q].size(); ++c2) {
+      if (!ws->alive[ws->cand_offset[q] + c2]) continue;
+      bool fits;
+      if (cached) {  // the pair's answer, computed once per frame: 1 fits, 2 does not
+        char& f = ws->pair_fit[static_cast<size_t>(ws->cand_offset[q] + c2) * total + ws->cand_offset[p] + c];
+        if (f == 0) f = PairCompatible(body, sets, q, c2, p, c) ? 1 : 2;
+        fits = f == 1;
+      } else {
+        fits = PairCompatible(body, sets, q, c2, p, c);
+      }
+      if (!fits) kill(q, c2);
+    }
+  }
+  return delta;
+}
+
+void UndoKills(size_t mark, BodyWorkspace* ws) {
+  while (ws->trail.size() > mark) {
+    const BodyWorkspace::Kill& k = ws->trail.back();
+    ws->alive[ws->cand_offset[k.part] + k.cand] = 1;
+    ws->best_live[k.part] = k.old_best;
+    ws->term[k.part] = k.old_term;
+    ws->trail.pop_back();
+  }
+}
+
 constexpr double kEps = 1e-9;
 constexpr int kLooseCandidates = 16;
 constexpr int kUndecided = std::numeric_limits<int>::min();
@@ -330,6 +482,9 @@ struct Dfs {
   bool near_overflow = false;
   static constexpr size_t kMaxNear = 256;
 
+  // Forward checking (InitForward, KillRuledOut): off, the bound is the static suffix_bound.
+  bool forward = false;
+
   double Floor() const { return collect ? threshold : (near ? best.score - near_margin : best.score); }
 
   // Per symmetric part: its candidates' keys and its interchangeable peers (computed once).
@@ -396,7 +551,8 @@ struct Dfs {
   int num_points = 0;
   void OnLeaf() { MarkDifferent(body, sets, *choice, *ws, ambiguous, evidence, num_points); }
 
-  void Run(int depth, double score) {
+  // open: the bound of what the parts at depth.. can still add (their best live candidates).
+  void Run(int depth, double score, double open) {
     if (aborted) return;
     if (++nodes > max_nodes) {
       aborted = true;
@@ -418,14 +574,17 @@ struct Dfs {
       }
       return;
     }
-    if (score + ws->suffix_bound[depth] <= Floor() + kEps) return;
+    if (score + std::min(open, ws->suffix_bound[depth]) <= Floor() + kEps) return;
     const int p = ws->order[depth];
     const CandidateSet& set = sets[p];
     const bool symmetric = has_symmetry[p];
     const int n_later = later[p];
+    const double rest = forward ? open - ws->term[p] : ws->suffix_bound[depth + 1];  // the parts after this one
     for (int c = 0; c < set.size() && !aborted; ++c) {
       const double link_bound = kLinkBonus * ws->links_at[depth];
-      if (score + set[c].score + link_bound + ws->suffix_bound[depth + 1] <= Floor() + kEps) break;  // sorted
+      if (score + set[c].score + link_bound + std::min(rest, ws->suffix_bound[depth + 1]) <= Floor() + kEps)
+        break;  // sorted
+      if (forward && !ws->alive[ws->cand_offset[p] + c]) continue;  // ruled out by a part decided before
       const int key = symmetric ? keys[p][c] : 0;
       if (symmetric && !Ordered(p, key)) continue;
       if (n_later > 0 && n_later > avail[p][c] &&
@@ -436,14 +595,17 @@ struct Dfs {
       if (!Compatible(body, sets, p, c, *ws, &link_gain)) continue;
       Apply(body, sets, p, c, +1, ws);
       ws->key[p] = key;
-      Run(depth + 1, score + set[c].score + link_gain);
+      const size_t mark = ws->trail.size();
+      const double delta = forward ? KillRuledOut(body, sets, p, c, depth, ws) : 0.0;
+      Run(depth + 1, score + set[c].score + link_gain, rest + delta);
+      if (forward) UndoKills(mark, ws);
       ws->key[p] = kUndecided;
       Apply(body, sets, p, c, -1, ws);
     }
     if (n_later > 0 && score + ws->suffix_bound[depth + 1] - n_later * gain[p] <= Floor() + kEps) return;
     if (!symmetric || Ordered(p, kAbsent)) {
       ws->key[p] = kAbsent;
-      Run(depth + 1, score);
+      Run(depth + 1, score, rest);
       ws->key[p] = kUndecided;
     }
   }
@@ -511,16 +673,39 @@ BodyChoice SolveBody(const CompiledBody& body, const std::vector<CandidateSet>& 
     ws->suffix_bound[d] =
         ws->suffix_bound[d + 1] + std::max(0.0, sets[ws->order[d]][0].score + kLinkBonus * ws->links_at[d]);
   ws->key.assign(np, kUndecided);
-  Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};
-  dfs.best.chosen.assign(np, -1);
-  dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
+  // A search that needs more than kPlainNodes starts again with forward checking, which costs
+  // more per node and spares most of them on a crowded frame (KneeltoProne01's streams: median
+  // 1,292 nodes -> 285, maximum 26,756 -> 10,737, the same labels).
   std::vector<std::pair<double, std::vector<int>>> near;
-  if (near_margin >= 0) {
-    dfs.near_margin = near_margin;
-    dfs.near = &near;
+  const std::vector<char> has_symmetry = HasSymmetry(body);
+  auto search = [&](bool forward, int64_t budget) {
+    near.clear();
+    ResetWorkspace(body, num_points, ws);
+    ws->key.assign(np, kUndecided);
+    Dfs dfs{body, sets, ws, budget, has_symmetry, {}, 0, false};
+    dfs.forward = forward;
+    const double open = forward ? InitForward(body, sets, num_points, ws) : ws->suffix_bound[0];
+    dfs.best.chosen.assign(np, -1);
+    dfs.best.score = -1.0;  // the empty choice (score 0) always beats this
+    if (near_margin >= 0) {
+      dfs.near_margin = near_margin;
+      dfs.near = &near;
+    }
+    dfs.Prepare();
+    dfs.Run(0, 0.0, open);
+    dfs.nodes = std::min(dfs.nodes, budget);
+    return dfs;
+  };
+  Dfs dfs = search(false, std::min(max_nodes, kPlainNodes));
+  if (dfs.aborted && max_nodes > kPlainNodes) {
+    const int64_t spent = dfs.nodes;
+    Dfs again = search(true, max_nodes - spent);
+    again.nodes += spent;
+    dfs.best = std::move(again.best);
+    dfs.nodes = again.nodes;
+    dfs.aborted = again.aborted;
+    dfs.near_overflow = again.near_overflow;
   }
-  dfs.Prepare();
-  dfs.Run(0, 0.0);
   dfs.best.nodes = dfs.nodes;
   dfs.best.complete = !dfs.aborted;
   if (near_margin >= 0) {
@@ -641,13 +826,14 @@ bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& 
   return true;
 }
 
-void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+bool FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
-                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence) {
+                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence, int64_t* nodes) {
   const int np = static_cast<int>(body.parts.size());
   ambiguous->resize(np);
   for (int p = 0; p < np; ++p) (*ambiguous)[p].assign(body.parts[p].num_markers, 0);
-  if (margin < 0 || ws->order.empty()) return;
+  if (nodes) *nodes = 0;
+  if (margin < 0 || ws->order.empty()) return true;
   // With one candidate per part and no point claimed by two parts, the only other solutions drop
   // parts, which costs at least one part's support (far beyond any margin): nothing is
   // ambiguous (the common tracked frame).
@@ -660,7 +846,7 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
       for (int v = 0; v < body.parts[p].num_markers && single; ++v)
         if (map[v] >= 0) single = ws->point_count[map[v]]++ == 0;
     }
-    if (single) return;
+    if (single) return true;
   }
   if (choice.near_margin >= margin && !choice.near_overflow && choice.complete) {
     // The solutions SolveBody met within the margin (a solution the bound pruned there scores
@@ -672,9 +858,10 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
         if (chosen[q] >= 0) Apply(body, sets, q, chosen[q], +1, ws);
       MarkDifferent(body, sets, choice, *ws, ambiguous, evidence, num_points);
     }
-    return;
+    return true;
   }
   // One more branch and bound over the same order, visiting every solution within the margin.
+  const double open = InitForward(body, sets, num_points, ws);
   ResetWorkspace(body, num_points, ws);
   Dfs dfs{body, sets, ws, max_nodes, HasSymmetry(body), {}, 0, false};
   dfs.collect = true;
@@ -683,8 +870,39 @@ void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& 
   dfs.choice = &choice;
   dfs.evidence = evidence;
   dfs.num_points = num_points;
+  dfs.forward = true;
   dfs.Prepare();
-  dfs.Run(0, 0.0);
+  dfs.Run(0, 0.0, open);
+  if (nodes) *nodes = std::min(dfs.nodes, max_nodes);
+  return !dfs.aborted;
+}
+
+void MarkUndecided(const CompiledBody& body, const std::vector<CandidateSet>& sets, const BodyChoice& choice,
+                   std::vector<std::vector<char>>* ambiguous) {
+  const int np = static_cast<int>(body.parts.size());
+  ambiguous->resize(np);
+  for (int p = 0; p < np; ++p) {
+    (*ambiguous)[p].resize(body.parts[p].num_markers, 0);
+    const int c = choice.chosen[p];
+    if (c < 0) continue;
+    const int* map = sets[p].mapping(c);
+    for (int v = 0; v < body.parts[p].num_markers; ++v) {
+      const int pt = map[v];
+      if (pt < 0 || (*ambiguous)[p][v]) continue;
+      bool decided = true;
+      for (int q = 0; q < np && decided; ++q)
+        for (int c2 = 0; c2 < sets[q].size() && decided; ++c2) {
+          if (q == p && c2 == c) continue;
+          const int* map2 = sets[q].mapping(c2);
+          const int w = static_cast<int>(std::find(map2, map2 + body.parts[q].num_markers, pt) - map2);
+          if (w < body.parts[q].num_markers)
+            decided = body.part_markers[q][w] == body.part_markers[p][v];
+          else
+            decided = q != p;  // another candidate of the part leaves the point out
+        }
+      if (!decided) (*ambiguous)[p][v] = 1;
+    }
+  }
 }
 
 namespace {

@@ -51,6 +51,8 @@ struct CompiledBody {
   std::vector<std::vector<LinkRef>> links;  // per part, both directions
   std::vector<std::vector<JointRef>> joints;  // per part, both directions
   std::vector<std::vector<int>> neighbours;  // per part: the parts it is linked to (bands or joints)
+  // Per part: the parts whose choice constrains its candidates (neighbours, and parts sharing a marker).
+  std::vector<std::vector<int>> constrained;
   // Per part: the lowest-index part it is interchangeable with (identical rigid model and
   // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
   // requiring interchangeable parts to take candidates in increasing order of their first point.
@@ -82,6 +84,17 @@ struct BodyChoice {
 struct BodyWorkspace {
   std::vector<int> point_count, point_marker, order, chosen, key, depth_of, links_at;
   std::vector<double> suffix_bound;
+  // Forward checking (SolveBody's bound): per part, the offset of its candidates in `alive`,
+  // its best live candidate and that one's bound term; the candidates using each point; the
+  // kills to undo.
+  std::vector<int> cand_offset, best_live, point_cands_offset, point_cands;
+  std::vector<char> alive, pair_fit;
+  std::vector<double> term;
+  struct Kill {
+    int part, cand, old_best;
+    double old_term;
+  };
+  std::vector<Kill> trail;
 };
 
 // near_margin >= 0 also keeps the solutions within that margin of the best (BodyChoice::near):
@@ -194,9 +207,19 @@ bool AddCorroborated(const CompiledBody& body, const std::vector<CandidateSet>& 
 // With evidence (from WeighPartialEvidence): a chosen isolated part with a partly seen neighbour is not
 // made ambiguous by a solution that gives its points to no part, or only to parts that are
 // isolated there and have no partly seen neighbour themselves (the evidence breaks the tie).
-void FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
+// Returns false when max_nodes ran out before every solution within the margin was visited (the
+// marks are then incomplete: see MarkUndecided); *nodes: the nodes it searched.
+bool FindAmbiguities(const CompiledBody& body, const std::vector<CandidateSet>& sets, int num_points,
                      const BodyChoice& choice, double margin, int64_t max_nodes, BodyWorkspace* ws,
-                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr);
+                     std::vector<std::vector<char>>* ambiguous, PartialEvidence* evidence = nullptr,
+                     int64_t* nodes = nullptr);
+
+// For a search cut short by its work budget (no proof that no rival is within the margin): marks
+// every vertex of the chosen solution whose point some other candidate of any part gives another
+// marker, or some other candidate of its own part leaves out. A vertex left unmarked has one
+// reading in every hypothesis that labels its point, whichever the full search would have chosen.
+void MarkUndecided(const CompiledBody& body, const std::vector<CandidateSet>& sets, const BodyChoice& choice,
+                   std::vector<std::vector<char>>* ambiguous);
 
 // A thread pool for the exhaustive searches: run(n, fn) calls fn(task, worker) for every task in
 // [0, n), worker in [0, ws->size()), and returns when all are done (ThreadPool::ParallelFor).

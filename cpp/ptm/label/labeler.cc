@@ -100,7 +100,7 @@ bool LabelerOptions::IsValid(std::string* why) const {
   if (min_found < 3) return fail("min_found must be >= 3, got " + std::to_string(min_found));
   if (!(track_radius_mm > 0.0)) return fail("track_radius_mm must be > 0, got " + std::to_string(track_radius_mm));
   if (!(confirm_factor >= 1.0)) return fail("confirm_factor must be >= 1, got " + std::to_string(confirm_factor));
-  if (max_nodes < 1) return fail("max_nodes must be >= 1, got " + std::to_string(max_nodes));
+  if (max_nodes < 0) return fail("max_nodes must be >= 0, got " + std::to_string(max_nodes));
   if (prior_chunk < 1) return fail("prior_chunk must be >= 1, got " + std::to_string(prior_chunk));
   if (extra_min_bands < 1) return fail("extra_min_bands must be >= 1, got " + std::to_string(extra_min_bands));
   if (!(widen_factor >= 1.0 && widen_factor <= 10.0))
@@ -132,6 +132,19 @@ void LabelerOptions::Check() const {
   if (!IsValid(&why)) throw std::invalid_argument("invalid labeler options: " + why);
 }
 
+// The fast method's work budget per frame, in search nodes (LabelerOptions::max_nodes = 0),
+// and the reference method's combination budget.
+constexpr int64_t kDefaultWorkBudget = 2000;
+constexpr int64_t kDefaultCombinations = 1000000;
+
+namespace {
+// The work budget per frame (LabelerOptions::max_nodes; 0: the method's default).
+int64_t WorkBudget(const LabelerOptions& options) {
+  if (options.max_nodes > 0) return options.max_nodes;
+  return options.method == Method::kFast ? kDefaultWorkBudget : kDefaultCombinations;
+}
+}  // namespace
+
 // A widened candidate's rms residual, at most this fraction of the part's tolerance. On the five
 // real takes per frame (seeds 0-1), the widened candidates labeled right fitted within 0.13-0.46 of
 // it (95 of them); the two wrong ones 0.32 and 0.56.
@@ -140,6 +153,10 @@ constexpr double kWidenedMaxRms = 0.5;
 constexpr double kWidenedMaxJointMm = 50.0;
 
 struct Labeler::Workspace {
+  // The frame's work budget left (fast method): the whole-body search, its ambiguity search and
+  // a retry without the prior draw on it. retry_depth > 0 inside a retry.
+  int64_t nodes_left = 0;
+  int retry_depth = 0;
   DistanceTable table;
   std::vector<CandidateSet> sets;
   std::vector<PartWorkspace> part_ws;
@@ -405,6 +422,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
                                 bool parallel_parts) {
   const auto t0 = std::chrono::steady_clock::now();
   if (n < 0) throw std::invalid_argument("Label: negative point count " + std::to_string(n));
+  if (ws->retry_depth == 0) ws->nodes_left = WorkBudget(options_);
   const int np = model_.num_parts();
   // Compact the finite rows.
   ws->pts.resize(static_cast<size_t>(n) * 3);
@@ -513,12 +531,16 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     reduced.parts = prior->parts;
     for (int p = 0; p < np; ++p)
       if (ws->rejected[p]) reduced.parts[p].trackable = false;  // rejected: tracked, not chosen
+    ++ws->retry_depth;
     LabelResult fresh = LabelFrame(xyz, n, &reduced, ws, parallel_parts);
+    --ws->retry_depth;
     UpdateTracks(prior, &fresh);
+    if (options_.method == Method::kFast) fresh.nodes = WorkBudget(options_) - ws->nodes_left;
     return fresh;
   }
   result.used_prior = num_pruned > 0;
   result.parallel_parts = parallel_parts && num_pruned < np;
+  if (options_.method == Method::kFast) result.nodes = WorkBudget(options_) - ws->nodes_left;
   for (int p = 0; p < np; ++p) result.parts[p].tracked = ws->pruned[p] && result.parts[p].found;
   UpdateTracks(prior, &result);
   // Map compact indices back to input rows.
@@ -740,16 +762,18 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
     run.run = [this](int n, const std::function<void(int, int)>& fn) { pool_->ParallelFor(n, fn); };
   }
   const ParallelRun* par = on_pool ? &run : nullptr;
-  BodyChoice choice = options_.method == Method::kFast
-                          ? SolveBody(body_, ws->sets, m, options_.max_nodes, &ws->body_ws, options_.ambiguity_margin)
-                          : SolveBodyExhaustive(body_, ws->sets, m, options_.max_nodes, &ws->body_ws, par);
+  const bool fast = options_.method == Method::kFast;
+  BodyChoice choice = fast ? SolveBody(body_, ws->sets, m, ws->nodes_left, &ws->body_ws, options_.ambiguity_margin)
+                           : SolveBodyExhaustive(body_, ws->sets, m, WorkBudget(options_), &ws->body_ws, par);
+  if (fast) ws->nodes_left = std::max<int64_t>(0, ws->nodes_left - choice.nodes);
   result->nodes = choice.nodes;
   result->search_complete = choice.complete;
   ws->rejected.assign(np, 0);
   bool all_kept = true;
   for (int p = 0; p < np; ++p)
     if (ws->pruned[p] && choice.chosen[p] < 0) ws->rejected[p] = 1, all_kept = false;
-  if (!all_kept) return false;
+  // A search cut short does not prove a clash: the tracked parts it left out stay unlabeled, no retry.
+  if (!all_kept && choice.complete) return false;
   ws->evidence.pts = pts;
   ws->evidence.at_joints = options_.partial_at_joints;
   ws->evidence.chain = options_.chain_evidence;
@@ -769,12 +793,18 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   if (evidence)
     WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence,
                          &ws->relaxable);
-  if (options_.method == Method::kFast)
-    FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes, &ws->body_ws,
-                    &ws->ambiguous, evidence);
-  else
-    FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, options_.max_nodes,
+  if (fast) {
+    int64_t used = 0;
+    const bool decided = FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, ws->nodes_left,
+                                         &ws->body_ws, &ws->ambiguous, evidence, &used);
+    ws->nodes_left = std::max<int64_t>(0, ws->nodes_left - used);
+    // Out of budget: only what every hypothesis reads the same way is labeled.
+    if (!decided || !choice.complete) MarkUndecided(body_, ws->sets, choice, &ws->ambiguous);
+    result->search_complete = decided && choice.complete;
+  } else {
+    FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, WorkBudget(options_),
                               &ws->body_ws, &ws->ambiguous, evidence, par);
+  }
   ws->continued.assign(np, 0);
   auto partly_seen = [&](int p) { return evidence != nullptr && evidence->supported[p] != 0; };
   // A chosen part with links none of which reaches a chosen neighbour.

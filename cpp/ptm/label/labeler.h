@@ -65,8 +65,12 @@ struct LabelerOptions {
   // Fast method: parts with identical rigid models (e.g. the paper's congruent polyhedra) are
   // searched once.
   bool share_searches = true;
-  // Branch-and-bound node budget (fast) or combination budget (reference) per frame.
-  int64_t max_nodes = 1000000;
+  // Work budget per frame, in search nodes (never wall time, so labels are reproducible). Fast:
+  // the whole-body search, its ambiguity search and a retry without the prior share it; when it
+  // runs out, the best solution so far labels only the points every candidate reads alike
+  // (fewer labels, never more time). Reference: combinations. 0: 2000 nodes (fast), chosen on
+  // the real takes' streams (tools/bench/label_budget.py), 1e6 combinations (reference).
+  int64_t max_nodes = 0;
   // LabelBatch: use the previous frame's result as a temporal prior.
   bool use_prior = false;
   // Temporal prior: vertices are first looked up within this radius of their position in the
@@ -204,8 +208,8 @@ struct LabelResult {
   std::vector<int> estimated_markers;  // markers of found parts that were not observed
   std::vector<Eigen::Vector3d> estimated_positions;  // mm, same order
   std::vector<PartResult> parts;
-  int64_t nodes = 0;  // whole-body search nodes (or combinations)
-  bool search_complete = true;  // false if the node budget ran out
+  int64_t nodes = 0;  // work spent (LabelerOptions::max_nodes): search nodes, or combinations
+  bool search_complete = true;  // false if the work budget ran out (undecided points left unlabeled)
   bool used_prior = false;  // the prior pruned the search and was kept
   bool parallel_parts = false;  // the part searches ran on the thread pool
   double time_us = 0;  // wall time of this frame inside C++
