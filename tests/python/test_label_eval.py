@@ -72,3 +72,174 @@ def test_a_trc_row_with_more_values_than_markers_reads_as_missing_when_asked(tmp
     np.testing.assert_allclose(take.points[0, 0], [1, 2, 3])
     assert np.isnan(take.points[1, 0]).all()
     assert take.metadata["trc_bad_rows"] == [8]
+
+
+# --why: one hand-made case per cause class, so that the classification cannot put everything in
+# one bin. Part a (4 markers), part b (3), linked by a band a0-b0; extra e of part a (band to a0);
+# x is a segments marker left out of the model. Poses are the identity: world = model coordinates.
+from types import SimpleNamespace  # noqa: E402
+
+from ptmocap.label import BodyModel, Link, Part  # noqa: E402
+
+WHY_MARKERS = ["a0", "a1", "a2", "a3", "b0", "b1", "b2", "e", "x"]
+WHY_POS = np.array(
+    [
+        [0, 0, 0],
+        [100, 0, 0],
+        [0, 80, 0],
+        [0, 0, 60],
+        [0, 0, -300],
+        [90, 0, -300],
+        [0, 50, -330],
+        [50, 50, 0],
+        [500, 500, 500],
+    ],
+    float,
+)
+
+
+def why_model(links: bool = True) -> BodyModel:
+    parts = {
+        "a": Part(WHY_MARKERS[:4], WHY_POS[:4], tolerance_mm=5.0),
+        "b": Part(WHY_MARKERS[4:7], WHY_POS[4:7], tolerance_mm=5.0),
+    }
+    lk = [Link("a", "b", [("a0", "b0", 290.0, 310.0)])] if links else []
+    return BodyModel(parts, lk, {"e": [("a", "a0", 65.0, 75.0)]})
+
+
+def why_ctx(links: bool = True) -> le.WhyContext:
+    # Fit frames: the rest shape, and the same with b1 1 mm further out (a small range).
+    fit = np.stack([WHY_POS, WHY_POS + np.where(np.arange(9)[:, None] == 5, [1.0, 0, 0], 0.0)])
+    return le.why_context(why_model(links), WHY_MARKERS, fit)
+
+
+def pose(found=True, ambiguous=0, **flags) -> SimpleNamespace:
+    return SimpleNamespace(
+        found=found,
+        num_ambiguous=ambiguous,
+        rotation=np.eye(3),
+        translation=np.zeros(3),
+        **{f: flags.get(f, False) for f in le.FLAGS},
+    )
+
+
+def why(ctx, cols, assignment, a=None, b=None, cand=None, moved=None, extra_rows=()):
+    """Events of a frame showing ``cols`` (segments columns, model index = column here but for x)
+    plus ``extra_rows`` ((truth code, position)); ``assignment`` a column per row or -1."""
+    truth = np.array(list(cols) + [t for t, _ in extra_rows])
+    pts = np.array(
+        [WHY_POS[c] + (moved or {}).get(c, 0.0) for c in cols] + [p for _, p in extra_rows], float
+    )
+    parts = {"a": a or pose(), "b": b or pose()}
+    cand = cand or {"a": 1, "b": 1}
+    return le.why_frame(ctx, truth, pts, np.asarray(assignment), parts, cand)
+
+
+def causes(events) -> list[str]:
+    return sorted(e["cause"] for e in events)
+
+
+ALL_A, ALL_B = [0, 1, 2, 3], [4, 5, 6]
+
+
+def test_why_a_correct_frame_has_no_event():
+    ctx = why_ctx()
+    assert why(ctx, ALL_A + ALL_B + [7], ALL_A + ALL_B + [7]) == []
+
+
+def test_why_wrong_labels_by_what_the_point_was():
+    ctx = why_ctx()
+    ghost = (le.GHOST, [300.0, 0, 0])
+    distractor = (le.DISTRACTOR, [0, 300.0, 0])
+    # A ghost labeled a3 (a3 not in view), a distractor labeled e.
+    ev = why(ctx, [0, 1, 2] + ALL_B, [0, 1, 2] + ALL_B + [3, 7], extra_rows=[ghost, distractor])
+    assert causes(ev) == sorted(
+        [le.W_DISTRACTOR + ", labeled as extra", le.W_GHOST + ", labeled as part marker"]
+    )
+    # x (outside the model) labeled b2.
+    ev = why(ctx, ALL_A + [4, 5, 8], ALL_A + [4, 5, 6])
+    assert causes(ev) == [le.W_OUTSIDE + ", labeled as part marker"]
+    # a1 and a2 swapped: a swap; a1 a2 a3 rotated: turned round; b0 labeled a0: another part.
+    ev = why(ctx, ALL_A + ALL_B, [0, 2, 1, 3] + ALL_B)
+    assert causes(ev) == [le.W_SWAP + ", labeled as part marker"] * 2
+    ev = why(ctx, ALL_A + ALL_B, [0, 2, 3, 1] + ALL_B)
+    assert causes(ev) == [le.W_TURNED + ", labeled as part marker"] * 3
+    ev = why(ctx, [1, 2, 3] + ALL_B, [1, 2, 3, 0, 5, 6], b=pose(found=False))
+    assert le.W_OTHER + ", labeled as part marker" in causes(ev)
+    assert [e["truth"] for e in ev if e["kind"] == "wrong"] == ["b"]
+    # The labeled part's state is kept.
+    ev = why(ctx, ALL_A + ALL_B, [0, 2, 1, 3] + ALL_B, a=pose(isolated=True, tracked=True))
+    assert {e["flags"] for e in ev} == {"isolated+tracked"}
+
+
+def test_why_unlabeled_markers_of_found_parts():
+    ctx = why_ctx()
+    ev = why(ctx, ALL_A + ALL_B, [0, 1, -1, -1] + ALL_B, a=pose(ambiguous=2))
+    assert causes(ev) == [le.U_AMBIGUOUS] * 2
+    ev = why(ctx, ALL_A + ALL_B, [0, 1, 2, -1] + ALL_B, moved={3: [0, 0, 20.0]})
+    assert causes(ev) == [le.U_UNMATCHED]
+    assert ev[0]["residual_mm"] == pytest.approx(20.0) and ev[0]["tolerance_mm"] == 5.0
+    ev = why(ctx, ALL_A + ALL_B, [0, 1, 2, -1] + ALL_B, moved={3: [0, 0, 2.0]})
+    assert causes(ev) == [le.U_UNMATCHED_IN]
+
+
+def test_why_unlabeled_markers_of_parts_not_found():
+    ctx = why_ctx()
+    miss_b = ALL_A + [-1, -1, -1]
+    nf = pose(found=False)
+    # No candidate: b1 20 mm out (skin motion beyond tolerance, outside the fit range) or in shape.
+    ev = why(ctx, ALL_A + ALL_B, miss_b, b=nf, cand={"a": 1, "b": 0}, moved={5: [20.0, 0, 0]})
+    assert causes(ev) == [le.U_BEYOND] * 3
+    assert ev[0]["excess_mm"] > 5.0 and ev[0]["fit_beyond_mm"] > le.COVER_SLACK_MM
+    ev = why(ctx, ALL_A + ALL_B, miss_b, b=nf, cand={"a": 1, "b": 0})
+    assert causes(ev) == [le.U_NO_CANDIDATE] * 3
+    assert ev[0]["excess_mm"] < 0 and ev[0]["fit_beyond_mm"] == 0.0
+    # Candidates rejected: a not found (isolated), a found with the band a0-b0 held or broken.
+    ev = why(ctx, ALL_A + ALL_B, [-1] * 7, a=nf, b=nf, cand={"a": 0, "b": 2})
+    assert causes(ev).count(le.U_REJ_ISOLATED) == 3
+    ev = why(ctx, ALL_A + ALL_B, miss_b, b=nf, cand={"a": 1, "b": 2})
+    assert causes(ev) == [le.U_REJ_NEIGHBOUR] * 3
+    far = {c: [0, 0, -30.0] for c in ALL_B}  # b 30 mm lower: the band 290-310 broken
+    ev = why(ctx, ALL_A + ALL_B, miss_b, b=nf, cand={"a": 1, "b": 2}, moved=far)
+    assert causes(ev) == [le.U_REJ_LINK] * 3 and ev[0]["link_beyond_mm"] == pytest.approx(20.0)
+    ev = why(why_ctx(links=False), ALL_A + ALL_B, miss_b, b=nf, cand={"a": 1, "b": 2})
+    assert causes(ev) == [le.U_REJ_NO_LINKS] * 3
+    # A part with 2 markers in view is not identifiable: no event.
+    assert why(ctx, ALL_A + [4, 5], ALL_A + [-1, -1], b=nf, cand={"a": 1, "b": 0}) == []
+
+
+def test_why_unlabeled_extras():
+    ctx = why_ctx()
+    ev = why(ctx, ALL_A + [7], [-1] * 5, a=pose(found=False), cand={"a": 0, "b": 0})
+    assert le.U_EXTRA_NO_PART in causes(ev)
+    ev = why(ctx, ALL_A + [7], ALL_A + [-1])
+    assert causes(ev) == [le.U_EXTRA_HOLDS]
+    # A ghost 70 mm from a0 too: inside the band, a rival of e.
+    ev = why(ctx, ALL_A + [7], ALL_A + [-1, -1], extra_rows=[(le.GHOST, [0, -70.0, 0])])
+    assert causes(ev) == [le.U_EXTRA_RIVAL] and ev[0]["rivals"] == 1
+    ev = why(
+        ctx, ALL_A + [7], ALL_A + [-1], moved={7: [20.0, 20.0, 0]}
+    )  # 99 mm from a0: band 65-75
+    assert causes(ev) == [le.U_EXTRA_BAND] and ev[0]["band_beyond_mm"] > 20.0
+    ev = why(ctx, [1, 2, 3, 7], [1, 2, 3, -1])  # a0, its band marker, not in view
+    assert causes(ev) == [le.U_EXTRA_UNSEEN]
+
+
+def test_why_tally_counts_and_reports_every_cause():
+    ctx = why_ctx()
+    tally = le.WhyTally(identifiable=14)
+    for ev in why(ctx, ALL_A + ALL_B, [0, 2, 1, 3] + ALL_B) + why(
+        ctx,
+        ALL_A + ALL_B,
+        ALL_A + [-1] * 3,
+        b=pose(found=False),
+        cand={"a": 1, "b": 0},
+        moved={5: [20.0, 0, 0]},
+    ):
+        tally.add(ev, frame=7)
+    assert tally.causes == {le.W_SWAP + ", labeled as part marker": 2, le.U_BEYOND: 3}
+    assert list(tally.not_found) == ["b"] and len(tally.not_found["b"][0]) == 3
+    assert np.isnan(tally.not_found["b"][5]).all()  # no candidate: no link checked
+    text = le.why_report({"t": {"stream": tally}}, ["stream"])
+    assert f"| {le.U_BEYOND} | 3 | 21.43 |" in text
+    assert "frame 7" in text

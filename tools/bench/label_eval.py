@@ -32,6 +32,7 @@ Columns (per take and mode)
   PYTHONPATH=build/release/python:python .venv/bin/python tools/bench/label_eval.py [--json out.json]
   ... --compare before.json     change of correct and wrong per take and mode; exit 1 if any worse
   ... --sweep ambiguity_margin=0.5,1,2   correct/wrong per take per value (a constant chosen on all)
+  ... --why     the cause of every wrong label and unlabeled identifiable marker (docs/label_failures.md)
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ import os
 import re
 import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -165,8 +167,15 @@ def select_runs(frames: np.ndarray, max_frames: int, run: int = RUN) -> list[np.
 
 
 def prepare(name: str, folder: Path, max_frames: int, seed: int):
-    """Fits the model and makes the unlabeled test runs. Returns (model, seg names, part
-    columns, extra parts, runs) with runs a list of (frames (F, N, 3), truth (F, N))."""
+    """Fits the model and makes the unlabeled test runs. Returns (model, segments, runs) with
+    runs a list of (frames (F, N, 3), truth (F, N))."""
+    model, seg, runs, _, _ = prepare_full(name, folder, max_frames, seed)
+    return model, seg, runs
+
+
+def prepare_full(name: str, folder: Path, max_frames: int, seed: int):
+    """As :func:`prepare`, and the take's frame index of every run frame (a list of (F,)) and the
+    fit frames' points of the segments markers ((F_fit, M, 3), NaN = missing)."""
     from label_accuracy import make_frames
     from ptmocap.model_fit import fit_model
 
@@ -179,15 +188,16 @@ def prepare(name: str, folder: Path, max_frames: int, seed: int):
                          noise_mm=NOISE_MM)
     test = seen[n_fit:]
     rng = np.random.default_rng(seed)
-    runs = []
+    runs, runs_idx = [], []
     for frames_idx in select_runs(test, max_frames):
+        runs_idx.append(frames_idx)
         frames, truth, _ = make_frames(seg_pts[frames_idx], rng)
         if distract:
             d = pts[frames_idx][:, distract]
             d = d + rng.normal(0.0, NOISE_MM, d.shape)
             frames, truth = _append(frames, truth, d, rng)
         runs.append((frames, truth))
-    return model, seg, runs
+    return model, seg, runs, runs_idx, seg_pts[seen[:n_fit]]
 
 
 def _append(frames, truth, extra, rng):
@@ -275,8 +285,10 @@ def summarize(take: str, mode: str, counts: dict, times_us: list[float]) -> Row:
     return row
 
 
-def label_mode(model, runs, mode: str, options: dict):
-    """Labels every run in ``mode``; returns (list per run of assignments (F, N), times us)."""
+def label_mode(model, runs, mode: str, options: dict, keep: bool = False):
+    """Labels every run in ``mode``; returns (list per run of assignments (F, N), times us), and
+    with ``keep`` a third item: per run the list of each frame's (parts, candidates) of its
+    :class:`LabelResult` (:func:`why_frame` reads them)."""
     from ptmocap.label import Labeler
 
     if mode == "frame":
@@ -286,7 +298,7 @@ def label_mode(model, runs, mode: str, options: dict):
     else:
         lab = Labeler(model, threads=1, use_prior=True,
                       **{"bidirectional": True, "prior_chunk": 256, **options})
-    out, times = [], []
+    out, times, kept = [], [], []
     for frames, _ in runs:
         if mode == "stream":
             res, t_us = _stream(lab, frames)
@@ -300,7 +312,9 @@ def label_mode(model, runs, mode: str, options: dict):
             res = lab.label_batch(frames)
             times += [r.time_us for r in res]
         out.append(np.stack([r.assignment for r in res]))
-    return out, times
+        if keep:
+            kept.append([(r.parts, r.candidates) for r in res])
+    return (out, times, kept) if keep else (out, times)
 
 
 def _stream(lab, frames):
@@ -325,6 +339,541 @@ def evaluate_take(name: str, folder: Path, max_frames: int, seed: int, options: 
                     total[key] = total.get(key, 0) + v
         rows.append(summarize(name, mode, total, times))
     return rows
+
+
+# ----------------------------------------------------------------------- --why: causes of misses
+# The shape of a part in a frame is covered by the fit frames when each distance between two of its
+# markers lies within the range those frames showed, widened by this much (mm): the test noise
+# (0.5 mm per axis) moves a distance by ~0.7 mm sd.
+COVER_SLACK_MM = 2.0
+FLAGS = ("isolated", "tracked", "widened", "continued", "partly_seen_neighbour")
+
+# Causes of a wrong label, by what the point really was (the labeled marker's kind appended).
+W_GHOST = "wrong: a ghost we added"
+W_DISTRACTOR = "wrong: a real distractor of the take"
+W_OUTSIDE = "wrong: a marker outside the model"
+W_SWAP = "wrong: swap within a part (1-2 of its markers)"
+W_TURNED = "wrong: part turned round (>= 3 of its markers)"
+W_OTHER = "wrong: a marker of another part"
+# Causes of an identifiable marker left unlabeled.
+U_AMBIGUOUS = "unlabeled: part found, vertex ambiguous"
+U_UNMATCHED = "unlabeled: part found, marker not matched, beyond its tolerance of the pose"
+U_UNMATCHED_IN = "unlabeled: part found, marker not matched, within its tolerance of the pose"
+U_BEYOND = "unlabeled: part not found, no candidate, shape beyond tolerance"
+U_NO_CANDIDATE = "unlabeled: part not found, no candidate, shape within tolerance"
+U_REJ_ISOLATED = "unlabeled: part not found, candidates rejected, no neighbour found"
+U_REJ_LINK = "unlabeled: part not found, candidates rejected, a neighbour found, a link band broken"
+U_REJ_NEIGHBOUR = (
+    "unlabeled: part not found, candidates rejected, a neighbour found, its bands hold"
+)
+U_REJ_NO_LINKS = "unlabeled: part not found, candidates rejected, part has no links"
+U_EXTRA_NO_PART = "unlabeled: extra, none of its parts found"
+U_EXTRA_BAND = "unlabeled: extra, part found, a band beyond its range"
+U_EXTRA_HOLDS = "unlabeled: extra, part found, its bands hold, no other point fits them"
+U_EXTRA_RIVAL = "unlabeled: extra, part found, its bands hold, another point fits them too"
+U_EXTRA_UNSEEN = "unlabeled: extra, part found, no band marker in view"
+
+
+@dataclass
+class WhyContext:
+    """What :func:`why_frame` needs of a model, per part in segments columns."""
+
+    part_names: list
+    parts: list  # segments columns of each part's markers
+    local: list  # (m, 3) each part's model coordinates, mm
+    tol: list  # (m,) each marker's position tolerance, mm
+    band: list  # (m, m) each pair's distance tolerance: min(tolerance_mm, tol_a + tol_b), mm
+    fit_lo: list  # (m, m) each pair's distance range in the fit frames (NaN: never both seen)
+    fit_hi: list
+    neighbours: list  # linked parts of each part
+    link_bands: list  # per part [(neighbour, own column, neighbour's column, lo mm, hi mm)]
+    col_parts: dict  # part marker column -> parts holding it
+    extra_parts: dict  # extra column -> its parts
+    extra_bands: dict  # extra column -> [(part, part marker column, lo mm, hi mm)]
+    to_col: np.ndarray  # model marker index -> segments column
+    seg_markers: list
+
+
+def why_context(model, seg_markers: list[str], fit_pts: np.ndarray) -> WhyContext:
+    """``fit_pts`` (F, M, 3): the fit frames' points of the segments columns (NaN: missing)."""
+    to_col, parts, extra_parts = part_columns(model, seg_markers)
+    names = model.part_names
+    local, tol, band, lo, hi = [], [], [], [], []
+    for name, cols in zip(names, parts):
+        p = model.parts[name]
+        t = (
+            np.asarray(p.marker_tolerance_mm, dtype=float)
+            if p.marker_tolerance_mm is not None
+            else np.full(len(cols), p.tolerance_mm)
+        )
+        b = np.minimum(p.tolerance_mm, t[:, None] + t[None, :])
+        if p.marker_tolerance_mm is None:
+            b = np.full_like(b, p.tolerance_mm)
+        x = fit_pts[:, cols]
+        d = np.linalg.norm(x[:, :, None] - x[:, None, :], axis=3)
+        with warnings.catch_warnings():  # a pair never seen together: NaN, no warning
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo.append(np.nanmin(d, axis=0) if len(d) else np.full(b.shape, np.nan))
+            hi.append(np.nanmax(d, axis=0) if len(d) else np.full(b.shape, np.nan))
+        local.append(np.asarray(p.local_mm, dtype=float))
+        tol.append(t)
+        band.append(b)
+    neighbours = [[] for _ in names]
+    link_bands = [[] for _ in names]
+    for lk in model.links:
+        a, b = names.index(lk.part_a), names.index(lk.part_b)
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+        for ma, mb, blo, bhi in lk.bands:
+            ca, cb = seg_markers.index(ma), seg_markers.index(mb)
+            link_bands[a].append((b, ca, cb, float(blo), float(bhi)))
+            link_bands[b].append((a, cb, ca, float(blo), float(bhi)))
+    col_parts: dict = {}
+    for i, cols in enumerate(parts):
+        for c in cols:
+            col_parts.setdefault(c, []).append(i)
+    extra_bands = {
+        seg_markers.index(m): [
+            (names.index(pn), seg_markers.index(pm), float(a), float(b)) for pn, pm, a, b in bands
+        ]
+        for m, bands in model.extras.items()
+    }
+    return WhyContext(
+        names,
+        parts,
+        local,
+        tol,
+        band,
+        lo,
+        hi,
+        neighbours,
+        link_bands,
+        col_parts,
+        extra_parts,
+        extra_bands,
+        to_col,
+        list(seg_markers),
+    )
+
+
+def _kabsch(a: np.ndarray, b: np.ndarray):
+    """R, t minimizing |R a + t - b| over the rows."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    dd = np.sign(np.linalg.det(vt.T @ u.T)) or 1.0
+    r = vt.T @ np.diag([1.0, 1.0, dd]) @ u.T
+    return r, cb - r @ ca
+
+
+def shape_excess(ctx: WhyContext, p: int, pos: np.ndarray) -> dict | None:
+    """How far the part's seen markers ``pos`` (m, 3; NaN: not seen) are from its model, fitted to
+    them (None if < 3 seen): ``pos_mm`` the largest residual beyond the marker's tolerance,
+    ``dist_mm`` the largest pair distance error beyond its band, ``excess_mm`` the larger (> 0:
+    beyond what the search accepts), ``fit_beyond_mm`` how far a pair distance lies outside the
+    range of the fit frames (> COVER_SLACK_MM: not covered), ``rms_mm``."""
+    seen = np.isfinite(pos[:, 0])
+    if seen.sum() < 3:
+        return None
+    loc, x = ctx.local[p][seen], pos[seen]
+    r, t = _kabsch(loc, x)
+    res = np.linalg.norm(x - (loc @ r.T + t), axis=1)
+    iu = np.triu_indices(int(seen.sum()), 1)
+    d = np.linalg.norm(x[:, None] - x[None, :], axis=2)[iu]
+    d0 = np.linalg.norm(loc[:, None] - loc[None, :], axis=2)[iu]
+    band = ctx.band[p][np.ix_(seen, seen)][iu]
+    lo, hi = ctx.fit_lo[p][np.ix_(seen, seen)][iu], ctx.fit_hi[p][np.ix_(seen, seen)][iu]
+    out = np.where(np.isfinite(lo), np.maximum(lo - d, d - hi), 0.0)
+    pos_mm = float((res - ctx.tol[p][seen]).max())
+    dist_mm = float((np.abs(d - d0) - band).max())
+    return dict(
+        pos_mm=pos_mm,
+        dist_mm=dist_mm,
+        excess_mm=max(pos_mm, dist_mm),
+        fit_beyond_mm=float(max(0.0, out.max())),
+        rms_mm=float(np.sqrt(np.mean(res**2))),
+        num_seen=int(seen.sum()),
+    )
+
+
+def _flags(pose) -> str:
+    on = [f for f in FLAGS if getattr(pose, f, False)]
+    return "+".join(on) if on else "none"
+
+
+def why_frame(
+    ctx: WhyContext,
+    truth: np.ndarray,
+    pts: np.ndarray,
+    assignment: np.ndarray,
+    parts: dict,
+    candidates: dict,
+) -> list[dict]:
+    """One event per wrong label and per identifiable marker left unlabeled, each a dict with
+    ``cause`` (one of the W_ / U_ strings), ``part`` (the labeled / the missed marker's part) and
+    details. ``parts`` / ``candidates``: the frame's ``LabelResult.parts`` and ``.candidates``."""
+    names = ctx.part_names
+    where = {int(t): i for i, t in enumerate(truth) if t >= 0}
+    in_view = [sum(c in where for c in cols) for cols in ctx.parts]
+    ident_part = [n >= 3 for n in in_view]
+    found = [bool(parts[n].found) for n in names]
+    lab_col = np.where(assignment >= 0, ctx.to_col[np.clip(assignment, 0, None)], -1)
+
+    def parts_of(col: int) -> list[int]:
+        return ctx.col_parts.get(col, ctx.extra_parts.get(col, []))
+
+    def pick(ps: list[int]) -> int:
+        return next((q for q in ps if found[q]), ps[0])
+
+    events = []
+    wrong = [i for i in range(len(truth)) if assignment[i] >= 0 and lab_col[i] != truth[i]]
+    same: dict = {}
+    for i in wrong:
+        t = int(truth[i])
+        if t >= 0 and set(parts_of(t)) & set(parts_of(int(lab_col[i]))):
+            q = pick(sorted(set(parts_of(t)) & set(parts_of(int(lab_col[i])))))
+            same[q] = same.get(q, 0) + 1
+    for i in wrong:
+        lc, t = int(lab_col[i]), int(truth[i])
+        kind = "part marker" if lc in ctx.col_parts else "extra"
+        lp = pick(parts_of(lc))
+        common = sorted(set(parts_of(t)) & set(parts_of(lc))) if t >= 0 else []
+        truth_part = ""
+        if t == GHOST:
+            cause = W_GHOST
+        elif t < 0:
+            cause = W_DISTRACTOR
+        elif not parts_of(t):
+            cause, truth_part = W_OUTSIDE, ctx.seg_markers[t]
+        elif common:
+            lp = pick(common)
+            cause = W_TURNED if same.get(lp, 0) >= 3 else W_SWAP
+            truth_part = names[lp]
+        else:
+            cause = W_OTHER
+            truth_part = "/".join(names[q] for q in parts_of(t))
+        events.append(
+            dict(
+                kind="wrong",
+                cause=f"{cause}, labeled as {kind}",
+                part=names[lp],
+                label=ctx.seg_markers[lc],
+                truth=truth_part,
+                flags=_flags(parts[names[lp]]),
+            )
+        )
+    for t, i in where.items():
+        if assignment[i] >= 0:
+            continue
+        if t in ctx.col_parts:
+            ps = [q for q in ctx.col_parts[t] if ident_part[q]]
+            if not ps:
+                continue
+            p = pick(ps)
+            pose = parts[names[p]]
+            ev = dict(
+                kind="unlabeled", part=names[p], marker=ctx.seg_markers[t], in_view=in_view[p]
+            )
+            if found[p]:
+                if pose.num_ambiguous > 0:
+                    ev["cause"] = U_AMBIGUOUS
+                    ev["num_ambiguous"] = int(pose.num_ambiguous)
+                else:
+                    k = ctx.parts[p].index(t)
+                    x = np.asarray(pose.rotation) @ ctx.local[p][k] + np.asarray(pose.translation)
+                    ev["residual_mm"] = float(np.linalg.norm(pts[i] - x))
+                    ev["tolerance_mm"] = float(ctx.tol[p][k])
+                    ev["cause"] = (
+                        U_UNMATCHED if ev["residual_mm"] > ev["tolerance_mm"] else U_UNMATCHED_IN
+                    )
+                ev["flags"] = _flags(pose)
+            else:
+                pos = np.array(
+                    [pts[where[c]] if c in where else [np.nan] * 3 for c in ctx.parts[p]]
+                )
+                sh = shape_excess(ctx, p, pos)
+                ev.update(sh)
+                nb = ctx.neighbours[p]
+                if candidates[names[p]] == 0:
+                    ev["cause"] = U_BEYOND if sh["excess_mm"] > 0 else U_NO_CANDIDATE
+                elif not nb:
+                    ev["cause"] = U_REJ_NO_LINKS
+                elif any(found[q] for q in nb):
+                    d = [
+                        np.linalg.norm(pts[where[c]] - pts[where[cq]])
+                        for q, c, cq, _, _ in ctx.link_bands[p]
+                        if found[q] and c in where and cq in where
+                    ]
+                    bad = [
+                        max(lo - x, x - hi)
+                        for x, (q, c, cq, lo, hi) in zip(
+                            d,
+                            [
+                                b
+                                for b in ctx.link_bands[p]
+                                if found[b[0]] and b[1] in where and b[2] in where
+                            ],
+                        )
+                    ]
+                    ev["link_beyond_mm"] = float(max(bad)) if bad else float("nan")
+                    ev["cause"] = U_REJ_LINK if bad and max(bad) > 0 else U_REJ_NEIGHBOUR
+                else:
+                    ev["cause"] = U_REJ_ISOLATED
+            events.append(ev)
+        elif t in ctx.extra_parts:
+            ps = ctx.extra_parts[t]
+            if not any(ident_part[q] for q in ps):
+                continue
+            ev = dict(
+                kind="unlabeled", part="/".join(names[q] for q in ps), marker=ctx.seg_markers[t]
+            )
+            if not any(found[q] for q in ps):
+                ev["cause"] = U_EXTRA_NO_PART
+            else:
+                bands = [
+                    (pts[where[pc]], lo, hi)
+                    for q, pc, lo, hi in ctx.extra_bands[t]
+                    if found[q] and pc in where
+                ]
+                bad = max(
+                    [
+                        max(lo - d, d - hi)
+                        for d, lo, hi in [
+                            (float(np.linalg.norm(pts[i] - x)), lo, hi) for x, lo, hi in bands
+                        ]
+                    ],
+                    default=0.0,
+                )
+                ev["band_beyond_mm"] = bad
+                if not bands:
+                    ev["cause"] = U_EXTRA_UNSEEN
+                elif bad > 0:
+                    ev["cause"] = U_EXTRA_BAND
+                else:
+                    # Another observed point (marker, ghost or distractor) inside every band too.
+                    ok = np.ones(len(pts), dtype=bool)
+                    for x, lo, hi in bands:
+                        d = np.linalg.norm(pts - x, axis=1)
+                        ok &= (d >= lo) & (d <= hi)
+                    ok[i] = False
+                    ev["rivals"] = int(ok.sum())
+                    ev["cause"] = U_EXTRA_RIVAL if ok.any() else U_EXTRA_HOLDS
+            events.append(ev)
+    return events
+
+
+@dataclass
+class WhyTally:
+    """The events of one take and mode, counted."""
+
+    identifiable: int = 0
+    causes: dict = field(default_factory=dict)  # cause -> count
+    examples: dict = field(default_factory=dict)  # cause -> an event (the one of largest excess)
+    wrong_flags: dict = field(default_factory=dict)  # "cause|flags" -> count
+    wrong_pairs: dict = field(default_factory=dict)  # "labeled part -> truth" -> count
+    not_found: dict = field(
+        default_factory=dict
+    )  # part -> [excess, pos, dist, fit_beyond, covered, link] lists
+
+    def add(self, ev: dict, frame: int) -> None:
+        c = ev["cause"]
+        self.causes[c] = self.causes.get(c, 0) + 1
+        ev = {**ev, "frame": frame}
+        old = self.examples.get(c)
+        if old is None or ev.get("excess_mm", 0.0) > old.get("excess_mm", 0.0):
+            self.examples[c] = ev
+        if ev["kind"] == "wrong":
+            k = f"{c}|{ev['flags']}"
+            self.wrong_flags[k] = self.wrong_flags.get(k, 0) + 1
+            k = f"{ev['part']} <- {ev['truth'] or c.split(':')[1].split(',')[0].strip()}"
+            self.wrong_pairs[k] = self.wrong_pairs.get(k, 0) + 1
+        if "excess_mm" in ev:
+            s = self.not_found.setdefault(ev["part"], [[], [], [], [], [], []])
+            for lst, v in zip(
+                s,
+                (
+                    ev["excess_mm"],
+                    ev["pos_mm"],
+                    ev["dist_mm"],
+                    ev["fit_beyond_mm"],
+                    ev["fit_beyond_mm"] <= COVER_SLACK_MM,
+                    ev.get("link_beyond_mm", float("nan")),
+                ),
+            ):
+                lst.append(v)
+
+
+def why_take(
+    name: str, folder: Path, max_frames: int, seed: int, options: dict, modes=MODES
+) -> dict:
+    """{mode: WhyTally} of one take."""
+    model, seg, runs, runs_idx, fit_pts = prepare_full(name, folder, max_frames, seed)
+    ctx = why_context(model, seg.markers, fit_pts)
+    out = {}
+    for mode in modes:
+        assigned, _, kept = label_mode(model, runs, mode, options, keep=True)
+        tally = WhyTally()
+        for (frames, truth), a, res, idx in zip(runs, assigned, kept, runs_idx):
+            for k in range(len(truth)):
+                tally.identifiable += score(truth[k], a[k], ctx.to_col, ctx.parts, ctx.extra_parts)[
+                    "identifiable"
+                ]
+                for ev in why_frame(ctx, truth[k], frames[k], a[k], res[k][0], res[k][1]):
+                    tally.add(ev, int(idx[k]))
+        out[mode] = tally
+    return out
+
+
+def _median_pos(v: np.ndarray) -> float:
+    """Median of the positive entries of ``v`` (NaN if none)."""
+    return float(np.median(v[v > 0])) if (v > 0).any() else float("nan")
+
+
+def why_report(tallies: dict, modes) -> str:
+    """The tables of --why: ``tallies`` {take: {mode: WhyTally}}."""
+    pct = lambda a, b: 100.0 * a / b if b else float("nan")  # noqa: E731
+    lines = ["## Causes of misses over all takes (% of identifiable markers of the mode)", ""]
+    ident = {m: sum(t[m].identifiable for t in tallies.values() if m in t) for m in modes}
+    total: dict = {}
+    for t in tallies.values():
+        for m, tal in t.items():
+            for c, n in tal.causes.items():
+                total.setdefault(c, {}).setdefault(m, 0)
+                total[c][m] += n
+    lines.append("| cause | " + " | ".join(f"{m} n | {m} %" for m in modes) + " | takes |")
+    lines.append("|" + "---|" * (2 + 2 * len(modes)))
+    order = sorted(total, key=lambda c: -sum(total[c].values()))
+    for c in order:
+        ntakes = sum(1 for t in tallies.values() if any(tal.causes.get(c) for tal in t.values()))
+        lines.append(
+            f"| {c} | "
+            + " | ".join(
+                f"{total[c].get(m, 0)} | {pct(total[c].get(m, 0), ident[m]):.2f}" for m in modes
+            )
+            + f" | {ntakes} |"
+        )
+    lines.append(
+        "| identifiable markers | " + " | ".join(f"{ident[m]} | 100" for m in modes) + " | |"
+    )
+    lines += [
+        "",
+        "## Top 3 causes per take and mode (count, % of the take's identifiable markers)",
+        "",
+        "events % = all events (unlabeled identifiable markers and wrong labels) per identifiable "
+        "marker",
+        "",
+        "| take | mode | events % | 1st | 2nd | 3rd |",
+        "|---|---|---|---|---|---|",
+    ]
+    for take, t in tallies.items():
+        for m, tal in t.items():
+            top = sorted(tal.causes.items(), key=lambda kv: -kv[1])[:3]
+            cells = [f"{c} {n} ({pct(n, tal.identifiable):.2f} %)" for c, n in top] + ["-"] * (
+                3 - len(top)
+            )
+            lines.append(
+                f"| {take} | {m} | {pct(sum(tal.causes.values()), tal.identifiable):.2f} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    lines += [
+        "",
+        "## Wrong labels by the state of the labeled part (all takes)",
+        "",
+        "| mode | cause | " + " | ".join(FLAGS) + " | none |",
+        "|" + "---|" * (3 + len(FLAGS)),
+    ]
+    for m in modes:
+        per: dict = {}
+        for t in tallies.values():
+            if m not in t:
+                continue
+            for k, n in t[m].wrong_flags.items():
+                c, fl = k.split("|")
+                row = per.setdefault(c, dict.fromkeys(FLAGS + ("none",), 0))
+                for f in fl.split("+") if fl != "none" else ["none"]:
+                    row[f] += n
+        for c in sorted(per, key=lambda c: -total[c].get(m, 0)):
+            lines.append(
+                f"| {m} | {c} | " + " | ".join(str(per[c][f]) for f in FLAGS + ("none",)) + " |"
+            )
+    lines += [
+        "",
+        "(a label can count under several states; none = found by the plain search)",
+        "",
+        "## Most frequent wrong labels: labeled part <- what the point was (stream)",
+        "",
+        "| take | labeled part <- truth | n |",
+        "|---|---|---|",
+    ]
+    pairs = [
+        (take, k, n)
+        for take, t in tallies.items()
+        if "stream" in t
+        for k, n in t["stream"].wrong_pairs.items()
+    ]
+    for take, k, n in sorted(pairs, key=lambda x: -x[2])[:20]:
+        lines.append(f"| {take} | {k} | {n} |")
+    for m in [m for m in ("stream",) if m in modes] or list(modes)[:1]:
+        lines += [
+            "",
+            f"## Parts not found with >= 3 markers in view ({m}): their markers' fit to the model",
+            "",
+            "excess = largest residual beyond the marker's tolerance or pair distance error beyond "
+            "its band (mm) of the model fitted to the true points; not covered = a pair distance "
+            f"outside the fit frames' range by > {COVER_SLACK_MM:g} mm; link band broken = the"
+            " true points "
+            "break a distance band to a found neighbour (candidates rejected)",
+            "",
+            "| take | part | missed markers | beyond tol % | excess median mm | p90 | max | "
+            "not covered % | beyond fit median mm | link band broken % | "
+            "beyond link band median mm |",
+            "|" + "---|" * 11,
+        ]
+        rows = []
+        for take, t in tallies.items():
+            if m not in t:
+                continue
+            for part, (ex, _, _, fb, cov, lb) in t[m].not_found.items():
+                ex, fb, lb = np.asarray(ex), np.asarray(fb), np.asarray(lb)
+                lb = lb[np.isfinite(lb)]
+                rows.append(
+                    (
+                        len(ex),
+                        f"| {take} | {part} | {len(ex)} | {pct((ex > 0).sum(), len(ex)):.0f} | "
+                        f"{np.median(ex):.1f} | {np.percentile(ex, 90):.1f} | {ex.max():.1f} | "
+                        f"{pct(len(cov) - sum(cov), len(cov)):.0f} | {np.median(fb):.1f} | "
+                        f"{pct((lb > 0).sum(), len(ex)):.0f} | "
+                        f"{_f(_median_pos(lb), '.1f')} |",
+                    )
+                )
+        lines += [r for _, r in sorted(rows, key=lambda x: -x[0])[:30]]
+    lines += [
+        "",
+        "## An example of each cause (stream, the event of largest excess, take frame index)",
+        "",
+    ]
+    for c in order:
+        ex = next(
+            (
+                (take, t["stream"].examples[c])
+                for take, t in sorted(
+                    tallies.items(),
+                    key=lambda kv: -kv[1].get("stream", WhyTally()).causes.get(c, 0),
+                )
+                if "stream" in t and c in t["stream"].examples
+            ),
+            None,
+        )
+        if ex is None:
+            continue
+        take, ev = ex
+        detail = ", ".join(
+            f"{k} {v:.1f}" if isinstance(v, float) else f"{k} {v}"
+            for k, v in ev.items()
+            if k not in ("cause", "kind")
+        )
+        lines.append(f"- {c}: {take}: {detail}")
+    return "\n".join(lines)
 
 
 def available(names: list[str] | None):
@@ -413,6 +962,10 @@ def main(argv=None) -> int:
     ap.add_argument("--check", action="store_true", help="exit 1 if a goal is missed")
     ap.add_argument("--sweep", metavar="KEY=V1,V2,...",
                     help="label every take with each value of one labeler option; correct/wrong per take")
+    ap.add_argument("--why", action="store_true",
+                    help="instead of the table: the cause of every wrong label and of every "
+                         "identifiable marker left unlabeled, over all takes and per take "
+                         "(with --json: the counts)")
     args = ap.parse_args(argv)
     if args.frames < 1:
         ap.error("--frames must be >= 1")
@@ -425,6 +978,8 @@ def main(argv=None) -> int:
         return 1
     if args.sweep:
         return sweep(takes, args, options)
+    if args.why:
+        return why_main(takes, args, options, notes)
     rows: list[Row] = []
     t_all = time.perf_counter()
     for name, folder in takes:
@@ -457,6 +1012,47 @@ def main(argv=None) -> int:
     if args.check and any(not ok for r in rows for ok in r.passes().values()):
         code = 1
     return code
+
+
+def why_main(takes, args, options: dict, notes: list) -> int:
+    tallies = {}
+    t_all = time.perf_counter()
+    for name, folder in takes:
+        t0 = time.perf_counter()
+        try:
+            tallies[name] = why_take(name, folder, args.frames, args.seed, options, args.modes)
+        except Exception as e:  # a take that cannot run is a note, not a traceback
+            print(f"note: {name}: not evaluated: {type(e).__name__}: {e}", file=sys.stderr)
+            notes.append(f"{name}: not evaluated: {e}")
+            continue
+        print(
+            f"{name}: {time.perf_counter() - t0:.1f} s  "
+            + "  ".join(
+                f"{m} {sum(t.causes.values())}/{t.identifiable}" for m, t in tallies[name].items()
+            ),
+            file=sys.stderr,
+        )
+    print(why_report(tallies, args.modes))
+    print(f"\n{len(tallies)} takes, {time.perf_counter() - t_all:.0f} s")
+    for n in notes:
+        print(f"note: {n}")
+    if args.json:
+        args.json.write_text(
+            json.dumps(
+                {
+                    "frames": args.frames,
+                    "seed": args.seed,
+                    "options": options,
+                    "notes": notes,
+                    "why": {
+                        take: {m: asdict(t) for m, t in v.items()} for take, v in tallies.items()
+                    },
+                },
+                indent=1,
+                default=float,
+            )
+        )
+    return 0
 
 
 def sweep(takes, args, options: dict) -> int:
