@@ -173,6 +173,7 @@ void BindLabel(py::module_& m) {
       .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)
       .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
       .def_readwrite("continuity_coast_frames", &label::LabelerOptions::continuity_coast_frames)
+      .def_readwrite("pose_prior_weight", &label::LabelerOptions::pose_prior_weight)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")

@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "ptm/label/distance_table.h"
+#include "ptm/label/pose_prior.h"
 #include "ptm/label/thread_pool.h"
 
 namespace ptm::label {
@@ -39,6 +40,7 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kDouble, widen_factor),       PTM_OPTION(kBool, chain_evidence),
     PTM_OPTION(kBool, continuity_across_parts), PTM_OPTION(kDouble, isolated_supported_max_rms_mm),
     PTM_OPTION(kInt, continuity_coast_frames),
+    PTM_OPTION(kDouble, pose_prior_weight),
 };
 #undef PTM_OPTION
 
@@ -115,6 +117,8 @@ bool LabelerOptions::IsValid(std::string* why) const {
     return fail("isolated_supported_max_rms_mm must be > 0, got " + std::to_string(isolated_supported_max_rms_mm));
   if (continuity_coast_frames < 0)
     return fail("continuity_coast_frames must be >= 0, got " + std::to_string(continuity_coast_frames));
+  if (!(pose_prior_weight >= 0.0 && pose_prior_weight <= 10.0))
+    return fail("pose_prior_weight must be in [0, 10], got " + std::to_string(pose_prior_weight));
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(parallel_min_us >= 0.0)) return fail("parallel_min_us must be >= 0, got " + std::to_string(parallel_min_us));
@@ -520,6 +524,8 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
         if (q >= 0 && !ws->pruned[p] && !ws->pruned[q]) ws->sets[p] = ws->sets[q];
       }
   }
+  if (options_.pose_prior_weight > 0)
+    AddPosePriors(model_, options_.pose_prior_weight, options_.max_candidates, &ws->sets);
 
   LabelResult result;
   const bool ok = SolveAndFill(ws, pts, m, prior, &result, parallel_parts);

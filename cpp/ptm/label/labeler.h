@@ -152,6 +152,12 @@ struct LabelerOptions {
   // neighbour's joints vouch for it and no rival is within ambiguity_margin (AddCorroborated).
   double widen_factor = 1.5;
 
+  // Weight of the pose priors learned at fit (PartModel::up_kappa, pose_prior.h) in the candidate
+  // score, score units (rms / tolerance) per nat: breaks the tie of a symmetric part turned about
+  // its axis. 0 (default): priors ignored; on the real takes every weight tried raised some take's
+  // wrong labels (docs/labeling.md, appendix), so it is off until the score is one likelihood.
+  double pose_prior_weight = 0.0;
+
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value
 };
