@@ -27,8 +27,10 @@ bool AdaptOptions::IsValid(std::string* why) const {
     return fail("adapt_frames must be in [0, 1e6] (0: off), got " + std::to_string(adapt_frames));
   if (adapt_frames > 0.0 && adapt_frames < 1.0)
     return fail("adapt_frames must be 0 (off) or >= 1 frame, got " + std::to_string(adapt_frames));
-  if (!(max_factor >= 1.0 && max_factor <= 10.0))
-    return fail("max_factor must be in [1, 10], got " + std::to_string(max_factor));
+  if (!(max_part_factor >= 1.0 && max_part_factor <= 10.0))
+    return fail("max_part_factor must be in [1, 10], got " + std::to_string(max_part_factor));
+  if (!(max_link_factor >= 1.0 && max_link_factor <= 10.0))
+    return fail("max_link_factor must be in [1, 10], got " + std::to_string(max_link_factor));
   return true;
 }
 
@@ -96,7 +98,7 @@ void ToleranceAdapter::Update(const double* xyz, int n, const LabelResult& resul
     return Eigen::Vector3d(x[0], x[1], x[2]);
   };
   const double a = alpha_;
-  const double k = kTolerancePerRms, f = options_.max_factor;
+  const double k = kTolerancePerRms, f = options_.max_part_factor, fl = options_.max_link_factor;
   bool any = false;
   for (int p = 0; p < np; ++p) {
     if (!confident_[p]) continue;
@@ -121,9 +123,9 @@ void ToleranceAdapter::Update(const double* xyz, int n, const LabelResult& resul
       const double c = 0.5 * (l.min_mm + l.max_mm), half = 0.5 * (l.max_mm - l.min_mm);
       Band& b = band_[p][i];
       const double dev = d - b.mean;
-      b.mean = std::clamp(b.mean + a * dev, c - f * half, c + f * half);
+      b.mean = std::clamp(b.mean + a * dev, c - fl * half, c + fl * half);
       const double floor = std::max(kBandFloorMm, half / k);
-      b.var = std::clamp((1.0 - a) * (b.var + a * dev * dev), floor * floor, (f * half / k) * (f * half / k));
+      b.var = std::clamp((1.0 - a) * (b.var + a * dev * dev), floor * floor, (fl * half / k) * (fl * half / k));
       any = true;
     }
     for (size_t i = 0; i < fit_.joints[p].size(); ++i) {
@@ -131,7 +133,7 @@ void ToleranceAdapter::Update(const double* xyz, int n, const LabelResult& resul
       if (!confident_[j.other_part]) continue;
       const double g2 = (pose * j.local - result.parts[j.other_part].world_from_part * j.other_local).squaredNorm();
       const double lo = (j.tolerance_mm / k) * (j.tolerance_mm / k);
-      gap2_[p][i] = std::clamp((1.0 - a) * gap2_[p][i] + a * g2, lo, (f * f) * lo);
+      gap2_[p][i] = std::clamp((1.0 - a) * gap2_[p][i] + a * g2, lo, (fl * fl) * lo);
       any = true;
     }
   }
@@ -144,7 +146,7 @@ void ToleranceAdapter::Update(const double* xyz, int n, const LabelResult& resul
 
 void ToleranceAdapter::Recompute() {
   const int np = static_cast<int>(fit_.parts.size());
-  const double k = kTolerancePerRms, f = options_.max_factor;
+  const double k = kTolerancePerRms, f = options_.max_part_factor, fl = options_.max_link_factor;
   vertex_tol_.assign(np, {});
   part_tol_.assign(np, 0.0f);
   band_lo_.assign(np, {});
@@ -169,14 +171,14 @@ void ToleranceAdapter::Recompute() {
       const double c = 0.5 * (l.min_mm + l.max_mm), half = 0.5 * (l.max_mm - l.min_mm);
       const Band& b = band_[p][i];
       const double sd = std::sqrt(b.var);
-      band_lo_[p].push_back(static_cast<float>(std::clamp(b.mean - k * sd, c - f * half, double(l.min_mm))));
-      band_hi_[p].push_back(static_cast<float>(std::clamp(b.mean + k * sd, double(l.max_mm), c + f * half)));
+      band_lo_[p].push_back(static_cast<float>(std::clamp(b.mean - k * sd, c - fl * half, double(l.min_mm))));
+      band_hi_[p].push_back(static_cast<float>(std::clamp(b.mean + k * sd, double(l.max_mm), c + fl * half)));
       flat_.push_back(band_lo_[p].back());
       flat_.push_back(band_hi_[p].back());
     }
     for (size_t i = 0; i < fit_.joints[p].size(); ++i) {
       const double fit = fit_.joints[p][i].tolerance_mm;
-      joint_tol_[p].push_back(std::clamp(k * std::sqrt(gap2_[p][i]), fit, f * fit));
+      joint_tol_[p].push_back(std::clamp(k * std::sqrt(gap2_[p][i]), fit, fl * fit));
       flat_.push_back(joint_tol_[p].back());
     }
   }
@@ -191,13 +193,13 @@ void ToleranceAdapter::Apply(CompiledBody* body) {
     out.tolerance = part_tol_[p];
     for (int v = 0; v < fit.num_markers; ++v) out.vertex_tolerance[v] = vertex_tol_[p][v];
     // An edge's band: the triangle inequality bounds its change by its two vertices' deviations
-    // (EdgeTolerance), never below the fit's nor beyond max_factor times it.
+    // (EdgeTolerance), never below the fit's nor beyond max_part_factor times it.
     for (size_t t = 0; t < fit.triangles.size(); ++t) {
       const TriangleSpec& ft = fit.triangles[t];
       TriangleSpec& ot = out.triangles[t];
       auto edge = [&](float fit_tol, int a, int b) {
         const double want = std::min<double>(out.tolerance, out.vertex_tolerance[a] + out.vertex_tolerance[b]);
-        return static_cast<float>(std::clamp<double>(want, fit_tol, options_.max_factor * fit_tol));
+        return static_cast<float>(std::clamp<double>(want, fit_tol, options_.max_part_factor * fit_tol));
       };
       ot.t_ab = edge(ft.t_ab, ft.a, ft.b);
       ot.t_ac = edge(ft.t_ac, ft.a, ft.c);

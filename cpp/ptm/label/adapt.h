@@ -12,8 +12,9 @@
 //   - per joint: the mean squared gap between the joint placed by the two parts' poses.
 // A tolerance is then kTolerancePerRms times the running rms (the fit's own rule: 1.25 times the
 // 99.9 % point of a 3D Gaussian residual's norm, 2.33 rms), never below the fit's and at most
-// `max_factor` times it; a band is the fit's widened to mean +- kTolerancePerRms sd, by at most
-// (max_factor - 1) of its half-width each side. The estimates start at the fit's and are held
+// max_part_factor (vertex, part, triangle edge) or max_link_factor (joint) times it; a band is
+// the fit's widened to mean +- kTolerancePerRms sd, by at most (max_link_factor - 1) of its
+// half-width each side. The estimates start at the fit's and are held
 // between the fit's and the bound's, so calm frames narrow a widened tolerance back within a
 // few `adapt_frames` and a widened one answers at once to a marker that keeps drifting.
 // Identical parts (CompiledBody::search_class) pool their estimates: their searches are shared,
@@ -35,9 +36,13 @@ struct AdaptOptions {
   // (0.4-1 s at 100-250 Hz) follow a stride's change of skin motion within a step or two and
   // average a single wrong frame down to 1 %.
   double adapt_frames = 0.0;
-  // Upper bound of an adapted tolerance, in multiples of the fit's: as far as the search may
-  // loosen on its own evidence (the temporal prior's track_tolerance_factor applies on top).
-  double max_factor = 2.0;
+  // Upper bound of a part's adapted vertex, part and edge tolerances, in multiples of the fit's
+  // (1: they stay the fit's). They open the search to chance matches everywhere, and the
+  // temporal prior's track_tolerance_factor applies on top.
+  double max_part_factor = 2.0;
+  // Upper bound of an adapted joint tolerance and band half-width, in multiples of the fit's:
+  // they only gate combinations of parts each found on its own.
+  double max_link_factor = 2.0;
 
   bool IsValid(std::string* why) const;
   void Check() const;  // throws std::invalid_argument naming the field and value

@@ -1,5 +1,6 @@
 #include "ptm/label/adapt.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -59,7 +60,7 @@ std::vector<Eigen::Vector3d> NoOffset(const BodyModel& m) {
 AdaptOptions On(double frames = 20.0, double max_factor = 2.0) {
   AdaptOptions o;
   o.adapt_frames = frames;
-  o.max_factor = max_factor;
+  o.max_part_factor = o.max_link_factor = max_factor;
   return o;
 }
 
@@ -78,7 +79,9 @@ TEST(ToleranceAdapter, GrowingResidualsWidenUpToTheBoundAndNoFurther) {
     const double t = adapter.vertex_tolerance(0, 2);
     EXPECT_GE(t, last - 1e-9) << "frame " << f;
     // Ahead of the drift while it is within the bound.
-    if (0.02 * f < 6.0) EXPECT_GT(t, 0.02 * f) << "frame " << f;
+    if (0.02 * f < 6.0) {
+      EXPECT_GT(t, 0.02 * f) << "frame " << f;
+    }
     grew = grew || t > 3.5;
     last = t;
   }
@@ -105,7 +108,9 @@ TEST(ToleranceAdapter, CalmFramesNarrowBackToTheFit) {
     adapter.Update(calm.xyz.data(), 8, calm.result);
     EXPECT_LE(adapter.vertex_tolerance(0, 2), last + 1e-9);
     last = adapter.vertex_tolerance(0, 2);
-    if (f == 20) EXPECT_LT(last, 6.0);  // narrowing within a time constant
+    if (f == 20) {
+      EXPECT_LT(last, 6.0);  // narrowing within a time constant
+    }
   }
   EXPECT_FLOAT_EQ(adapter.vertex_tolerance(0, 2), 3.0);
   EXPECT_FLOAT_EQ(adapter.part_tolerance(0), 3.0);
@@ -194,6 +199,23 @@ TEST(ToleranceAdapter, BandsAndJointsFollowTheirLinkWithinTheBound) {
   EXPECT_DOUBLE_EQ(body.joints[1][0].tolerance_mm, adapter.joint_tolerance(1, 0));
 }
 
+TEST(ToleranceAdapter, PartFactorOneKeepsThePartsAndAdaptsTheLinks) {
+  const BodyModel m = ThighShank();
+  const CompiledBody fit = CompileBody(m, 12);
+  AdaptOptions o = On();
+  o.max_part_factor = 1.0;
+  ToleranceAdapter adapter(fit, o);
+  std::vector<Eigen::Vector3d> offset = NoOffset(m);
+  offset[2] = Eigen::Vector3d(0, 8, 0);
+  for (int k = 4; k < 8; ++k) offset[k] = Eigen::Vector3d(0, 0, -8);  // the shank 8 mm down
+  Frame fr = MakeFrame(m, offset);
+  fr.result.parts[1].world_from_part.translation = offset[4];
+  for (int f = 0; f < 200; ++f) adapter.Update(fr.xyz.data(), 8, fr.result);
+  EXPECT_FLOAT_EQ(adapter.vertex_tolerance(0, 2), 3.0);
+  EXPECT_FLOAT_EQ(adapter.part_tolerance(0), 3.0);
+  EXPECT_GT(adapter.joint_tolerance(0, 0), 6.0);
+}
+
 TEST(ToleranceAdapter, ApplyWidensTheTriangleEdgesWithTheirVertices) {
   BodyModel m = ThighShank();
   m.parts[0].marker_tolerance_mm = {1.0, 1.0, 1.0, 1.0};  // edges min(3, 1 + 1) = 2 mm
@@ -243,6 +265,148 @@ TEST(ToleranceAdapter, IdenticalPartsShareTheirTolerances) {
   EXPECT_DOUBLE_EQ(adapter.vertex_tolerance(0, 1), adapter.vertex_tolerance(1, 1));
 }
 
+// The ThighShank body moving on (2 mm and 0.2 deg a frame), its shank marker S3 drifting down
+// the shank from 0 to `drift_mm` over the first ramp_frames frames, then staying there (skin
+// motion the fit never saw); 2 ghosts and 0.2 mm noise a frame.
+std::vector<Scene> DriftingShank(const BodyModel& m, int num_frames, int ramp_frames, double drift_mm,
+                                 std::mt19937_64& rng) {
+  std::vector<Scene> out;
+  for (int f = 0; f < num_frames; ++f) {
+    RigidTransform t;
+    t.rotation = Eigen::AngleAxisd(0.0035 * f, Eigen::Vector3d(0.3, 0.2, 1.0).normalized()).toRotationMatrix();
+    t.translation = Eigen::Vector3d(2.0 * f, 0.5 * f, 0);
+    std::vector<Eigen::Vector3d> world;
+    for (const PartModel& part : m.parts)
+      for (size_t v = 0; v < part.markers.size(); ++v) {
+        Eigen::Vector3d x = part.local_mm[v];
+        if (part.markers[v] == 6) x.z() -= drift_mm * std::min(1.0, f / double(ramp_frames));
+        world.push_back(t * x);
+      }
+    out.push_back(MakeScene(world, rng, 0.0, 2, 0.2));
+  }
+  return out;
+}
+
+// Per frame: whether S3 (marker 6) got its label; wrong labels counted.
+std::vector<char> StreamS3(Labeler* lab, const std::vector<Scene>& scenes, int* wrong) {
+  std::vector<char> labeled;
+  LabelResult prior;
+  for (size_t f = 0; f < scenes.size(); ++f) {
+    const Scene& s = scenes[f];
+    const LabelResult r = lab->Label(s.xyz.data(), s.num_points(), f > 0 ? &prior : nullptr);
+    char got = 0;
+    for (int k = 0; k < s.num_points(); ++k) {
+      if (r.assignment[k] >= 0 && r.assignment[k] != s.truth[k]) ++*wrong;
+      if (s.truth[k] == 6 && r.assignment[k] == 6) got = 1;
+    }
+    labeled.push_back(got);
+    prior = r;
+  }
+  return labeled;
+}
+
+TEST(ToleranceAdapter, AStreamKeepsLabelingAMarkerThatDriftsBeyondItsFit) {
+  const BodyModel m = ThighShank();
+  std::mt19937_64 rng(5);
+  // S3 drifts 12 mm (3 x its 4 mm tolerance, 1.5 x the 8 mm a tracked part is allowed) in 150
+  // frames, and stays there for 50 more.
+  const std::vector<Scene> scenes = DriftingShank(m, 200, 150, 12.0, rng);
+  LabelerOptions fixed;
+  LabelerOptions adapting, links_only;
+  adapting.adapt_frames = links_only.adapt_frames = 20;
+  adapting.adapt_part_factor = 2.0;
+  Labeler lab_fixed(m, fixed), lab_adapting(m, adapting), lab_links(m, links_only);
+  int wrong_fixed = 0, wrong_adapting = 0;
+  const std::vector<char> a = StreamS3(&lab_fixed, scenes, &wrong_fixed);
+  const std::vector<char> b = StreamS3(&lab_adapting, scenes, &wrong_adapting);
+  int wrong_links = 0;
+  const std::vector<char> c = StreamS3(&lab_links, scenes, &wrong_links);
+  EXPECT_EQ(wrong_fixed, 0);
+  EXPECT_EQ(wrong_adapting, 0);
+  EXPECT_EQ(wrong_links, 0);
+  EXPECT_EQ(a, c);  // the parts' tolerances fixed: as without adaptation
+  int lost_fixed = 0, lost_adapting = 0;
+  for (int f = 0; f < 200; ++f) {
+    lost_fixed += !a[f];
+    lost_adapting += !b[f];
+    EXPECT_TRUE(b[f]) << "frame " << f;
+  }
+  EXPECT_EQ(lost_adapting, 0);
+  // Fixed tolerances lose it near the end of the drift, and for good.
+  EXPECT_GE(lost_fixed, 50);
+  for (int f = 150; f < 200; ++f) EXPECT_FALSE(a[f]) << "frame " << f;
+  // A new stream (no prior) starts again from the fit's tolerances: S3 at 12 mm is out of them.
+  const Scene& last = scenes.back();
+  const LabelResult fresh = lab_adapting.Label(last.xyz.data(), last.num_points());
+  for (int k = 0; k < last.num_points(); ++k)
+    if (last.truth[k] == 6) {
+      EXPECT_NE(fresh.assignment[k], 6);
+    }
+}
+
+TEST(ToleranceAdapter, CalmMotionLabelsAsFixedTolerancesDo) {
+  // The 48-marker body in smooth motion with dropout, ghosts and 0.5 mm noise: residuals stay
+  // well inside the fit's tolerances, which therefore never move.
+  const ArticulatedBody body = ArticulatedBody::FullBody48(9);
+  LabelerOptions fixed, adapting;
+  adapting.adapt_frames = 20;
+  adapting.adapt_part_factor = 2.0;
+  Labeler lab_fixed(body.model(), fixed), lab_adapting(body.model(), adapting);
+  std::mt19937_64 rng(3);
+  LabelResult pa, pb;
+  for (int f = 0; f < 150; ++f) {
+    const Scene s = MakeScene(body.Motion(f / 100.0), rng, 0.1, 2, 0.5);
+    const LabelResult a = lab_fixed.Label(s.xyz.data(), s.num_points(), f > 0 ? &pa : nullptr);
+    const LabelResult b = lab_adapting.Label(s.xyz.data(), s.num_points(), f > 0 ? &pb : nullptr);
+    EXPECT_EQ(a.assignment, b.assignment) << "frame " << f;
+    pa = a;
+    pb = b;
+  }
+}
+
+TEST(ToleranceAdapter, BatchChunksAreStreamsOfTheirOwnWhateverThePool) {
+  const BodyModel m = ThighShank();
+  std::mt19937_64 rng(6);
+  const std::vector<Scene> scenes = DriftingShank(m, 120, 100, 12.0, rng);
+  const int n = scenes[0].num_points();
+  std::vector<double> xyz;
+  for (const Scene& s : scenes) {
+    ASSERT_EQ(s.num_points(), n);
+    xyz.insert(xyz.end(), s.xyz.begin(), s.xyz.end());
+  }
+  LabelerOptions o;
+  o.adapt_frames = 20;
+  o.adapt_part_factor = 2.0;
+  o.use_prior = true;
+  o.prior_chunk = 50;
+  o.num_threads = 1;
+  Labeler one(m, o);
+  o.num_threads = 2;
+  Labeler two(m, o);
+  const std::vector<LabelResult> a = one.LabelBatch(xyz.data(), 120, n);
+  const std::vector<LabelResult> b = two.LabelBatch(xyz.data(), 120, n);
+  // The same chunks as Label() streams, each from no prior.
+  LabelerOptions so = o;
+  so.num_threads = 1;
+  Labeler stream(m, so);
+  LabelResult prior;
+  for (int f = 0; f < 120; ++f) {
+    const LabelResult r = stream.Label(scenes[f].xyz.data(), n, f % 50 ? &prior : nullptr);
+    EXPECT_EQ(a[f].assignment, b[f].assignment) << "frame " << f;
+    EXPECT_EQ(a[f].assignment, r.assignment) << "frame " << f;
+    prior = r;
+  }
+  // Offline (both directions) too.
+  o.bidirectional = true;
+  o.num_threads = 1;
+  Labeler off_one(m, o);
+  o.num_threads = 2;
+  Labeler off_two(m, o);
+  const std::vector<LabelResult> c = off_one.LabelBatch(xyz.data(), 120, n);
+  const std::vector<LabelResult> d = off_two.LabelBatch(xyz.data(), 120, n);
+  for (int f = 0; f < 120; ++f) EXPECT_EQ(c[f].assignment, d[f].assignment) << "frame " << f;
+}
+
 TEST(AdaptOptions, CheckNamesTheField) {
   AdaptOptions o;
   EXPECT_TRUE(o.IsValid(nullptr));
@@ -251,10 +415,25 @@ TEST(AdaptOptions, CheckNamesTheField) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("adapt_frames"), std::string::npos);
   o.adapt_frames = 100;
-  o.max_factor = 0.9;
+  o.max_part_factor = 0.9;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("max_factor"), std::string::npos);
+  EXPECT_NE(why.find("max_part_factor"), std::string::npos);
+  o.max_part_factor = 1.0;
+  o.max_link_factor = 11;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("max_link_factor"), std::string::npos);
   EXPECT_THROW(o.Check(), std::invalid_argument);
+  // Through the labeler's options, by name.
+  LabelerOptions lo;
+  EXPECT_TRUE(SetLabelerOption(&lo, "adapt_frames", 50, &why));
+  EXPECT_EQ(lo.adapt_frames, 50.0);
+  lo.adapt_frames = -1;
+  EXPECT_FALSE(lo.IsValid(&why));
+  EXPECT_NE(why.find("adapt_frames"), std::string::npos);
+  lo.adapt_frames = 0;
+  lo.adapt_part_factor = 0.5;
+  EXPECT_FALSE(lo.IsValid(&why));
+  EXPECT_NE(why.find("max_part_factor"), std::string::npos);
 }
 
 }  // namespace
