@@ -174,6 +174,8 @@ void BindLabel(py::module_& m) {
       .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
       .def_readwrite("continuity_coast_frames", &label::LabelerOptions::continuity_coast_frames)
       .def_readwrite("pose_prior_weight", &label::LabelerOptions::pose_prior_weight)
+      .def_readwrite("adapt_frames", &label::LabelerOptions::adapt_frames)
+      .def_readwrite("adapt_part_factor", &label::LabelerOptions::adapt_part_factor)
       .def("check", &label::LabelerOptions::Check);
 
   py::class_<label::PartResult>(m, "PartResult")

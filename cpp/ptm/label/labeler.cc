@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "ptm/label/adapt.h"
 #include "ptm/label/distance_table.h"
 #include "ptm/label/pose_prior.h"
 #include "ptm/label/thread_pool.h"
@@ -40,7 +41,8 @@ const OptionField kOptionFields[] = {
     PTM_OPTION(kDouble, widen_factor),       PTM_OPTION(kBool, chain_evidence),
     PTM_OPTION(kBool, continuity_across_parts), PTM_OPTION(kDouble, isolated_supported_max_rms_mm),
     PTM_OPTION(kInt, continuity_coast_frames),
-    PTM_OPTION(kDouble, pose_prior_weight),
+    PTM_OPTION(kDouble, pose_prior_weight), PTM_OPTION(kDouble, adapt_frames),
+    PTM_OPTION(kDouble, adapt_part_factor),
 };
 #undef PTM_OPTION
 
@@ -119,6 +121,13 @@ bool LabelerOptions::IsValid(std::string* why) const {
     return fail("continuity_coast_frames must be >= 0, got " + std::to_string(continuity_coast_frames));
   if (!(pose_prior_weight >= 0.0 && pose_prior_weight <= 10.0))
     return fail("pose_prior_weight must be in [0, 10], got " + std::to_string(pose_prior_weight));
+  {
+    AdaptOptions adapt;
+    adapt.adapt_frames = adapt_frames;
+    adapt.max_part_factor = adapt_part_factor;
+    std::string adapt_why;
+    if (!adapt.IsValid(&adapt_why)) return fail(adapt_why);
+  }
   if (bidirectional && !use_prior)
     return fail("bidirectional needs use_prior (both passes run with the temporal prior)");
   if (!(parallel_min_us >= 0.0)) return fail("parallel_min_us must be >= 0, got " + std::to_string(parallel_min_us));
@@ -219,6 +228,13 @@ Labeler::Labeler(BodyModel model, LabelerOptions options) : model_(std::move(mod
       for (int b = a + 1; b < part.num_markers; ++b) spacing = std::min(spacing, (part.local[a] - part.local[b]).norm());
     continuity_gate_mm_.push_back(std::min(options_.track_radius_mm, 0.5 * spacing));
   }
+  if (options_.adapt_frames > 0.0) {
+    fit_body_ = body_;
+    AdaptOptions adapt;
+    adapt.adapt_frames = options_.adapt_frames;
+    adapt.max_part_factor = options_.adapt_part_factor;
+    adapter_ = std::make_unique<ToleranceAdapter>(fit_body_, adapt);
+  }
   pool_ = std::make_unique<ThreadPool>(options_.num_threads, options_.pool_spin_us);
   const int nt = pool_->num_threads();
   for (int w = 0; w < nt; ++w) {
@@ -242,7 +258,9 @@ LabelResult Labeler::Label(const double* xyz, int n, const LabelResult* prior) {
     warm = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - last_end_).count() <
            options_.pool_spin_us;
   const bool parallel = can && (!adaptive || (parallel_now_ && warm));
+  if (adapter_) AdaptTolerances(prior);
   LabelResult r = LabelFrame(xyz, n, prior, workspaces_[0].get(), parallel);
+  if (adapter_) adapter_->Update(xyz, n, r);
   if (adaptive) {
     frame_us_avg_ = frame_us_avg_ < 0.0 ? r.time_us : 0.8 * frame_us_avg_ + 0.2 * r.time_us;
     // Hysteresis: a parallel frame is faster than its serial time, so leave the pool only well
@@ -265,19 +283,38 @@ std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, 
   } else {
     const int chunk = options_.prior_chunk;
     const int num_chunks = (num_frames + chunk - 1) / chunk;
+    // Adapting: each chunk is a stream of its own on its worker's single-threaded Labeler.
+    if (adapter_) {
+      LabelerOptions one = options_;
+      one.num_threads = 1;
+      while (static_cast<int>(stream_labelers_.size()) < pool_->num_threads())
+        stream_labelers_.push_back(std::make_unique<Labeler>(model_, one));
+    }
     pool_->ParallelFor(num_chunks, [&](int c, int worker) {
       const int begin = c * chunk, end = std::min(num_frames, begin + chunk);
       Workspace* ws = workspaces_[worker].get();
-      for (int f = begin; f < end; ++f)
-        out[f] = LabelFrame(xyz + stride * f, n, f > begin ? &out[f - 1] : nullptr, ws, false);
+      auto frame = [&](int f, const LabelResult* prior) {
+        return adapter_ ? stream_labelers_[worker]->Label(xyz + stride * f, n, prior)
+                        : LabelFrame(xyz + stride * f, n, prior, ws, false);
+      };
+      for (int f = begin; f < end; ++f) out[f] = frame(f, f > begin ? &out[f - 1] : nullptr);
       if (!options_.bidirectional) return;
       std::vector<LabelResult> back(end - begin);
-      for (int f = end - 1; f >= begin; --f)
-        back[f - begin] = LabelFrame(xyz + stride * f, n, f < end - 1 ? &back[f - begin + 1] : nullptr, ws, false);
+      for (int f = end - 1; f >= begin; --f) back[f - begin] = frame(f, f < end - 1 ? &back[f - begin + 1] : nullptr);
       for (int f = begin; f < end; ++f) out[f] = MergeDirections(out[f], back[f - begin], model_.num_markers());
     });
   }
   return out;
+}
+
+void Labeler::AdaptTolerances(const LabelResult* prior) {
+  if (prior == nullptr) adapter_->Reset();
+  if (!adapter_->changed()) return;
+  adapter_->Apply(&body_);
+  for (size_t p = 0; p < body_.parts.size(); ++p) {
+    ScalePartTolerances(body_.parts[p], options_.track_tolerance_factor, &tracked_parts_[p]);
+    ScalePartTolerances(body_.parts[p], options_.widen_factor, &widened_parts_[p]);
+  }
 }
 
 LabelResult Labeler::MergeDirections(const LabelResult& fwd, const LabelResult& bwd, int num_markers) {

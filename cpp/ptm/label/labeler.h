@@ -34,6 +34,7 @@
 namespace ptm::label {
 
 class ThreadPool;
+class ToleranceAdapter;
 
 enum class Method {
   kFast,  // sorted distance table, range queries, branch-and-bound whole-body search
@@ -151,6 +152,16 @@ struct LabelerOptions {
   // fit saw. Kept only if it fits the solution within half its tolerance, a fully labeled
   // neighbour's joints vouch for it and no rival is within ambiguity_margin (AddCorroborated).
   double widen_factor = 1.5;
+  // Online adaptation (adapt.h): along a stream (Label() with a prior, LabelBatch's chunks with
+  // use_prior), the frames that label parts with no rival widen their link bands and joints
+  // towards 3 x their running rms, forgetting over this many frames, never below the fit's nor
+  // beyond 2 x it: for motion the fit frames lacked. 0 (off): on the 15 real takes, 25 raised
+  // stream correct labels on 9 takes (up to 3.6 %) but cost pyCGM 0.07 % (label_eval.py --sweep).
+  double adapt_frames = 0.0;
+  // ... and the parts' own vertex, part and edge tolerances up to this many times the fit's
+  // (1: fixed). 1: widened, they gained more on some takes (trc_03 stream +6.8 %) but cost pyCGM
+  // and nick_freeform up to 1.9 % of their streams' correct labels.
+  double adapt_part_factor = 1.0;
 
   // Weight of the pose priors learned at fit (PartModel::up_kappa, pose_prior.h) in the candidate
   // score, score units (rms / tolerance) per nat: breaks the tie of a symmetric part turned about
@@ -277,6 +288,9 @@ class Labeler {
   void AddWidenedParts(Workspace* ws, const double* pts, int m, const LabelResult* prior, BodyChoice* choice);
   // LabelerOptions::continuity: ambiguous chosen parts that the prior labeled unambiguously.
   void ContinueFromPrior(Workspace* ws, const double* pts, const LabelResult& prior, BodyChoice* choice);
+  // LabelerOptions::adapt_frames: the stream's tolerances into body_, tracked_parts_ and
+  // widened_parts_ before a Label() frame (reset to the fit's when prior is null).
+  void AdaptTolerances(const LabelResult* prior);
 
   BodyModel model_;
   LabelerOptions options_;
@@ -291,6 +305,11 @@ class Labeler {
   std::vector<std::unique_ptr<Workspace>> workspaces_;  // one per pool worker
   std::vector<double> continuity_gate_mm_;  // per part
   std::atomic<uint64_t> epoch_{0};  // frames labeled (PartWorkspace::epoch)
+  // adapt_frames > 0: the fit's compiled body, the Label() stream's adapter, and for LabelBatch
+  // one single-threaded Labeler per pool worker (each chunk a stream of its own).
+  CompiledBody fit_body_;
+  std::unique_ptr<ToleranceAdapter> adapter_;
+  std::vector<std::unique_ptr<Labeler>> stream_labelers_;
 };
 
 }  // namespace ptm::label

@@ -41,7 +41,7 @@ TEST(LabelerOptions, SetByName) {
               ones.all_triangles && ones.isolated_max_rms_mm == 1.0 && ones.continuity && ones.widen_factor == 1.0 &&
               ones.isolated_supported_max_rms_mm == 1.0 && ones.continuity_coast_frames == 1);
   EXPECT_FALSE(ones.IsValid(&why));  // min_found 1: the ranges are Check()'s
-  EXPECT_EQ(LabelerOptionNames().size(), 33u);
+  EXPECT_EQ(LabelerOptionNames().size(), 34u);
 }
 
 TEST(LabelerOptions, CheckNamesField) {
