@@ -2,7 +2,7 @@
 """The labeler's work budget per frame (LabelerOptions::max_nodes) against labels, as a stream.
 
 For each take with a segments file: fit the body model on the first 40 % of the frames
-(``fit_model``, ``noise_mm=0.5``, as ``ptmocap model fit``), then label the rest frame after frame
+that show a marker (``fit_model``, ``noise_mm=0.5``, as ``ptmocap model fit``), then label the rest frame after frame
 with the previous result as the prior (``Labeler.label(points, prior)``), with 10 % dropout, 2 ghosts
 and 0.5 mm noise (label_accuracy.make_frames, seeded). Per budget: labels correct and wrong, the
 frames whose search ran out of budget, the work (nodes) per frame at p50 / p99.9 / max and the C++
@@ -55,9 +55,11 @@ def prepare(take: Path, seed: int, max_frames: int):
     idx = [t.labels.index(m) for m in seg.markers]
     pts = t.points[:, idx].copy()
     pts[np.all(pts == 0.0, axis=2)] = np.nan
-    cut = int(0.4 * len(pts))
-    model, _ = fit_model(seg, pts, seg.markers, frames=np.arange(cut), noise_mm=0.5)
-    test = np.arange(cut, len(pts))[:max_frames] if max_frames else np.arange(cut, len(pts))
+    # The first 40 % of the frames that show a marker (a subject walking in starts late).
+    shown = np.flatnonzero(np.any(np.all(np.isfinite(pts), axis=2), axis=1))
+    cut = int(0.4 * len(shown))
+    model, _ = fit_model(seg, pts, seg.markers, frames=shown[:cut], noise_mm=0.5)
+    test = shown[cut:][:max_frames] if max_frames else shown[cut:]
     frames, truth, _ = make_frames(pts[test], np.random.default_rng(seed))
     to_col = np.array([seg.markers.index(n) for n in model.marker_names])
     return model, frames, truth, to_col
@@ -97,8 +99,14 @@ def main(argv=None) -> int:
     takes = [Path(t) for t in args.take] if args.take else takes_with_segments()
     print(f"{'take':44s} {'budget':>7s} {'correct':>8s} {'wrong':>6s} {'cut':>5s} {'nodes50':>7s} "
           f"{'n99.9':>6s} {'nmax':>6s} {'us50':>7s} {'us99.9':>7s} {'usmax':>7s}")
+    from ptmocap.errors import ConfigError
+
     for take in takes:
-        model, frames, truth, to_col = prepare(take, args.seed, args.frames)
+        try:
+            model, frames, truth, to_col = prepare(take, args.seed, args.frames)
+        except (ConfigError, OSError, ValueError) as e:
+            print(f"{take.stem[:44]:44s} skipped: {e}")
+            continue
         for b in budgets:
             m = stream(model, frames, truth, to_col, b)
             print(f"{take.stem[:44]:44s} {b:7d} {m['correct']:8d} {m['wrong']:6d} {m['cut']:5d} {m['n50']:7.0f} "

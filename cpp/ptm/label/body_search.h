@@ -24,49 +24,10 @@
 #include <vector>
 
 #include "ptm/label/body_model.h"
+#include "ptm/label/compile_body.h"
 #include "ptm/label/part_search.h"
 
 namespace ptm::label {
-
-struct CompiledBody {
-  struct SharedRef {
-    int local, other_part, other_local;
-  };
-  struct LinkRef {
-    int other_part, local, other_local;
-    float min_mm, max_mm;
-  };
-  struct JointRef {
-    int other_part;
-    Eigen::Vector3d local, other_local;  // the joint in this part's frame and in the other's
-    double tolerance_mm;
-  };
-  struct ExtraRef {
-    int part, local;
-    float min_mm, max_mm;
-  };
-  std::vector<CompiledPart> parts;
-  std::vector<std::vector<int>> part_markers;  // per part: global marker of each local vertex
-  std::vector<std::vector<SharedRef>> shared;  // per part
-  std::vector<std::vector<LinkRef>> links;  // per part, both directions
-  std::vector<std::vector<JointRef>> joints;  // per part, both directions
-  std::vector<std::vector<int>> neighbours;  // per part: the parts it is linked to (bands or joints)
-  // Per part: the parts whose choice constrains its candidates (neighbours, and parts sharing a marker).
-  std::vector<std::vector<int>> constrained;
-  // Per part: the lowest-index part it is interchangeable with (identical rigid model and
-  // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
-  // requiring interchangeable parts to take candidates in increasing order of their first point.
-  std::vector<int> symmetry_class;
-  // Per part: the lowest-index part with an identical rigid model (geometry and tolerances, links
-  // not considered), or -1. Identical parts have identical search results, computed once.
-  std::vector<int> search_class;
-  std::vector<int> extra_marker;  // per extra: global marker index
-  std::vector<std::vector<ExtraRef>> extras;  // per extra
-  std::vector<char> shared_marker;  // per global marker: in more than one part
-  int num_markers = 0;
-};
-
-CompiledBody CompileBody(const BodyModel& model, int max_triangles);
 
 struct BodyChoice {
   std::vector<int> chosen;  // per part: candidate index or -1

@@ -147,7 +147,7 @@ void LabelerOptions::Check() const {
 
 // The fast method's work budget per frame, in search nodes (LabelerOptions::max_nodes = 0),
 // and the reference method's combination budget.
-constexpr int64_t kDefaultWorkBudget = 2000;
+constexpr int64_t kDefaultWorkBudget = 3000;
 constexpr int64_t kDefaultCombinations = 1000000;
 
 namespace {
@@ -866,12 +866,16 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
                                         : options_.isolated_max_rms_mm);
     if (too_few || loose_triangle) std::fill(ws->ambiguous[p].begin(), ws->ambiguous[p].end(), 1);
   }
-  if (options_.continuity && prior != nullptr && static_cast<int>(prior->parts.size()) == np)
+  // A frame cut short by its budget adds no labels after the search (continuity, the widened
+  // search, extras on part points): what it did not decide stays unlabeled.
+  const bool decided = result->search_complete;
+  if (decided && options_.continuity && prior != nullptr && static_cast<int>(prior->parts.size()) == np)
     ContinueFromPrior(ws, pts, *prior, &choice);
   // A linked part the solution left out is searched once more with widened tolerances
   // (widen_factor); a widened candidate fills it where a chosen neighbour corroborates it. The
   // solution itself was chosen, and its ambiguities weighed, without them.
-  if (options_.widen_factor > 1.0 && options_.method == Method::kFast) AddWidenedParts(ws, pts, m, prior, &choice);
+  if (decided && options_.widen_factor > 1.0 && options_.method == Method::kFast)
+    AddWidenedParts(ws, pts, m, prior, &choice);
 
   result->assignment.assign(m, -1);
   result->parts.assign(np, PartResult{});
@@ -938,8 +942,9 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   for (int p = 0; p < np; ++p) {
     const CandidateSet& set = ws->sets[p];
     for (int c = 0; c < set.size(); ++c) {
-      if (set[c].num_found < set.num_markers()) continue;
-      for (int v = 0; v < set.num_markers(); ++v) ws->point_used[set.mapping(c)[v]] = 1;
+      if (decided && set[c].num_found < set.num_markers()) continue;
+      for (int v = 0; v < set.num_markers(); ++v)
+        if (set.mapping(c)[v] >= 0) ws->point_used[set.mapping(c)[v]] = 1;
     }
   }
   // Extras: every unused point satisfying all checkable bands; an extra with more than one such
