@@ -96,6 +96,23 @@ TEST(WorkBudget, BlownUpSearchStopsWithinItAndLabelsNothingWrong) {
   }
 }
 
+TEST(WorkBudget, DefaultBoundsLabelNotLabelBatch) {
+  // Label() is the realtime path: its default budget cuts the blown-up frame short. LabelBatch
+  // labels recorded frames with no deadline: the same frame is searched to the end.
+  std::mt19937_64 rng(7);
+  const BodyModel model = SixParts(rng);
+  const Scene s = Blowup(model, rng, 20);
+  Labeler labeler(model, LabelerOptions{});
+  const LabelResult live = labeler.Label(s.xyz.data(), s.num_points());
+  EXPECT_FALSE(live.search_complete);
+  EXPECT_LE(live.nodes, 3000);
+  const std::vector<LabelResult> batch = labeler.LabelBatch(s.xyz.data(), 1, s.num_points());
+  EXPECT_TRUE(batch[0].search_complete);
+  EXPECT_GT(batch[0].nodes, 3000);
+  for (int k = 0; k < s.num_points(); ++k)
+    if (batch[0].assignment[k] >= 0) EXPECT_EQ(batch[0].assignment[k], s.truth[k]) << "point " << k;
+}
+
 TEST(WorkBudget, AmpleBudgetSearchesToTheEnd) {
   // Only the parts, no copies: the search completes well within the default budget, every marker labeled.
   std::mt19937_64 rng(7);

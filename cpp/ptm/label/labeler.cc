@@ -149,12 +149,16 @@ void LabelerOptions::Check() const {
 // and the reference method's combination budget.
 constexpr int64_t kDefaultWorkBudget = 3000;
 constexpr int64_t kDefaultCombinations = 1000000;
+// LabelBatch labels recorded frames with no frame deadline: its fast searches run to the end.
+constexpr int64_t kBatchWorkBudget = 1000000;
 
 namespace {
-// The work budget per frame (LabelerOptions::max_nodes; 0: the method's default).
-int64_t WorkBudget(const LabelerOptions& options) {
+// The work budget per frame (LabelerOptions::max_nodes; 0: the method's default, larger for
+// LabelBatch's recorded frames than for Label()'s realtime ones).
+int64_t WorkBudget(const LabelerOptions& options, bool batch) {
   if (options.max_nodes > 0) return options.max_nodes;
-  return options.method == Method::kFast ? kDefaultWorkBudget : kDefaultCombinations;
+  if (options.method != Method::kFast) return kDefaultCombinations;
+  return batch ? kBatchWorkBudget : kDefaultWorkBudget;
 }
 }  // namespace
 
@@ -170,6 +174,7 @@ struct Labeler::Workspace {
   // a retry without the prior draw on it. retry_depth > 0 inside a retry.
   int64_t nodes_left = 0;
   int retry_depth = 0;
+  bool batch = false;  // labeling for LabelBatch (WorkBudget)
   DistanceTable table;
   std::vector<CandidateSet> sets;
   std::vector<PartWorkspace> part_ws;
@@ -259,6 +264,7 @@ LabelResult Labeler::Label(const double* xyz, int n, const LabelResult* prior) {
            options_.pool_spin_us;
   const bool parallel = can && (!adaptive || (parallel_now_ && warm));
   if (adapter_) AdaptTolerances(prior);
+  workspaces_[0]->batch = false;
   LabelResult r = LabelFrame(xyz, n, prior, workspaces_[0].get(), parallel);
   if (adapter_) adapter_->Update(xyz, n, r);
   if (adaptive) {
@@ -276,6 +282,7 @@ std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, 
   std::vector<LabelResult> out(std::max(0, num_frames));
   if (num_frames <= 0) return out;
   const size_t stride = static_cast<size_t>(n) * 3;
+  for (auto& ws : workspaces_) ws->batch = true;
   if (!options_.use_prior) {
     pool_->ParallelFor(num_frames, [&](int f, int worker) {
       out[f] = LabelFrame(xyz + stride * f, n, nullptr, workspaces_[worker].get(), false);
@@ -287,6 +294,7 @@ std::vector<LabelResult> Labeler::LabelBatch(const double* xyz, int num_frames, 
     if (adapter_) {
       LabelerOptions one = options_;
       one.num_threads = 1;
+      one.max_nodes = WorkBudget(options_, true);
       while (static_cast<int>(stream_labelers_.size()) < pool_->num_threads())
         stream_labelers_.push_back(std::make_unique<Labeler>(model_, one));
     }
@@ -463,7 +471,7 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
                                 bool parallel_parts) {
   const auto t0 = std::chrono::steady_clock::now();
   if (n < 0) throw std::invalid_argument("Label: negative point count " + std::to_string(n));
-  if (ws->retry_depth == 0) ws->nodes_left = WorkBudget(options_);
+  if (ws->retry_depth == 0) ws->nodes_left = WorkBudget(options_, ws->batch);
   const int np = model_.num_parts();
   // Compact the finite rows.
   ws->pts.resize(static_cast<size_t>(n) * 3);
@@ -578,12 +586,12 @@ LabelResult Labeler::LabelFrame(const double* xyz, int n, const LabelResult* pri
     LabelResult fresh = LabelFrame(xyz, n, &reduced, ws, parallel_parts);
     --ws->retry_depth;
     UpdateTracks(prior, &fresh);
-    if (options_.method == Method::kFast) fresh.nodes = WorkBudget(options_) - ws->nodes_left;
+    if (options_.method == Method::kFast) fresh.nodes = WorkBudget(options_, ws->batch) - ws->nodes_left;
     return fresh;
   }
   result.used_prior = num_pruned > 0;
   result.parallel_parts = parallel_parts && num_pruned < np;
-  if (options_.method == Method::kFast) result.nodes = WorkBudget(options_) - ws->nodes_left;
+  if (options_.method == Method::kFast) result.nodes = WorkBudget(options_, ws->batch) - ws->nodes_left;
   for (int p = 0; p < np; ++p) result.parts[p].tracked = ws->pruned[p] && result.parts[p].found;
   UpdateTracks(prior, &result);
   // Map compact indices back to input rows.
@@ -807,7 +815,8 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   const ParallelRun* par = on_pool ? &run : nullptr;
   const bool fast = options_.method == Method::kFast;
   BodyChoice choice = fast ? SolveBody(body_, ws->sets, m, ws->nodes_left, &ws->body_ws, options_.ambiguity_margin)
-                           : SolveBodyExhaustive(body_, ws->sets, m, WorkBudget(options_), &ws->body_ws, par);
+                           : SolveBodyExhaustive(body_, ws->sets, m, WorkBudget(options_, ws->batch),
+                                                 &ws->body_ws, par);
   if (fast) ws->nodes_left = std::max<int64_t>(0, ws->nodes_left - choice.nodes);
   result->nodes = choice.nodes;
   result->search_complete = choice.complete;
@@ -845,7 +854,7 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
     if (!decided || !choice.complete) MarkUndecided(body_, ws->sets, choice, &ws->ambiguous);
     result->search_complete = decided && choice.complete;
   } else {
-    FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, WorkBudget(options_),
+    FindAmbiguitiesExhaustive(body_, ws->sets, m, choice, options_.ambiguity_margin, WorkBudget(options_, ws->batch),
                               &ws->body_ws, &ws->ambiguous, evidence, par);
   }
   ws->continued.assign(np, 0);

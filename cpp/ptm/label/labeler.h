@@ -69,8 +69,9 @@ struct LabelerOptions {
   // Work budget per frame, in search nodes (never wall time, so labels are reproducible). Fast:
   // the whole-body search, its ambiguity search and a retry without the prior share it; when it
   // runs out, the best solution so far labels only the points every candidate reads alike
-  // (fewer labels, never more time). Reference: combinations. 0: 3000 nodes (fast), chosen on
-  // the real takes' streams (tools/bench/label_budget.py), 1e6 combinations (reference).
+  // (fewer labels, never more time). Reference: combinations. 0: 3000 nodes for Label() (fast),
+  // chosen on the real takes' streams (tools/bench/label_budget.py); 1e6 nodes for LabelBatch
+  // (recorded frames, no deadline); 1e6 combinations (reference).
   int64_t max_nodes = 0;
   // LabelBatch: use the previous frame's result as a temporal prior.
   bool use_prior = false;
