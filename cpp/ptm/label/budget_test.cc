@@ -109,8 +109,11 @@ TEST(WorkBudget, DefaultBoundsLabelNotLabelBatch) {
   const std::vector<LabelResult> batch = labeler.LabelBatch(s.xyz.data(), 1, s.num_points());
   EXPECT_TRUE(batch[0].search_complete);
   EXPECT_GT(batch[0].nodes, 3000);
-  for (int k = 0; k < s.num_points(); ++k)
-    if (batch[0].assignment[k] >= 0) EXPECT_EQ(batch[0].assignment[k], s.truth[k]) << "point " << k;
+  for (int k = 0; k < s.num_points(); ++k) {
+    if (batch[0].assignment[k] >= 0) {
+      EXPECT_EQ(batch[0].assignment[k], s.truth[k]) << "point " << k;
+    }
+  }
 }
 
 TEST(WorkBudget, AmpleBudgetSearchesToTheEnd) {
