@@ -10,7 +10,7 @@ void AddPosePriors(const BodyModel& model, double score_per_nat, int max_candida
     const PartModel& part = model.parts[p];
     CandidateSet& set = (*sets)[p];
     if (!(part.up_kappa > 0) || set.size() == 0) continue;
-    CandidateSet scored = set;
+    CandidateSet scored;
     scored.Reset(set.num_markers());
     scored.triangle_hits = set.triangle_hits;
     scored.triangles_searched = set.triangles_searched;

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import FileFormatError
 from .atomic import atomic_path
+from ._text import read_text
 from .take import Take
 
 __all__ = ["read_trc", "write_trc"]
@@ -54,12 +55,7 @@ def read_trc(path: str | os.PathLike, allow_truncated: bool = False,
     tabs, so its columns cannot be placed) reads as all missing, its line listed in
     ``metadata["trc_bad_rows"]``, instead of an error."""
     p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file")
-    try:
-        text = p.read_text(encoding="utf-8", errors="replace")
-    except OSError as e:
-        raise FileFormatError(p, f"cannot read ({e.strerror or e})") from None
+    text = read_text(p)
     lines = text.splitlines()
     if not lines or not lines[0].startswith("PathFileType"):
         raise FileFormatError(p, "not a TRC file (line 1 must start with PathFileType)")

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FileFormatError
+from ._text import read_text
 from .take import Take
 
 __all__ = ["read_qualisys_tsv"]
@@ -49,12 +50,7 @@ def read_qualisys_tsv(path: str | os.PathLike) -> Take:
     """Reads a QTM 3D TSV export; FileFormatError naming the file and the line for a malformed
     one. ``metadata["tsv_header"]`` holds the header variables (EVENT lines as a list)."""
     p = Path(path)
-    if not p.is_file():
-        raise FileFormatError(p, "no such file")
-    try:
-        text = p.read_text(encoding="utf-8-sig", errors="replace")
-    except OSError as e:
-        raise FileFormatError(p, f"cannot read ({e.strerror or e})") from None
+    text = read_text(p, encoding="utf-8-sig")
     lines = text.splitlines()
     header: dict = {}
     events: list[list[str]] = []
