@@ -10,7 +10,7 @@ time per frame (us) at p50 / p99.9 / max. The default budget is the one that, on
 labels no take worse (correct and wrong) than an unbounded search and bounds the work.
 
   PYTHONPATH=build/release/python:python .venv/bin/python tools/bench/label_budget.py \\
-      [--budget 0 --budget 1000000] [--take tests/data/X.c3d] [--frames 2000]
+      [--budget 0 --budget 1000000] [--take walking2] [--frames 2000]
 """
 
 from __future__ import annotations
@@ -27,34 +27,15 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import label_eval  # noqa: E402
 from label_accuracy import make_frames  # noqa: E402
 
 
-def takes_with_segments() -> list[Path]:
-    out = []
-    for d, seg in ((ROOT / "tests" / "data", ROOT / "tests" / "data" / "segments"),
-                   (ROOT.parent / "shared" / "data" / "real", ROOT / "tests" / "data" / "segments" / "real")):
-        if d.is_dir():
-            out += [p for p in sorted(d.iterdir()) if (seg / (p.stem + ".yaml")).is_file()]
-    return out
+def prepare(name: str, folder: Path, seed: int, max_frames: int):
+    from ptmocap.model_fit import fit_model
 
-
-def segments_of(take: Path) -> Path:
-    for seg in (ROOT / "tests" / "data" / "segments", ROOT / "tests" / "data" / "segments" / "real"):
-        if (seg / (take.stem + ".yaml")).is_file():
-            return seg / (take.stem + ".yaml")
-    raise SystemExit(f"{take}: no segments file in tests/data/segments/")
-
-
-def prepare(take: Path, seed: int, max_frames: int):
-    from ptmocap.io import read_take
-    from ptmocap.model_fit import fit_model, load_segments
-
-    t = read_take(take)
-    seg = load_segments(segments_of(take))
-    idx = [t.labels.index(m) for m in seg.markers]
-    pts = t.points[:, idx].copy()
-    pts[np.all(pts == 0.0, axis=2)] = np.nan
+    t, seg, all_pts, _ = label_eval.load(name, folder)
+    pts = all_pts[:, [t.labels.index(m) for m in seg.markers]]
     # The first 40 % of the frames that show a marker (a subject walking in starts late).
     shown = np.flatnonzero(np.any(np.all(np.isfinite(pts), axis=2), axis=1))
     cut = int(0.4 * len(shown))
@@ -91,25 +72,29 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--budget", type=int, action="append",
                     help="max_nodes (repeatable; 0: the default; default: 0, 1000, 3000, 1e6)")
-    ap.add_argument("--take", action="append", help="a take (repeatable; default: every take with segments)")
+    ap.add_argument("--take", action="append",
+                    help="takes whose file name contains this (repeatable; default: every take with segments)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--frames", type=int, default=0, help="at most this many test frames per take (0: all)")
     args = ap.parse_args(argv)
     budgets = args.budget or [0, 1000, 3000, 1000000]
-    takes = [Path(t) for t in args.take] if args.take else takes_with_segments()
+    takes, notes = label_eval.available(args.take)
+    for note in notes:
+        print(note, file=sys.stderr)
     print(f"{'take':44s} {'budget':>7s} {'correct':>8s} {'wrong':>6s} {'cut':>5s} {'nodes50':>7s} "
           f"{'n99.9':>6s} {'nmax':>6s} {'us50':>7s} {'us99.9':>7s} {'usmax':>7s}")
     from ptmocap.errors import ConfigError
 
-    for take in takes:
+    for name, folder in takes:
+        stem = Path(name).stem
         try:
-            model, frames, truth, to_col = prepare(take, args.seed, args.frames)
+            model, frames, truth, to_col = prepare(name, folder, args.seed, args.frames)
         except (ConfigError, OSError, ValueError) as e:
-            print(f"{take.stem[:44]:44s} skipped: {e}")
+            print(f"{stem[:44]:44s} skipped: {e}")
             continue
         for b in budgets:
             m = stream(model, frames, truth, to_col, b)
-            print(f"{take.stem[:44]:44s} {b:7d} {m['correct']:8d} {m['wrong']:6d} {m['cut']:5d} {m['n50']:7.0f} "
+            print(f"{stem[:44]:44s} {b:7d} {m['correct']:8d} {m['wrong']:6d} {m['cut']:5d} {m['n50']:7.0f} "
                   f"{m['n999']:6.0f} {m['nmax']:6d} {m['t50']:7.1f} {m['t999']:7.1f} {m['tmax']:7.1f}", flush=True)
     return 0
 
