@@ -1,5 +1,5 @@
 # Stages in data-flow order; a stage may only depend on stages listed before it.
-set(PTM_STAGES geometry sim extract reconstruct label calib hw stream camera studio)
+set(PTM_STAGES geometry sim extract reconstruct label skeleton calib hw stream camera studio)
 # Developer builds may restrict the stages (e.g. -DPTM_ONLY_STAGES="geometry;sim"); empty = all.
 set(PTM_ONLY_STAGES "" CACHE STRING "Build only these stages (empty: all)")
 foreach(stage IN LISTS PTM_STAGES)
