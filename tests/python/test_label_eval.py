@@ -243,3 +243,55 @@ def test_why_tally_counts_and_reports_every_cause():
     text = le.why_report({"t": {"stream": tally}}, ["stream"])
     assert f"| {le.U_BEYOND} | 3 | 21.43 |" in text
     assert "frame 7" in text
+
+
+def _triad_take(frames=60):
+    """Three markers of one rigid triad moving 5 mm a frame along x, (F, 3, 3) mm."""
+    shape = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 60.0, 0.0]])
+    t = np.arange(frames)[:, None, None] * np.array([5.0, 0.0, 0.0])
+    return shape[None] + t + np.array([0.0, 0.0, 1000.0])
+
+
+SEG = __import__("types").SimpleNamespace(markers=["A", "B", "C"], parts={"tri": ["A", "B", "C"]})
+
+
+def test_an_unnamed_point_beside_a_named_marker_is_its_duplicate_and_a_far_one_a_distractor():
+    pts = _triad_take()
+    extra = np.full((60, 2, 3), np.nan)
+    extra[10:20, 0] = pts[10:20, 0] + [3.0, 0.0, 0.0]  # 3 mm from A: A reconstructed twice
+    extra[10:20, 1] = pts[10:20, 0] + [0.0, 0.0, 40.0]  # 40 mm above A: another marker
+    codes = le.reconcile(pts, extra, SEG)
+    assert np.all(codes[10:20, 0] == le.DUP - 0)
+    assert np.all(codes[10:20, 1] == le.DISTRACTOR)
+
+
+def test_an_unnamed_point_where_an_absent_marker_belongs_is_that_marker():
+    pts = _triad_take()
+    extra = np.full((60, 2, 3), np.nan)
+    extra[45:, 0] = pts[45:, 2] + [0.5, 0.0, 0.0]  # C lost at 40, unnamed from 45 (no bridge)
+    extra[45:, 1] = pts[45:, 2] + [0.0, 25.0, 0.0]  # 25 mm off where C belongs: not C
+    pts = pts.copy()
+    pts[40:, 2] = np.nan
+    codes = le.reconcile(pts, extra, SEG)
+    assert np.all(codes[45:, 0] == 2)
+    assert np.all(codes[45:, 1] == le.DISTRACTOR)
+
+
+def test_unnamed_trajectories_that_continue_named_ones_are_those_markers():
+    pts = _triad_take()
+    extra = np.full((60, 4, 3), np.nan)
+    extra[31:, :3] = pts[31:]  # the whole triad unnamed from frame 31 (one frame lost at 30)
+    extra[31:, 3] = pts[31:, 0] + [0.0, 0.0, 200.0]  # a marker elsewhere, starting then too
+    pts = pts.copy()
+    pts[30:] = np.nan
+    codes = le.reconcile(pts, extra, SEG)
+    assert [set(codes[31:, i].tolist()) for i in range(4)] == [{0}, {1}, {2}, {le.DISTRACTOR}]
+
+
+def test_a_duplicate_labeled_as_its_marker_is_not_wrong_and_stands_for_it():
+    # Part a: 0, 1, 2 in view; a duplicate of 2 labeled 2 while 2's own point is unlabeled.
+    truth = np.array([0, 1, 2, le.DUP - 2, le.DUP - 1])
+    assignment = np.array([0, 1, -1, 2, 0])  # the duplicate of 1 labeled 0: wrong
+    c = le.score(truth, assignment, TO_COL, PARTS, EXTRAS)
+    assert c["identifiable"] == 3 and c["id_correct"] == 3 and c["id_unlabeled"] == 0
+    assert c["labeled"] == 3 and c["wrong"] == 1

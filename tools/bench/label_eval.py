@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import itertools
 import math
 import os
 import re
@@ -97,6 +98,19 @@ GOAL_MAX_US = 1000.0
 
 # Truth codes of a point that is no marker of the model.
 GHOST, DISTRACTOR, PAD = -1, -3, -2
+# A take's unnamed point that is a second reconstruction of marker c, present beside it: DUP - c.
+DUP = -10
+# Two distinct markers cannot be closer than a marker's diameter (>= 9.5 mm for body markers; the
+# unnamed points of the takes lie within 7 mm of a named one or beyond 20 mm, MOtoNMS_Cross-Overs_2):
+# an unnamed point this near a named marker is that marker reconstructed twice.
+DUPLICATE_MM = 7.0
+# An unnamed point where an absent marker's part-mates put it (every mate distance within this many
+# of the take's own robust spreads of that distance, + 1 mm, >= 2 mates in view, and no other
+# absent marker fits) is that marker, left unnamed by the lab.
+FRAGMENT_Z = 3.0
+# A named trajectory and an unnamed one at most this many frames apart may be one marker's.
+GAP_FRAMES = 3
+RECONCILED: dict = {}  # take -> counts of its unnamed points in the test frames (prepare_full)
 
 
 @dataclass
@@ -153,6 +167,82 @@ def load(name: str, folder: Path):
     return take, seg, pts, distract
 
 
+def reconcile(seg_pts: np.ndarray, extra: np.ndarray, seg) -> np.ndarray:
+    """The truth of the take's unnamed points ``extra`` (F, K, 3) against the segments markers'
+    points ``seg_pts`` (F, M, 3) (NaN = absent): DISTRACTOR, DUP - c (a second reconstruction of
+    marker c, DUPLICATE_MM) or c (marker c in frames the lab left it unnamed, FRAGMENT_Z)."""
+    f, k = extra.shape[:2]
+    m = seg_pts.shape[1]
+    codes = np.full((f, k), DISTRACTOR, dtype=int)
+    if k == 0:
+        return codes
+    present = np.isfinite(seg_pts[..., 0])
+    d = np.linalg.norm(extra[:, :, None] - seg_pts[:, None], axis=3)  # (F, K, M), NaN if absent
+    near = np.where(np.isnan(d), np.inf, d)
+    j = np.argmin(near, axis=2)
+    dup = np.take_along_axis(near, j[..., None], axis=2)[..., 0] <= DUPLICATE_MM
+    codes[dup] = DUP - j[dup]
+    # Every pair of part-mates: the median and robust spread of its distance over the frames
+    # showing both.
+    idx = {m: i for i, m in enumerate(seg.markers)}
+    stats = {}
+    for ms in seg.parts.values():
+        for a in ms:
+            for b in ms:
+                both = present[:, idx[a]] & present[:, idx[b]]
+                if a != b and both.sum() >= 10:
+                    r = np.linalg.norm(seg_pts[both, idx[a]] - seg_pts[both, idx[b]], axis=1)
+                    med = float(np.median(r))
+                    stats[idx[a], idx[b]] = (med, 1.4826 * float(np.median(np.abs(r - med))) + 1.0)
+    parts = [[idx[m] for m in ms] for ms in seg.parts.values()]
+    for t in range(f):
+        free = [i for i in np.flatnonzero(np.isfinite(extra[t, :, 0])) if not dup[t, i]]
+        if not free:
+            continue
+        claims: dict = {}
+        for cols in parts:
+            _fragments(t, cols, free, extra, seg_pts, present, stats, claims)
+        for i, cs in claims.items():
+            if len(cs) == 1:
+                codes[t, i] = cs[0]
+    # A trajectory is one marker: a run of consecutive frames of one unnamed column is marker c
+    # throughout (where c is absent) when c is all it could be told to be, or when it continues c's
+    # named trajectory (starts within GAP_FRAMES after it ends, or ends as it starts, and within
+    # what c moves in that time) and no other run does.
+    runs = []
+    for i in range(k):
+        shown = np.isfinite(extra[:, i, 0])
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], shown.astype(np.int8), [0]])))
+        runs += [(i, a, b) for a, b in zip(edges[::2], edges[1::2])]
+    bridges: dict = {}
+    for c in range(m):
+        x = seg_pts[:, c]
+        step = np.linalg.norm(np.diff(x, axis=0), axis=1)
+        step = step[np.isfinite(step)]
+        if len(step) < 10:
+            continue
+        reach = float(np.percentile(step, 99.9))
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], present[:, c].astype(np.int8), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            ends = [(b - 1, +1), (a, -1)]  # its last frame (runs after), its first (runs before)
+            for t0, sense in ends:
+                near = []
+                for r, (i, ra, rb) in enumerate(runs):
+                    t1 = ra if sense > 0 else rb - 1
+                    gap = (t1 - t0) * sense
+                    if 1 <= gap <= GAP_FRAMES and np.linalg.norm(extra[t1, i] - x[t0]) <= reach * gap + DUPLICATE_MM:
+                        near.append(r)
+                if len(near) == 1:
+                    bridges.setdefault(near[0], set()).add(c)
+    for r, (i, a, b) in enumerate(runs):
+        told = set(codes[a:b, i][codes[a:b, i] >= 0].tolist()) | bridges.get(r, set())
+        if len(told) == 1:
+            c = told.pop()
+            run = np.arange(a, b)
+            codes[run[(codes[run, i] == DISTRACTOR) & ~present[run, c]], i] = c
+    return codes
+
+
 def segments_path(name: str, folder: Path) -> Path:
     return (SEGMENTS if folder == DATA else REAL_SEGMENTS) / (Path(name).stem + ".yaml")
 
@@ -182,11 +272,14 @@ def prepare_full(name: str, folder: Path, max_frames: int, seed: int):
     take, seg, pts, distract = load(name, folder)
     cols = [take.labels.index(m) for m in seg.markers]
     seg_pts = pts[:, cols]
+    codes = reconcile(seg_pts, pts[:, distract], seg)
     seen = np.flatnonzero(np.isfinite(seg_pts[..., 0]).any(axis=1))
     n_fit = int(round(FIT_FRACTION * len(seen)))
     model, _ = fit_model(seg, pts, take.labels, frames=seen[:n_fit], margin_mm=MARGIN_MM,
                          noise_mm=NOISE_MM)
     test = seen[n_fit:]
+    tc = codes[test][np.isfinite(pts[test][:, distract][..., 0])]
+    RECONCILED[name] = dict(unnamed=int(tc.size), duplicates=int((tc <= DUP).sum()), fragments=int((tc >= 0).sum()))
     rng = np.random.default_rng(seed)
     runs, runs_idx = [], []
     for frames_idx in select_runs(test, max_frames):
@@ -195,23 +288,78 @@ def prepare_full(name: str, folder: Path, max_frames: int, seed: int):
         if distract:
             d = pts[frames_idx][:, distract]
             d = d + rng.normal(0.0, NOISE_MM, d.shape)
-            frames, truth = _append(frames, truth, d, rng)
+            frames, truth = _append(frames, truth, d, rng, codes[frames_idx])
         runs.append((frames, truth))
     return model, seg, runs, runs_idx, seg_pts[seen[:n_fit]]
 
 
-def _append(frames, truth, extra, rng):
-    """Adds the (F, K, 3) ``extra`` points (NaN = absent) as distractors, shuffled in."""
+def _fits(x, y, a, b, stats) -> bool | None:
+    """Whether points x, y lie as far apart as markers a, b do in the take (None: no statistics)."""
+    if (a, b) not in stats:
+        return None
+    med, s = stats[a, b]
+    return abs(float(np.linalg.norm(x - y)) - med) <= FRAGMENT_Z * s
+
+
+def _fragments(t, cols, free, extra, seg_pts, present, stats, claims) -> None:
+    """The unnamed points of frame t that are the absent markers of one part (columns ``cols``):
+    the one largest assignment in which every assigned point keeps >= 2 distances to the part's
+    other points (named or assigned) as the take does, and breaks none; appended to ``claims``
+    (point -> markers claiming it). Several largest assignments: none."""
+    shown = [c for c in cols if present[t, c]]
+    absent = [c for c in cols if not present[t, c]]
+    if not shown or not absent:
+        return
+    options = []
+    for c in absent:
+        opts = [i for i in free if all(_fits(extra[t, i], seg_pts[t, q], c, q, stats) is not False for q in shown)
+                and sum(bool(_fits(extra[t, i], seg_pts[t, q], c, q, stats)) for q in shown) >= 1]
+        options.append(opts)
+    best, best_n = [], 0
+    for combo in itertools.product(*[[None] + o for o in options]):
+        used = [i for i in combo if i is not None]
+        if not used or len(set(used)) < len(used) or len(used) < best_n:
+            continue
+        pos = {q: seg_pts[t, q] for q in shown}
+        pos.update({c: extra[t, i] for c, i in zip(absent, combo) if i is not None})
+        ok = True
+        for c, i in zip(absent, combo):
+            if i is None:
+                continue
+            checks = [_fits(pos[c], pos[q], c, q, stats) for q in pos if q != c]
+            if False in checks or sum(bool(v) for v in checks) < 2:
+                ok = False
+                break
+        if not ok:
+            continue
+        if len(used) > best_n:
+            best, best_n = [combo], len(used)
+        else:
+            best.append(combo)
+    if len(best) == 1:
+        for c, i in zip(absent, best[0]):
+            if i is not None:
+                claims.setdefault(i, []).append(c)
+
+
+def _append(frames, truth, extra, rng, codes=None):
+    """Adds the (F, K, 3) ``extra`` points (NaN = absent), shuffled in, with their truth ``codes``
+    (F, K) (DISTRACTOR if None; see :func:`reconcile`). A duplicate of a marker the random
+    dropout removed is that marker's one observation here."""
     f = frames.shape[0]
     out_f = np.concatenate([frames, np.full((f, extra.shape[1], 3), np.nan)], axis=1)
     out_t = np.concatenate([truth, np.full((f, extra.shape[1]), PAD)], axis=1)
     for k in range(f):
         rows = [x for x in frames[k] if np.isfinite(x[0])]
         ids = [int(t) for t, x in zip(truth[k], frames[k]) if np.isfinite(x[0])]
-        for x in extra[k]:
+        shown = set(ids)
+        for x, code in zip(extra[k], codes[k] if codes is not None else [DISTRACTOR] * len(extra[k])):
             if np.isfinite(x).all():
                 rows.append(x)
-                ids.append(DISTRACTOR)
+                code = int(code)
+                if code <= DUP and DUP - code not in shown:
+                    code = DUP - code
+                ids.append(code)
         perm = rng.permutation(len(ids))
         out_f[k, :len(ids)] = np.asarray(rows).reshape(-1, 3)[perm]
         out_t[k, :len(ids)] = np.asarray(ids)[perm]
@@ -246,16 +394,21 @@ def score(truth: np.ndarray, assignment: np.ndarray, to_col: np.ndarray, parts, 
         if any(found[p] for p in ps):
             ident.add(col)
     lab_col = np.where(assignment >= 0, to_col[np.clip(assignment, 0, None)], -1)
-    labeled = assignment >= 0
+    # A duplicate labeled as its own marker is neither right nor wrong, and stands for that
+    # marker when its own point is left unlabeled.
+    dup_ok = (truth <= DUP) & (assignment >= 0) & (lab_col == DUP - truth)
+    by_dup = set((DUP - truth[dup_ok]).tolist())
+    labeled = (assignment >= 0) & ~dup_ok
     ok = real & labeled & (lab_col == truth)
     is_id = np.array([bool(r) and int(t) in ident for r, t in zip(real, truth)], dtype=bool)
+    stood_for = is_id & ~labeled & np.isin(truth, list(by_dup))
     other = (truth == GHOST) | (truth == DISTRACTOR)
     c["identifiable"] = int(is_id.sum())
-    c["id_correct"] = int((is_id & ok).sum())
-    c["id_unlabeled"] = int((is_id & ~labeled).sum())
+    c["id_correct"] = int((is_id & ok).sum() + stood_for.sum())
+    c["id_unlabeled"] = int((is_id & ~labeled & ~stood_for).sum())
     is_part = np.array([bool(r) and int(t) in in_parts for r, t in zip(real, truth)], dtype=bool)
     c["id_part"] = int(is_part.sum())
-    c["id_part_correct"] = int((is_part & ok).sum())
+    c["id_part_correct"] = int((is_part & (ok | stood_for)).sum())
     c["visible"] = int(real.sum())
     c["right"] = int(ok.sum())
     c["labeled"] = int(labeled.sum())
@@ -525,7 +678,9 @@ def why_frame(
         return next((q for q in ps if found[q]), ps[0])
 
     events = []
-    wrong = [i for i in range(len(truth)) if assignment[i] >= 0 and lab_col[i] != truth[i]]
+    dup_ok = {i for i in range(len(truth)) if truth[i] <= DUP and assignment[i] >= 0 and lab_col[i] == DUP - truth[i]}
+    by_dup = {int(DUP - truth[i]) for i in dup_ok}
+    wrong = [i for i in range(len(truth)) if assignment[i] >= 0 and lab_col[i] != truth[i] and i not in dup_ok]
     same: dict = {}
     for i in wrong:
         t = int(truth[i])
@@ -562,7 +717,7 @@ def why_frame(
             )
         )
     for t, i in where.items():
-        if assignment[i] >= 0:
+        if assignment[i] >= 0 or t in by_dup:
             continue
         if t in ctx.col_parts:
             ps = [q for q in ctx.col_parts[t] if ident_part[q]]
@@ -1000,9 +1155,14 @@ def main(argv=None) -> int:
           f"max <= {GOAL_MAX_US:.0f} us")
     for n in notes:
         print(f"note: {n}")
+    for name, c in RECONCILED.items():
+        if c["unnamed"]:
+            print(f"note: {name}: of {c['unnamed']} unnamed points in the test frames, {c['duplicates']} are a "
+                  f"named marker reconstructed twice and {c['fragments']} the marker itself where the lab "
+                  "left it unnamed (reconcile())")
     if args.json:
         args.json.write_text(json.dumps({"frames": args.frames, "seed": args.seed, "options": options,
-                                         "notes": notes, "wall_s": wall,
+                                         "notes": notes, "wall_s": wall, "reconciled": RECONCILED,
                                          "rows": [asdict(r) for r in rows]}, indent=1))
     code = 0
     if args.compare:
@@ -1036,6 +1196,11 @@ def why_main(takes, args, options: dict, notes: list) -> int:
     print(f"\n{len(tallies)} takes, {time.perf_counter() - t_all:.0f} s")
     for n in notes:
         print(f"note: {n}")
+    for name, c in RECONCILED.items():
+        if c["unnamed"]:
+            print(f"note: {name}: of {c['unnamed']} unnamed points in the test frames, {c['duplicates']} are a "
+                  f"named marker reconstructed twice and {c['fragments']} the marker itself where the lab "
+                  "left it unnamed (reconcile())")
     if args.json:
         args.json.write_text(
             json.dumps(
