@@ -5,11 +5,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <functional>
 #include <stdexcept>
 
 #include "common.h"
 #include "ptm/calib/pan_tilt_calibration.h"
 #include "ptm/calib/sweep_simulator.h"
+#include "ptm/calib/wand_calibration.h"
+#include "ptm/calib/wand_simulator.h"
 
 namespace py = pybind11;
 
@@ -62,6 +65,245 @@ py::dict ObservationsToDict(const std::vector<PanTiltObservation>& obs) {
   d["pixels"] = px;
   d["timestamps_ns"] = ts;
   return d;
+}
+
+
+// Sightings from flat arrays: frame (N,), camera (N,), pixels (N * K, 2) in wand order.
+std::vector<WandSighting> ToSightings(const VecXi& frames, const VecXi& cameras,
+                                      const PointsX2& pixels, int K) {
+  const Eigen::Index n = frames.size();
+  if (cameras.size() != n) {
+    throw std::invalid_argument("wand sightings: cameras has " + std::to_string(cameras.size()) +
+                                " rows, frames has " + std::to_string(n));
+  }
+  if (pixels.rows() != n * K) {
+    throw std::invalid_argument("wand sightings: pixels has " + std::to_string(pixels.rows()) +
+                                " rows, expected frames x markers = " + std::to_string(n * K));
+  }
+  std::vector<WandSighting> out(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    out[i].frame = static_cast<int>(frames[i]);
+    out[i].camera = static_cast<int>(cameras[i]);
+    out[i].pixels = pixels.block(i * K, 0, K, 2);
+  }
+  return out;
+}
+
+WandModel MakeWand(const std::vector<double>& offsets) {
+  WandModel w{offsets};
+  std::string why;
+  if (!w.IsValid(&why)) throw std::invalid_argument(why);
+  return w;
+}
+
+void BindWandCalib(py::module_& m) {
+  py::class_<WandModel>(m, "WandModel")
+      .def(py::init(&MakeWand), py::arg("offsets_mm"),
+           "Wand of 3 or 5 collinear markers at these offsets along it, mm (increasing from 0).")
+      .def_readonly("offsets_mm", &WandModel::offsets_mm)
+      .def_property_readonly("num_markers", &WandModel::num_markers)
+      .def_property_readonly("length_mm", &WandModel::length_mm);
+
+  py::class_<FixedCamera>(m, "FixedCamera")
+      .def(py::init([](std::string id, const Intrinsics& intr, const Eigen::Matrix3d& R,
+                       const Eigen::Vector3d& t) {
+             FixedCamera c;
+             c.id = std::move(id);
+             c.intrinsics = intr;
+             c.cam_from_world.R = R;
+             c.cam_from_world.t = t;
+             return c;
+           }),
+           py::arg("id"), py::arg("intrinsics"), py::arg("rotation") = Eigen::Matrix3d::Identity(),
+           py::arg("translation") = Eigen::Vector3d::Zero(),
+           "Fixed camera: intrinsics and cam_from_world (rotation 3x3, translation mm).")
+      .def_readonly("id", &FixedCamera::id)
+      .def_readonly("intrinsics", &FixedCamera::intrinsics)
+      .def_property_readonly("rotation", [](const FixedCamera& c) { return Eigen::Matrix3d(c.cam_from_world.R); })
+      .def_property_readonly("translation", [](const FixedCamera& c) { return Eigen::Vector3d(c.cam_from_world.t); })
+      .def_property_readonly("center", &FixedCamera::Center)
+      .def("to_camera", &FixedCamera::ToCamera,
+           "ptm Camera with this pose at (pan, tilt) = (0, 0).");
+
+#define PTM_RW(field) .def_readwrite(#field, &WandCalibrationOptions::field)
+  py::class_<WandCalibrationOptions>(m, "WandCalibrationOptions")
+      .def(py::init<>())
+      PTM_RW(min_sightings) PTM_RW(min_shared_frames) PTM_RW(coarse_loss_scale_px)
+      PTM_RW(loss_scale_px) PTM_RW(outlier_threshold_px) PTM_RW(max_outlier_fraction)
+      PTM_RW(estimate_focal_and_center) PTM_RW(estimate_radial_distortion)
+      PTM_RW(estimate_tangential_distortion) PTM_RW(max_num_iterations)
+      PTM_RW(function_tolerance) PTM_RW(num_threads) PTM_RW(suspect_rms_factor)
+      .def("check", [](const WandCalibrationOptions& o) {
+        std::string why;
+        const bool ok = o.Check(&why);
+        return py::make_tuple(ok, why);
+      });
+#undef PTM_RW
+
+  py::class_<WandCameraQuality>(m, "WandCameraQuality")
+      .def_readonly("id", &WandCameraQuality::id)
+      .def_readonly("num_sightings", &WandCameraQuality::num_sightings)
+      .def_readonly("num_outliers", &WandCameraQuality::num_outliers)
+      .def_readonly("rms_px", &WandCameraQuality::rms_px)
+      .def_readonly("p95_px", &WandCameraQuality::p95_px)
+      .def_readonly("initial_rms_px", &WandCameraQuality::initial_rms_px)
+      .def_readonly("suspect", &WandCameraQuality::suspect)
+      .def_readonly("why_suspect", &WandCameraQuality::why_suspect);
+
+  using W = WandCalibrationSummary;
+  py::class_<W>(m, "WandCalibrationSummary")
+      .def_readonly("status", &W::status)
+      .def_readonly("message", &W::message)
+      .def_readonly("cameras", &W::cameras)
+      .def_readonly("quality", &W::quality)
+      .def_readonly("reference_camera", &W::reference_camera)
+      .def_readonly("num_frames", &W::num_frames)
+      .def_readonly("iterations", &W::iterations)
+      .def_readonly("init_time_s", &W::init_time_s)
+      .def_readonly("solve_time_s", &W::solve_time_s)
+      .def_readonly("rms_px", &W::rms_px)
+      .def_readonly("cost_per_iteration", &W::cost_per_iteration)
+      .def_readonly("first_fine_iteration", &W::first_fine_iteration)
+      .def_readonly("length_frames", &W::length_frames)
+      .def_readonly("length_error_mm", &W::length_error_mm)
+      .def_readonly("length_error_mean_mm", &W::length_error_mean_mm)
+      .def_readonly("length_error_p95_mm", &W::length_error_p95_mm)
+      .def_readonly("wand_points", &W::wand_points)
+      .def_readonly("wand_directions", &W::wand_directions)
+      .def("is_valid", [](const W& s) {
+        std::string why;
+        const bool ok = s.IsValid(&why);
+        return py::make_tuple(ok, why);
+      });
+
+  py::class_<FloorAlignment>(m, "FloorAlignment")
+      .def_readonly("ok", &FloorAlignment::ok)
+      .def_readonly("message", &FloorAlignment::message)
+      .def_property_readonly("rotation", [](const FloorAlignment& a) { return Eigen::Matrix3d(a.world_from_calib.R); })
+      .def_property_readonly("translation", [](const FloorAlignment& a) { return Eigen::Vector3d(a.world_from_calib.t); })
+      .def_readonly("assignment", &FloorAlignment::assignment)
+      .def_readonly("rms_mm", &FloorAlignment::rms_mm);
+
+  py::class_<BumpCamera>(m, "BumpCamera")
+      .def_readonly("id", &BumpCamera::id)
+      .def_readonly("num_sightings", &BumpCamera::num_sightings)
+      .def_readonly("rms_saved_px", &BumpCamera::rms_saved_px)
+      .def_readonly("rms_refit_px", &BumpCamera::rms_refit_px)
+      .def_readonly("displacement_px", &BumpCamera::displacement_px)
+      .def_readonly("rotation_deg", &BumpCamera::rotation_deg)
+      .def_readonly("translation_mm", &BumpCamera::translation_mm)
+      .def_readonly("judged", &BumpCamera::judged)
+      .def_readonly("moved", &BumpCamera::moved);
+
+  py::class_<BumpSummary>(m, "BumpSummary")
+      .def_readonly("status", &BumpSummary::status)
+      .def_readonly("message", &BumpSummary::message)
+      .def_readonly("cameras", &BumpSummary::cameras)
+      .def_readonly("moved", &BumpSummary::moved);
+
+  m.def(
+      "detect_wand",
+      [](const PointsX2& centroids, const WandModel& wand, double max_line_distance_px,
+         double max_ratio_error, int max_centroids) -> std::optional<PointsX2> {
+        WandDetectionOptions o;
+        o.max_line_distance_px = max_line_distance_px;
+        o.max_ratio_error = max_ratio_error;
+        o.max_centroids = max_centroids;
+        std::string why;
+        if (!o.Check(&why)) throw std::invalid_argument("detect_wand: " + why);
+        return DetectWand(centroids, wand, o);
+      },
+      py::arg("centroids"), py::arg("wand"), py::arg("max_line_distance_px") = 1.5,
+      py::arg("max_ratio_error") = 0.04, py::arg("max_centroids") = 16,
+      "The wand's centroids (K, 2) in offset order, or None (no wand / ambiguous).");
+  m.def(
+      "calibrate_wand",
+      [](const std::vector<FixedCamera>& initial, const WandModel& wand, const VecXi& frames,
+         const VecXi& cameras, const PointsX2& pixels, WandCalibrationOptions options,
+         const py::object& progress) {
+        const auto sightings = ToSightings(frames, cameras, pixels, wand.num_markers());
+        if (!progress.is_none()) {
+          py::function f = progress;
+          options.progress = [f](int stage, int iteration, double cost) {
+            py::gil_scoped_acquire gil;
+            try {
+              f(stage, iteration, cost);
+            } catch (const py::error_already_set&) {
+              // A failing progress display must not abort the solve.
+            }
+          };
+        }
+        py::gil_scoped_release release;
+        return CalibrateWand(initial, wand, sightings, options);
+      },
+      py::arg("initial"), py::arg("wand"), py::arg("frames"), py::arg("cameras"),
+      py::arg("pixels"), py::arg("options") = WandCalibrationOptions(),
+      py::arg("progress") = py::none(),
+      "Wand calibration of fixed cameras. Sightings: frames (N,), camera indices (N,), pixels "
+      "(N * K, 2) in wand order; progress(stage, iteration, cost) is called per LM iteration.");
+  m.def(
+      "triangulate_static_markers",
+      [](const std::vector<FixedCamera>& cameras, const std::vector<PointsX2>& centroids,
+         double max_px, int min_views, double merge_mm) {
+        return TriangulateStaticMarkers(cameras, centroids, max_px, min_views, merge_mm);
+      },
+      py::arg("cameras"), py::arg("centroids"), py::arg("max_px") = 2.0, py::arg("min_views") = 3,
+      py::arg("merge_mm") = 5.0, "Static markers (P, 3) mm from per-camera unordered centroids.");
+  m.def("align_floor_frame", &AlignFloorFrame, py::arg("model_in_world"), py::arg("measured"),
+        py::arg("max_rms_mm") = 5.0,
+        "Matches triangulated floor-frame markers to the model; world_from_calib as rotation, "
+        "translation.");
+  m.def(
+      "apply_world_frame",
+      [](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, std::vector<FixedCamera> cameras) {
+        Rigidd w;
+        w.R = R;
+        w.t = t;
+        ApplyWorldFrame(w, &cameras);
+        return cameras;
+      },
+      py::arg("rotation"), py::arg("translation"), py::arg("cameras"),
+      "The cameras re-expressed in the world given world_from_calib.");
+  m.def(
+      "check_bump",
+      [](const std::vector<FixedCamera>& saved, const WandModel& wand, const VecXi& frames,
+         const VecXi& cameras, const PointsX2& pixels, double max_displacement_px,
+         int min_sightings) {
+        BumpOptions o;
+        o.max_displacement_px = max_displacement_px;
+        o.min_sightings = min_sightings;
+        const auto sightings = ToSightings(frames, cameras, pixels, wand.num_markers());
+        py::gil_scoped_release release;
+        return CheckBump(saved, wand, sightings, o);
+      },
+      py::arg("saved"), py::arg("wand"), py::arg("frames"), py::arg("cameras"), py::arg("pixels"),
+      py::arg("max_displacement_px") = 0.2, py::arg("min_sightings") = 10,
+      "Compares a new wave with the saved calibration; names the cameras that moved.");
+  m.def(
+      "simulate_wand_scene",
+      [](int num_cameras, int num_frames, double noise_px, uint64_t seed) {
+        const WandScene s = MakeWandScene(num_cameras, num_frames, noise_px, seed);
+        py::dict d;
+        d["truth"] = s.truth;
+        d["initial"] = s.initial;
+        d["wand"] = s.wand;
+        VecXi f(s.sightings.size()), c(s.sightings.size());
+        const int K = s.wand.num_markers();
+        PointsX2 px(static_cast<Eigen::Index>(s.sightings.size()) * K, 2);
+        for (size_t i = 0; i < s.sightings.size(); ++i) {
+          f[i] = s.sightings[i].frame;
+          c[i] = s.sightings[i].camera;
+          px.block(static_cast<Eigen::Index>(i) * K, 0, K, 2) = s.sightings[i].pixels;
+        }
+        d["frames"] = f;
+        d["cameras"] = c;
+        d["pixels"] = px;
+        d["floor_model"] = s.floor_model;
+        d["floor_centroids"] = s.floor_centroids;
+        return d;
+      },
+      py::arg("num_cameras") = 4, py::arg("num_frames") = 300, py::arg("noise_px") = 0.1,
+      py::arg("seed") = 1, "Test helper: the C++ tests' synthetic wand scene (projections only).");
 }
 
 }  // namespace
@@ -260,6 +502,7 @@ void BindCalib(py::module_& m) {
       py::arg("offset_fraction_of_fov") = 0.3, py::arg("noise_px") = 0.1,
       py::arg("mis_association_fraction") = 0.0, py::arg("seed") = 1,
       "Test helper: random sweep around the frame (the C++ tests' simulator).");
+  BindWandCalib(m);
 }
 
 }  // namespace ptm::bindings
