@@ -3662,3 +3662,124 @@ SIM_FLAG_MISSING: int = 1
 SIM_FLAG_OCCLUDED_BY_BODY: int = 8
 SIM_FLAG_OCCLUDED_BY_MARKER: int = 16
 __version__: str = '0.1.0'
+
+# ---- Wand calibration (cpp/ptm/calib/wand_calibration.h) -------------------------------------
+class WandModel:
+    def __init__(self, offsets_mm: collections.abc.Sequence[float]) -> None: ...
+    @property
+    def offsets_mm(self) -> list[float]: ...
+    @property
+    def num_markers(self) -> int: ...
+    @property
+    def length_mm(self) -> float: ...
+
+class FixedCamera:
+    def __init__(self, id: str, intrinsics: Intrinsics, rotation: numpy.typing.ArrayLike = ...,
+                 translation: numpy.typing.ArrayLike = ...) -> None: ...
+    @property
+    def id(self) -> str: ...
+    @property
+    def intrinsics(self) -> Intrinsics: ...
+    @property
+    def rotation(self) -> numpy.typing.NDArray[numpy.float64]: ...
+    @property
+    def translation(self) -> numpy.typing.NDArray[numpy.float64]: ...
+    @property
+    def center(self) -> numpy.typing.NDArray[numpy.float64]: ...
+    def to_camera(self) -> Camera: ...
+
+class WandCalibrationOptions:
+    min_sightings: int
+    min_shared_frames: int
+    coarse_loss_scale_px: float
+    loss_scale_px: float
+    outlier_threshold_px: float
+    max_outlier_fraction: float
+    estimate_focal_and_center: bool
+    estimate_radial_distortion: bool
+    estimate_tangential_distortion: bool
+    max_num_iterations: int
+    function_tolerance: float
+    num_threads: int
+    suspect_rms_factor: float
+    def __init__(self) -> None: ...
+    def check(self) -> tuple[bool, str]: ...
+
+class WandCameraQuality:
+    id: str
+    num_sightings: int
+    num_outliers: int
+    rms_px: float
+    p95_px: float
+    initial_rms_px: float
+    suspect: bool
+    why_suspect: str
+
+class WandCalibrationSummary:
+    status: CalibStatus
+    message: str
+    cameras: list[FixedCamera]
+    quality: list[WandCameraQuality]
+    reference_camera: int
+    num_frames: int
+    iterations: int
+    init_time_s: float
+    solve_time_s: float
+    rms_px: float
+    cost_per_iteration: list[float]
+    first_fine_iteration: int
+    length_frames: list[int]
+    length_error_mm: numpy.typing.NDArray[numpy.float64]
+    length_error_mean_mm: float
+    length_error_p95_mm: float
+    wand_points: numpy.typing.NDArray[numpy.float64]
+    wand_directions: numpy.typing.NDArray[numpy.float64]
+    def is_valid(self) -> tuple[bool, str]: ...
+
+class FloorAlignment:
+    ok: bool
+    message: str
+    rotation: numpy.typing.NDArray[numpy.float64]
+    translation: numpy.typing.NDArray[numpy.float64]
+    assignment: list[int]
+    rms_mm: float
+
+class BumpCamera:
+    id: str
+    num_sightings: int
+    rms_saved_px: float
+    rms_refit_px: float
+    displacement_px: float
+    rotation_deg: float
+    translation_mm: float
+    judged: bool
+    moved: bool
+
+class BumpSummary:
+    status: CalibStatus
+    message: str
+    cameras: list[BumpCamera]
+    moved: list[str]
+
+def detect_wand(centroids: numpy.typing.ArrayLike, wand: WandModel,
+                max_line_distance_px: float = 1.5, max_ratio_error: float = 0.04,
+                max_centroids: int = 16) -> numpy.typing.NDArray[numpy.float64] | None: ...
+def calibrate_wand(initial: collections.abc.Sequence[FixedCamera], wand: WandModel,
+                   frames: numpy.typing.ArrayLike, cameras: numpy.typing.ArrayLike,
+                   pixels: numpy.typing.ArrayLike, options: WandCalibrationOptions = ...,
+                   progress: collections.abc.Callable[[int, int, float], None] | None = None
+                   ) -> WandCalibrationSummary: ...
+def triangulate_static_markers(cameras: collections.abc.Sequence[FixedCamera],
+                               centroids: collections.abc.Sequence[numpy.typing.ArrayLike],
+                               max_px: float = 2.0, min_views: int = 3, merge_mm: float = 5.0
+                               ) -> numpy.typing.NDArray[numpy.float64]: ...
+def align_floor_frame(model_in_world: numpy.typing.ArrayLike, measured: numpy.typing.ArrayLike,
+                      max_rms_mm: float = 5.0) -> FloorAlignment: ...
+def apply_world_frame(rotation: numpy.typing.ArrayLike, translation: numpy.typing.ArrayLike,
+                      cameras: collections.abc.Sequence[FixedCamera]) -> list[FixedCamera]: ...
+def check_bump(saved: collections.abc.Sequence[FixedCamera], wand: WandModel,
+               frames: numpy.typing.ArrayLike, cameras: numpy.typing.ArrayLike,
+               pixels: numpy.typing.ArrayLike, max_displacement_px: float = 0.2,
+               min_sightings: int = 10) -> BumpSummary: ...
+def simulate_wand_scene(num_cameras: int = 4, num_frames: int = 300, noise_px: float = 0.1,
+                        seed: int = 1) -> dict[str, typing.Any]: ...

@@ -1,8 +1,23 @@
-"""``ptmocap calibrate pantilt``: calibrate pan-tilt cameras from an observation CSV.
+"""``ptmocap calibrate pantilt|wand|bump-check``: calibrate cameras.
+
+``pantilt`` calibrates pan-tilt cameras from an observation CSV:
 
     ptmocap calibrate pantilt --observations obs.csv --init studio.yaml --camera cam0 \
         -o calibrated.yaml
     ptmocap calibrate pantilt --observations obs.csv --init studio.yaml --all -o calibrated.yaml
+
+``wand`` calibrates fixed cameras (or heads held at one orientation) from a wand wave and an
+L-frame on the floor, both centroid files (:mod:`ptmocap.reconstruct`'s format), or renders both
+with the simulated studio first (``--simulate``)::
+
+    ptmocap calibrate wand --wave wave.jsonl --floor floor.jsonl -o wand_cal.json --plots out/
+    ptmocap calibrate wand --simulate -o wand_cal.json
+
+``bump-check`` compares a short new wave with a saved wand calibration and names the cameras
+that moved (exit status 3 when one did)::
+
+    ptmocap calibrate bump-check --calibration wand_cal.json --wave new_wave.jsonl
+    ptmocap calibrate bump-check --calibration wand_cal.json --simulate --move cam2
 
 The observation format is documented in :mod:`ptmocap.calib.observations` and
 docs/calibration.md. The output YAML is written only when every solve succeeded (temporary file
@@ -15,7 +30,9 @@ import argparse
 import sys
 from pathlib import Path
 
-__all__ = ["register", "run_pantilt"]
+import numpy as np
+
+__all__ = ["register", "run_bump_check", "run_pantilt", "run_wand"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,6 +64,47 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--report", help="write the text report here too (default: print only)")
     q.add_argument("--plots", help="folder for convergence.png and residuals_<camera>.png")
     q.set_defaults(func=run_pantilt)
+
+    w = csub.add_parser("wand", help="wand + L-frame calibration of fixed cameras (Ceres)")
+    src = w.add_mutually_exclusive_group(required=True)
+    src.add_argument("--wave", help="centroid file (.jsonl) of the wand wave")
+    src.add_argument("--simulate", action="store_true",
+                     help="render the wave and the L-frame with the simulated studio first")
+    w.add_argument("--floor", help="centroid file of the L-frame lying still on the floor "
+                   "(required with --wave; without it the world is the reference camera's frame "
+                   "only if --no-floor is given)")
+    w.add_argument("--no-floor", action="store_true", help="no L-frame: world = reference camera")
+    w.add_argument("--init", help="studio YAML with the cameras' nominal intrinsics "
+                   "(default: the packaged studio)")
+    w.add_argument("--wand", default=None, help="marker offsets along the wand, mm "
+                   "(default 0,60,200,300,500)")
+    w.add_argument("--floor-frame", default=None, help="L-frame marker centres in the world, mm, "
+                   "'x,y,z;x,y,z;...' (default: 0,0,7;500,0,7;1000,0,7;0,800,7)")
+    w.add_argument("--wave-s", type=float, default=60.0, help="--simulate: wave length, s")
+    w.add_argument("--every", type=int, default=5, help="use every n-th frame of the wave")
+    w.add_argument("--write-centroids", metavar="DIR",
+                   help="--simulate: also write wave.jsonl and floor.jsonl here")
+    w.add_argument("-o", "--output", required=True, help="wand calibration (JSON) to write")
+    w.add_argument("--report", help="write the text report here too")
+    w.add_argument("--plots", help="folder for coverage.png and convergence.png")
+    w.add_argument("--no-progress", action="store_true", help="no progress bars")
+    w.set_defaults(func=run_wand)
+
+    b = csub.add_parser("bump-check", help="compare a new wand wave with a saved calibration")
+    b.add_argument("--calibration", required=True, help="wand calibration JSON (calibrate wand)")
+    bsrc = b.add_mutually_exclusive_group(required=True)
+    bsrc.add_argument("--wave", help="centroid file of the new, short wave")
+    bsrc.add_argument("--simulate", action="store_true",
+                      help="render a new wave with the simulated studio (see --move)")
+    b.add_argument("--init", help="--simulate: studio YAML (default: the packaged studio)")
+    b.add_argument("--move", metavar="CAMERA", help="--simulate: knock this camera first")
+    b.add_argument("--move-mm", type=float, default=2.0, help="--move: sideways shift, mm")
+    b.add_argument("--move-deg", type=float, default=0.1, help="--move: turn about z, deg")
+    b.add_argument("--wave-s", type=float, default=10.0, help="--simulate: wave length, s")
+    b.add_argument("--every", type=int, default=5, help="use every n-th frame of the wave")
+    b.add_argument("--max-shift-px", type=float, default=0.2,
+                   help="a camera whose image of the wave shifts more than this moved, px")
+    b.set_defaults(func=run_bump_check)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -98,3 +156,111 @@ def run_pantilt(args: argparse.Namespace) -> int:
     write_calibrated_config(cfg, run, args.output, force=args.force)
     print(f"wrote {args.output}")
     return 0
+
+
+def _bar(enabled: bool, total: int | None, desc: str, unit: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit=unit, disable=not enabled, file=sys.stderr,
+                leave=False, dynamic_ncols=True)
+
+
+def run_wand(args: argparse.Namespace) -> int:
+    from ..calib import CalibrationError
+    from ..calib import wand as W
+    from ..config import load_studio_config
+    from ..io.atomic import check_output_folder
+    from ..reconstruct import read_centroids, write_centroids
+
+    check_output_folder(args.output)
+    if args.report:
+        check_output_folder(args.report)
+    if args.wave and not args.floor and not args.no_floor:
+        raise CalibrationError("calibrate wand: --floor (the L-frame's centroid file) is needed "
+                               "to set the world; give --no-floor to skip it")
+    if args.every < 1:
+        raise CalibrationError(f"calibrate wand: --every must be >= 1, got {args.every}")
+    try:
+        wand = W.parse_wand(args.wand or W.DEFAULT_WAND_MM)
+        floor_model = (W.parse_floor_frame(args.floor_frame) if args.floor_frame
+                       else np.asarray(W.DEFAULT_FLOOR_FRAME_MM) + [0.0, 0.0, 7.0])
+    except ValueError as e:
+        raise CalibrationError(str(e)) from None
+    cfg = load_studio_config(args.init)
+    show = not args.no_progress
+    noise_floor = None
+    if args.simulate:
+        from ..calib import wand_sim as WS
+
+        n = int(args.wave_s * cfg.frame_rate_hz) // args.every + 1
+        with _bar(show, n, "rendering the wave", "frame") as bar:
+            wave = WS.film_wave(cfg, args.wave_s, args.every, wand.offsets_mm,
+                                progress=lambda k, total: bar.update(1))
+        frames, rate = wave.frames, cfg.frame_rate_hz
+        noise_floor = wave.noise_floor_px
+        floor_frames, _ = WS.film_floor_frame(cfg, floor_model - [0.0, 0.0, 7.0])
+        if args.write_centroids:
+            d = Path(args.write_centroids)
+            d.mkdir(parents=True, exist_ok=True)
+            write_centroids(d / "wave.jsonl", frames, rate)
+            write_centroids(d / "floor.jsonl", floor_frames, rate)
+    else:
+        _, frames = read_centroids(args.wave)
+        floor_frames = read_centroids(args.floor)[1] if args.floor else []
+    seen = {ob.camera for f in frames for ob in f.cameras}
+    cams = [c for c in cfg.cameras if c.id in seen]
+    if len(cams) < 2:
+        raise CalibrationError(f"calibrate wand: the wave has {len(cams)} of the config's cameras "
+                               f"({[c.id for c in cfg.cameras]}); at least 2 are needed")
+    ids = [c.id for c in cams]
+    sightings = W.find_sightings(frames, ids, wand)
+    init = W.initial_cameras(ids, [c.intrinsics.to_core() for c in cams])
+    with _bar(show, None, "bundle adjustment", "it") as bar:
+        def progress(stage: int, it: int, cost: float) -> None:
+            bar.update(1)
+            bar.set_postfix(stage=("coarse", "fine")[stage], cost=f"{cost:.4g}")
+
+        cal = W.calibrate_wand(init, wand, sightings, progress=progress if show else None)
+    if floor_frames:
+        W.set_world_from_floor(cal, W.floor_centroids(floor_frames, ids), floor_model)
+    report = W.format_wand_report(cal, noise_floor)
+    print(report, end="")
+    if args.report:
+        Path(args.report).write_text(report, encoding="utf-8")
+    if args.plots:
+        from ..calib.wand_plots import plot_coverage, plot_wand_convergence
+
+        d = Path(args.plots)
+        d.mkdir(parents=True, exist_ok=True)
+        plot_coverage(cal, d / "coverage.png")
+        plot_wand_convergence(cal, d / "convergence.png")
+        print(f"plots: {d / 'coverage.png'}, {d / 'convergence.png'}")
+    W.save_wand_calibration(cal, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def run_bump_check(args: argparse.Namespace) -> int:
+    from ..calib import CalibrationError
+    from ..calib import wand as W
+    from ..reconstruct import read_centroids
+
+    saved, wand = W.load_wand_calibration(args.calibration)
+    ids = [c.id for c in saved]
+    if args.simulate:
+        from ..calib import wand_sim as WS
+        from ..config import load_studio_config
+
+        cfg = load_studio_config(args.init)
+        if args.move:
+            if args.move not in [c.id for c in cfg.cameras]:
+                raise CalibrationError(f"bump-check --move: no camera '{args.move}' "
+                                       f"(cameras: {[c.id for c in cfg.cameras]})")
+            cfg = WS.moved_config(cfg, args.move, (args.move_mm, 0.0, 0.0),
+                                  (0.0, 0.0, args.move_deg))
+        frames = WS.film_wave(cfg, args.wave_s, args.every, wand.offsets_mm, seed=7).frames
+    else:
+        _, frames = read_centroids(args.wave)
+    b = W.check_bump(saved, wand, W.find_sightings(frames, ids, wand), args.max_shift_px)
+    print(W.format_bump_report(b, args.max_shift_px), end="")
+    return 3 if b.moved else 0
