@@ -10,6 +10,7 @@ void BindSim(pybind11::module_& m);
 void BindExtract(pybind11::module_& m);
 void BindReconstruct(pybind11::module_& m);
 void BindLabel(pybind11::module_& m);
+void BindSkeleton(pybind11::module_& m);
 void BindCalib(pybind11::module_& m);
 void BindHw(pybind11::module_& m);
 void BindStream(pybind11::module_& m);

@@ -24,6 +24,9 @@ PYBIND11_MODULE(_core, m) {
 #ifdef PTM_HAVE_LABEL
   ptm::bindings::BindLabel(m);
 #endif
+#ifdef PTM_HAVE_SKELETON
+  ptm::bindings::BindSkeleton(m);
+#endif
 #ifdef PTM_HAVE_CALIB
   ptm::bindings::BindCalib(m);
 #endif
