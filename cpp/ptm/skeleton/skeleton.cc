@@ -301,6 +301,11 @@ Skeleton BuildSkeleton(const label::BodyModel& model, const SkeletonOptions& opt
       const Eigen::Vector3d to = children[bi].empty() ? centroid : distal;
       y = b.joint_in_part - to;
       if (y.norm() < 1e-6) y = Eigen::Vector3d::UnitZ();
+      // Superior, like the parent's Y in the mean pose: a trunk above the pelvis points from its
+      // proximal joint to its distal one, a hanging limb the other way.
+      const Eigen::Vector3d parent_y =
+          b.mean_parent_from_part.transpose() * sk.bones[b.parent].part_from_segment.col(1);
+      if (y.dot(parent_y) < 0) y = -y;
     }
     y.normalize();
     // Z: candidates in order of preference.

@@ -6,7 +6,8 @@
 // fit solved by SCoRE (Ehrig et al. 2006): a point fixed in both part frames. Each bone carries a
 // segment frame fixed in its part (docs/skeleton.md, "Segment frames"), ISB-like: origin at the
 // proximal joint centre, Y along the segment from the distal joint (or the markers' centroid, for
-// a leaf) to the proximal one, Z lateral: the hinge axis where a joint is 1-DOF (SARA, Ehrig et
+// a leaf) to the proximal one, or the reverse where that agrees better with the parent's Y in the
+// mean pose (superior: a trunk above the pelvis), Z lateral: the hinge axis where a joint is 1-DOF (SARA, Ehrig et
 // al. 2007), else the parent's Z carried by the link's mean relative rotation, X = Y x Z. Bone
 // lengths (distance between a bone's joint centres) are fixed per subject by the model.
 //
@@ -116,8 +117,8 @@ struct SkeletonOptions {
   // Hinge axes by child part name (the link's other part is its parent in the tree); the axis in
   // the link's part_a / part_b frames as fitted (FitHingeAxis on that link's two parts).
   std::vector<std::pair<std::string, HingeAxis>> hinges;
-  // A fitted axis is a hinge when its ratio is at most this (docs/skeleton.md).
-  double hinge_max_ratio = 0.25;
+  // A given axis is used only when its SARA ratio is at most this (1: every given axis).
+  double hinge_max_ratio = 1.0;
   std::string default_sequence = "ZXY";
   std::vector<std::pair<std::string, std::string>> sequences;  // bone name -> sequence
 };
