@@ -1,0 +1,225 @@
+"""Skeleton, joint angles, BVH and .mot export (docs/skeleton.md) on the real walking2 take."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import DATA
+from ptmocap import _core
+from ptmocap.cli import main
+from ptmocap.io import read_take
+from ptmocap.model_fit import fit_model, load_segments
+from ptmocap.skeleton import (
+    Skeleton,
+    angle_names,
+    default_sequence,
+    part_poses,
+    skeleton_from_markers,
+)
+from scipy.spatial.transform import Rotation
+
+TAKE = DATA / "opensim-core_walking2.c3d"
+SEGMENTS = DATA / "segments" / "opensim-core_walking2.yaml"
+
+
+@pytest.fixture(scope="module")
+def walking2():
+    take = read_take(TAKE)
+    pts = take.points.copy()
+    pts[np.all(pts == 0.0, axis=2)] = np.nan
+    model, _ = fit_model(load_segments(SEGMENTS), pts, take.labels)
+    return model, pts, take
+
+
+@pytest.fixture(scope="module")
+def motion(walking2):
+    model, pts, take = walking2
+    return skeleton_from_markers(model, pts, take.labels, take.rate)
+
+
+@pytest.fixture(scope="module")
+def model_yaml(walking2, tmp_path_factory):
+    path = tmp_path_factory.mktemp("skeleton") / "walking2.yaml"
+    walking2[0].save(path)
+    return path
+
+
+class TestAngles:
+    @pytest.mark.parametrize("seq", ["ZXY", "YXY", "XYZ", "ZYX", "XZX", "YZX"])
+    def test_matches_scipy_intrinsic_sequence(self, seq):
+        rng = np.random.default_rng(1)
+        for _ in range(50):
+            q = rng.uniform(-3.0, 3.0, 3)
+            q[1] = rng.uniform(0.1, 3.0) if seq[0] == seq[2] else rng.uniform(-1.5, 1.5)
+            r = Rotation.from_euler(seq, q).as_matrix()  # upper case: intrinsic
+            got, gimbal = _core.decompose_angles(r, seq)
+            assert not gimbal
+            np.testing.assert_allclose(got, q, atol=1e-9)
+            np.testing.assert_allclose(_core.compose_angles(q, seq), r, atol=1e-12)
+
+    def test_continuous_across_180(self):
+        prev = None
+        out = []
+        for a in np.radians(np.arange(150.0, 230.0, 5.0)):
+            r = Rotation.from_euler("ZXY", [a, 0.1, -0.2]).as_matrix()
+            prev, _ = _core.decompose_angles(r, "ZXY", prev)
+            out.append(prev[0])
+        assert np.all(np.diff(out) > 0) and np.degrees(out[-1]) == pytest.approx(225.0)
+
+    def test_bad_sequence_is_an_error(self):
+        with pytest.raises(ValueError, match="rotation sequence 'ZZX'"):
+            _core.decompose_angles(np.eye(3), "ZZX")
+
+    def test_names(self):
+        assert default_sequence("rupperarm") == "YXY" and default_sequence("lthigh") == "ZXY"
+        assert angle_names("pelvis", "ZXY", root=True) == [
+            "pelvis_tilt",
+            "pelvis_list",
+            "pelvis_rotation",
+        ]
+        assert angle_names("lshank", "ZXY")[0] == "lshank_flexion"
+
+
+class TestSkeleton:
+    def test_tree_hinges_and_lengths(self, motion):
+        sk = motion.skeleton
+        assert sk.bone_names[0] == "pelvis"
+        parents = {b.name: b.parent for b in sk.bones}
+        assert (
+            parents["lshank"] == "lthigh"
+            and parents["lfoot"] == "lshank"
+            and parents["head"] == "trunk"
+        )
+        assert sk.hinge_bones == ["lshank", "rshank"]
+        lengths = {b.name: b.length_mm for b in sk.bones}
+        # An adult's thigh and shank (hip-knee, knee-ankle joint centres), mm.
+        for bone in ("lthigh", "rthigh", "lshank", "rshank"):
+            assert 350 < lengths[bone] < 550, (bone, lengths[bone])
+
+    def test_knee_flexes_through_gait(self, motion):
+        k = motion.skeleton.bone_names.index("lshank")
+        flex = motion.angles_deg[:, k, 0]
+        flex = flex[np.isfinite(flex)]
+        # Walking: the knee flexes some 60 degrees in swing and its angle never jumps (the largest
+        # step, 7 degrees at frame 615, is a glitch of the take's own shank markers).
+        assert 45 < np.ptp(flex) < 90
+        assert np.abs(np.diff(flex)).max() < 10
+
+    def test_missing_shank_gets_estimated_angles(self, walking2, motion):
+        model, pts, take = walking2
+        names = motion.skeleton.bone_names
+        k = names.index("lshank")
+        gap = np.arange(530, 590)  # 0.24 s of swing, every part found in the take
+        assert motion.valid[gap].all() and not motion.estimated[gap].any()
+        lost = pts.copy()
+        lost[np.ix_(gap, [take.labels.index(m) for m in model.parts["lshank"].markers])] = np.nan
+        est = skeleton_from_markers(model, lost, take.labels, take.rate)
+        assert est.valid[gap, k].all() and est.estimated[gap, k].all()
+        assert not est.estimated[gap][:, [names.index("lthigh"), names.index("lfoot")]].any()
+        flexion_err = np.abs(est.angles_deg[gap, k, 0] - motion.angles_deg[gap, k, 0])
+        assert flexion_err.max() < 5.0, flexion_err.max()
+
+    def test_unlabeled_take_is_a_clear_error(self, walking2):
+        model = walking2[0]
+        with pytest.raises(Exception, match="not in the take"):
+            part_poses(model, np.zeros((3, 2, 3)), ["A", "B"])
+
+    def test_unknown_root_is_a_config_error(self, walking2):
+        with pytest.raises(Exception, match="no part 'nose'"):
+            Skeleton.build(walking2[0], root="nose")
+
+
+class TestExport:
+    def test_bvh_round_trip_through_bvhio(self, motion, tmp_path):
+        bvhio = pytest.importorskip("bvhio")
+        from ptmocap.io.bvh import write_bvh
+
+        path = tmp_path / "walking2.bvh"
+        write_bvh(path, motion)
+        root = bvhio.readAsHierarchy(str(path))
+        sk = motion.skeleton
+        lab = sk.world_from_lab
+        joints = {j.Name: j for j, _, _ in root.layout()}
+        assert set(sk.bone_names) <= set(joints)
+        checked, worst = 0, 0.0
+        for f in range(0, motion.num_frames, 7):
+            root.loadPose(f)
+            for k, name in enumerate(sk.bone_names):
+                if not motion.valid[f, k]:
+                    continue
+                got = np.array(list(joints[name].PositionWorld))
+                worst = max(worst, float(np.abs(got - lab.T @ motion.joints_mm[f, k]).max()))
+                checked += 1
+        assert checked > 500 and worst < 1.0, worst
+
+    def test_bvh_structure_through_bvh_parser(self, motion, tmp_path):
+        bvh = pytest.importorskip("bvh")
+        from ptmocap.io.bvh import write_bvh
+
+        path = tmp_path / "walking2.bvh"
+        write_bvh(path, motion)
+        mocap = bvh.Bvh(path.read_text())
+        assert mocap.nframes == motion.num_frames
+        assert mocap.frame_time == pytest.approx(1.0 / motion.rate_hz)
+        assert set(mocap.get_joints_names()) == set(motion.skeleton.bone_names)
+        assert mocap.joint_parent("lshank").name == "lthigh"
+        # The knee in the thigh's segment frame: straight down its Y axis, the thigh's length.
+        thigh = {b.name: b for b in motion.skeleton.bones}["lthigh"]
+        np.testing.assert_allclose(
+            mocap.joint_offset("lshank"), [0.0, -thigh.length_mm, 0.0], atol=1e-5
+        )
+
+    def test_mot_header_and_values(self, motion, tmp_path):
+        from ptmocap.io.mot import motion_table, read_mot, write_mot
+
+        path = tmp_path / "walking2.mot"
+        t, names, values = motion_table(motion)
+        write_mot(path, t, names, values)
+        text = path.read_text().splitlines()
+        assert text[:5] == [
+            "Coordinates",
+            "version=1",
+            f"nRows={motion.num_frames}",
+            f"nColumns={len(names) + 1}",
+            "inDegrees=yes",
+        ]
+        header, cols, data = read_mot(path)
+        assert cols == ["time", *names] and data.shape == (motion.num_frames, len(names) + 1)
+        np.testing.assert_allclose(data[:, 1:], values, atol=1e-8, equal_nan=True)
+        osim = pytest.importorskip("opensim")
+        table = osim.TimeSeriesTable(str(path))
+        assert table.getNumRows() == motion.num_frames
+        assert list(table.getColumnLabels()) == names
+        k = names.index("lshank_flexion")
+        row = int(np.flatnonzero(np.isfinite(values[:, k]))[0])
+        assert table.getDependentColumn("lshank_flexion")[row] == pytest.approx(
+            values[row, k], abs=1e-7
+        )
+
+
+class TestCommand:
+    def test_writes_bvh_and_mot(self, model_yaml, tmp_path, capsys):
+        for out in ("w.bvh", "w.mot"):
+            assert (
+                main(["skeleton", str(TAKE), "--model", str(model_yaml), "-o", str(tmp_path / out)])
+                == 0
+            )
+            assert (tmp_path / out).stat().st_size > 10000
+        assert "hinges lshank, rshank" in capsys.readouterr().out
+
+    @pytest.mark.parametrize(
+        "extra, message",
+        [
+            (["-o", "{tmp}/w.csv"], "unknown output type '.csv'"),
+            (["-o", "{tmp}/w.bvh", "--root", "nose"], "no part 'nose'"),
+            (["-o", "{tmp}/w.bvh", "--hinge", "pelvis"], "no non-root bone 'pelvis'"),
+            (["-o", "{tmp}/w.bvh", "--sequence", "lthigh=ZZX"], "rotation sequence 'ZZX'"),
+        ],
+    )
+    def test_bad_input_is_one_line(self, model_yaml, tmp_path, capsys, extra, message):
+        argv = ["skeleton", str(TAKE), "--model", str(model_yaml)] + [
+            a.format(tmp=tmp_path) for a in extra
+        ]
+        assert main(argv) == 1
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
