@@ -1,6 +1,6 @@
 # label: distance table, polyhedra search, labeling element model (Kurihara et al. 2002, sec. 3).
 ptm_add_library(label
-  SRCS body_model.cc distance_table.cc rigid_fit.cc part_search.cc compile_body.cc body_search.cc labeler.cc adapt.cc
+  SRCS body_model.cc distance_table.cc rigid_fit.cc part_search.cc compile_body.cc body_search.cc body_evidence.cc body_ambiguity.cc body_reference.cc labeler.cc labeler_temporal.cc labeler_fill.cc adapt.cc
        pose_prior.cc thread_pool.cc scenes.cc
   DEPS Eigen3::Eigen Threads::Threads)
 # sqrt without errno lets the distance table loop vectorise; no other fast-math flag.
