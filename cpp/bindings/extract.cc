@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/extract/extract.h"
 
 namespace py = pybind11;
@@ -105,32 +106,37 @@ void BindExtract(py::module_& m) {
       .value("FIXED", ExtractOptions::ThresholdMode::kFixed)
       .value("ADAPTIVE", ExtractOptions::ThresholdMode::kAdaptive);
 
-  py::class_<ExtractOptions>(m, "ExtractOptions")
-      .def(py::init<>())
-      .def_readwrite("threshold_mode", &ExtractOptions::threshold_mode)
-      .def_readwrite("threshold_dn", &ExtractOptions::threshold_dn)
-      .def_readwrite("background_dn", &ExtractOptions::background_dn)
-      .def_readwrite("threshold_k_sigma", &ExtractOptions::threshold_k_sigma)
-      .def_readwrite("min_contrast_dn", &ExtractOptions::min_contrast_dn)
-      .def_readwrite("background_smoothing", &ExtractOptions::background_smoothing)
-      .def_readwrite("threshold_from_previous_frame", &ExtractOptions::threshold_from_previous_frame)
-      .def_readwrite("background_row_step", &ExtractOptions::background_row_step)
-      .def_readwrite("background_col_step", &ExtractOptions::background_col_step)
-      .def_readwrite("min_area_px", &ExtractOptions::min_area_px)
-      .def_readwrite("max_area_px", &ExtractOptions::max_area_px)
-      .def_readwrite("max_elongation", &ExtractOptions::max_elongation)
-      .def_readwrite("merged_elongation", &ExtractOptions::merged_elongation)
-      .def_readwrite("merged_min_area_px", &ExtractOptions::merged_min_area_px)
-      .def_readwrite("merged_fill", &ExtractOptions::merged_fill)
-      .def_readwrite("split_merged", &ExtractOptions::split_merged)
-      .def_readwrite("saturation_dn", &ExtractOptions::saturation_dn)
-      .def_readwrite("centroid_margin_px", &ExtractOptions::centroid_margin_px)
-      .def_readwrite("max_blobs", &ExtractOptions::max_blobs)
-      .def("check", [](const ExtractOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+  using Mode = ExtractOptions::ThresholdMode;
+  BindOptions<ExtractOptions>(m, "ExtractOptions", "Marker extraction: threshold, blob filters, centroids",
+                              CheckWhy<ExtractOptions>)
+      .field("threshold_mode", &ExtractOptions::threshold_mode, "how the threshold is chosen",
+             {{"fixed", Mode::kFixed}, {"adaptive", Mode::kAdaptive}})
+      .field("threshold_dn", &ExtractOptions::threshold_dn, "fixed mode: pixels >= this are bright, DN (1..255)")
+      .field("background_dn", &ExtractOptions::background_dn,
+             "fixed mode: background subtracted in the centroid, DN; < 0 = estimated per frame")
+      .field("threshold_k_sigma", &ExtractOptions::threshold_k_sigma,
+             "adaptive mode: threshold = background + max(k_sigma * noise, min_contrast_dn)")
+      .field("min_contrast_dn", &ExtractOptions::min_contrast_dn, "adaptive mode: least threshold - background, DN")
+      .field("background_smoothing", &ExtractOptions::background_smoothing,
+             "adaptive mode: weight of the new frame in the running background (1 = this frame)")
+      .field("threshold_from_previous_frame", &ExtractOptions::threshold_from_previous_frame,
+             "adaptive mode: threshold from the frames before (one pass over the image)")
+      .field("background_row_step", &ExtractOptions::background_row_step, "background histogram row step, px")
+      .field("background_col_step", &ExtractOptions::background_col_step, "background histogram column step, px")
+      .field("min_area_px", &ExtractOptions::min_area_px, "blobs with fewer bright pixels are dropped")
+      .field("max_area_px", &ExtractOptions::max_area_px, "blobs with more bright pixels are dropped")
+      .field("max_elongation", &ExtractOptions::max_elongation,
+             "blobs (after any split) more elongated than this are dropped")
+      .field("merged_elongation", &ExtractOptions::merged_elongation,
+             "blobs of >= merged_min_area_px more elongated than this are flagged merged")
+      .field("merged_min_area_px", &ExtractOptions::merged_min_area_px, "least area of a merged blob, px")
+      .field("merged_fill", &ExtractOptions::merged_fill,
+             "blobs filling less than this share of their moment ellipse are flagged merged")
+      .field("split_merged", &ExtractOptions::split_merged, "split merged blobs with two peaks at the valley")
+      .field("saturation_dn", &ExtractOptions::saturation_dn, "pixels at or above this are saturated, DN")
+      .field("centroid_margin_px", &ExtractOptions::centroid_margin_px,
+             "the centroid window is the bounding box grown by this, px")
+      .field("max_blobs", &ExtractOptions::max_blobs, "at most this many blobs per frame (first in raster order)");
 
   m.attr("BLOB_TOUCHES_BORDER") = static_cast<uint32_t>(kBlobTouchesBorder);
   m.attr("BLOB_SATURATED") = static_cast<uint32_t>(kBlobSaturated);

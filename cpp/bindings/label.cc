@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/label/labeler.h"
 #include "ptm/label/scenes.h"
 
@@ -139,44 +140,78 @@ void BindLabel(py::module_& m) {
   py::enum_<label::Method>(m, "LabelMethod")
       .value("FAST", label::Method::kFast)
       .value("REFERENCE", label::Method::kReference);
-  py::class_<label::LabelerOptions>(m, "LabelerOptions")
-      .def(py::init<>())
-      .def_readwrite("num_threads", &label::LabelerOptions::num_threads)
-      .def_readwrite("method", &label::LabelerOptions::method)
-      .def_readwrite("max_triangles", &label::LabelerOptions::max_triangles)
-      .def_readwrite("max_candidates", &label::LabelerOptions::max_candidates)
-      .def_readwrite("min_found", &label::LabelerOptions::min_found)
-      .def_readwrite("confirm_factor", &label::LabelerOptions::confirm_factor)
-      .def_readwrite("all_triangles", &label::LabelerOptions::all_triangles)
-      .def_readwrite("share_searches", &label::LabelerOptions::share_searches)
-      .def_readwrite("track_radius_mm", &label::LabelerOptions::track_radius_mm)
-      .def_readwrite("track_tolerance_factor", &label::LabelerOptions::track_tolerance_factor)
-      .def_readwrite("max_nodes", &label::LabelerOptions::max_nodes)
-      .def_readwrite("use_prior", &label::LabelerOptions::use_prior)
-      .def_readwrite("prior_chunk", &label::LabelerOptions::prior_chunk)
-      .def_readwrite("bidirectional", &label::LabelerOptions::bidirectional)
-      .def_readwrite("extra_min_bands", &label::LabelerOptions::extra_min_bands)
-      .def_readwrite("ambiguity_margin", &label::LabelerOptions::ambiguity_margin)
-      .def_readwrite("isolated_min_found", &label::LabelerOptions::isolated_min_found)
-      .def_readwrite("isolated_max_rms", &label::LabelerOptions::isolated_max_rms)
-      .def_readwrite("parallel_min_us", &label::LabelerOptions::parallel_min_us)
-      .def_readwrite("pool_spin_us", &label::LabelerOptions::pool_spin_us)
-      .def_readwrite("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm)
-      .def_readwrite("isolated_supported_max_rms_mm", &label::LabelerOptions::isolated_supported_max_rms_mm)
-      .def_readwrite("partial_neighbours", &label::LabelerOptions::partial_neighbours)
-      .def_readwrite("partial_at_joints", &label::LabelerOptions::partial_at_joints)
-      .def_readwrite("continuity_across_parts", &label::LabelerOptions::continuity_across_parts)
-      .def_readwrite("chain_evidence", &label::LabelerOptions::chain_evidence)
-      .def_readwrite("widen_factor", &label::LabelerOptions::widen_factor)
-      .def_readwrite("continuity", &label::LabelerOptions::continuity)
-      .def_readwrite("continuity_anchored", &label::LabelerOptions::continuity_anchored)
-      .def_readwrite("predict_motion", &label::LabelerOptions::predict_motion)
-      .def_readwrite("track_coast_frames", &label::LabelerOptions::track_coast_frames)
-      .def_readwrite("continuity_coast_frames", &label::LabelerOptions::continuity_coast_frames)
-      .def_readwrite("pose_prior_weight", &label::LabelerOptions::pose_prior_weight)
-      .def_readwrite("adapt_frames", &label::LabelerOptions::adapt_frames)
-      .def_readwrite("adapt_part_factor", &label::LabelerOptions::adapt_part_factor)
-      .def("check", &label::LabelerOptions::Check);
+  BindOptions<label::LabelerOptions>(m, "LabelerOptions", "Labeler: polyhedra search, temporal prior, decisions",
+                                     CheckWhy<label::LabelerOptions>)
+      .field("num_threads", &label::LabelerOptions::num_threads,
+             "pool size including the calling thread; <= 0: hardware concurrency")
+      .field("parallel_min_us", &label::LabelerOptions::parallel_min_us,
+             "part searches go to the pool only while recent frames take this long, us (0: always)")
+      .field("pool_spin_us", &label::LabelerOptions::pool_spin_us,
+             "pool workers spin this long after a parallel loop before sleeping, us")
+      .field("method", &label::LabelerOptions::method, "search algorithm",
+             {{"fast", label::Method::kFast}, {"reference", label::Method::kReference}})
+      .field("max_triangles", &label::LabelerOptions::max_triangles,
+             "triangles ranked per part (most distinctive first); 0 = all")
+      .field("max_candidates", &label::LabelerOptions::max_candidates,
+             "candidates kept per part and frame")
+      .field("min_found", &label::LabelerOptions::min_found,
+             "observed vertices a part candidate needs (>= 3)")
+      .field("confirm_factor", &label::LabelerOptions::confirm_factor,
+             "eq. 1 confirmation radius, in part tolerances")
+      .field("all_triangles", &label::LabelerOptions::all_triangles,
+             "search every ranked triangle even when a part was found complete")
+      .field("share_searches", &label::LabelerOptions::share_searches,
+             "fast method: parts with identical rigid models are searched once")
+      .field("max_nodes", &label::LabelerOptions::max_nodes,
+             "work budget per frame in search nodes; 0: the method's default")
+      .field("use_prior", &label::LabelerOptions::use_prior,
+             "LabelBatch: the previous frame's result is a temporal prior")
+      .field("track_radius_mm", &label::LabelerOptions::track_radius_mm,
+             "temporal prior: vertices are looked up within this radius of the previous pose, mm")
+      .field("track_tolerance_factor", &label::LabelerOptions::track_tolerance_factor,
+             "temporal prior: re-confirmation tolerances, in search tolerances")
+      .field("predict_motion", &label::LabelerOptions::predict_motion,
+             "temporal prior: look for a part where its motion carries it (constant velocity)")
+      .field("track_coast_frames", &label::LabelerOptions::track_coast_frames,
+             "temporal prior: a part lost this many frames is still looked for near its prediction")
+      .field("prior_chunk", &label::LabelerOptions::prior_chunk,
+             "LabelBatch with use_prior: the prior restarts every this many frames")
+      .field("bidirectional", &label::LabelerOptions::bidirectional,
+             "LabelBatch with use_prior: label each chunk forward and backward and merge (offline)")
+      .field("extra_min_bands", &label::LabelerOptions::extra_min_bands,
+             "extras need this many of their bands checkable")
+      .field("ambiguity_margin", &label::LabelerOptions::ambiguity_margin,
+             "a rival within this margin (rms / tolerance) leaves a part unlabeled; < 0: off")
+      .field("isolated_min_found", &label::LabelerOptions::isolated_min_found,
+             "an isolated part stays unlabeled unless it has this many observed markers")
+      .field("isolated_max_rms", &label::LabelerOptions::isolated_max_rms,
+             "a lone triangle stays unlabeled unless its rms is at most this share of the tolerance")
+      .field("isolated_max_rms_mm", &label::LabelerOptions::isolated_max_rms_mm,
+             "... and at most this many mm")
+      .field("isolated_supported_max_rms_mm", &label::LabelerOptions::isolated_supported_max_rms_mm,
+             "... or this many mm with a partly seen neighbour")
+      .field("partial_neighbours", &label::LabelerOptions::partial_neighbours,
+             "an isolated part with a partly seen neighbour wins ties with rivals without one")
+      .field("partial_at_joints", &label::LabelerOptions::partial_at_joints,
+             "the partial evidence must also lie where the link's joints put its markers")
+      .field("chain_evidence", &label::LabelerOptions::chain_evidence,
+             "a neighbour with one marker jointed to a found part supports an isolated part")
+      .field("continuity", &label::LabelerOptions::continuity,
+             "temporal prior: an ambiguous part takes a recent frame's unambiguous mapping")
+      .field("continuity_anchored", &label::LabelerOptions::continuity_anchored,
+             "... only from a corroborated label")
+      .field("continuity_coast_frames", &label::LabelerOptions::continuity_coast_frames,
+             "frames continuity remembers a part's last unambiguous labels")
+      .field("continuity_across_parts", &label::LabelerOptions::continuity_across_parts,
+             "continuity may hand ambiguous points to the part a recent frame gave them to")
+      .field("widen_factor", &label::LabelerOptions::widen_factor,
+             "a linked part left out is searched again with tolerances times this (1: never)")
+      .field("adapt_frames", &label::LabelerOptions::adapt_frames,
+             "online adaptation of link bands and joints, forgetting over this many frames (0: off)")
+      .field("adapt_part_factor", &label::LabelerOptions::adapt_part_factor,
+             "... and of the parts' own tolerances up to this many times the fit's (1: fixed)")
+      .field("pose_prior_weight", &label::LabelerOptions::pose_prior_weight,
+             "weight of the fitted pose priors in the candidate score, per nat (0: ignored)");
 
   py::class_<label::PartResult>(m, "PartResult")
       .def_readonly("found", &label::PartResult::found)

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/reconstruct/encoder.h"
 #include "ptm/reconstruct/reconstruct.h"
 
@@ -148,25 +149,25 @@ void BindReconstruct(py::module_& m) {
           "(status, pan_rad, tilt_rad) at time t_ns (linear interpolation).");
   m.def("angle_status_name", [](AngleStatus s) { return std::string(AngleStatusName(s)); });
 
-  py::class_<ReconstructOptions>(m, "ReconstructOptions")
-      .def(py::init<>())
-      .def_readwrite("gate_mm", &ReconstructOptions::gate_mm)
-      .def_readwrite("min_depth_mm", &ReconstructOptions::min_depth_mm)
-      .def_readwrite("max_depth_mm", &ReconstructOptions::max_depth_mm)
-      .def_readwrite("min_ray_angle_rad", &ReconstructOptions::min_ray_angle_rad)
-      .def_readwrite("max_residual_px", &ReconstructOptions::max_residual_px)
-      .def_readwrite("expected_residual_px", &ReconstructOptions::expected_residual_px)
-      .def_readwrite("visibility_margin_px", &ReconstructOptions::visibility_margin_px)
-      .def_readwrite("consistency_px", &ReconstructOptions::consistency_px)
-      .def_readwrite("max_unexplained_views", &ReconstructOptions::max_unexplained_views)
-      .def_readwrite("min_views", &ReconstructOptions::min_views)
-      .def_readwrite("merged_weight", &ReconstructOptions::merged_weight)
-      .def_readwrite("max_iterations", &ReconstructOptions::max_iterations)
-      .def("check", [](const ReconstructOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+  BindOptions<ReconstructOptions>(m, "ReconstructOptions", "Reconstruction: ray pairing gates, triangulation",
+                                  CheckWhy<ReconstructOptions>)
+      .field("gate_mm", &ReconstructOptions::gate_mm, "two rays pair when their lines pass within this, mm")
+      .field("min_depth_mm", &ReconstructOptions::min_depth_mm, "least distance in front of each camera, mm")
+      .field("max_depth_mm", &ReconstructOptions::max_depth_mm, "largest distance in front of each camera, mm")
+      .field("min_ray_angle_rad", &ReconstructOptions::min_ray_angle_rad,
+             "rays closer in direction than this cannot triangulate, rad")
+      .field("max_residual_px", &ReconstructOptions::max_residual_px,
+             "views with a larger reprojection residual after refinement are dropped, px")
+      .field("expected_residual_px", &ReconstructOptions::expected_residual_px,
+             "typical residual of a good point (quality score scale), px")
+      .field("visibility_margin_px", &ReconstructOptions::visibility_margin_px,
+             "ghost check: a camera is an unexplained view if the point projects this far inside it, px ...")
+      .field("consistency_px", &ReconstructOptions::consistency_px, "... and none of its centroids is this close, px")
+      .field("max_unexplained_views", &ReconstructOptions::max_unexplained_views,
+             "2-view points with more unexplained views are rejected as ghosts")
+      .field("min_views", &ReconstructOptions::min_views, "least number of cameras for a point")
+      .field("merged_weight", &ReconstructOptions::merged_weight, "triangulation weight of merged centroids")
+      .field("max_iterations", &ReconstructOptions::max_iterations, "Gauss-Newton iterations");
 
   m.attr("FRAME_FEWER_THAN_TWO_CAMERAS") = static_cast<uint32_t>(kFrameFewerThanTwoCameras);
   m.attr("FRAME_UNKNOWN_CAMERA") = static_cast<uint32_t>(kFrameUnknownCamera);

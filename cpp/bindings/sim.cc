@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/sim/motor.h"
 #include "ptm/sim/random.h"
 #include "ptm/sim/render.h"
@@ -46,27 +47,22 @@ py::array_t<uint8_t> Images(std::shared_ptr<PyFrame> f) {
 }  // namespace
 
 void BindSim(py::module_& m) {
-  py::class_<MotorAxisOptions>(m, "MotorAxisOptions",
-                               "One direct-drive axis: plant, PID spec, limits, encoder")
-      .def(py::init<>())
-      .def_readwrite("inertia_kgm2", &MotorAxisOptions::inertia_kgm2)
-      .def_readwrite("damping_nms", &MotorAxisOptions::damping_nms)
-      .def_readwrite("load_torque_nm", &MotorAxisOptions::load_torque_nm)
-      .def_readwrite("max_torque_nm", &MotorAxisOptions::max_torque_nm)
-      .def_readwrite("control_rate_hz", &MotorAxisOptions::control_rate_hz)
-      .def_readwrite("rise_time_s", &MotorAxisOptions::rise_time_s)
-      .def_readwrite("overshoot", &MotorAxisOptions::overshoot)
-      .def_readwrite("integral_time_s", &MotorAxisOptions::integral_time_s)
-      .def_readwrite("max_velocity_rad_s", &MotorAxisOptions::max_velocity_rad_s)
-      .def_readwrite("max_acceleration_rad_s2", &MotorAxisOptions::max_acceleration_rad_s2)
-      .def_readwrite("counts_per_rev", &MotorAxisOptions::counts_per_rev)
-      .def_readwrite("min_angle_rad", &MotorAxisOptions::min_angle_rad)
-      .def_readwrite("max_angle_rad", &MotorAxisOptions::max_angle_rad)
-      .def("check", [](const MotorAxisOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+  BindOptions<MotorAxisOptions>(m, "MotorAxisOptions", "One direct-drive axis: plant, PID spec, limits, encoder",
+                                CheckWhy<MotorAxisOptions>)
+      .field("inertia_kgm2", &MotorAxisOptions::inertia_kgm2, "rotor + load inertia about the axis, kg m^2")
+      .field("damping_nms", &MotorAxisOptions::damping_nms, "viscous friction, N m s / rad")
+      .field("load_torque_nm", &MotorAxisOptions::load_torque_nm, "constant load torque (tilt imbalance), N m")
+      .field("max_torque_nm", &MotorAxisOptions::max_torque_nm, "drive peak torque; the command saturates here, N m")
+      .field("control_rate_hz", &MotorAxisOptions::control_rate_hz, "PID loop rate, Hz (>= 1000)")
+      .field("rise_time_s", &MotorAxisOptions::rise_time_s, "closed-loop 10-90 % rise time of a small step, s")
+      .field("overshoot", &MotorAxisOptions::overshoot, "closed-loop fractional overshoot of a small step")
+      .field("integral_time_s", &MotorAxisOptions::integral_time_s, "PID integral time Ti, s (0 = no integral action)")
+      .field("max_velocity_rad_s", &MotorAxisOptions::max_velocity_rad_s, "reference velocity limit, rad/s (0 = none)")
+      .field("max_acceleration_rad_s2", &MotorAxisOptions::max_acceleration_rad_s2,
+             "reference acceleration limit, rad/s^2 (0 = none)")
+      .field("counts_per_rev", &MotorAxisOptions::counts_per_rev, "encoder counts per revolution")
+      .field("min_angle_rad", &MotorAxisOptions::min_angle_rad, "soft limit: targets clamp at this, rad")
+      .field("max_angle_rad", &MotorAxisOptions::max_angle_rad, "soft limit: targets clamp at this, rad");
 
   py::class_<PidGains>(m, "PidGains")
       .def_readonly("kp", &PidGains::kp)
@@ -122,27 +118,27 @@ void BindSim(py::module_& m) {
       .def_property_readonly("tilt", py::overload_cast<>(&PanTiltUnit::tilt, py::const_),
                              py::return_value_policy::reference_internal);
 
-  py::class_<RenderOptions>(m, "RenderOptions")
-      .def(py::init<>())
-      .def_readwrite("background_dn", &RenderOptions::background_dn)
-      .def_readwrite("read_noise_dn", &RenderOptions::read_noise_dn)
-      .def_readwrite("edge_width_px", &RenderOptions::edge_width_px)
-      .def_readwrite("edge_steps", &RenderOptions::edge_steps)
-      .def_readwrite("motion_blur_samples", &RenderOptions::motion_blur_samples)
-      .def_readwrite("hot_pixel_fraction", &RenderOptions::hot_pixel_fraction)
-      .def_readwrite("hot_pixel_dn", &RenderOptions::hot_pixel_dn);
+  BindOptions<RenderOptions>(m, "RenderOptions", "Sensor model of the renderer", CheckWhy<RenderOptions>)
+      .field("background_dn", &RenderOptions::background_dn, "mean dark level of the sensor, DN")
+      .field("read_noise_dn", &RenderOptions::read_noise_dn, "Gaussian read noise sigma, DN")
+      .field("edge_width_px", &RenderOptions::edge_width_px, "soft-edge ramp width of a disk, px (0 = hard)")
+      .field("edge_steps", &RenderOptions::edge_steps, "nested exact disks making the ramp (>= 1)")
+      .field("motion_blur_samples", &RenderOptions::motion_blur_samples, "exposure path samples (1 = no blur)")
+      .field("hot_pixel_fraction", &RenderOptions::hot_pixel_fraction, "fraction of stuck-bright pixels")
+      .field("hot_pixel_dn", &RenderOptions::hot_pixel_dn, "level of a hot pixel, DN");
 
-  py::class_<FixedGhost>(m, "FixedGhost")
+  BindOptions<FixedGhost>(m, "FixedGhost", "A ghost reflection at a fixed image position", NoCheck<FixedGhost>)
+      .field("camera", &FixedGhost::camera, "camera index, -1 = every camera")
+      .field("u", &FixedGhost::u, "column, px")
+      .field("v", &FixedGhost::v, "row, px")
+      .field("radius_px", &FixedGhost::radius_px, "radius, px")
+      .field("peak_dn", &FixedGhost::peak_dn, "peak above dark, DN")
+      .cls()
       .def(py::init([](int camera, double u, double v, double radius_px, double peak_dn) {
              return FixedGhost{camera, u, v, radius_px, peak_dn};
            }),
-           py::arg("camera") = -1, py::arg("u") = 0.0, py::arg("v") = 0.0,
-           py::arg("radius_px") = 2.0, py::arg("peak_dn") = 150.0)
-      .def_readwrite("camera", &FixedGhost::camera)
-      .def_readwrite("u", &FixedGhost::u)
-      .def_readwrite("v", &FixedGhost::v)
-      .def_readwrite("radius_px", &FixedGhost::radius_px)
-      .def_readwrite("peak_dn", &FixedGhost::peak_dn);
+           py::arg("camera"), py::arg("u") = 0.0, py::arg("v") = 0.0, py::arg("radius_px") = 2.0,
+           py::arg("peak_dn") = 150.0);
 
   py::class_<Capsule>(m, "Capsule", "Body capsule whose ends are means of marker indices")
       .def(py::init([](std::vector<int> a, std::vector<int> b, double r) {
@@ -153,27 +149,24 @@ void BindSim(py::module_& m) {
       .def_readwrite("end_b", &Capsule::end_b)
       .def_readwrite("radius_mm", &Capsule::radius_mm);
 
-  py::class_<SimStudioOptions>(m, "SimStudioOptions")
-      .def(py::init<>())
-      .def_readwrite("frame_rate_hz", &SimStudioOptions::frame_rate_hz)
-      .def_readwrite("exposure_us", &SimStudioOptions::exposure_us)
-      .def_readwrite("marker_diameter_mm", &SimStudioOptions::marker_diameter_mm)
-      .def_readwrite("peak_dn_at_reference", &SimStudioOptions::peak_dn_at_reference)
-      .def_readwrite("reference_distance_mm", &SimStudioOptions::reference_distance_mm)
-      .def_readwrite("near_mm", &SimStudioOptions::near_mm)
-      .def_readwrite("marker_occlusion", &SimStudioOptions::marker_occlusion)
-      .def_readwrite("encoder_rate_hz", &SimStudioOptions::encoder_rate_hz)
-      .def_readwrite("random_ghosts_per_frame", &SimStudioOptions::random_ghosts_per_frame)
-      .def_readwrite("ghost_radius_px", &SimStudioOptions::ghost_radius_px)
-      .def_readwrite("ghost_peak_dn", &SimStudioOptions::ghost_peak_dn)
-      .def_readwrite("fixed_ghosts", &SimStudioOptions::fixed_ghosts)
-      .def_readwrite("render", &SimStudioOptions::render)
-      .def_readwrite("seed", &SimStudioOptions::seed)
-      .def("check", [](const SimStudioOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+  BindOptions<SimStudioOptions>(m, "SimStudioOptions", "The simulated studio's images and encoders",
+                                CheckWhy<SimStudioOptions>)
+      .field("frame_rate_hz", &SimStudioOptions::frame_rate_hz, "genlocked frame rate, Hz")
+      .field("exposure_us", &SimStudioOptions::exposure_us, "exposure time, us (motion blur)")
+      .field("marker_diameter_mm", &SimStudioOptions::marker_diameter_mm, "marker sphere diameter, mm")
+      .field("peak_dn_at_reference", &SimStudioOptions::peak_dn_at_reference,
+             "marker peak above dark at reference_distance_mm, DN; falls as 1/d^2")
+      .field("reference_distance_mm", &SimStudioOptions::reference_distance_mm, "see peak_dn_at_reference, mm")
+      .field("near_mm", &SimStudioOptions::near_mm, "nearest in-view distance along the optical axis, mm")
+      .field("marker_occlusion", &SimStudioOptions::marker_occlusion, "hide markers behind nearer markers")
+      .field("encoder_rate_hz", &SimStudioOptions::encoder_rate_hz, "encoder log rate per head, Hz (0 = none)")
+      .field("random_ghosts_per_frame", &SimStudioOptions::random_ghosts_per_frame,
+             "mean random ghosts per camera per frame (Poisson)")
+      .field("ghost_radius_px", &SimStudioOptions::ghost_radius_px, "random ghost radius (x U[0.5, 1.5]), px")
+      .field("ghost_peak_dn", &SimStudioOptions::ghost_peak_dn, "random ghost peak (x U[0.5, 1.5]), DN")
+      .list("fixed_ghosts", &SimStudioOptions::fixed_ghosts, "ghosts at fixed image positions")
+      .nested("render", &SimStudioOptions::render, "renderer settings")
+      .field("seed", &SimStudioOptions::seed, "seed of every random stream");
 
   m.attr("SIM_FLAG_MISSING") = static_cast<int>(kMissing);
   m.attr("SIM_FLAG_IN_FRONT") = static_cast<int>(kInFront);

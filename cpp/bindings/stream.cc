@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/stream/server.h"
 
 namespace py = pybind11;
@@ -78,22 +79,23 @@ void BindStream(py::module_& m) {
       .value("CAMERA_SETTINGS_CHANGED", stream::Event::kCameraSettingsChanged)
       .value("QTM_SHUTTING_DOWN", stream::Event::kQtmShuttingDown);
 
-  py::class_<ServerOptions>(m, "StreamServerOptions")
-      .def(py::init<>())
-      .def_readwrite("bind_address", &ServerOptions::bind_address)
-      .def_readwrite("command_port", &ServerOptions::command_port)
-      .def_readwrite("legacy_port", &ServerOptions::legacy_port)
-      .def_readwrite("discovery_port", &ServerOptions::discovery_port)
-      .def_readwrite("max_clients", &ServerOptions::max_clients)
-      .def_readwrite("queue_frames", &ServerOptions::queue_frames)
-      .def_readwrite("ingress_frames", &ServerOptions::ingress_frames)
-      .def_readwrite("max_packet_bytes", &ServerOptions::max_packet_bytes)
-      .def_readwrite("max_backlog_bytes", &ServerOptions::max_backlog_bytes)
-      .def_readwrite("send_buffer_bytes", &ServerOptions::send_buffer_bytes)
-      .def_readwrite("partial_packet_timeout_ms", &ServerOptions::partial_packet_timeout_ms)
-      .def_readwrite("allow_udp_redirect", &ServerOptions::allow_udp_redirect)
-      .def_readwrite("server_name", &ServerOptions::server_name)
-      .def("check", &ServerOptions::Check);
+  BindOptions<ServerOptions>(m, "StreamServerOptions", "The QTM real-time protocol server",
+                             CheckThrows<ServerOptions>)
+      .field("bind_address", &ServerOptions::bind_address, "interface to listen on; 0.0.0.0 for all (opt in)")
+      .field("command_port", &ServerOptions::command_port, "TCP little-endian command port; 0 = any free port")
+      .field("legacy_port", &ServerOptions::legacy_port, "extra TCP port, same protocol (QTM: 22222); 0 = off")
+      .field("discovery_port", &ServerOptions::discovery_port, "UDP discovery port; 0 = any free port, -1 = off")
+      .field("max_clients", &ServerOptions::max_clients, "further connections get an error and are closed")
+      .field("queue_frames", &ServerOptions::queue_frames, "per-client bound on queued data packets")
+      .field("ingress_frames", &ServerOptions::ingress_frames, "bound on frames published but not dispatched")
+      .field("max_packet_bytes", &ServerOptions::max_packet_bytes, "larger inbound packets drop the client")
+      .field("max_backlog_bytes", &ServerOptions::max_backlog_bytes, "unread replies beyond this drop the client")
+      .field("send_buffer_bytes", &ServerOptions::send_buffer_bytes,
+             "kernel send buffer per client (SO_SNDBUF), bytes; 0 = system default")
+      .field("partial_packet_timeout_ms", &ServerOptions::partial_packet_timeout_ms,
+             "a client stuck mid-packet this long is dropped, ms")
+      .field("allow_udp_redirect", &ServerOptions::allow_udp_redirect, "allow StreamFrames UDP to another host")
+      .field("server_name", &ServerOptions::server_name, "discovery answer and QTMVersion text");
 
   py::class_<BodyDefinition>(m, "StreamBody")
       .def(py::init([](std::string name, std::vector<std::string> point_names, const Rows3& points_mm,

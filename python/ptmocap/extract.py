@@ -95,9 +95,7 @@ def make_options(threshold: Union[str, int] = "adaptive", **fields: Any) -> _cor
         if k.startswith("_") or not hasattr(o, k) or k in ("check",):
             raise ValueError(f"ExtractOptions has no field '{k}'")
         setattr(o, k, v)
-    ok, why = o.check()
-    if not ok:
-        raise ValueError(why)
+    o.check()  # ValueError naming the field
     return o
 
 

@@ -143,9 +143,7 @@ def make_options(**fields: Any) -> _core.ReconstructOptions:
         if k.startswith("_") or not hasattr(o, k) or k == "check":
             raise ValueError(f"ReconstructOptions has no field '{k}'")
         setattr(o, k, v)
-    ok, why = o.check()
-    if not ok:
-        raise ValueError(why)
+    o.check()  # ValueError naming the field
     return o
 
 

@@ -193,9 +193,10 @@ def _studio_options(cfg: StudioConfig) -> _core.SimStudioOptions:
     ro.hot_pixel_dn = r.hot_pixel_dn
     o.render = ro
     o.seed = s.seed & 0xFFFFFFFFFFFFFFFF
-    ok, why = o.check()
-    if not ok:
-        raise ConfigError("simulation.render", why, cfg.source)
+    try:
+        o.check()
+    except ValueError as e:
+        raise ConfigError("simulation.render", str(e), cfg.source) from None
     return o
 
 
