@@ -683,7 +683,7 @@ _METHODS = {"fast": "FAST", "reference": "REFERENCE"}
 
 def labeler_option_names(exclude: Sequence[str] = ()) -> list[str]:
     """The ``LabelerOptions`` fields that can be set by name, less ``exclude``."""
-    return sorted(k for k in dir(_core.LabelerOptions) if not k.startswith("_") and k != "check" and k not in exclude)
+    return sorted(k for k in _core.LabelerOptions.fields() if k not in exclude)
 
 
 def parse_labeler_option(text: str, exclude: Sequence[str] = ()) -> tuple[str, bool | int | float]:

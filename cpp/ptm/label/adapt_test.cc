@@ -423,10 +423,10 @@ TEST(AdaptOptions, CheckNamesTheField) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("max_link_factor"), std::string::npos);
   EXPECT_THROW(o.Check(), std::invalid_argument);
-  // Through the labeler's options, by name.
+  // Through the labeler's options.
   LabelerOptions lo;
-  EXPECT_TRUE(SetLabelerOption(&lo, "adapt_frames", 50, &why));
-  EXPECT_EQ(lo.adapt_frames, 50.0);
+  lo.adapt_frames = 50;
+  EXPECT_TRUE(lo.IsValid(&why)) << why;
   lo.adapt_frames = -1;
   EXPECT_FALSE(lo.IsValid(&why));
   EXPECT_NE(why.find("adapt_frames"), std::string::npos);

@@ -174,12 +174,6 @@ struct LabelerOptions {
   void Check() const;  // throws std::invalid_argument naming the field and value
 };
 
-// Sets the LabelerOptions field named `key` (its C++ name) from a number: bools from 0 or 1, ints
-// from whole numbers. False, with *why naming the key (and the known ones), otherwise. The
-// ranges are Check()'s. For options set by name (the studio's --label-option).
-bool SetLabelerOption(LabelerOptions* options, const std::string& key, double value, std::string* why);
-std::vector<std::string> LabelerOptionNames();
-
 struct PartResult {
   bool found = false;
   int num_found = 0;  // observed vertices
