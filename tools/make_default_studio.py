@@ -78,8 +78,8 @@ def main() -> None:
         "simulation": {"seed": 1, "truth": {"seed": 2002, "dh_sigma_mm": 1.5, "dh_sigma_deg": 0.15,
                                             "alpha_sigma_px": 4.0, "principal_point_sigma_px": 2.0,
                                             "k1": -0.12, "k2": 0.03, "tangential_sigma": 0.0002}},
-        "pipeline": {"label_threads": 0, "queue_depth": 8, "late_frame_ms": 20.0,
-                     "every_frame": False},
+        "pipeline": {"queue_depth": 8, "late_frame_ms": 20.0, "every_frame": False},
+        "label": {"num_threads": 0},
         "outputs": {"take_dir": "takes", "flush_every_frames": 262},
     }
     out = Path("python/ptmocap/data/studio.yaml")

@@ -6,6 +6,10 @@ expected a number, got 'abc'``. Field checks are given as metadata::
 
     alpha: float = field(metadata=check(lambda v: v > 0, "must be > 0"))
     translation_mm: list[float] = field(metadata=length(3))
+
+A field typed with a C++ options struct bound by ``BindOptions`` (``_core.ExtractOptions``, ...)
+is loaded by the struct itself (``from_dict``: its fields, types and ``check()``), so its fields
+are declared once, in C++, and never listed here.
 """
 
 from __future__ import annotations
@@ -17,7 +21,21 @@ from typing import Any, Callable, Union
 
 from .errors import ConfigError
 
-__all__ = ["check", "length", "load_dataclass", "dump_dataclass"]
+__all__ = ["check", "length", "load_dataclass", "dump_dataclass", "is_bound_options"]
+
+
+def is_bound_options(tp: Any) -> bool:
+    """True for a C++ options struct bound with ``BindOptions`` (cpp/bindings/options.h)."""
+    return isinstance(tp, type) and all(hasattr(tp, a) for a in ("from_dict", "todict", "fields"))
+
+
+def _load_bound(tp: type, value: Any, path: str, source: Any, base: Any = None) -> Any:
+    """The section over ``base`` (the field's default: a studio may change a struct's default)."""
+    try:
+        return tp.from_dict(value, path, base)
+    except ValueError as e:  # "key.path: reason", the key path under `path`
+        key, sep, reason = str(e).partition(": ")
+        raise ConfigError(key if sep else path, reason if sep else str(e), source) from None
 
 
 def check(fn: Callable[[Any], bool], message: str, n: int | None = None) -> dict:
@@ -55,6 +73,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict, source: Any) -> Any:
         return _convert(inner[0], value, path, meta, source)
     if dataclasses.is_dataclass(tp):
         return load_dataclass(tp, value, path, source)
+    if is_bound_options(tp):
+        return _load_bound(tp, value, path, source, meta.get("base"))
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(path, f"expected a list, got {value!r}", source)
@@ -111,7 +131,10 @@ def load_dataclass(cls: type, data: Any, path: str = "", source: Any = None) -> 
     for name, f in fields.items():
         sub = f"{path}.{name}" if path else name
         if name in data:
-            val = _convert(hints[name], data[name], sub, dict(f.metadata), source)
+            meta = dict(f.metadata)
+            if f.default_factory is not dataclasses.MISSING and is_bound_options(hints[name]):
+                meta["base"] = f.default_factory()
+            val = _convert(hints[name], data[name], sub, meta, source)
             chk = f.metadata.get("check")
             if chk is not None and val is not None and not chk[0](val):
                 raise ConfigError(sub, f"{chk[1]} (got {data[name]!r})", source)
@@ -130,6 +153,8 @@ def dump_dataclass(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj):
         return {f.name: dump_dataclass(getattr(obj, f.name)) for f in dataclasses.fields(obj)
                 if getattr(obj, f.name) is not None}
+    if is_bound_options(type(obj)):
+        return dump_dataclass(obj.todict())
     if isinstance(obj, (list, tuple)):
         return [dump_dataclass(v) for v in obj]
     if isinstance(obj, dict):

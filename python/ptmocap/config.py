@@ -19,7 +19,7 @@ import os
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
 import yaml
@@ -47,6 +47,7 @@ __all__ = [
     "SimMotorConfig",
     "PipelineConfig",
     "OutputsConfig",
+    "BOUND_SECTIONS",
     "load_studio_config",
     "save_studio_config",
     "default_config_path",
@@ -354,7 +355,6 @@ class SimulationConfig:
 
 @dataclass
 class PipelineConfig:
-    label_threads: int = field(default=0, metadata=check(lambda v: v >= 0, "must be >= 0"))  # 0 = cores
     queue_depth: int = field(default=8, metadata=_positive)  # frames per bounded queue
     late_frame_ms: float = field(default=20.0, metadata=_positive)  # a camera later than this is left out
     every_frame: bool = False  # process every frame late instead of dropping at the input
@@ -371,6 +371,8 @@ class OutputsConfig:
     # failure impossible to miss), or continue streaming without recording.
     on_record_error: str = field(default="stop", metadata=check(
         lambda v: v in ("stop", "continue"), "must be stop or continue"))
+    stream: bool = True  # serve the QTM real-time protocol (settings: the `stream` section)
+    report_json: str = ""  # also write the end-of-run figures as JSON here ("" = no)
 
 
 @dataclass
@@ -388,6 +390,13 @@ class StudioConfig:
     cameras: list[CameraConfig]
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
+    # The stages' own options: each section is the C++ struct itself (its fields, docs, defaults
+    # and check() live in C++ and its one binding; `ptmocap config show` lists them all).
+    extract: _core.ExtractOptions = field(default_factory=_core.ExtractOptions)
+    reconstruct: _core.ReconstructOptions = field(default_factory=_core.ReconstructOptions)
+    # The studio labels with every core unless told (num_threads 0), the one default it changes.
+    label: _core.LabelerOptions = field(default_factory=lambda: _core.LabelerOptions(num_threads=0))
+    stream: _core.StreamServerOptions = field(default_factory=_core.StreamServerOptions)
     outputs: OutputsConfig = field(default_factory=OutputsConfig)
     register_maps: dict[str, Any] = field(default_factory=dict)
     # The file it was loaded from (set by the loader, not a key of the file).
@@ -458,13 +467,41 @@ class StudioConfig:
         return d
 
 
+# The sections that are C++ options structs, by name (StudioConfig's fields of bound types).
+BOUND_SECTIONS = ("extract", "reconstruct", "label", "stream")
+
+
 def default_config_path() -> Path:
     """The packaged example ``studio.yaml`` (six ceiling pan-tilt cameras)."""
     return Path(str(resources.files("ptmocap") / "data" / "studio.yaml"))
 
 
-def load_studio_config(path: str | os.PathLike | None = None) -> StudioConfig:
-    """Loads and validates a studio YAML; ``None`` loads the packaged default."""
+def _apply_overrides(data: Any, overrides: Sequence[tuple[str, Any, str]], source: Any) -> Any:
+    """Sets each ``(key.path, value, origin)`` in the file's data (a command-line value wins over
+    the file's); the loader then checks it like any key."""
+    data = {} if data is None else data
+    if not isinstance(data, dict):
+        raise ConfigError("(top level)", f"expected a mapping, got {data!r}", source)
+    for key, value, origin in overrides:
+        parts = key.split(".")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            sub = node.get(part)
+            if sub is None:
+                sub = node[part] = {}
+            if not isinstance(sub, dict):
+                raise ConfigError(".".join(parts[:i + 1]), f"is not a section, so {origin} cannot "
+                                  f"set {key}", source)
+            node = sub
+        node[parts[-1]] = value
+    return data
+
+
+def load_studio_config(path: str | os.PathLike | None = None,
+                       overrides: Sequence[tuple[str, Any, str]] = ()) -> StudioConfig:
+    """Loads and validates a studio YAML; ``None`` loads the packaged default. ``overrides``:
+    ``(key.path, value, origin)`` set over the file's values (the command line: ``origin`` is
+    the option, named in the error if the value is bad)."""
     p = Path(path) if path is not None else default_config_path()
     if not p.is_file():
         raise ConfigError("(file)", "no such file", p)
@@ -481,7 +518,19 @@ def load_studio_config(path: str | os.PathLike | None = None) -> StudioConfig:
         raise ConfigError(where, f"not valid YAML ({getattr(e, 'problem', e)})", p) from None
     except RecursionError:
         raise ConfigError("(file)", "not valid YAML (nested too deeply)", p) from None
-    cfg = load_dataclass(StudioConfig, data, "", p)
+    data = _apply_overrides(data, overrides, p)
+    try:
+        cfg = load_dataclass(StudioConfig, data, "", p)
+    except ConfigError as e:
+        origin = next((o for k, _, o in overrides if e.key_path == k or e.key_path.startswith(k + ".")
+                       or k.startswith(e.key_path + ".")), None)
+        if origin is None:
+            raise
+        if origin.startswith("--") and origin != "--set":  # an option of its own: name it
+            field_name = e.key_path.rsplit(".", 1)[-1]
+            sep = " " if e.reason.startswith("must") else ": "
+            raise ConfigError(origin, f"{field_name}{sep}{e.reason}") from None
+        raise ConfigError(e.key_path, f"{e.reason} (from {origin})", p) from None
     cfg.source = str(p)
     return cfg
 

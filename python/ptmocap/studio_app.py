@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run as fast as possible instead of at the frame rate")
     p.add_argument("--every-frame", action="store_true",
                    help="process every frame, late if need be (recording sessions) instead of "
-                   "dropping frames at the input when behind")
+                   "dropping frames at the input when behind (sets pipeline.every_frame)")
     p.add_argument("--take-dir", help="where to record (default: outputs.take_dir/<timestamp>)")
     p.add_argument("--no-record", action="store_true", help="do not record a take")
     p.add_argument("--force", action="store_true", help="overwrite an existing take directory")
@@ -78,28 +78,38 @@ def build_parser() -> argparse.ArgumentParser:
                    "the hardware thread (default), or the motor models in process (always so "
                    "with --unpaced, since the drivers run in real time)")
     p.add_argument("--no-prior", action="store_true", help="label without the temporal prior")
-    p.add_argument("--label-threads", type=int, help="labeler threads (default: pipeline."
-                   "label_threads, 0 = cores)")
+    p.add_argument("--label-threads", type=int, help="labeler threads (sets label.num_threads; "
+                   "0 = cores)")
     p.add_argument("--label-option", action="append", default=[], metavar="KEY=VALUE", type=_label_option,
-                   help="a labeler option (repeatable), as ptmocap label --option: e.g. continuity=0, "
-                        "ambiguity_margin=0.5 (docs/labeling.md)")
+                   help="a labeler option (repeatable; sets label.KEY), as ptmocap label --option: "
+                        "e.g. continuity=0, ambiguity_margin=0.5 (docs/labeling.md)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", type=_set_option,
+                   dest="set_values",
+                   help="set any key of the studio YAML (repeatable; VALUE is YAML), e.g. "
+                        "extract.threshold_dn=60, reconstruct.gate_mm=4, stream.max_clients=4; "
+                        "wins over the file and over the options below")
     p.add_argument("--encoder-wait-ms", type=float,
-                   help="longest wait for an encoder sample after the exposure (default: pipeline."
-                        "encoder_wait_ms, 5); 0 extrapolates the head pose: lower latency")
+                   help="longest wait for an encoder sample after the exposure (sets pipeline."
+                        "encoder_wait_ms, default 5); 0 extrapolates the head pose: lower latency")
     p.add_argument("--extract-threads", type=int, default=2)
-    p.add_argument("--queue-depth", type=int, help="input queue capacity (default: pipeline."
+    p.add_argument("--queue-depth", type=int, help="input queue capacity (sets pipeline."
                    "queue_depth)")
-    p.add_argument("--flush-every", type=int, help="flush the take every N frames")
+    p.add_argument("--flush-every", type=int, help="flush the take every N frames (sets outputs."
+                   "flush_every_frames)")
     p.add_argument("--no-stream", action="store_true",
-                   help="do not serve the QTM real-time protocol (default: on 127.0.0.1:22223, "
-                   "the port qtm_rt.connect() uses; discovery on UDP 22226)")
+                   help="do not serve the QTM real-time protocol (sets outputs.stream: false; "
+                   "default: on 127.0.0.1:22223, the port qtm_rt.connect() uses; discovery on UDP "
+                   "22226)")
     p.add_argument("--stream-port", type=int,
-                   help=f"QTM RT command port (default {DEFAULT_STREAM_PORT}; 0 = any free port)")
-    p.add_argument("--stream-bind", default="127.0.0.1",
-                   help="interface the stream listens on (0.0.0.0 = all: opt in)")
+                   help=f"QTM RT command port (sets stream.command_port, default "
+                   f"{DEFAULT_STREAM_PORT}; 0 = any free port, and then discovery too)")
+    p.add_argument("--stream-bind",
+                   help="interface the stream listens on (sets stream.bind_address; 0.0.0.0 = all: "
+                   "opt in)")
     p.add_argument("--status-interval", type=float, default=1.0, help="status line period, s")
     p.add_argument("--quiet", action="store_true", help="no live status line")
-    p.add_argument("--report-json", help="also write the end-of-run figures as JSON here")
+    p.add_argument("--report-json", help="also write the end-of-run figures as JSON here (sets "
+                   "outputs.report_json)")
     # Fault injection (tests, demos).
     p.add_argument("--fault-stop-camera", help="camera id that stops delivering images")
     p.add_argument("--fault-stop-after", type=int, default=0, help="... after this many frames")
@@ -119,7 +129,7 @@ _DRIVER_FAULT_KINDS = ("silent", "disconnect", "reset", "disable", "alarm", "exc
 def _add_health_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--on-record-error", choices=["stop", "continue"],
                    help="a take write error (disk full, I/O error) stops the studio (stop, the "
-                   "default: outputs.on_record_error) or only the recording (continue: capture "
+                   "default; sets outputs.on_record_error) or only the recording (continue: capture "
                    "and the stream go on); either way it is reported at once and the exit "
                    "status is 1")
     p.add_argument("--fault-driver", action="append", default=[],
@@ -141,10 +151,7 @@ def _health_options(args: argparse.Namespace, cfg: StudioConfig, options: dict[s
         raise ConfigError("--lockstep-frames", f"with --every-frame 0 or 1 (nothing is dropped), "
                           f"got {args.lockstep_frames}")
     options["lockstep_frames"] = int(args.lockstep_frames)
-    policy = args.on_record_error or cfg.outputs.on_record_error
-    if policy not in ("stop", "continue"):
-        raise ConfigError("outputs.on_record_error", f"must be stop or continue, got {policy!r}")
-    options["on_record_error"] = policy
+    options["on_record_error"] = cfg.outputs.on_record_error  # --on-record-error: an override
 
 
 def _driver_faults(args: argparse.Namespace, ids: Sequence[str]) -> list[dict[str, Any]]:
@@ -192,14 +199,54 @@ def _label_option(text: str):
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
-def _label_options(items) -> dict[str, float]:
-    """--label-option pairs, range-checked (ConfigError naming --label-option), as numbers for
-    the binary (SetLabelerOption)."""
-    from .label import check_labeler_options
+def _set_option(text: str) -> tuple[str, Any]:
+    """--set SECTION.KEY=VALUE: the key path and the YAML value (checked by the loader)."""
+    import yaml
 
-    options = dict(items)
-    check_labeler_options(options, "--label-option")
-    return {k: float(v) for k, v in options.items()}
+    key, eq, value = text.partition("=")
+    key = key.strip()
+    if not eq or not key or any(not part.isidentifier() for part in key.split(".")):
+        raise argparse.ArgumentTypeError(f"expected SECTION.KEY=VALUE, got {text!r}")
+    try:
+        return key, yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise argparse.ArgumentTypeError(f"{key}: {value!r} is not a YAML value") from None
+
+
+def _overrides(args: argparse.Namespace) -> list[tuple[str, Any, str]]:
+    """The command line as (studio YAML key, value, option): each option below overrides the
+    key it names (docs/studio.md, configuration); --set comes last and wins."""
+    out: list[tuple[str, Any, str]] = []
+
+    def put(key: str, value: Any, option: str) -> None:
+        if value is not None:
+            out.append((key, value, option))
+
+    put("pipeline.queue_depth", args.queue_depth, "--queue-depth")
+    put("pipeline.encoder_wait_ms", args.encoder_wait_ms, "--encoder-wait-ms")
+    put("pipeline.every_frame", True if args.every_frame else None, "--every-frame")
+    put("label.num_threads", args.label_threads, "--label-threads")
+    for key, value in args.label_option:
+        put(f"label.{key}", value, "--label-option")
+    put("outputs.flush_every_frames", args.flush_every, "--flush-every")
+    put("outputs.on_record_error", args.on_record_error, "--on-record-error")
+    put("outputs.stream", False if args.no_stream else None, "--no-stream")
+    put("outputs.report_json", args.report_json, "--report-json")
+    put("stream.bind_address", args.stream_bind, "--stream-bind")
+    put("stream.command_port", args.stream_port, "--stream-port")
+    if args.stream_port == 0:  # any free port: discovery too (a second studio beside the first)
+        put("stream.discovery_port", 0, "--stream-port")
+    for key, value in args.set_values:
+        put(key, value, "--set")
+    return out
+
+
+def _recorded_label_options(cfg: StudioConfig) -> dict[str, float]:
+    """The labeler options that differ from the defaults, as numbers (command.json, read back by
+    `ptmocap reprocess` as --label-option values)."""
+    default = _core.LabelerOptions().todict()
+    return {k: float(v) for k, v in cfg.label.todict().items()
+            if k not in _LABEL_OWN and v != default[k]}
 
 
 def _config_check(cls: type, name: str) -> dict:
@@ -223,8 +270,7 @@ class _CommandLineValues:
                                        metadata=_config_check(PipelineConfig, "queue_depth"))
     flush_every: Optional[int] = field(default=None,
                                        metadata=_config_check(OutputsConfig, "flush_every_frames"))
-    label_threads: Optional[int] = field(default=None,
-                                         metadata=_config_check(PipelineConfig, "label_threads"))
+    label_threads: Optional[int] = field(default=None, metadata=_non_negative)
     encoder_wait_ms: Optional[float] = field(
         default=None, metadata=_config_check(PipelineConfig, "encoder_wait_ms"))
     extract_threads: Optional[int] = field(default=None, metadata=_at_least_1)
@@ -279,16 +325,20 @@ def _check_replay_memory(frames: int, cameras: Sequence[_core.Camera],
                       f"{available_bytes / 1e9:.3g} GB available")
 
 
+def _check_ipv4(bind: str, key: str) -> None:
+    try:
+        socket.inet_pton(socket.AF_INET, bind)
+    except OSError:
+        raise ConfigError(key, f"'{bind}' is not an IPv4 address "
+                          "(e.g. 127.0.0.1, or 0.0.0.0 for all interfaces)") from None
+
+
 def _check_stream_socket(bind: str, port: int, port_given: bool) -> None:
     """Test-binds the stream's command port (TCP, as the server binds it) before anything
     starts: an address that is not IPv4 or not this machine's, or a port that cannot be bound,
     is a ConfigError. A busy default port is left to the binary, which then runs without the
     stream and says so (e.g. a second studio beside the first)."""
-    try:
-        socket.inet_pton(socket.AF_INET, bind)
-    except OSError:
-        raise ConfigError("--stream-bind", f"'{bind}' is not an IPv4 address "
-                          "(e.g. 127.0.0.1, or 0.0.0.0 for all interfaces)") from None
+    _check_ipv4(bind, "--stream-bind")
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -359,8 +409,11 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     (usage). Creates the take directory last, so a bad configuration touches nothing."""
     args = build_parser().parse_args(list(argv))
     _check_values(args)
-    _check_output_file(args.report_json, "--report-json")
-    cfg = load_studio_config(args.config)
+    if args.stream_bind is not None:
+        _check_ipv4(args.stream_bind, "--stream-bind")
+    cfg = load_studio_config(args.config, _overrides(args))
+    _check_output_file(cfg.outputs.report_json,
+                       "--report-json" if args.report_json else "outputs.report_json")
     if args.source is None:  # the cameras' own `source` (sim unless the config says genicam)
         kinds = sorted({c.source for c in cfg.cameras})
         if len(kinds) > 1:
@@ -369,9 +422,10 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         args.source = kinds[0] if kinds else "sim"
     if args.source == "replay":
         _check_replay_memory(args.replay_frames, cfg.nominal_cameras(), _available_memory_bytes())
-    stream_port = DEFAULT_STREAM_PORT if args.stream_port is None else args.stream_port
-    if not args.no_stream:
-        _check_stream_socket(args.stream_bind, stream_port, args.stream_port is not None)
+    if cfg.outputs.stream:
+        _check_stream_socket(cfg.stream.bind_address, cfg.stream.command_port,
+                             args.stream_port is not None
+                             or cfg.stream.command_port != DEFAULT_STREAM_PORT)
     from .sim import studio as simstudio
 
     out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz}
@@ -465,31 +519,30 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     elif args.source == "v4l2" and len(args.devices) != len(ids):
         raise ConfigError("--devices", f"{len(args.devices)} devices for {len(ids)} cameras")
 
+    # The stages' options as the C++ structs themselves (the binary casts them, no key reading).
+    out["extract"] = cfg.extract
+    out["reconstruct"] = cfg.reconstruct
+    out["label"] = cfg.label
+    out["stream"] = cfg.stream
     p = cfg.pipeline
     out["options"] = {
         "seconds": float(args.seconds),
         "paced": not args.unpaced,
-        "every_frame": bool(args.every_frame or p.every_frame),
-        "queue_depth": int(args.queue_depth if args.queue_depth is not None else p.queue_depth),
+        "every_frame": bool(p.every_frame),
+        "queue_depth": int(p.queue_depth),
         "late_frame_ms": float(p.late_frame_ms),
-        "encoder_wait_ms": float(args.encoder_wait_ms if args.encoder_wait_ms is not None else p.encoder_wait_ms),
+        "encoder_wait_ms": float(p.encoder_wait_ms),
         "extract_threads": int(args.extract_threads),
-        "label_threads": int(args.label_threads if args.label_threads is not None
-                             else p.label_threads),
-        "label_options": _label_options(args.label_option),
         "use_prior": not args.no_prior,
         "tracking": not args.no_tracking and args.source in ("sim", "v4l2", "genicam"),
         "modbus_heads": args.heads == "modbus" and args.source == "sim" and not args.unpaced,
-        "flush_every_frames": int(args.flush_every if args.flush_every is not None
-                                  else cfg.outputs.flush_every_frames),
+        "flush_every_frames": int(cfg.outputs.flush_every_frames),
         "slow_stage_us": int(args.slow_stage_us),
         "status_interval_s": float(args.status_interval),
         "quiet": bool(args.quiet),
-        "stream": not args.no_stream,
-        "stream_port": int(stream_port),
-        "stream_bind": str(args.stream_bind),
+        "stream": bool(cfg.outputs.stream),
         "replay_frames": int(args.replay_frames),
-        "report_json": args.report_json or "",
+        "report_json": cfg.outputs.report_json,
     }
     _health_options(args, cfg, out["options"])  # H2
     out["driver_faults"] = driver_faults
@@ -509,7 +562,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         model.save(d / "body.yaml")
         # The labeler options too, so that `ptmocap reprocess` labels the take as it was.
         (d / "command.json").write_text(json.dumps({"argv": list(argv),
-                                                    "label_options": out["options"]["label_options"]}, indent=1))
+                                                    "label_options": _recorded_label_options(cfg)}, indent=1))
         out["take_dir"] = str(d)
         out["take_path"] = str(d / "take.ptmt")
     out["metadata_json"] = json.dumps({

@@ -69,98 +69,6 @@ T Attr(const py::handle& o, const char* name) {
   return o.attr(name).cast<T>();
 }
 
-// A register map from the ptmocap._core.RegisterMap that ptmocap.hw validated from the YAML.
-hw::RegisterField FieldFrom(const py::handle& o) {
-  hw::RegisterField f;
-  f.address = Attr<int>(o, "address");
-  f.num_words = Attr<int>(o, "num_words");
-  f.is_signed = Attr<bool>(o, "is_signed");
-  f.word_order = static_cast<hw::WordOrder>(o.attr("word_order").attr("value").cast<int>());
-  f.table = static_cast<hw::RegisterTable>(o.attr("table").attr("value").cast<int>());
-  f.scale = Attr<double>(o, "scale");
-  f.offset = Attr<double>(o, "offset");
-  return f;
-}
-
-hw::RegisterMap RegisterMapFrom(const py::handle& o) {
-  hw::RegisterMap m;
-  m.profile = static_cast<hw::DriveProfile>(o.attr("profile").attr("value").cast<int>());
-  for (const auto& [name, f] : {std::pair<const char*, hw::RegisterField*>{"target_position", &m.target_position},
-                                {"target_velocity", &m.target_velocity},
-                                {"actual_position", &m.actual_position},
-                                {"actual_velocity", &m.actual_velocity},
-                                {"status", &m.status},
-                                {"alarm", &m.alarm},
-                                {"control", &m.control},
-                                {"timestamp", &m.timestamp},
-                                {"mode", &m.mode},
-                                {"trigger", &m.trigger},
-                                {"latch_control", &m.latch_control},
-                                {"latch_status", &m.latch_status},
-                                {"latch_position", &m.latch_position}}) {
-    *f = FieldFrom(o.attr(name));
-  }
-  for (const auto& [name, v] : {std::pair<const char*, int*>{"control_disable", &m.control_disable},
-                                {"control_enable", &m.control_enable},
-                                {"control_home", &m.control_home},
-                                {"control_reset", &m.control_reset},
-                                {"status_enabled_bit", &m.status_enabled_bit},
-                                {"status_homed_bit", &m.status_homed_bit},
-                                {"status_moving_bit", &m.status_moving_bit},
-                                {"status_alarm_bit", &m.status_alarm_bit}}) {
-    *v = Attr<int>(o, name);
-  }
-  m.min_position_rad = Attr<double>(o, "min_position_rad");
-  m.max_position_rad = Attr<double>(o, "max_position_rad");
-  return m;
-}
-
-sim::MotorAxisOptions MotorFrom(const py::handle& o) {
-  sim::MotorAxisOptions m;
-  m.inertia_kgm2 = Attr<double>(o, "inertia_kgm2");
-  m.damping_nms = Attr<double>(o, "damping_nms");
-  m.load_torque_nm = Attr<double>(o, "load_torque_nm");
-  m.max_torque_nm = Attr<double>(o, "max_torque_nm");
-  m.control_rate_hz = Attr<double>(o, "control_rate_hz");
-  m.rise_time_s = Attr<double>(o, "rise_time_s");
-  m.overshoot = Attr<double>(o, "overshoot");
-  m.integral_time_s = Attr<double>(o, "integral_time_s");
-  m.max_velocity_rad_s = Attr<double>(o, "max_velocity_rad_s");
-  m.max_acceleration_rad_s2 = Attr<double>(o, "max_acceleration_rad_s2");
-  m.counts_per_rev = Attr<int64_t>(o, "counts_per_rev");
-  m.min_angle_rad = Attr<double>(o, "min_angle_rad");
-  m.max_angle_rad = Attr<double>(o, "max_angle_rad");
-  return m;
-}
-
-sim::SimStudioOptions SimOptionsFrom(const py::handle& o) {
-  sim::SimStudioOptions s;
-  s.frame_rate_hz = Attr<double>(o, "frame_rate_hz");
-  s.exposure_us = Attr<double>(o, "exposure_us");
-  s.marker_diameter_mm = Attr<double>(o, "marker_diameter_mm");
-  s.peak_dn_at_reference = Attr<double>(o, "peak_dn_at_reference");
-  s.reference_distance_mm = Attr<double>(o, "reference_distance_mm");
-  s.near_mm = Attr<double>(o, "near_mm");
-  s.marker_occlusion = Attr<bool>(o, "marker_occlusion");
-  s.encoder_rate_hz = Attr<double>(o, "encoder_rate_hz");
-  s.random_ghosts_per_frame = Attr<double>(o, "random_ghosts_per_frame");
-  s.ghost_radius_px = Attr<double>(o, "ghost_radius_px");
-  s.ghost_peak_dn = Attr<double>(o, "ghost_peak_dn");
-  for (const auto& g : o.attr("fixed_ghosts"))
-    s.fixed_ghosts.push_back({Attr<int>(g, "camera"), Attr<double>(g, "u"), Attr<double>(g, "v"),
-                              Attr<double>(g, "radius_px"), Attr<double>(g, "peak_dn")});
-  const py::object r = o.attr("render");
-  s.render.background_dn = Attr<double>(r, "background_dn");
-  s.render.read_noise_dn = Attr<double>(r, "read_noise_dn");
-  s.render.edge_width_px = Attr<double>(r, "edge_width_px");
-  s.render.edge_steps = Attr<int>(r, "edge_steps");
-  s.render.motion_blur_samples = Attr<int>(r, "motion_blur_samples");
-  s.render.hot_pixel_fraction = Attr<double>(r, "hot_pixel_fraction");
-  s.render.hot_pixel_dn = Attr<double>(r, "hot_pixel_dn");
-  s.seed = Attr<uint64_t>(o, "seed");
-  return s;
-}
-
 label::BodyModel ModelFrom(const py::handle& o) {
   label::BodyModel m;
   m.marker_names = Attr<std::vector<std::string>>(o, "marker_names");
@@ -349,15 +257,15 @@ int Run(const py::dict& spec) {
     for (const auto& c : spec["true_cameras"]) truth.push_back(CameraFrom(c));
     for (const auto& m : spec["motors"]) {
       const py::tuple t = m.cast<py::tuple>();
-      motors.push_back({MotorFrom(t[0]), MotorFrom(t[1])});
+      motors.push_back({t[0].cast<sim::MotorAxisOptions>(), t[1].cast<sim::MotorAxisOptions>()});
     }
     std::vector<sim::Capsule> caps;
     for (const auto& c : spec["capsules"]) {
       const py::tuple t = c.cast<py::tuple>();
       caps.push_back({t[0].cast<std::vector<int>>(), t[1].cast<std::vector<int>>(), t[2].cast<double>()});
     }
-    sim_studio = std::make_unique<sim::SimStudio>(truth, motors, home, SimOptionsFrom(spec["sim_options"]),
-                                                  caps);
+    sim_studio = std::make_unique<sim::SimStudio>(truth, motors, home,
+                                                  spec["sim_options"].cast<sim::SimStudioOptions>(), caps);
     const auto arr = py::array_t<double, py::array::c_style | py::array::forcecast>(spec["motion"]);
     num_markers = static_cast<int>(arr.shape(1));
     motion.assign(arr.data(), arr.data() + arr.size());
@@ -366,7 +274,7 @@ int Run(const py::dict& spec) {
   std::unique_ptr<studio::ModbusHeads> modbus;
   // Each camera's register map as its YAML driver block names it, on every source.
   std::vector<hw::RegisterMap> register_maps;
-  for (const auto& m : spec["register_maps"]) register_maps.push_back(RegisterMapFrom(m));
+  for (const auto& m : spec["register_maps"]) register_maps.push_back(m.cast<hw::RegisterMap>());
   if (source_kind == "sim") {
     auto s = std::make_unique<studio::SimStudioSource>(std::move(sim_studio), std::move(motion),
                                                        num_markers, paced, max_frames, faults);
@@ -485,13 +393,10 @@ int Run(const py::dict& spec) {
   if (opt.contains("on_record_error"))
     so.stop_on_record_error = opt["on_record_error"].cast<std::string>() != "continue";
   so.flush_every_frames = opt["flush_every_frames"].cast<int>();
-  so.label.num_threads = opt["label_threads"].cast<int>();
-  if (opt.contains("label_options"))
-    for (const auto& kv : opt["label_options"].cast<py::dict>()) {
-      std::string why;
-      if (!label::SetLabelerOption(&so.label, kv.first.cast<std::string>(), kv.second.cast<double>(), &why))
-        throw std::invalid_argument("--label-option: " + why);
-    }
+  // The stages' options: the structs ptmocap.config loaded and checked (BindOptions), as they are.
+  so.extract = spec["extract"].cast<ExtractOptions>();
+  so.reconstruct = spec["reconstruct"].cast<ReconstructOptions>();
+  so.label = spec["label"].cast<label::LabelerOptions>();
   so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
   so.take_metadata_json = spec["metadata_json"].cast<std::string>();
@@ -502,10 +407,7 @@ int Run(const py::dict& spec) {
 
   std::unique_ptr<stream::Server> server;
   if (opt["stream"].cast<bool>()) {
-    stream::ServerOptions sopt;
-    sopt.bind_address = opt["stream_bind"].cast<std::string>();
-    sopt.command_port = opt["stream_port"].cast<int>();
-    sopt.discovery_port = sopt.command_port == 0 ? 0 : stream::kDefaultDiscoveryPort;
+    const stream::ServerOptions sopt = spec["stream"].cast<stream::ServerOptions>();
     server = std::make_unique<stream::Server>(sopt);
     std::string err;
     if (!server->Start(&err)) {

@@ -18,7 +18,11 @@
 # simulation     the simulated studio: seeds, and how its true cameras differ from the nominal
 #                ones above (calibration recovers the truth).
 # pipeline       realtime pipeline settings.
-# outputs        recordings.
+# extract, reconstruct, label, stream
+#                the stages' options: each section is the stage's C++ options struct
+#                (ExtractOptions, ReconstructOptions, LabelerOptions, StreamServerOptions), every
+#                key optional; `ptmocap config show` prints them all with their defaults.
+# outputs        recordings, the stream on/off, the JSON report.
 studio:
   name: default-six-ceiling
   frame_rate_hz: 262.0
@@ -184,5 +188,9 @@ simulation:
     path_speed_mm_s: 1000.0
     # capsules: [{a: [LASI, LPSI], b: [LTH1, LTB1], radius_mm: 75.0}, ...]
     #                            # body occlusion capsules; absent = the shipped take's default set
-pipeline: {label_threads: 0, queue_depth: 8, late_frame_ms: 20.0, every_frame: false, encoder_wait_ms: 5.0}
+pipeline: {queue_depth: 8, late_frame_ms: 20.0, every_frame: false, encoder_wait_ms: 5.0}
+extract: {threshold_mode: adaptive}  # or fixed with threshold_dn: 40 (DN)
+reconstruct: {gate_mm: 6.0, min_views: 2}
+label: {num_threads: 0}              # 0 = every core; e.g. ambiguity_margin: 0.3 (docs/labeling.md)
+stream: {bind_address: 127.0.0.1, command_port: 22223}  # QTM RT; 0.0.0.0 = all interfaces (opt in)
 outputs: {take_dir: takes, flush_every_frames: 262, on_record_error: stop}  # or continue (stream only)

@@ -91,6 +91,6 @@ simulation:
     placement: in_place
     path_mm: []
     path_speed_mm_s: 1000.0
-pipeline: {label_threads: 0, queue_depth: 8, late_frame_ms: 20.0, every_frame: false, encoder_wait_ms: 5.0}
+pipeline: {queue_depth: 8, late_frame_ms: 20.0, every_frame: false, encoder_wait_ms: 5.0}
 outputs: {take_dir: takes, flush_every_frames: 262, on_record_error: stop}
 register_maps: {}
