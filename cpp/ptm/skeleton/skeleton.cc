@@ -134,15 +134,16 @@ AnglesResult DecomposeAngles(const Eigen::Matrix3d& R, const RotationSequence& s
   // lock it is the same rotation with b mirrored, and a held.
   const double b2 = seq.proper() ? -b : kPi - b;
   Eigen::Vector3d q2 = out.gimbal ? solve(b2, a_prev, true) : Eigen::Vector3d(q1[0] + kPi, b2, q1[2] + kPi);
-  double best = 1e300;
-  for (Eigen::Vector3d q : {q1, q2}) {
-    for (int m = 0; m < 3; ++m) q[m] = Nearest(q[m], (*previous)[m]);
-    const double cost = (q - *previous).squaredNorm();
-    if (cost < best) {
-      best = cost;
-      out.angles_rad = q;
-    }
+  for (int m = 0; m < 3; ++m) {
+    q1[m] = Nearest(q1[m], (*previous)[m]);
+    q2[m] = Nearest(q2[m], (*previous)[m]);
   }
+  // The other solution only near the singularity (the principal middle angle within 45 deg of
+  // it): a motion through gimbal lock stays continuous, and a frame that once led onto the other
+  // branch (a wrong pose) does not keep every later frame there.
+  const bool near_singular = singular < std::sqrt(0.5);
+  const bool other = near_singular && (q2 - *previous).squaredNorm() < (q1 - *previous).squaredNorm();
+  out.angles_rad = other ? q2 : q1;
   return out;
 }
 

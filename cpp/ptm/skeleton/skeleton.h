@@ -58,8 +58,10 @@ struct AnglesResult {
   bool gimbal = false;  // middle angle within the gimbal tolerance of the singular value
 };
 // The angles of R in `sequence`. Without `previous`: q1 in [-pi/2, pi/2] (Cardan) or [0, pi]
-// (proper), q0, q2 in (-pi, pi]. With `previous`, of the two solutions shifted by multiples of
-// 2 pi, the one nearest it; at gimbal lock q0 = previous q0 (0 without one).
+// (proper), q0, q2 in (-pi, pi]. With `previous`, every angle shifted by the multiple of 2 pi
+// nearest it, and within 45 deg of the singular middle angle the other solution (q0 + pi,
+// pi - q1, q2 + pi; proper: -q1) when it is nearer (a motion through gimbal lock stays
+// continuous; far from it the principal branch returns); at gimbal lock q0 = previous q0.
 AnglesResult DecomposeAngles(const Eigen::Matrix3d& R, const RotationSequence& sequence,
                              const Eigen::Vector3d* previous = nullptr, double gimbal_tolerance_rad = 1e-6);
 

@@ -92,6 +92,16 @@ TEST(DecomposeAngles, ContinuousAcross180AndThroughTheMiddleSingularity) {
   EXPECT_NEAR(prev[1], 120 * kDeg, 1e-9);
 }
 
+TEST(DecomposeAngles, FarFromGimbalLockThePrincipalBranchReturns) {
+  const RotationSequence seq = ParseSequence("ZXY");
+  const Eigen::Vector3d q(0.3, 20 * kDeg, 0.4);
+  // A previous frame on the other branch (a wrong pose): the principal solution, 2 pi shifted.
+  const Eigen::Vector3d other(0.3 + 3.14159265358979, 160 * kDeg, 0.4 + 3.14159265358979);
+  const AnglesResult r = DecomposeAngles(ComposeAngles(q, seq), seq, &other);
+  EXPECT_NEAR(r.angles_rad[1], q[1], 1e-9);
+  EXPECT_LT((ComposeAngles(r.angles_rad, seq) - ComposeAngles(q, seq)).norm(), 1e-9);
+}
+
 TEST(FitHingeAxis, RecoversAHingeAndTellsABallJoint) {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
