@@ -3890,3 +3890,49 @@ def check_bump(saved: collections.abc.Sequence[FixedCamera], wand: WandModel,
                min_sightings: int = 10) -> BumpSummary: ...
 def simulate_wand_scene(num_cameras: int = 4, num_frames: int = 300, noise_px: float = 0.1,
                         seed: int = 1) -> dict[str, typing.Any]: ...
+
+# ---- skeleton (cpp/bindings/skeleton.cc; ptmocap.skeleton)
+class HingeAxis:
+    axis_a: numpy.typing.NDArray[numpy.float64]
+    axis_b: numpy.typing.NDArray[numpy.float64]
+    ratio: float
+    frames: int
+    def __init__(self) -> None: ...
+
+class Bone:
+    name: str
+    part: int
+    parent: int
+    kind: str
+    joint_in_parent_part: numpy.typing.NDArray[numpy.float64]
+    joint_in_part: numpy.typing.NDArray[numpy.float64]
+    part_from_segment: numpy.typing.NDArray[numpy.float64]
+    hinge_axis_in_part: numpy.typing.NDArray[numpy.float64]
+    sequence: str
+    offset_in_parent_segment: numpy.typing.NDArray[numpy.float64]
+    length_mm: float
+
+class SkeletonData:
+    bones: list[Bone]
+    world_from_lab: numpy.typing.NDArray[numpy.float64]
+    num_parts: int
+
+class SkeletonSolver:
+    def __init__(self, skeleton: SkeletonData, continuity_sigma_rad: float = 0.1,
+                 prior_sigma_rad: float = 0.5, max_iterations: int = 10) -> None: ...
+    def reset(self) -> None: ...
+    def solve_batch(self, rotations: numpy.typing.ArrayLike, translations: numpy.typing.ArrayLike,
+                    found: numpy.typing.ArrayLike) -> dict[str, numpy.typing.NDArray[typing.Any]]: ...
+
+def fit_hinge_axis(rot_a: numpy.typing.ArrayLike, rot_b: numpy.typing.ArrayLike,
+                   min_frames: int = 20) -> HingeAxis | None: ...
+def compose_angles(angles_rad: numpy.typing.ArrayLike, sequence: str
+                   ) -> numpy.typing.NDArray[numpy.float64]: ...
+def decompose_angles(rotation: numpy.typing.ArrayLike, sequence: str,
+                     previous: numpy.typing.ArrayLike | None = None,
+                     gimbal_tolerance_rad: float = 1e-6
+                     ) -> tuple[numpy.typing.NDArray[numpy.float64], bool]: ...
+def build_skeleton(model: BodyModelData, root: str = "",
+                   hinges: collections.abc.Sequence[tuple[str, HingeAxis]] = ...,
+                   hinge_max_ratio: float = 1.0, default_sequence: str = "ZXY",
+                   sequences: collections.abc.Sequence[tuple[str, str]] = ...) -> SkeletonData: ...
