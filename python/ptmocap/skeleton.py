@@ -36,6 +36,7 @@ __all__ = [
     "angle_names",
     "default_sequence",
     "HINGE_NAME",
+    "motion_take",
 ]
 
 # Knees and elbows are hinges (their SARA axis is the segment's Z) by the child bone's name; the
@@ -317,3 +318,59 @@ def skeleton_from_markers(
         "estimated": {b: int(motion.estimated[:, k].sum()) for k, b in enumerate(sk.bone_names)},
     }
     return motion
+
+
+def motion_take(motion: SkeletonMotion, take: Any) -> Any:
+    """``take`` (its markers) with the skeleton's outputs added as C3D writes them, as Vicon does:
+    ``<bone>Angles`` points (the bone's joint angles in degrees, x y z = q0 q1 q2 of its sequence;
+    listed in ``metadata["point_groups"]["ANGLES"]``, POINT:ANGLES) and ``<bone>JC`` points (its
+    joint centre, mm, world frame). Estimated bones carry the estimated flag (C3D residual 0);
+    frames without a pose are missing. Both are virtual (``ptmocap.io.virtual``)."""
+    from .io.take import FLAG_ESTIMATED, Take
+
+    sk = motion.skeleton
+    if motion.num_frames != take.num_frames:
+        raise ValueError(f"motion has {motion.num_frames} frames, the take {take.num_frames}")
+    names = sk.bone_names
+    angles = [f"{n}Angles" for n in names]
+    centres = [f"{n}JC" for n in names]
+    clash = [n for n in angles + centres if n in take.labels]
+    if clash:
+        raise ConfigError("take", f"the take already has point(s) named {', '.join(clash[:3])}")
+    new = np.concatenate([motion.angles_deg, motion.joints_mm], axis=1)
+    valid = np.concatenate([motion.valid, motion.valid], axis=1)
+    new[~valid] = np.nan
+    est = np.concatenate([motion.estimated, motion.estimated], axis=1) & valid
+    f, m = take.points.shape[:2]
+    k = new.shape[1]
+    flags = np.zeros((f, m + k), dtype=np.uint8)
+    if take.flags is not None:
+        flags[:, :m] = take.flags
+    flags[:, m:] = np.where(est, FLAG_ESTIMATED, 0)
+    residuals = None
+    if take.residuals is not None:
+        residuals = np.concatenate([take.residuals, np.where(est, 0.0, np.nan)], axis=1)
+    masks = None
+    if take.camera_masks is not None:
+        masks = np.concatenate([take.camera_masks, np.zeros((f, k), dtype=np.uint8)], axis=1)
+    meta = dict(take.metadata)
+    desc = list(meta.get("descriptions") or [])
+    if len(desc) == m:
+        seqs = [b.sequence for b in sk.bones]
+        meta["descriptions"] = (
+            desc + [f"joint angles, deg, {s}" for s in seqs] + ["joint centre"] * len(names)
+        )
+    meta["virtual"] = list(meta.get("virtual", [])) + angles + centres
+    groups = dict(meta.get("point_groups") or {})
+    groups["ANGLES"] = list(groups.get("ANGLES", [])) + angles
+    meta["point_groups"] = groups
+    return Take(
+        np.concatenate([take.points, new], axis=1),
+        list(take.labels) + angles + centres,
+        take.rate,
+        take.first_frame,
+        residuals=residuals,
+        flags=flags,
+        metadata=meta,
+        camera_masks=masks,
+    )

@@ -196,6 +196,34 @@ class TestExport:
             values[row, k], abs=1e-7
         )
 
+    def test_c3d_angles_as_vicon_writes_them(self, walking2, motion, tmp_path):
+        import warnings
+
+        import c3d
+        from ptmocap.io import write_take
+        from ptmocap.io.take import Take
+        from ptmocap.skeleton import motion_take
+
+        model, pts, take = walking2
+        path = tmp_path / "walking2_angles.c3d"
+        write_take(path, motion_take(motion, Take(pts, take.labels, take.rate)))
+        back = read_take(path)
+        names = motion.skeleton.bone_names
+        b = names.index("lshank")
+        want = np.where(motion.valid[:, [b]], motion.angles_deg[:, b], np.nan)
+        np.testing.assert_allclose(
+            back.points[:, back.labels.index("lshankAngles")], want, atol=1e-3, equal_nan=True
+        )
+        est = back.estimated()[:, back.labels.index("lshankJC")]
+        assert est.any() and np.array_equal(est, motion.estimated[:, b])
+        assert {"lshankAngles", "pelvisJC"} <= set(back.metadata["virtual"])
+        with open(path, "rb") as f, warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "No analog data found in file."
+            r = c3d.Reader(f)
+            listed = [a.strip() for a in r.get("POINT:ANGLES").string_array]
+            units = r.get("POINT:ANGLE_UNITS").string_array[0].strip()
+        assert listed == [f"{n}Angles" for n in names] and units == "deg"
+
 
 class TestCommand:
     def test_writes_bvh_and_mot(self, model_yaml, tmp_path, capsys):

@@ -11,6 +11,8 @@ frame posed by a least-squares fit of the whole skeleton and flagged estimated).
 * ``.bvh``: the hierarchy (one joint per part, OFFSETs fixed per subject, mm, Y up) and the
   motion; joints with no pose in a frame hold their nearest posed frame.
 * ``.mot``: OpenSim joint angles (degrees; the root's position in metres), NaN where none.
+* ``.c3d``: the input's markers plus ``<bone>Angles`` points (degrees, listed in POINT:ANGLES as
+  Vicon writes them) and ``<bone>JC`` joint centres; estimated bones flagged (residual 0).
 
 docs/skeleton.md has the frames, sequences and the figures.
 """
@@ -40,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("input", help="labeled take: .c3d, .trc, QTM .tsv, or a studio take folder")
     p.add_argument("--model", required=True, help="body model YAML with joints (ptmocap model fit)")
-    p.add_argument("-o", "--output", required=True, help="out.bvh or out.mot")
+    p.add_argument("-o", "--output", required=True, help="out.bvh, out.mot or out.c3d")
     p.add_argument("--root", help="root part (default: pelvis, else the part with the most links)")
     p.add_argument(
         "--hinge",
@@ -84,8 +86,8 @@ def run(args: argparse.Namespace) -> int:
     from ..skeleton import skeleton_from_markers
 
     suffix = Path(args.output).suffix.lower()
-    if suffix not in (".bvh", ".mot"):
-        raise ConfigError("-o", f"unknown output type '{suffix}' (expected .bvh or .mot)")
+    if suffix not in (".bvh", ".mot", ".c3d"):
+        raise ConfigError("-o", f"unknown output type '{suffix}' (expected .bvh, .mot or .c3d)")
     check_output_folder(args.output)
     model = BodyModel.load(args.model)
     take = _read(args.input)
@@ -105,10 +107,16 @@ def run(args: argparse.Namespace) -> int:
 
         held = write_bvh(args.output, motion)
         extra = f", {held} bone-frames held from a neighbouring frame"
-    else:
+    elif suffix == ".mot":
         from ..io.mot import motion_table, write_mot
 
         write_mot(args.output, *motion_table(motion))
+        extra = ""
+    else:
+        from ..io import write_take
+        from ..skeleton import motion_take
+
+        write_take(args.output, motion_take(motion, take))
         extra = ""
     sk = motion.skeleton
     valid = motion.valid.all(axis=1)

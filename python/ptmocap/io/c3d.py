@@ -278,7 +278,10 @@ def write_c3d(path: str | os.PathLike, take: Take) -> None:
     subject prefix ``metadata["subject"] + ":"`` when set, and SUBJECTS group), DESCRIPTIONS
     (``metadata["descriptions"]`` or marker/unlabeled), the ANALOG group with the channels of
     ``metadata["analog"]`` (:func:`_analog`; none, the studio records none, is an ANALOG group
-    with USED 0), TRIAL:ACTUAL_START_FIELD/END_FIELD, MANUFACTURER."""
+    with USED 0), TRIAL:ACTUAL_START_FIELD/END_FIELD, MANUFACTURER; and for each entry of
+    ``metadata["point_groups"]`` (group -> labels of the take, e.g. ``ANGLES``), the POINT
+    parameter of that name listing them, as Vicon writes its computed channels (ANGLES with
+    POINT:ANGLE_UNITS deg)."""
     import ezc3d
 
     F, M = take.points.shape[:2]
@@ -319,6 +322,14 @@ def write_c3d(path: str | os.PathLike, take: Take) -> None:
         c.add_parameter("SUBJECTS", "NAMES", [subject])
         c.add_parameter("SUBJECTS", "LABEL_PREFIXES", [prefix])
         _add_int(c, "SUBJECTS", "USES_PREFIXES", [1])
+    written = dict(zip(take.labels, labels))
+    for group, names in (take.metadata.get("point_groups") or {}).items():
+        unknown = [n for n in names if n not in written]
+        if unknown:
+            raise ValueError(f"metadata point_groups {group}: {unknown[:3]} not among the take's labels")
+        c.add_parameter("POINT", str(group), [written[n] for n in names])
+        if group == "ANGLES":
+            c.add_parameter("POINT", "ANGLE_UNITS", ["deg"])
     data = np.ones((4, M, F))
     data[:3] = np.transpose(take.points, (2, 1, 0))
     c["data"]["points"] = data
