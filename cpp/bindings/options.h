@@ -5,7 +5,7 @@
 //       ...;
 //
 // gives the Python class, for every struct alike:
-//   T(**fields), T(dict)        construction (unknown key, wrong type or failed check: ValueError)
+//   T(**fields), T(dict)        construction (keys as in files: a .scaled() field by its file name) (unknown key, wrong type or failed check: ValueError)
 //   T.from_dict(d, section, base)  the same over base's values, errors naming the key path: "extract.threshold_dn:
 //                               expected an integer, got 'abc'" (a YAML section maps onto T)
 //   t.todict()                  every field, nested options as dicts, enums by name: loadable back
@@ -286,6 +286,22 @@ class BindOptions {
     Add(name, doc, [member](T& o, pybind11::handle v, const std::string& p) { o.*member = d::Scalar<V>::From(v, p); },
         [member](const T& o) { return d::Scalar<V>::To(o.*member); });
     cls_.def_readwrite(name, member, doc);
+    return *this;
+  }
+
+  // A double the files give in another unit: file value = struct value * per_unit (e.g. the
+  // struct's seconds as milliseconds: "rise_time_ms", per_unit 1e3). The attribute keeps the
+  // struct's name and unit.
+  BindOptions& scaled(const char* file_name, const char* attr_name, double T::*member, double per_unit,
+                      const char* doc) {
+    namespace d = options_detail;
+    Add(file_name, doc,
+        [member, per_unit](T& o, pybind11::handle v, const std::string& p) {
+          o.*member = d::Scalar<double>::From(v, p) / per_unit;
+        },
+        [member, per_unit](const T& o) { return d::Scalar<double>::To(o.*member * per_unit); });
+    cls_.def_readwrite(attr_name, member, (std::string(doc) + " (attribute in struct units; files: " +
+                                           file_name + ")").c_str());
     return *this;
   }
 

@@ -47,6 +47,8 @@ py::array_t<uint8_t> Images(std::shared_ptr<PyFrame> f) {
 }  // namespace
 
 void BindSim(py::module_& m) {
+  // Files speak milliseconds, percent and degrees (the studio YAML's convention); the struct SI.
+  constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
   BindOptions<MotorAxisOptions>(m, "MotorAxisOptions", "One direct-drive axis: plant, PID spec, limits, encoder",
                                 CheckWhy<MotorAxisOptions>)
       .field("inertia_kgm2", &MotorAxisOptions::inertia_kgm2, "rotor + load inertia about the axis, kg m^2")
@@ -54,15 +56,21 @@ void BindSim(py::module_& m) {
       .field("load_torque_nm", &MotorAxisOptions::load_torque_nm, "constant load torque (tilt imbalance), N m")
       .field("max_torque_nm", &MotorAxisOptions::max_torque_nm, "drive peak torque; the command saturates here, N m")
       .field("control_rate_hz", &MotorAxisOptions::control_rate_hz, "PID loop rate, Hz (>= 1000)")
-      .field("rise_time_s", &MotorAxisOptions::rise_time_s, "closed-loop 10-90 % rise time of a small step, s")
-      .field("overshoot", &MotorAxisOptions::overshoot, "closed-loop fractional overshoot of a small step")
-      .field("integral_time_s", &MotorAxisOptions::integral_time_s, "PID integral time Ti, s (0 = no integral action)")
-      .field("max_velocity_rad_s", &MotorAxisOptions::max_velocity_rad_s, "reference velocity limit, rad/s (0 = none)")
-      .field("max_acceleration_rad_s2", &MotorAxisOptions::max_acceleration_rad_s2,
-             "reference acceleration limit, rad/s^2 (0 = none)")
+      .scaled("rise_time_ms", "rise_time_s", &MotorAxisOptions::rise_time_s, 1e3,
+              "closed-loop 10-90 % rise time of a small step, ms")
+      .scaled("overshoot_pct", "overshoot", &MotorAxisOptions::overshoot, 1e2,
+              "closed-loop overshoot of a small step, %")
+      .scaled("integral_time_ms", "integral_time_s", &MotorAxisOptions::integral_time_s, 1e3,
+              "PID integral time Ti, ms (0 = no integral action)")
+      .scaled("max_velocity_deg_s", "max_velocity_rad_s", &MotorAxisOptions::max_velocity_rad_s, kDegPerRad,
+              "reference velocity limit, deg/s (0 = none)")
+      .scaled("max_acceleration_deg_s2", "max_acceleration_rad_s2", &MotorAxisOptions::max_acceleration_rad_s2,
+              kDegPerRad, "reference acceleration limit, deg/s^2 (0 = none)")
       .field("counts_per_rev", &MotorAxisOptions::counts_per_rev, "encoder counts per revolution")
-      .field("min_angle_rad", &MotorAxisOptions::min_angle_rad, "soft limit: targets clamp at this, rad")
-      .field("max_angle_rad", &MotorAxisOptions::max_angle_rad, "soft limit: targets clamp at this, rad");
+      .scaled("min_angle_deg", "min_angle_rad", &MotorAxisOptions::min_angle_rad, kDegPerRad,
+              "soft limit: targets clamp at this, deg (the studio: also at the head's joint limit)")
+      .scaled("max_angle_deg", "max_angle_rad", &MotorAxisOptions::max_angle_rad, kDegPerRad,
+              "soft limit: targets clamp at this, deg (the studio: also at the head's joint limit)");
 
   py::class_<PidGains>(m, "PidGains")
       .def_readonly("kp", &PidGains::kp)

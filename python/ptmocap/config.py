@@ -44,7 +44,7 @@ __all__ = [
     "SimCapsuleConfig",
     "SimRenderConfig",
     "SimGhostConfig",
-    "SimMotorConfig",
+    "head_motors",
     "PipelineConfig",
     "OutputsConfig",
     "BOUND_SECTIONS",
@@ -241,42 +241,6 @@ _nonneg = check(lambda v: v >= 0, "must be >= 0")
 
 
 @dataclass
-class SimMotorConfig:
-    """One direct-drive axis of a simulated head (``ptmocap._core.MotorAxis``)."""
-
-    inertia_kgm2: float = field(default=0.004, metadata=_positive)  # rotor + camera about the axis
-    damping_nms: float = field(default=0.002, metadata=_nonneg)  # viscous friction, N m s / rad
-    load_torque_nm: float = 0.0  # constant load (tilt imbalance), N m
-    max_torque_nm: float = field(default=4.0, metadata=_positive)  # drive peak torque, N m
-    control_rate_hz: float = field(default=2000.0, metadata=check(lambda v: v >= 1000,
-                                                                  "must be >= 1000"))  # PID rate
-    rise_time_ms: float = field(default=15.0, metadata=_positive)  # closed-loop 10-90 % rise
-    overshoot_pct: float = field(default=5.0, metadata=check(lambda v: 0 < v < 100,
-                                                             "must be in (0, 100)"))
-    integral_time_ms: float = field(default=300.0, metadata=_nonneg)  # PID Ti (0 = no I)
-    max_velocity_deg_s: float = field(default=460.0, metadata=_nonneg)  # 0 = unlimited
-    max_acceleration_deg_s2: float = field(default=17000.0, metadata=_nonneg)  # 0 = unlimited
-    counts_per_rev: int = field(default=131072, metadata=check(lambda v: v >= 4, "must be >= 4"))
-
-    def to_core(self, min_angle_rad: float, max_angle_rad: float) -> Any:
-        o = _core.MotorAxisOptions()
-        o.inertia_kgm2 = self.inertia_kgm2
-        o.damping_nms = self.damping_nms
-        o.load_torque_nm = self.load_torque_nm
-        o.max_torque_nm = self.max_torque_nm
-        o.control_rate_hz = self.control_rate_hz
-        o.rise_time_s = self.rise_time_ms * 1e-3
-        o.overshoot = self.overshoot_pct * 1e-2
-        o.integral_time_s = self.integral_time_ms * 1e-3
-        o.max_velocity_rad_s = math.radians(self.max_velocity_deg_s)
-        o.max_acceleration_rad_s2 = math.radians(self.max_acceleration_deg_s2)
-        o.counts_per_rev = self.counts_per_rev
-        o.min_angle_rad = min_angle_rad
-        o.max_angle_rad = max_angle_rad
-        return o
-
-
-@dataclass
 class SimGhostConfig:
     """A ghost reflection at a fixed image position."""
 
@@ -347,10 +311,26 @@ class SimulationConfig:
     # centroid, an oracle tracker), home (heads stay at home), external (the caller commands).
     tracking: str = field(default="follow", metadata=_one_of("follow", "home", "external"))
     encoder_rate_hz: float = field(default=1000.0, metadata=_nonneg)  # encoder log, 0 = none
-    pan_motor: SimMotorConfig = field(default_factory=SimMotorConfig)
-    tilt_motor: SimMotorConfig = field(default_factory=lambda: SimMotorConfig(load_torque_nm=0.3))
+    # Direct-drive axes: the C++ ptm::sim::MotorAxisOptions itself (keys in ms, %, deg; `ptmocap
+    # config show` lists them). The studio's defaults: 460 deg/s, 17000 deg/s^2, tilt imbalance.
+    pan_motor: _core.MotorAxisOptions = field(default_factory=lambda: _core.MotorAxisOptions(
+        max_velocity_deg_s=460.0, max_acceleration_deg_s2=17000.0))
+    tilt_motor: _core.MotorAxisOptions = field(default_factory=lambda: _core.MotorAxisOptions(
+        max_velocity_deg_s=460.0, max_acceleration_deg_s2=17000.0, load_torque_nm=0.3))
     render: SimRenderConfig = field(default_factory=SimRenderConfig)
     motion: SimMotionConfig = field(default_factory=SimMotionConfig)
+
+
+def head_motors(sim: "SimulationConfig", head: "HeadConfig") -> tuple[Any, Any]:
+    """The (pan, tilt) motor options of one head: the simulation's axes with their soft limits
+    narrowed to the head's joint limits."""
+    out = []
+    for motor, (lo, hi) in ((sim.pan_motor, head.pan_limits_deg), (sim.tilt_motor, head.tilt_limits_deg)):
+        m = copy.copy(motor)
+        m.min_angle_rad = max(m.min_angle_rad, math.radians(lo))
+        m.max_angle_rad = min(m.max_angle_rad, math.radians(hi))
+        out.append(m)
+    return out[0], out[1]
 
 
 @dataclass
@@ -469,6 +449,8 @@ class StudioConfig:
 
 # The sections that are C++ options structs, by name (StudioConfig's fields of bound types).
 BOUND_SECTIONS = ("extract", "reconstruct", "label", "stream")
+# ... and the bound structs inside other sections, by key path (config show documents them too).
+BOUND_SUBSECTIONS = ("simulation.pan_motor", "simulation.tilt_motor")
 
 
 def default_config_path() -> Path:

@@ -27,7 +27,7 @@ import numpy as np
 
 from . import _core
 from ._schema import check, load_dataclass
-from .config import OutputsConfig, PipelineConfig, StudioConfig, load_studio_config
+from .config import OutputsConfig, PipelineConfig, StudioConfig, head_motors, load_studio_config
 from .errors import ConfigError, PtmocapError
 
 __all__ = ["build_parser", "prepare", "DEFAULT_SECONDS"]
@@ -493,8 +493,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         motors = []
         for c in cfg.cameras:
             h = c.head
-            motors.append((cfg.simulation.pan_motor.to_core(*np.radians(h.pan_limits_deg)),
-                           cfg.simulation.tilt_motor.to_core(*np.radians(h.tilt_limits_deg))))
+            motors.append(head_motors(cfg.simulation, h))
         out["motors"] = motors
         out["capsules"] = [([labels.index(x) for x in a], [labels.index(x) for x in b], float(r))
                            for a, b, r in caps]

@@ -5,6 +5,7 @@ command line, printed by `ptmocap config show`, and honoured by the studio binar
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +16,7 @@ import yaml
 from conftest import REPO, studio_binary
 from ptmocap import _core
 from ptmocap.commands.config import format_config
-from ptmocap.config import BOUND_SECTIONS, default_config_path, load_studio_config
+from ptmocap.config import BOUND_SECTIONS, BOUND_SUBSECTIONS, default_config_path, load_studio_config
 from ptmocap.errors import ConfigError
 
 STRUCTS = {"extract": _core.ExtractOptions, "reconstruct": _core.ReconstructOptions,
@@ -107,6 +108,31 @@ def test_config_show_lists_every_field_of_every_bound_struct():
     for section in BOUND_SECTIONS:
         assert shown[section] == getattr(cfg, section).todict(), section
         assert list(shown[section]) == list(STRUCTS[section]().todict())
+    for path in BOUND_SUBSECTIONS:  # structs inside other sections: the motors
+        parent, key = path.split(".")
+        struct = getattr(getattr(cfg, parent), key)
+        assert shown[parent][key] == pytest.approx(struct.todict(), rel=1e-11), path  # 12 digits
+        assert list(shown[parent][key]) == list(type(struct)().todict())
+
+
+def test_motor_keys_are_in_file_units_and_bad_ones_are_named(tmp_path):
+    data = yaml.safe_load(default_config_path().read_text())
+    data["simulation"]["tilt_motor"] = {"rise_time_ms": 30.0, "max_velocity_deg_s": 90.0}
+    p = tmp_path / "studio.yaml"
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    cfg = load_studio_config(p)
+    m = cfg.simulation.tilt_motor
+    assert m.rise_time_s == pytest.approx(0.030) and m.max_velocity_rad_s == pytest.approx(math.pi / 2)
+    assert m.load_torque_nm == 0.3  # the studio's tilt default, kept under the file's keys
+    data["simulation"]["tilt_motor"] = {"rise_time_s": 0.03}
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(ConfigError) as e:
+        load_studio_config(p)
+    assert e.value.key_path == "simulation.tilt_motor.rise_time_s" and "rise_time_ms" in e.value.reason
+    data["simulation"]["tilt_motor"] = {"overshoot_pct": 150.0}
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    with pytest.raises(ConfigError, match="overshoot"):
+        load_studio_config(p)
 
 
 def test_config_show_round_trips(tmp_path):

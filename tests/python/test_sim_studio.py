@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import ptmocap
 import pytest
@@ -207,8 +209,8 @@ def test_follow_tracking_keeps_the_walk_in_view() -> None:
 
 def test_motor_meets_the_configured_step_response() -> None:
     cfg = _cfg()
-    m = cfg.simulation.pan_motor
-    o = m.to_core(-3.0, 3.0)
+    m = cfg.simulation.pan_motor.todict()  # the file's units: ms, %
+    o = copy.copy(cfg.simulation.pan_motor)
     o.max_velocity_rad_s = 0.0
     o.max_acceleration_rad_s2 = 0.0
     axis = _core.MotorAxis(o, 0.0)
@@ -220,8 +222,8 @@ def test_motor_meets_the_configured_step_response() -> None:
     q = np.array(q) / 0.01
     t = np.arange(1, q.size + 1) * 1e-5
     rise = t[np.argmax(q >= 0.9)] - t[np.argmax(q >= 0.1)]
-    assert abs(rise - m.rise_time_ms * 1e-3) < 0.1 * m.rise_time_ms * 1e-3
-    assert abs((q.max() - 1) * 100 - m.overshoot_pct) < 1.5
+    assert abs(rise - m["rise_time_ms"] * 1e-3) < 0.1 * m["rise_time_ms"] * 1e-3
+    assert abs((q.max() - 1) * 100 - m["overshoot_pct"]) < 1.5
 
 
 def test_simulate_command_on_the_shipped_take(tmp_path) -> None:

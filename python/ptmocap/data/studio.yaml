@@ -129,7 +129,9 @@ simulation:
   encoder_rate_hz: 1000.0        # encoder log sample rate per head (0 = no log)
   # Direct-drive axes (ptm::sim::MotorAxis): rigid rotor + viscous friction, PID position loop
   # designed for the given closed-loop small-step rise time (10-90 %) and overshoot, reference
-  # limited in velocity and acceleration, quantising encoder.
+  # limited in velocity and acceleration, quantising encoder. Each block is the C++
+  # MotorAxisOptions (its binding's keys, in ms, % and deg; also min_angle_deg / max_angle_deg,
+  # narrowed to the head's joint limits).
   pan_motor:
     inertia_kgm2: 0.004          # rotor + camera about the axis
     damping_nms: 0.002           # viscous friction, N m s / rad

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
-from ..config import CameraConfig, StudioConfig
+from ..config import CameraConfig, StudioConfig, head_motors
 from ..errors import ConfigError
 from ..io import Take, read_take
 from .defaults import DEFAULT_TAKE, WALKING2_CAPSULES, WALKING2_PHYSICAL, default_take_path
@@ -244,8 +244,7 @@ class SimulatedStudio:
         motors = []
         for c in cfg.cameras:
             h = c.head
-            motors.append((cfg.simulation.pan_motor.to_core(*np.radians(h.pan_limits_deg)),
-                           cfg.simulation.tilt_motor.to_core(*np.radians(h.tilt_limits_deg))))
+            motors.append(head_motors(cfg.simulation, h))
         core_caps = []
         for a, b, r in caps:
             core_caps.append(_core.Capsule([self.labels.index(n) for n in a],
