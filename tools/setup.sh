@@ -8,7 +8,8 @@ cd "$(dirname "$0")/.."
 PKGS=(build-essential cmake ninja-build git python3 python3-venv python3-dev
       libeigen3-dev libopencv-dev libceres-dev libmodbus-dev pybind11-dev
       libgtest-dev libgmock-dev libbenchmark-dev
-      libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli)
+      libaravis-dev libusb-1.0-0-dev aravis-tools aravis-tools-cli
+      openmpi-bin libopenmpi-dev)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
