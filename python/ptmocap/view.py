@@ -128,7 +128,7 @@ class SceneLogger:
         for name, (pos, rot) in zip(self.body_names, body_poses):
             path = f"world/parts/{name}"
             if not np.isfinite(pos).all():
-                rec.log(path, rr.Clear(recursive=True))
+                rec.log(path, rr.Clear(recursive=False))
                 continue
             rec.log(path, rr.Transform3D(translation=np.asarray(pos), mat3x3=np.asarray(rot)))
             if name not in self._axes_static:
@@ -156,6 +156,17 @@ class SceneLogger:
             rec.log(f"plots/pan_deg/{cam.name}", rr.Scalars(np.degrees(cam.pan_rad)))
             rec.log(f"plots/tilt_deg/{cam.name}", rr.Scalars(np.degrees(cam.tilt_rad)))
         self.frames_logged += 1
+
+    def log_bones(self, frame_number: int, time_s: float, strips_mm: np.ndarray) -> None:
+        """A skeleton's bones at one frame: (K, 2, 3) segments, mm (parent joint to joint, and
+        each leaf's joint to its end); an empty array clears them."""
+        rr, rec = self._rr, self.rec
+        rec.set_time("frame", sequence=int(frame_number))
+        rec.set_time("time", duration=float(time_s))
+        if len(strips_mm) == 0:
+            rec.log("world/bones", rr.Clear(recursive=False))
+            return
+        rec.log("world/bones", rr.LineStrips3D(np.asarray(strips_mm), radii=8.0, colors=[255, 200, 60]))
 
     def close(self) -> None:
         self.rec.flush()
@@ -217,8 +228,11 @@ def view_take(
     max_frames: int | None = None,
     step: int = 1,
     progress: bool = False,
+    model=None,
 ) -> SceneLogger:
-    """Log a recorded take (markers, labels, links, part poses, aimed cameras) to rerun."""
+    """Log a recorded take (markers, labels, links, part poses, aimed cameras) to rerun; with a
+    body ``model`` (:class:`ptmocap.label.BodyModel` with joints) also its skeleton's bones
+    (``world/bones``, :mod:`ptmocap.skeleton`)."""
     from .config import load_studio_config
     from .stream import fit_bodies, links_for_parts, physical_labels, unlabeled_labels
 
@@ -233,6 +247,7 @@ def view_take(
         labels, links_for_parts(labels), [b.name for b in bodies], save=save, spawn=spawn
     )
     cams = cfg.nominal_cameras()
+    bones = None if model is None else _bone_strips(model, pts_all, take)
     frames = range(0, take.num_frames, max(1, step))
     if max_frames is not None:
         frames = frames[:max_frames]
@@ -255,8 +270,32 @@ def view_take(
             poses,
             unlabeled_mm=u,
         )
+        if bones is not None:
+            logger.log_bones(take.first_frame + k, k / take.rate, bones[k])
     logger.close()
     return logger
+
+
+def _bone_strips(model, pts: np.ndarray, take: Take) -> list[np.ndarray]:
+    """Per frame, the (K, 2, 3) bone segments of the model's skeleton on ``pts`` (F, M, 3)."""
+    from .skeleton import skeleton_from_markers
+
+    motion = skeleton_from_markers(model, pts, take.labels, take.rate)
+    sk = motion.skeleton
+    names = sk.bone_names
+    leaves = [k for k, b in enumerate(sk.bones) if b.name not in {x.parent for x in sk.bones}]
+    out = []
+    for f in range(motion.num_frames):
+        segs = []
+        j = motion.joints_mm[f]
+        for k, b in enumerate(sk.bones):
+            if b.parent is not None and motion.valid[f, k]:
+                segs.append((j[names.index(b.parent)], j[k]))
+        for k in leaves:
+            if motion.valid[f, k]:
+                segs.append((j[k], j[k] + motion.world_from_segment[f, k] @ sk.bones[k].end_mm))
+        out.append(np.array(segs, dtype=np.float64).reshape(-1, 2, 3))
+    return out
 
 
 def _cameras_from_general(root: ET.Element) -> list[CameraPose]:

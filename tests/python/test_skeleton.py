@@ -251,3 +251,37 @@ class TestCommand:
         assert main(argv) == 1
         err = capsys.readouterr().err
         assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_view_draws_the_bones(walking2, motion, model_yaml, tmp_path, capsys):
+    from ptmocap.view import studio_frame
+    from rerun.chunk import RrdReader
+
+    out = tmp_path / "bones.rrd"
+    assert (
+        main(["view", str(TAKE), "--model", str(model_yaml), "--save", str(out), "--step", "50"])
+        == 0
+    )
+    capsys.readouterr()
+    strips = []
+    for c in RrdReader(str(out)).stream().to_chunks():
+        if c.entity_path != "/world/bones" or c.is_static:
+            continue
+        rb = c.to_record_batch()
+        if "LineStrips3D:strips" in rb.schema.names:
+            strips += list(
+                zip(rb.column("frame").to_pylist(), rb.column("LineStrips3D:strips").to_pylist())
+            )
+    assert len(strips) > 10
+    # A frame with every bone: its 8 parent-child segments and 3 leaf ends, at the skeleton's
+    # joints (moved into the view's studio frame like the markers).
+    take = walking2[2]
+    shift = (studio_frame(take) - take.points)[np.isfinite(take.points)].reshape(-1, 3)[0]
+    frame, segs = next((f, s) for f, s in strips if motion.valid[f - take.first_frame].all())
+    f = frame - take.first_frame
+    segs = np.array(segs, dtype=float)
+    assert segs.shape == (len(motion.skeleton.bones) - 1 + 3, 2, 3)
+    names = motion.skeleton.bone_names
+    k = names.index("lshank")
+    want = np.stack([motion.joints_mm[f, names.index("lthigh")], motion.joints_mm[f, k]]) + shift
+    assert np.min([np.abs(s - want).max() for s in segs]) < 1e-3

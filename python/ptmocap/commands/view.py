@@ -31,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--save", metavar="OUT.rrd", help="write a rerun recording instead of opening the viewer"
     )
     p.add_argument("--config", help="studio YAML for the cameras (default: the packaged studio)")
+    p.add_argument("--model", help="take: body model YAML with joints; also draw its skeleton's bones")
     p.add_argument("--frames", type=int, help="stop after this many frames")
     p.add_argument("--step", type=int, default=1, help="take: log every n-th frame (default 1)")
     p.add_argument("--duration", type=float, help="stream: stop after this many seconds")
@@ -45,8 +46,14 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit("ptmocap view: give either a TAKE or --connect HOST[:PORT]")
     spawn = args.save is None
     if args.take:
+        model = None
+        if args.model:
+            from ..label import BodyModel
+
+            model = BodyModel.load(args.model)
         logger = view_take(
             read_take(args.take),
+            model=model,
             config=args.config,
             save=args.save,
             spawn=spawn,
