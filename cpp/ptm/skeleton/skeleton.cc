@@ -358,6 +358,14 @@ Skeleton BuildSkeleton(const label::BodyModel& model, const SkeletonOptions& opt
   return sk;
 }
 
+void PosesFromLabel(const label::LabelResult& result, std::vector<PartPose>* out) {
+  out->resize(result.parts.size());
+  for (size_t p = 0; p < result.parts.size(); ++p) {
+    (*out)[p].found = result.parts[p].found;
+    (*out)[p].world_from_part = result.parts[p].world_from_part;
+  }
+}
+
 SkeletonSolver::SkeletonSolver(Skeleton skeleton, SolverOptions options)
     : skeleton_(std::move(skeleton)), options_(options) {
   bone_of_part_.assign(skeleton_.num_parts, -1);

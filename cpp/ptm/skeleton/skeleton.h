@@ -36,6 +36,7 @@
 #include <Eigen/Core>
 
 #include "ptm/label/body_model.h"
+#include "ptm/label/labeler.h"
 #include "ptm/label/rigid_fit.h"
 
 namespace ptm::skeleton {
@@ -135,6 +136,10 @@ struct PartPose {
   bool found = false;
   label::RigidTransform world_from_part;
 };
+
+// The part poses of a labeled frame (LabelResult::parts, in body-model order), for Solve(): the
+// live stage's input. `out` is resized to the parts; reusing it across frames does not allocate.
+void PosesFromLabel(const label::LabelResult& result, std::vector<PartPose>* out);
 
 struct BoneState {
   bool valid = false;  // has a pose (found, or estimated)

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "ptm/label/labeler.h"
 #include "ptm/label/scenes.h"
 #include "ptm/skeleton/synthetic.h"
 
@@ -231,6 +232,30 @@ TEST_F(Body15, LostLimbEndCoastsAndUnlinkedGroupIsInvalid) {
   std::vector<PartPose> none(sk_.num_parts);
   solver.Solve(none.data(), &out);
   for (const auto& b : out.bones) EXPECT_FALSE(b.valid);
+}
+
+TEST_F(Body15, LabeledFrameToAnglesLikeTheLiveStage) {
+  // Markers of a posed body, shuffled, labeled by the labeler, its part poses into the solver.
+  std::mt19937_64 rng(21);
+  const auto q = RandomAngles(rng, 0.3);
+  const auto truth = PosesFromAngles(sk_, Eigen::Vector3d(0, 0, 1000), q);
+  std::vector<Eigen::Vector3d> world;
+  for (int p = 0; p < model_.num_parts(); ++p)
+    for (const auto& v : model_.parts[p].local_mm) world.push_back(truth[p].world_from_part * v);
+  const label::Scene scene = label::MakeScene(world, rng, 0.0, 0, 0.0);
+  label::Labeler labeler(model_, label::LabelerOptions{});
+  const label::LabelResult result = labeler.Label(scene.xyz.data(), scene.num_points());
+  std::vector<PartPose> poses;
+  PosesFromLabel(result, &poses);
+  ASSERT_EQ(static_cast<int>(poses.size()), model_.num_parts());
+  SkeletonSolver solver(sk_);
+  SkeletonFrame out;
+  solver.Solve(poses.data(), &out);
+  for (int b = 0; b < sk_.num_bones(); ++b) {
+    ASSERT_TRUE(out.bones[b].valid) << sk_.bones[b].name;
+    EXPECT_FALSE(out.bones[b].estimated);
+    EXPECT_LT((out.bones[b].angles_rad - q[b]).norm(), 1e-6) << sk_.bones[b].name;
+  }
 }
 
 }  // namespace
