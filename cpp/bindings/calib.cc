@@ -279,6 +279,69 @@ void BindWandCalib(py::module_& m) {
       py::arg("saved"), py::arg("wand"), py::arg("frames"), py::arg("cameras"), py::arg("pixels"),
       py::arg("max_displacement_px") = 0.2, py::arg("min_sightings") = 10,
       "Compares a new wave with the saved calibration; names the cameras that moved.");
+
+  using P = PanTiltWandSummary;
+  py::class_<P>(m, "PanTiltWandSummary")
+      .def_readonly("status", &P::status)
+      .def_readonly("message", &P::message)
+      .def_readonly("cameras", &P::cameras)
+      .def_readonly("quality", &P::quality)
+      .def_readonly("reference_camera", &P::reference_camera)
+      .def_readonly("num_frames", &P::num_frames)
+      .def_readonly("iterations", &P::iterations)
+      .def_readonly("solve_time_s", &P::solve_time_s)
+      .def_readonly("rms_px", &P::rms_px)
+      .def_readonly("cost_per_iteration", &P::cost_per_iteration)
+      .def_readonly("first_fine_iteration", &P::first_fine_iteration)
+      .def_readonly("length_frames", &P::length_frames)
+      .def_readonly("length_error_mm", &P::length_error_mm)
+      .def_readonly("length_error_mean_mm", &P::length_error_mean_mm)
+      .def_readonly("length_error_p95_mm", &P::length_error_p95_mm);
+  m.def(
+      "calibrate_wand_pan_tilt",
+      [](const std::vector<Camera>& initial, const WandModel& wand, const VecXi& frames,
+         const VecXi& cameras, const PointsX2& pixels, const VecX& pan, const VecX& tilt,
+         WandCalibrationOptions options, const py::object& progress) {
+        auto sightings = ToSightings(frames, cameras, pixels, wand.num_markers());
+        if (pan.size() != frames.size() || tilt.size() != frames.size()) {
+          throw std::invalid_argument("wand sightings: pan / tilt have " +
+                                      std::to_string(pan.size()) + " / " +
+                                      std::to_string(tilt.size()) + " rows, frames has " +
+                                      std::to_string(frames.size()));
+        }
+        for (size_t i = 0; i < sightings.size(); ++i) {
+          sightings[i].pan_rad = pan[static_cast<Eigen::Index>(i)];
+          sightings[i].tilt_rad = tilt[static_cast<Eigen::Index>(i)];
+        }
+        if (!progress.is_none()) {
+          py::function f = progress;
+          options.progress = [f](int stage, int iteration, double cost) {
+            py::gil_scoped_acquire gil;
+            try {
+              f(stage, iteration, cost);
+            } catch (const py::error_already_set&) {
+            }
+          };
+        }
+        py::gil_scoped_release release;
+        return CalibrateWandPanTilt(initial, wand, sightings, options);
+      },
+      py::arg("initial"), py::arg("wand"), py::arg("frames"), py::arg("cameras"),
+      py::arg("pixels"), py::arg("pan"), py::arg("tilt"),
+      py::arg("options") = WandCalibrationOptions(), py::arg("progress") = py::none(),
+      "Wand calibration of pan-tilt cameras moving during the wave: intrinsics and DH heads, the "
+      "encoder angles (pan, tilt) of each sighting entering the chain.");
+  m.def(
+      "apply_world_frame_heads",
+      [](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, std::vector<Camera> cameras) {
+        Rigidd w;
+        w.R = R;
+        w.t = t;
+        ApplyWorldFrame(w, &cameras);
+        return cameras;
+      },
+      py::arg("rotation"), py::arg("translation"), py::arg("cameras"),
+      "The pan-tilt cameras with world_from_base <- world_from_calib * world_from_base.");
   m.def(
       "simulate_wand_scene",
       [](int num_cameras, int num_frames, double noise_px, uint64_t seed) {

@@ -3936,3 +3936,29 @@ def build_skeleton(model: BodyModelData, root: str = "",
                    hinges: collections.abc.Sequence[tuple[str, HingeAxis]] = ...,
                    hinge_max_ratio: float = 1.0, default_sequence: str = "ZXY",
                    sequences: collections.abc.Sequence[tuple[str, str]] = ...) -> SkeletonData: ...
+
+class PanTiltWandSummary:
+    status: CalibStatus
+    message: str
+    cameras: list[Camera]
+    quality: list[WandCameraQuality]
+    reference_camera: int
+    num_frames: int
+    iterations: int
+    solve_time_s: float
+    rms_px: float
+    cost_per_iteration: list[float]
+    first_fine_iteration: int
+    length_frames: list[int]
+    length_error_mm: numpy.typing.NDArray[numpy.float64]
+    length_error_mean_mm: float
+    length_error_p95_mm: float
+
+def calibrate_wand_pan_tilt(initial: collections.abc.Sequence[Camera], wand: WandModel,
+                            frames: numpy.typing.ArrayLike, cameras: numpy.typing.ArrayLike,
+                            pixels: numpy.typing.ArrayLike, pan: numpy.typing.ArrayLike,
+                            tilt: numpy.typing.ArrayLike, options: WandCalibrationOptions = ...,
+                            progress: collections.abc.Callable[[int, int, float], None] | None = None
+                            ) -> PanTiltWandSummary: ...
+def apply_world_frame_heads(rotation: numpy.typing.ArrayLike, translation: numpy.typing.ArrayLike,
+                            cameras: collections.abc.Sequence[Camera]) -> list[Camera]: ...

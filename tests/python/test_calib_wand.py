@@ -232,3 +232,112 @@ class TestCommand:
             == 3
         )
         assert "cam1" in capsys.readouterr().out.split("moved (image shift")[1]
+
+
+def _pan_tilt_scene(noise_px: float, num_frames: int = 300, seed: int = 0):
+    """Wand poses in the volume; every head aimed near the wand (nominal aim + 0.02 rad jitter),
+    the true cameras project it."""
+    cfg = ptmocap.load_studio_config()
+    true = [c.to_core() for c in cfg.true_cameras()]
+    nominal = cfg.nominal_cameras()
+    wand = W.parse_wand(W.DEFAULT_WAND_MM)
+    rng = np.random.default_rng(seed)
+    off = np.asarray(wand.offsets_mm) - 250.0
+    fr, cm, px, pt = [], [], [], []
+    for f in range(num_frames):
+        mid = np.array([0.0, 0.0, 1000.0]) + rng.uniform(-800, 800, 3) * [1, 1, 0.8]
+        d = rng.normal(size=3)
+        X = mid + off[:, None] * (d / np.linalg.norm(d))
+        for c, (t, n) in enumerate(zip(true, nominal)):
+            aim = n.head.aim_at(mid, 0.0, 0.5, 1e-9)
+            p, tl = aim.pan + rng.normal(0, 0.02), aim.tilt + rng.normal(0, 0.02)
+            t.set_angles(p, tl)
+            uv, valid, inside = t.project(X)
+            if np.all(valid) and np.all(inside):
+                fr.append(f)
+                cm.append(c)
+                px.append(np.asarray(uv) + rng.normal(0, noise_px, (5, 2)))
+                pt.append((p, tl))
+    s = W.Sightings(
+        [c.id for c in nominal],
+        np.array(fr),
+        np.array(cm),
+        np.array(px),
+        num_frames,
+        {},
+        np.array(pt),
+    )
+    return cfg, true, nominal, wand, s
+
+
+def _rigid_fit_rms_mm(cams, true) -> float:
+    """RMS after the best rigid fit of camera centres and points 1 m along the optical axes over
+    a grid of head angles (the calibration's own world is free)."""
+    A, B = [], []
+    for e, t in zip(cams, true):
+        for p in np.linspace(-0.3, 0.3, 4):
+            for tl in np.linspace(0.35, 0.8, 3):
+                for cam, out in ((e, A), (t, B)):
+                    R, tr = (np.asarray(v) for v in cam.head.cam_from_world(p, tl))
+                    c = -R.T @ tr
+                    out += [c, c + 1000.0 * R[2]]
+    A, B = np.array(A), np.array(B)
+    ca, cb = A.mean(0), B.mean(0)
+    U, _, Vt = np.linalg.svd((A - ca).T @ (B - cb))
+    D = np.diag([1, 1, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return float(np.sqrt(np.mean(np.sum(((A - ca) @ R.T + cb - B) ** 2, axis=1))))
+
+
+class TestPanTilt:
+    def test_exact_without_noise(self):
+        _, true, nominal, wand, s = _pan_tilt_scene(0.0)
+        cal = W.calibrate_wand_pan_tilt(nominal, wand, s)
+        assert cal.summary.rms_px < 1e-5
+        assert _rigid_fit_rms_mm(cal.cameras, true) < 0.01
+        # The nominal heads are millimetres off: the test can fail.
+        assert _rigid_fit_rms_mm(nominal, true) > 1.0
+
+    def test_missing_angles_are_refused(self):
+        _, _, nominal, wand, s = _pan_tilt_scene(0.0, 60)
+        s.pan_tilt[3, 0] = np.nan
+        with pytest.raises(CalibrationError, match="1 sightings have no head angles"):
+            W.calibrate_wand_pan_tilt(nominal, wand, s)
+
+    def test_rendered_home_and_following_waves(self, rendered, tmp_path):
+        cfg, wave, wand, _ = rendered
+        ids = wave.camera_ids
+        follow = WS.film_wave(cfg, 12.0, 6, seed=3, tracking="follow")
+        s = W.pool_sightings(
+            [W.find_sightings(wave.frames, ids, wand), W.find_sightings(follow.frames, ids, wand)]
+        )
+        cal = W.calibrate_wand_pan_tilt(cfg.nominal_cameras(), wand, s)
+        for q in cal.summary.quality:  # the floor of the two waves' images
+            floor = max(wave.noise_floor_px[q.id], follow.noise_floor_px[q.id])
+            assert q.rms_px <= 1.1 * floor, q.id
+        floor_frames, floor_true = WS.film_floor_frame(cfg, num_frames=4)
+        angles = np.array([[ob.pan_rad, ob.tilt_rad] for ob in floor_frames[0].cameras])
+        W.set_world_from_floor_heads(cal, W.floor_centroids(floor_frames, ids), angles, floor_true)
+        assert cal.floor.rms_mm < 0.5
+        true = [c.to_core() for c in cfg.true_cameras()]
+        for e, t in zip(cal.cameras, true):
+            assert _core.centre_error_mm(e, t, 0.0, 0.55) < 3.0, e.id
+        p = W.write_pan_tilt_config(cfg, cal, tmp_path / "pt.yaml")
+        back = ptmocap.load_studio_config(p)
+        assert back.camera("cam2").intrinsics.k1 == pytest.approx(cal.cameras[2].intrinsics.k1)
+
+    def test_pooling_waves_of_other_cameras_is_refused(self):
+        a = W.Sightings(
+            ["cam0", "cam1"], np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 5, 2))
+        )
+        b = W.Sightings(
+            ["cam0", "cam2"], np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 5, 2))
+        )
+        with pytest.raises(CalibrationError, match="cameras differ"):
+            W.pool_sightings([a, b])
+
+
+def test_several_waves_need_pan_tilt(tmp_path, capsys):
+    rc = main(["calibrate", "wand", "--wave", "a.jsonl", "--wave", "b.jsonl", "--no-floor", "-o",
+               str(tmp_path / "c.json")])
+    assert rc == EXIT_ERROR and "need --pan-tilt" in capsys.readouterr().err

@@ -33,16 +33,18 @@ def rot_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
-def walking_rms(cfg, cal_cams, frames: int, skip: int) -> tuple[float, float, int]:
+def walking_rms(cfg, cal_cams, frames: int, skip: int, pan_tilt: bool = False):
     """3D RMS (mm) of the walking take's markers triangulated from their true correspondences,
-    with the true cameras and with the calibrated ones; heads at home."""
+    with the true cameras and with the calibrated ones. Fixed cameras: heads at home, the
+    calibrated cameras at (0, 0); ``pan_tilt``: the heads follow the subject and both rigs use
+    the genlocked encoder angles."""
     from ptmocap import sim
     from ptmocap.extract import MarkerExtractor
     from ptmocap.reconstruct import CameraObservation, Reconstructor
 
-    studio = sim.SimulatedStudio(cfg, tracking="home")
+    studio = sim.SimulatedStudio(cfg, tracking="follow" if pan_tilt else "home")
     true_rec = Reconstructor([c.to_core() for c in cfg.true_cameras()])
-    cal_rec = Reconstructor([c.to_camera() for c in cal_cams])
+    cal_rec = Reconstructor(list(cal_cams) if pan_tilt else [c.to_camera() for c in cal_cams])
     ex = [MarkerExtractor() for _ in range(studio.num_cameras)]
     e_true, e_cal = [], []
     n = 0
@@ -52,9 +54,10 @@ def walking_rms(cfg, cal_cams, frames: int, skip: int) -> tuple[float, float, in
         obs_t, obs_c, tracks = [], [], {}
         for c, img in enumerate(fr.images):
             b = ex[c].extract(img)
-            pt = fr.truth.pan_tilt[c]
+            pt = fr.encoder_angles[c] if pan_tilt else fr.truth.pan_tilt[c]
             obs_t.append(CameraObservation(fr.camera_ids[c], b.xy, float(pt[0]), float(pt[1])))
-            obs_c.append(CameraObservation(fr.camera_ids[c], b.xy, 0.0, 0.0))
+            ca = (float(pt[0]), float(pt[1])) if pan_tilt else (0.0, 0.0)
+            obs_c.append(CameraObservation(fr.camera_ids[c], b.xy, *ca))
             drawn = np.flatnonzero(fr.truth.drawn[c])
             if not len(drawn) or not len(b.xy):
                 continue
@@ -92,6 +95,11 @@ def main(argv=None) -> int:
     ap.add_argument("--moved", default="cam2", help="camera knocked for the bump check")
     ap.add_argument("--bump-s", type=float, default=10.0, help="length of the bump-check wave, s")
     ap.add_argument("--plots", default=None, help="folder for coverage.png and convergence.png")
+    ap.add_argument(
+        "--pan-tilt",
+        action="store_true",
+        help="also: heads follow the wand, calibrate the DH heads (not a done-when)",
+    )
     args = ap.parse_args(argv)
 
     import ptmocap
@@ -159,6 +167,29 @@ def main(argv=None) -> int:
         plot_coverage(cal, d / "coverage.png")
         plot_wand_convergence(cal, d / "convergence.png")
         print(f"\nplots in {d}/")
+
+    if args.pan_tilt:
+        ptw = WS.film_wave(cfg, args.wave_s, args.every, seed=3, tracking="follow")
+        ps = W.pool_sightings([s, W.find_sightings(ptw.frames, ids, wand)])
+        t0 = time.time()
+        pcal = W.calibrate_wand_pan_tilt(cfg.nominal_cameras(), wand, ps)
+        t_pt = time.time() - t0
+        angles = np.array([[ob.pan_rad, ob.tilt_rad] for ob in floor_frames[0].cameras])
+        W.set_world_from_floor_heads(pcal, W.floor_centroids(floor_frames, ids), angles, floor_true)
+        q = pcal.summary.quality
+        print(
+            f"\npan-tilt heads, a wave at home + one following the wand: {len(ps)} sightings, "
+            f"solve {t_pt:.2f} s, "
+            f"RMS {min(x.rms_px for x in q):.4f}-{max(x.rms_px for x in q):.4f} px, wand length "
+            f"|error| mean {pcal.summary.length_error_mean_mm:.3f} mm, floor fit "
+            f"{pcal.floor.rms_mm:.3f} mm"
+        )
+        pt_t, pt_c, pn = walking_rms(cfg, pcal.cameras, args.walk_frames, args.walk_skip, True)
+        nt, nn, _ = walking_rms(cfg, cfg.nominal_cameras(), args.walk_frames, args.walk_skip, True)
+        print(
+            f"walking take, heads following, {pn} positions: 3D RMS true heads {pt_t:.3f} mm, "
+            f"calibrated {pt_c:.3f} mm (ratio {pt_c / pt_t:.3f}), nominal {nn:.3f} mm"
+        )
 
     checks = []
     for q in cal.summary.quality:

@@ -90,6 +90,38 @@ struct WandCost {
   Eigen::Vector2d observed_;
 };
 
+// Residuals (px) of all K markers of one sighting by a pan-tilt camera at its encoder angles;
+// the head chain is computed once per sighting.
+template <int K>
+struct PanTiltWandCost {
+  PanTiltWandCost(const std::vector<double>& s, const PointsX2& px, double pan, double tilt)
+      : pan_(pan), tilt_(tilt) {
+    for (int k = 0; k < K; ++k) {
+      s_[k] = s[k];
+      obs_[k] = px.row(k).transpose();
+    }
+  }
+
+  template <typename T>
+  bool operator()(const T* intr, const T* head, const T* wand, T* residual) const {
+    const Rigid<T> cam_from_world = CamFromWorld<T>(head, T(pan_), T(tilt_));
+    for (int k = 0; k < K; ++k) {
+      const Vec3<T> X(wand[0] + T(s_[k]) * wand[3], wand[1] + T(s_[k]) * wand[4],
+                      wand[2] + T(s_[k]) * wand[5]);
+      const Vec3<T> Xc = cam_from_world * X;
+      T pixel[2];
+      if (!ProjectCamPoint(intr, Xc.data(), pixel)) return false;
+      residual[2 * k] = pixel[0] - T(obs_[k].x());
+      residual[2 * k + 1] = pixel[1] - T(obs_[k].y());
+    }
+    return true;
+  }
+
+  double pan_, tilt_;
+  double s_[K];
+  Eigen::Vector2d obs_[K];
+};
+
 // Reprojection residual (px) of a known world point under a pose with the intrinsics held.
 struct ResectionCost {
   ResectionCost(const Intrinsics& intr, const Eigen::Vector3d& X, const Eigen::Vector2d& px)
@@ -910,6 +942,328 @@ WandCalibrationSummary CalibrateWand(const std::vector<FixedCamera>& initial,
       p1.push_back(sightings[i].pixels.row(K - 1).transpose());
     }
     if (cams.size() < 2) continue;
+    const auto X0 = TriangulatePoint(cams, p0), X1 = TriangulatePoint(cams, p1);
+    if (!X0 || !X1) continue;
+    const double e = (*X1 - *X0).norm() - L;
+    out.length_frames.push_back(frames[f]);
+    errs.push_back(e);
+    abs_errs.push_back(std::abs(e));
+  }
+  out.length_error_mm = Eigen::Map<Eigen::VectorXd>(errs.data(), static_cast<Eigen::Index>(errs.size()));
+  out.length_error_mean_mm =
+      abs_errs.empty() ? 0.0 : std::accumulate(abs_errs.begin(), abs_errs.end(), 0.0) / abs_errs.size();
+  out.length_error_p95_mm = Percentile(abs_errs, 0.95);
+  out.num_frames = F;
+  out.status = CalibStatus::kSuccess;
+  out.message = "ok";
+  return out;
+}
+
+// ---- Pan-tilt heads moving during the wave ---------------------------------------------------
+
+void ApplyWorldFrame(const Rigidd& world_from_calib, std::vector<Camera>* cameras) {
+  for (Camera& c : *cameras) {
+    PanTiltHead h = c.head();
+    Rigidd base;
+    base.R = RotationFromAngleAxis(h.base_rotation.data());
+    base.t = h.base_translation;
+    const Rigidd moved = world_from_calib * base;
+    h.base_rotation = AngleAxisFromRotation(moved.R);
+    h.base_translation = moved.t;
+    c = Camera(c.id(), c.intrinsics(), h);
+  }
+}
+
+PanTiltWandSummary CalibrateWandPanTilt(const std::vector<Camera>& initial, const WandModel& wand,
+                                        const std::vector<WandSighting>& sightings,
+                                        const WandCalibrationOptions& options) {
+  constexpr int kH = PanTiltHead::kNumParams;
+  const auto t0 = std::chrono::steady_clock::now();
+  PanTiltWandSummary out;
+  out.cameras = initial;
+  std::string why;
+  if (!wand.IsValid(&why) || !options.Check(&why)) {
+    out.message = why;
+    return out;
+  }
+  const int C = static_cast<int>(initial.size());
+  if (C < 2) {
+    out.message = "wand calibration needs at least 2 cameras, got " + std::to_string(C);
+    return out;
+  }
+  for (const Camera& c : initial) {
+    if (!c.intrinsics().IsValid(&why) || !c.head().IsValid(&why)) {
+      out.message = "camera " + c.id() + ": " + why;
+      return out;
+    }
+  }
+  why = CheckSightings(C, wand, sightings);
+  if (!why.empty()) {
+    out.message = why;
+    return out;
+  }
+  for (size_t i = 0; i < sightings.size(); ++i) {
+    if (!std::isfinite(sightings[i].pan_rad) || !std::isfinite(sightings[i].tilt_rad)) {
+      out.message = "sighting " + std::to_string(i) + ": non-finite encoder angle";
+      return out;
+    }
+  }
+  const int K = wand.num_markers();
+  const double L = wand.length_mm();
+  std::vector<double> s(K);
+  for (int k = 0; k < K; ++k) s[k] = wand.offsets_mm[k] - wand.offsets_mm[0];
+
+  std::vector<std::vector<int>> of_camera(C);
+  std::map<int, std::vector<int>> of_frame;
+  for (size_t i = 0; i < sightings.size(); ++i) {
+    of_camera[sightings[i].camera].push_back(static_cast<int>(i));
+    of_frame[sightings[i].frame].push_back(static_cast<int>(i));
+  }
+  int ref = 0;
+  for (int c = 0; c < C; ++c) {
+    if (static_cast<int>(of_camera[c].size()) < options.min_sightings) {
+      out.status = CalibStatus::kTooFewObservations;
+      out.message = "camera " + initial[c].id() + " saw the wand in " +
+                    std::to_string(of_camera[c].size()) + " frames, at least " +
+                    std::to_string(options.min_sightings) + " are needed";
+      return out;
+    }
+    if (of_camera[c].size() > of_camera[ref].size()) ref = c;
+  }
+  out.reference_camera = ref;
+
+  std::vector<std::array<double, kI>> intr(C);
+  std::vector<std::array<double, kH>> head(C);
+  for (int c = 0; c < C; ++c) {
+    intr[c] = initial[c].intrinsics().ToParams();
+    head[c] = CanonicalHeadParams(initial[c].head().ToParams().data());
+  }
+  // The pose of a sighting's camera at its angles, as a FixedCamera (for triangulation).
+  auto view = [&](int i) {
+    const WandSighting& w = sightings[i];
+    FixedCamera f;
+    f.intrinsics = Intrinsics::FromParams(intr[w.camera].data(), initial[w.camera].intrinsics().width,
+                                          initial[w.camera].intrinsics().height);
+    f.cam_from_world = CamFromWorld<double>(head[w.camera].data(), w.pan_rad, w.tilt_rad);
+    return f;
+  };
+
+  // Initial wand poses from the initial heads.
+  std::vector<int> frames;
+  std::vector<std::array<double, 6>> wp;
+  std::vector<std::vector<int>> frame_sightings;
+  for (const auto& [f, idx] : of_frame) {
+    if (idx.size() < 2) continue;
+    std::vector<FixedCamera> views;
+    for (int i : idx) views.push_back(view(i));
+    std::vector<const FixedCamera*> cams;
+    for (const FixedCamera& v : views) cams.push_back(&v);
+    auto tri = [&](int k) {
+      std::vector<Eigen::Vector2d> px;
+      for (int i : idx) px.push_back(sightings[i].pixels.row(k).transpose());
+      return TriangulatePoint(cams, px);
+    };
+    const auto X0 = tri(0), X1 = tri(K - 1);
+    if (!X0 || !X1 || !((*X1 - *X0).norm() > 0.2 * L)) continue;
+    const Eigen::Vector3d d = (*X1 - *X0).normalized();
+    const Eigen::Vector3d p = 0.5 * (*X0 + *X1) - 0.5 * L * d;
+    frames.push_back(f);
+    wp.push_back({p.x(), p.y(), p.z(), d.x(), d.y(), d.z()});
+    frame_sightings.push_back(idx);
+  }
+  const int F = static_cast<int>(frames.size());
+  if (F < options.min_sightings) {
+    out.status = CalibStatus::kTooFewObservations;
+    out.message = "only " + std::to_string(F) + " wand frames seen by two or more cameras could be "
+                  "triangulated with the initial heads, at least " +
+                  std::to_string(options.min_sightings) + " needed";
+    return out;
+  }
+
+  std::vector<int> fixed_intr;
+  if (!options.estimate_focal_and_center) fixed_intr.insert(fixed_intr.end(), {0, 1, 2});
+  if (!options.estimate_radial_distortion) fixed_intr.insert(fixed_intr.end(), {3, 4});
+  if (!options.estimate_tangential_distortion) fixed_intr.insert(fixed_intr.end(), {5, 6});
+  std::vector<bool> inlier(sightings.size(), false);
+  for (int f = 0; f < F; ++f) {
+    for (int i : frame_sightings[f]) inlier[i] = true;
+  }
+  const std::vector<bool> in_ba = inlier;
+  auto frame_of = [&](int i) {
+    return static_cast<int>(std::lower_bound(frames.begin(), frames.end(), sightings[i].frame) -
+                            frames.begin());
+  };
+  auto make_cost = [&](int i) -> ceres::CostFunction* {
+    const WandSighting& w = sightings[i];
+    if (K == 3) {
+      return new ceres::AutoDiffCostFunction<PanTiltWandCost<3>, 6, kI, kH, 6>(
+          new PanTiltWandCost<3>(s, w.pixels, w.pan_rad, w.tilt_rad));
+    }
+    return new ceres::AutoDiffCostFunction<PanTiltWandCost<5>, 10, kI, kH, 6>(
+        new PanTiltWandCost<5>(s, w.pixels, w.pan_rad, w.tilt_rad));
+  };
+  auto residual_norms = [&](int i, std::vector<double>* norms) {
+    std::unique_ptr<ceres::CostFunction> cost(make_cost(i));
+    const int c = sightings[i].camera;
+    const double* params[3] = {intr[c].data(), head[c].data(), wp[frame_of(i)].data()};
+    std::vector<double> r(2 * K);
+    if (!cost->Evaluate(params, r.data(), nullptr)) {
+      norms->insert(norms->end(), K, INFINITY);
+      return;
+    }
+    for (int k = 0; k < K; ++k) norms->push_back(std::hypot(r[2 * k], r[2 * k + 1]));
+  };
+  std::vector<double> initial_ss(C, 0.0);
+  std::vector<int> initial_n(C, 0);
+  for (size_t i = 0; i < sightings.size(); ++i) {
+    if (!in_ba[i]) continue;
+    std::vector<double> nr;
+    residual_norms(static_cast<int>(i), &nr);
+    for (double v : nr) {
+      if (std::isfinite(v)) {
+        initial_ss[sightings[i].camera] += v * v;
+        ++initial_n[sightings[i].camera];
+      }
+    }
+  }
+
+  auto solve = [&](int stage, double loss_scale) {
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    ceres::HuberLoss loss(loss_scale);
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (int f = 0; f < F; ++f) {
+      bool any = false;
+      for (int i : frame_sightings[f]) {
+        if (!inlier[i]) continue;
+        any = true;
+        const int c = sightings[i].camera;
+        problem.AddResidualBlock(make_cost(i), &loss, intr[c].data(), head[c].data(), wp[f].data());
+      }
+      if (any) {
+        problem.SetManifold(wp[f].data(),
+                            new ceres::ProductManifold<ceres::EuclideanManifold<3>,
+                                                       ceres::SphereManifold<3>>());
+        ordering->AddElementToGroup(wp[f].data(), 0);
+      }
+    }
+    for (int c = 0; c < C; ++c) {
+      ordering->AddElementToGroup(intr[c].data(), 1);
+      ordering->AddElementToGroup(head[c].data(), 1);
+      if (!fixed_intr.empty()) {
+        problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kI, fixed_intr));
+      }
+      std::vector<int> fixed_head = HeadGaugeFixedIndices();
+      if (c == ref) {
+        for (int j = 0; j < 6; ++j) fixed_head.push_back(j);
+      }
+      problem.SetManifold(head[c].data(), new ceres::SubsetManifold(kH, fixed_head));
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    so.linear_solver_ordering.reset(ordering);
+    so.max_num_iterations = options.max_num_iterations;
+    so.function_tolerance = options.function_tolerance;
+    so.num_threads = options.num_threads;
+    CostCallback cb(stage, &out.cost_per_iteration, options.progress);
+    so.callbacks.push_back(&cb);
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    return summary;
+  };
+
+  const ceres::Solver::Summary s1 = solve(0, options.coarse_loss_scale_px);
+  out.iterations = static_cast<int>(s1.iterations.size());
+  out.first_fine_iteration = static_cast<int>(out.cost_per_iteration.size());
+  int dropped = 0, used = 0;
+  for (size_t i = 0; i < sightings.size(); ++i) {
+    if (!in_ba[i]) continue;
+    ++used;
+    std::vector<double> nr;
+    residual_norms(static_cast<int>(i), &nr);
+    if (*std::max_element(nr.begin(), nr.end()) > options.outlier_threshold_px) {
+      inlier[i] = false;
+      ++dropped;
+    }
+  }
+  if (dropped > options.max_outlier_fraction * used) {
+    out.status = CalibStatus::kTooManyOutliers;
+    std::ostringstream m;
+    m << dropped << " of " << used << " sightings have a residual above "
+      << options.outlier_threshold_px << " px after the first stage (wrong wand spacing, or the "
+      << "initial heads too far off?)";
+    out.message = m.str();
+    return out;
+  }
+  const ceres::Solver::Summary s2 = solve(1, options.loss_scale_px);
+  out.iterations += static_cast<int>(s2.iterations.size());
+  out.solve_time_s = Seconds(t0);
+  if (!s2.IsSolutionUsable()) {
+    out.status = CalibStatus::kNotConverged;
+    out.message = "bundle adjustment failed: " + s2.message;
+    return out;
+  }
+  for (int c = 0; c < C; ++c) {
+    PanTiltHead h = initial[c].head();
+    h.SetParams(head[c].data());
+    out.cameras[c] = Camera(initial[c].id(),
+                            Intrinsics::FromParams(intr[c].data(), initial[c].intrinsics().width,
+                                                   initial[c].intrinsics().height),
+                            h);
+  }
+  out.quality.resize(C);
+  std::vector<double> rms(C);
+  double all_ss = 0;
+  int all_n = 0;
+  for (int c = 0; c < C; ++c) {
+    WandCameraQuality& q = out.quality[c];
+    q.id = initial[c].id();
+    q.initial_rms_px = initial_n[c] ? std::sqrt(initial_ss[c] / (2.0 * initial_n[c])) : 0.0;
+    std::vector<double> norms;
+    for (int i : of_camera[c]) {
+      if (!in_ba[i]) continue;
+      if (!inlier[i]) {
+        ++q.num_outliers;
+        continue;
+      }
+      ++q.num_sightings;
+      residual_norms(i, &norms);
+    }
+    double ss = 0;
+    for (double v : norms) ss += v * v;
+    q.rms_px = norms.empty() ? 0.0 : std::sqrt(ss / (2.0 * norms.size()));
+    q.p95_px = Percentile(norms, 0.95);
+    rms[c] = q.rms_px;
+    all_ss += ss;
+    all_n += static_cast<int>(norms.size());
+  }
+  out.rms_px = all_n ? std::sqrt(all_ss / (2.0 * all_n)) : 0.0;
+  const double median_rms = Percentile(rms, 0.5);
+  for (WandCameraQuality& q : out.quality) {
+    std::ostringstream m;
+    if (q.rms_px > options.suspect_rms_factor * median_rms) {
+      m << "RMS " << q.rms_px << " px is above " << options.suspect_rms_factor
+        << " x the median camera's (" << median_rms << " px)";
+    } else if (q.num_outliers > 0.1 * (q.num_outliers + q.num_sightings)) {
+      m << q.num_outliers << " of " << (q.num_outliers + q.num_sightings) << " sightings dropped";
+    }
+    q.why_suspect = m.str();
+    q.suspect = !q.why_suspect.empty();
+  }
+  std::vector<double> errs, abs_errs;
+  for (int f = 0; f < F; ++f) {
+    std::vector<FixedCamera> views;
+    std::vector<Eigen::Vector2d> p0, p1;
+    for (int i : frame_sightings[f]) {
+      if (!inlier[i]) continue;
+      views.push_back(view(i));
+      p0.push_back(sightings[i].pixels.row(0).transpose());
+      p1.push_back(sightings[i].pixels.row(K - 1).transpose());
+    }
+    if (views.size() < 2) continue;
+    std::vector<const FixedCamera*> cams;
+    for (const FixedCamera& v : views) cams.push_back(&v);
     const auto X0 = TriangulatePoint(cams, p0), X1 = TriangulatePoint(cams, p1);
     if (!X0 || !X1) continue;
     const double e = (*X1 - *X0).norm() - L;

@@ -80,6 +80,8 @@ struct WandSighting {
   int frame = 0;    // frame index of the wave (wand pose)
   int camera = 0;   // camera index
   PointsX2 pixels;  // (K, 2) markers in wand order, px
+  double pan_rad = 0.0;   // head's encoder angles at the exposure (CalibrateWandPanTilt only)
+  double tilt_rad = 0.0;
 };
 
 // A fixed camera: intrinsics and pose.
@@ -201,6 +203,43 @@ FloorAlignment AlignFloorFrame(const PointsX3& model_in_world, const PointsX3& m
 
 // cam_from_world <- cam_from_world * world_from_calib^-1 for every camera.
 void ApplyWorldFrame(const Rigidd& world_from_calib, std::vector<FixedCamera>* cameras);
+
+// ---- Pan-tilt heads moving during the wave ---------------------------------------------------
+//
+// The same adjustment with each camera a pan-tilt unit whose encoder angles enter every sighting
+// as in the all-at-once model (pan_tilt_calibration.h): the residual of wand marker k is
+//   ProjectCamPoint(intr, CamFromWorld(head, pan, tilt) * (p + s_k d)) - x_observed
+// over every camera's intrinsics (7) and head block (20, the pan link and tilt theta_offset / d
+// held by the gauge of HeadGaugeFixedIndices(): 14 free), and every wand pose. The reference
+// camera's base (world_from_base) is held too: the 6-DOF world gauge; the wand sets the scale.
+// The heads start from `initial` (the configured heads, e.g. the studio YAML: mm / tenth-of-a-
+// degree off); the heads must move over the wave (e.g. following the wand) for the chain to be
+// observable. One residual block per sighting computes the head chain once for its K markers.
+
+struct PanTiltWandSummary {
+  CalibStatus status = CalibStatus::kInvalidInput;
+  std::string message;
+  std::vector<Camera> cameras;  // intrinsics + head in the canonical gauge (CanonicalHead)
+  std::vector<WandCameraQuality> quality;
+  int reference_camera = -1;
+  int num_frames = 0;
+  int iterations = 0;
+  double solve_time_s = 0.0;
+  double rms_px = 0.0;
+  std::vector<double> cost_per_iteration;
+  int first_fine_iteration = 0;
+  std::vector<int> length_frames;
+  Eigen::VectorXd length_error_mm;  // free triangulation of the ends, as for fixed cameras
+  double length_error_mean_mm = 0.0;
+  double length_error_p95_mm = 0.0;
+};
+
+PanTiltWandSummary CalibrateWandPanTilt(const std::vector<Camera>& initial, const WandModel& wand,
+                                        const std::vector<WandSighting>& sightings,
+                                        const WandCalibrationOptions& options);
+
+// world_from_base <- world_from_calib * world_from_base for every head.
+void ApplyWorldFrame(const Rigidd& world_from_calib, std::vector<Camera>* cameras);
 
 struct BumpOptions {
   // A camera whose re-estimated pose moves its image of the wave by more than this is moved, px.

@@ -31,9 +31,11 @@ from .pipeline import CalibrationError
 __all__ = [
     "DEFAULT_FLOOR_FRAME_MM",
     "DEFAULT_WAND_MM",
+    "PanTiltWandCalibration",
     "Sightings",
     "WandCalibration",
     "calibrate_wand",
+    "calibrate_wand_pan_tilt",
     "check_bump",
     "find_sightings",
     "floor_centroids",
@@ -43,8 +45,11 @@ __all__ = [
     "load_wand_calibration",
     "parse_floor_frame",
     "parse_wand",
+    "pool_sightings",
     "save_wand_calibration",
     "set_world_from_floor",
+    "set_world_from_floor_heads",
+    "write_pan_tilt_config",
 ]
 
 # Five markers with unequal gaps (cross-ratios 1.14 and 1.64: the ends are told apart), 500 mm.
@@ -102,6 +107,7 @@ class Sightings:
     pixels: np.ndarray
     frames_seen: int = 0  # wave frames looked at
     rejected: dict[str, int] = field(default_factory=dict)  # camera -> views with no wand read
+    pan_tilt: np.ndarray | None = None  # (N, 2) rad: the head's angles (NaN when not given)
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -129,7 +135,7 @@ def find_sightings(
     """
     index = {c: i for i, c in enumerate(camera_ids)}
     K = wand.num_markers
-    fr, cam, px = [], [], []
+    fr, cam, px, ang = [], [], [], []
     rejected = {c: 0 for c in camera_ids}
     for f in frames:
         for ob in f.cameras:
@@ -144,6 +150,12 @@ def find_sightings(
             fr.append(f.frame)
             cam.append(i)
             px.append(w)
+            ang.append(
+                (
+                    np.nan if ob.pan_rad is None else ob.pan_rad,
+                    np.nan if ob.tilt_rad is None else ob.tilt_rad,
+                )
+            )
     return Sightings(
         list(camera_ids),
         np.asarray(fr, dtype=np.int64),
@@ -151,6 +163,7 @@ def find_sightings(
         np.asarray(px, dtype=np.float64).reshape(-1, K, 2),
         len(frames),
         rejected,
+        np.asarray(ang, dtype=np.float64).reshape(-1, 2),
     )
 
 
@@ -219,6 +232,120 @@ def set_world_from_floor(
     cal.cameras = _core.apply_world_frame(a.rotation, a.translation, cal.cameras)
     cal.floor = a
     cal.floor_points_mm = pts
+
+
+@dataclass
+class PanTiltWandCalibration:
+    """A wand calibration of pan-tilt units moving during the wave: intrinsics and DH heads."""
+
+    summary: _core.PanTiltWandSummary
+    cameras: list[_core.Camera]
+    wand: _core.WandModel
+    sightings: Sightings
+    floor: _core.FloorAlignment | None = None
+
+
+def calibrate_wand_pan_tilt(
+    initial: Sequence[_core.Camera],
+    wand: _core.WandModel,
+    sightings: Sightings,
+    options: _core.WandCalibrationOptions | None = None,
+    progress: Callable[[int, int, float], None] | None = None,
+) -> PanTiltWandCalibration:
+    """Heads and intrinsics from a wave the heads followed; every sighting needs its encoder
+    angles (``CameraObservation.pan_rad`` / ``tilt_rad``). ``initial``: the configured heads."""
+    if len(sightings) == 0:
+        raise CalibrationError("wand calibration: the wand was not found in any camera's centroids")
+    pt = sightings.pan_tilt
+    if pt is None or not np.all(np.isfinite(pt)):
+        bad = 0 if pt is None else int(np.sum(~np.all(np.isfinite(pt), axis=1)))
+        raise CalibrationError(
+            f"wand calibration of pan-tilt heads: {bad or len(sightings)} sightings have no "
+            "head angles (give pan_rad / tilt_rad or encoder samples in the centroid file)"
+        )
+    s = _core.calibrate_wand_pan_tilt(
+        list(initial),
+        wand,
+        sightings.frames,
+        sightings.cameras,
+        sightings.flat_pixels(),
+        np.ascontiguousarray(pt[:, 0]),
+        np.ascontiguousarray(pt[:, 1]),
+        options or _core.WandCalibrationOptions(),
+        progress,
+    )
+    if s.status != _core.CalibStatus.SUCCESS:
+        raise CalibrationError(f"wand calibration: {s.status.name}: {s.message}")
+    return PanTiltWandCalibration(s, list(s.cameras), wand, sightings)
+
+
+def set_world_from_floor_heads(
+    cal: PanTiltWandCalibration,
+    centroids: Sequence[np.ndarray],
+    angles: np.ndarray,
+    floor_model_mm: np.ndarray,
+    max_px: float = 2.0,
+    max_rms_mm: float = 5.0,
+) -> None:
+    """As :func:`set_world_from_floor` for pan-tilt units: ``angles`` (C, 2) rad are the heads'
+    angles while the L-frame was filmed."""
+    fixed = []
+    for cam, (p, t) in zip(cal.cameras, np.asarray(angles, dtype=np.float64).reshape(-1, 2)):
+        R, tr = cam.head.cam_from_world(float(p), float(t))
+        fixed.append(_core.FixedCamera(cam.id, cam.intrinsics, np.asarray(R), np.asarray(tr)))
+    pts = _core.triangulate_static_markers(
+        fixed, [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in centroids], max_px
+    )
+    a = _core.align_floor_frame(np.asarray(floor_model_mm, dtype=np.float64), pts, max_rms_mm)
+    if not a.ok:
+        raise CalibrationError(a.message)
+    cal.cameras = _core.apply_world_frame_heads(a.rotation, a.translation, cal.cameras)
+    cal.floor = a
+
+
+def pool_sightings(waves: Sequence[Sightings]) -> Sightings:
+    """Several waves as one (frame indices offset so that waves never share a wand pose), e.g.
+    a wave with the heads at home and one with the heads following the wand."""
+    if not waves:
+        raise CalibrationError("wand calibration: no wave given")
+    ids = waves[0].camera_ids
+    for w in waves[1:]:
+        if w.camera_ids != ids:
+            raise CalibrationError(
+                f"wand calibration: the waves' cameras differ ({ids} vs {w.camera_ids})"
+            )
+    offset, fr = 0, []
+    for w in waves:
+        fr.append(w.frames + offset)
+        offset += int(w.frames.max()) + 1 if len(w.frames) else 0
+    K = waves[0].pixels.shape[1]
+    pt = [w.pan_tilt if w.pan_tilt is not None else np.full((len(w), 2), np.nan) for w in waves]
+    return Sightings(
+        ids,
+        np.concatenate(fr),
+        np.concatenate([w.cameras for w in waves]),
+        np.concatenate([w.pixels for w in waves]).reshape(-1, K, 2),
+        sum(w.frames_seen for w in waves),
+        {},
+        np.concatenate(pt),
+    )
+
+
+def write_pan_tilt_config(cfg, cal: PanTiltWandCalibration, path: str | os.PathLike) -> Path:
+    """The studio YAML ``cfg`` with the calibrated cameras' intrinsics and heads (atomic)."""
+    import copy
+
+    from ..config import HeadConfig, IntrinsicsConfig, save_studio_config
+
+    out = copy.deepcopy(cfg)
+    for cam in cal.cameras:
+        c = out.camera(cam.id)
+        c.intrinsics = IntrinsicsConfig.from_core(cam.intrinsics)
+        limits = (c.head.pan_limits_deg, c.head.tilt_limits_deg)
+        c.head = HeadConfig.from_core(cam.head)
+        c.head.pan_limits_deg, c.head.tilt_limits_deg = limits
+    save_studio_config(out, path)
+    return Path(path)
 
 
 def floor_centroids(

@@ -122,7 +122,9 @@ def _extract_frames(
         obs = []
         for c, img in enumerate(fr.images):
             b = ex[c].extract(img)
-            obs.append(CameraObservation(fr.camera_ids[c], b.xy.copy(), 0.0, 0.0, flags=b.flags))
+            # The heads' genlocked encoder readings (what a real system records).
+            pan, tilt = (float(v) for v in fr.encoder_angles[c])
+            obs.append(CameraObservation(fr.camera_ids[c], b.xy.copy(), pan, tilt, flags=b.flags))
             # Extraction error: each drawn marker's nearest blob within 1 px.
             drawn = fr.truth.drawn[c]
             tp = fr.truth.pixels[c][drawn]
@@ -148,10 +150,13 @@ def film_wave(
     offsets_mm: Sequence[float] = DEFAULT_WAND_MM,
     seed: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    tracking: str = "home",
 ) -> SimulatedWave:
-    """Renders every ``every``-th frame of a wand wave of ``duration_s`` and extracts it."""
+    """Renders every ``every``-th frame of a wand wave of ``duration_s`` and extracts it.
+    ``tracking="follow"``: the heads follow the wand (pan-tilt calibration), else they hold
+    home (fixed cameras)."""
     studio = SimulatedStudio(
-        cfg, WandDance(offsets_mm, duration_s, seed=seed), tracking="home", capsules=[]
+        cfg, WandDance(offsets_mm, duration_s, seed=seed), tracking=tracking, capsules=[]
     )
     ks = list(range(0, studio.num_frames, max(1, int(every))))
     frames, floor, T = _extract_frames(studio, ks, progress)

@@ -67,13 +67,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     w = csub.add_parser("wand", help="wand + L-frame calibration of fixed cameras (Ceres)")
     src = w.add_mutually_exclusive_group(required=True)
-    src.add_argument("--wave", help="centroid file (.jsonl) of the wand wave")
+    src.add_argument("--wave", action="append",
+                     help="centroid file (.jsonl) of the wand wave (repeatable with --pan-tilt)")
     src.add_argument("--simulate", action="store_true",
                      help="render the wave and the L-frame with the simulated studio first")
     w.add_argument("--floor", help="centroid file of the L-frame lying still on the floor "
                    "(required with --wave; without it the world is the reference camera's frame "
                    "only if --no-floor is given)")
     w.add_argument("--no-floor", action="store_true", help="no L-frame: world = reference camera")
+    w.add_argument("--pan-tilt", action="store_true",
+                   help="calibrate the DH heads too: the waves' encoder angles enter the chain "
+                   "(give a wave with the heads at home and one with them following the wand); "
+                   "-o is then a studio YAML")
     w.add_argument("--init", help="studio YAML with the cameras' nominal intrinsics "
                    "(default: the packaged studio)")
     w.add_argument("--wand", default=None, help="marker offsets along the wand, mm "
@@ -175,6 +180,8 @@ def run_wand(args: argparse.Namespace) -> int:
     check_output_folder(args.output)
     if args.report:
         check_output_folder(args.report)
+    if args.wave and len(args.wave) > 1 and not args.pan_tilt:
+        raise CalibrationError("calibrate wand: several --wave files need --pan-tilt")
     if args.wave and not args.floor and not args.no_floor:
         raise CalibrationError("calibrate wand: --floor (the L-frame's centroid file) is needed "
                                "to set the world; give --no-floor to skip it")
@@ -193,33 +200,42 @@ def run_wand(args: argparse.Namespace) -> int:
         from ..calib import wand_sim as WS
 
         n = int(args.wave_s * cfg.frame_rate_hz) // args.every + 1
-        with _bar(show, n, "rendering the wave", "frame") as bar:
-            wave = WS.film_wave(cfg, args.wave_s, args.every, wand.offsets_mm,
-                                progress=lambda k, total: bar.update(1))
-        frames, rate = wave.frames, cfg.frame_rate_hz
-        noise_floor = wave.noise_floor_px
+        waves: list = []
+        for tracking in ("home", "follow") if args.pan_tilt else ("home",):
+            with _bar(show, n, f"rendering the wave (heads {tracking})", "frame") as bar:
+                wave = WS.film_wave(cfg, args.wave_s, args.every, wand.offsets_mm,
+                                    seed=len(waves) + 1, tracking=tracking,
+                                    progress=lambda k, total: bar.update(1))
+            waves.append(wave.frames)
+            if noise_floor is None:
+                noise_floor = wave.noise_floor_px
         floor_frames, _ = WS.film_floor_frame(cfg, floor_model - [0.0, 0.0, 7.0])
         if args.write_centroids:
             d = Path(args.write_centroids)
             d.mkdir(parents=True, exist_ok=True)
-            write_centroids(d / "wave.jsonl", frames, rate)
-            write_centroids(d / "floor.jsonl", floor_frames, rate)
+            for i, fr in enumerate(waves):
+                write_centroids(d / f"wave{i}.jsonl", fr, cfg.frame_rate_hz)
+            write_centroids(d / "floor.jsonl", floor_frames, cfg.frame_rate_hz)
     else:
-        _, frames = read_centroids(args.wave)
+        waves = [read_centroids(w)[1] for w in args.wave]
         floor_frames = read_centroids(args.floor)[1] if args.floor else []
+    frames = [f for fr in waves for f in fr]
     seen = {ob.camera for f in frames for ob in f.cameras}
     cams = [c for c in cfg.cameras if c.id in seen]
     if len(cams) < 2:
         raise CalibrationError(f"calibrate wand: the wave has {len(cams)} of the config's cameras "
                                f"({[c.id for c in cfg.cameras]}); at least 2 are needed")
     ids = [c.id for c in cams]
-    sightings = W.find_sightings(frames, ids, wand)
-    init = W.initial_cameras(ids, [c.intrinsics.to_core() for c in cams])
+    sightings = W.pool_sightings([W.find_sightings(fr, ids, wand) for fr in waves])
     with _bar(show, None, "bundle adjustment", "it") as bar:
         def progress(stage: int, it: int, cost: float) -> None:
             bar.update(1)
             bar.set_postfix(stage=("coarse", "fine")[stage], cost=f"{cost:.4g}")
 
+        if args.pan_tilt:
+            return _finish_pan_tilt(args, cfg, cams, wand, sightings, floor_frames, floor_model,
+                                    progress if show else None)
+        init = W.initial_cameras(ids, [c.intrinsics.to_core() for c in cams])
         cal = W.calibrate_wand(init, wand, sightings, progress=progress if show else None)
     if floor_frames:
         W.set_world_from_floor(cal, W.floor_centroids(floor_frames, ids), floor_model)
@@ -236,6 +252,46 @@ def run_wand(args: argparse.Namespace) -> int:
         plot_wand_convergence(cal, d / "convergence.png")
         print(f"plots: {d / 'coverage.png'}, {d / 'convergence.png'}")
     W.save_wand_calibration(cal, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _finish_pan_tilt(args, cfg, cams, wand, sightings, floor_frames, floor_model, progress) -> int:
+    from ..calib import CalibrationError
+    from ..calib import wand as W
+
+    ids = [c.id for c in cams]
+    cal = W.calibrate_wand_pan_tilt([c.to_core() for c in cams], wand, sightings,
+                                    progress=progress)
+    if floor_frames:
+        first = {ob.camera: ob for ob in floor_frames[0].cameras}
+        missing = [i for i in ids if i not in first or first[i].pan_rad is None
+                   or first[i].tilt_rad is None]
+        if missing:
+            raise CalibrationError(f"calibrate wand --pan-tilt: the floor file gives no head "
+                                   f"angles for {missing}")
+        angles = np.array([[first[i].pan_rad, first[i].tilt_rad] for i in ids])
+        W.set_world_from_floor_heads(cal, W.floor_centroids(floor_frames, ids), angles,
+                                     floor_model)
+    s = cal.summary
+    lines = ["Wand calibration of pan-tilt heads", "",
+             f"{len(sightings)} sightings in {s.num_frames} frames; {s.iterations} LM iterations, "
+             f"{s.solve_time_s:.2f} s; RMS {s.rms_px:.4f} px", "",
+             f"{'camera':<10}{'sightings':>10}{'dropped':>9}{'RMS px':>9}{'p95 px':>9}"
+             f"{'start px':>10}  note"]
+    for q in s.quality:
+        lines.append(f"{q.id:<10}{q.num_sightings:>10}{q.num_outliers:>9}{q.rms_px:>9.4f}"
+                     f"{q.p95_px:>9.4f}{q.initial_rms_px:>10.2f}"
+                     + ("  SUSPECT: " + q.why_suspect if q.suspect else ""))
+    lines.append(f"\nwand length |error| mean {s.length_error_mean_mm:.3f} mm, p95 "
+                 f"{s.length_error_p95_mm:.3f} mm")
+    if cal.floor is not None:
+        lines.append(f"floor frame: fit {cal.floor.rms_mm:.3f} mm RMS")
+    report = "\n".join(lines) + "\n"
+    print(report, end="")
+    if args.report:
+        Path(args.report).write_text(report, encoding="utf-8")
+    W.write_pan_tilt_config(cfg, cal, args.output)
     print(f"wrote {args.output}")
     return 0
 
