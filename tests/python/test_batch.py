@@ -9,8 +9,10 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -236,3 +238,56 @@ def test_mpirun_gives_the_same_outputs(archive, single, tmp_path):
         assert (out / f"{name}.c3d").read_bytes() == data, name
     r = _cli("batch", "reprocess", archive, "-o", out, "--quiet", launcher=_mpirun())
     assert r.returncode == 0 and "3 takes: 0 done, 3 skipped" in r.stdout, r.stdout + r.stderr
+
+
+def _holders(path: Path) -> list[int]:
+    """Processes other than this one with ``path`` open."""
+    pids = []
+    for fd_dir in Path("/proc").glob("[0-9]*/fd"):
+        try:
+            if int(fd_dir.parent.name) != os.getpid() and any(
+                    os.readlink(fd) == str(path) for fd in fd_dir.iterdir()):
+                pids.append(int(fd_dir.parent.name))
+        except OSError:  # gone, or not ours to look at
+            continue
+    return pids
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="needs /proc")
+def test_a_worker_that_dies_fails_its_take_alone(archive, single, tmp_path):
+    # The take's command.json is a FIFO: its worker blocks reading it, and is killed there, as a
+    # crash in C++ would end it; the batch must report that take and finish the others.
+    d = _copy(archive, tmp_path)
+    stuck = d / "day1/stuck"
+    shutil.copytree(d / "day1/a", stuck)
+    (stuck / "command.json").unlink()
+    os.mkfifo(stuck / "command.json")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "ptmocap", "batch", "reprocess", d, "-o", out,
+                             "-j", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        for _ in range(6000):  # until a worker opens the FIFO (bounded: 10 minutes)
+            try:
+                fd = os.open(stuck / "command.json", os.O_WRONLY | os.O_NONBLOCK)
+                break
+            except OSError:
+                assert proc.poll() is None, proc.communicate()
+                time.sleep(0.1)
+        else:
+            pytest.fail("no worker opened the FIFO")
+        victims = _holders(stuck / "command.json")
+        assert len(victims) == 1
+        os.kill(victims[0], signal.SIGKILL)
+        os.close(fd)
+        stdout, stderr = proc.communicate(timeout=600)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, stdout + stderr
+    rows = _rows(stdout)
+    assert rows["day1/stuck"][0] == "failed"
+    assert [rows[n][0] for n in TAKES] == ["done"] * 3
+    assert f"error: {stuck}: its worker process died (exit status -9)" in stdout
+    for name, data in single.items():
+        assert (out / f"{name}.c3d").read_bytes() == data
