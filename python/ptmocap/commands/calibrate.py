@@ -12,6 +12,8 @@ with the simulated studio first (``--simulate``)::
 
     ptmocap calibrate wand --wave wave.jsonl --floor floor.jsonl -o wand_cal.json --plots out/
     ptmocap calibrate wand --simulate -o wand_cal.json
+    ptmocap calibrate wand --pan-tilt --wave home.jsonl --wave follow.jsonl --floor floor.jsonl \
+        -o calibrated.yaml       # DH heads too: a wave at home and one following the wand
 
 ``bump-check`` compares a short new wave with a saved wand calibration and names the cameras
 that moved (exit status 3 when one did)::
