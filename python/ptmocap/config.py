@@ -321,11 +321,12 @@ class SimulationConfig:
     motion: SimMotionConfig = field(default_factory=SimMotionConfig)
 
 
-def head_motors(sim: "SimulationConfig", head: "HeadConfig") -> tuple[Any, Any]:
+def head_motors(sim: SimulationConfig, head: HeadConfig) -> tuple[Any, Any]:
     """The (pan, tilt) motor options of one head: the simulation's axes with their soft limits
     narrowed to the head's joint limits."""
     out = []
-    for motor, (lo, hi) in ((sim.pan_motor, head.pan_limits_deg), (sim.tilt_motor, head.tilt_limits_deg)):
+    for motor, (lo, hi) in ((sim.pan_motor, head.pan_limits_deg),
+                            (sim.tilt_motor, head.tilt_limits_deg)):
         m = copy.copy(motor)
         m.min_angle_rad = max(m.min_angle_rad, math.radians(lo))
         m.max_angle_rad = min(m.max_angle_rad, math.radians(hi))

@@ -16,11 +16,21 @@ __all__ = ["register", "run_show", "format_config"]
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("config", help="the studio configuration")
     csub = p.add_subparsers(dest="config_command", metavar="SUBCOMMAND")
-    s = csub.add_parser("show", help="print the effective configuration with every default (YAML)",
-                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    s = csub.add_parser(
+        "show",
+        help="print the effective configuration with every default (YAML)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     s.add_argument("--config", help="studio YAML (default: the packaged six-camera studio)")
-    s.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   dest="set_values", help="override a key as ptmocap-studio --set does (repeatable)")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        dest="set_values",
+        help="override a key as ptmocap-studio --set does (repeatable)",
+    )
     s.set_defaults(func=run_show)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -39,7 +49,9 @@ def format_config(cfg: Any) -> str:
     from ..config import BOUND_SECTIONS
 
     data = cfg.to_dict()
-    lines = ["# ptmocap effective studio configuration" + (f" (from {cfg.source})" if cfg.source else "")]
+    lines = [
+        "# ptmocap effective studio configuration" + (f" (from {cfg.source})" if cfg.source else "")
+    ]
     for key, value in data.items():
         if key in BOUND_SECTIONS:
             struct = getattr(cfg, key)
@@ -48,8 +60,11 @@ def format_config(cfg: Any) -> str:
             for name, v in value.items():
                 lines.append(f"  {name}: {_scalar(v)}  # {docs[name]}")
         else:
-            lines.append(yaml.safe_dump({key: value}, sort_keys=False, default_flow_style=None,
-                                        width=100).rstrip())
+            lines.append(
+                yaml.safe_dump(
+                    {key: value}, sort_keys=False, default_flow_style=None, width=100
+                ).rstrip()
+            )
     return "\n".join(lines) + "\n"
 
 
