@@ -16,6 +16,9 @@ Prints ``goal | measured | floor | ratio | pass``, one line per goal:
   4x the cameras at 48 markers) of at most 1.2; the floor column shows the floor's exponent.
 - studio (``ptmocap-studio --source replay``): compute p99 paced at 262 fps and the unpaced rate.
 - labeling (``tools/bench/label_bench.py``): its goals, parsed from its output.
+- skeleton (``<build>/bench/skeleton_benchmark --json``, issue 26): joint angles of a 15-segment
+  body per frame, all parts found; floor column: the labeling of the 48-marker full body with
+  the prior in the same run (the ratio is the stage's cost next to the labeling's).
 
 Figures are medians of interleaved repetitions (contender and floor take turns within each
 repetition), never the best of N. ``--quick`` runs a few repetitions of everything (for tests:
@@ -92,6 +95,14 @@ GOALS = [
     Goal("label.table3_us", "labeling Table 3, us", "<=", 10.0, "us", "measured"),
     Goal("label.body_cold_us", "labeling full body cold, us", "<=", 30.0, "us", "measured"),
     Goal("label.body_prior_us", "labeling full body with prior, us", "<=", 10.0, "us", "measured"),
+    Goal(
+        "skeleton.body15_us",
+        "skeleton 15 segments, us (floor: labeling)",
+        "<=",
+        20.0,
+        "us",
+        "measured",
+    ),
 ]
 
 
@@ -225,6 +236,23 @@ def run_label_bench(repeat: int) -> dict[str, float]:
     return res
 
 
+def run_skeleton_bench(reps: int) -> dict[str, float]:
+    exe = find_exe(
+        "skeleton_benchmark",
+        "PTM_SKELETON_BENCHMARK",
+        [ROOT / "build/release/bench/skeleton_benchmark"],
+    )
+    # --goal-us: the verdict is this script's; the benchmark's own exit status is not used.
+    r = subprocess.run(
+        [str(exe), "--json", "--reps", str(reps), "--goal-us", "1e300"],
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        fail(f"{exe.name} failed ({r.returncode}): {r.stderr.strip()[-400:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
 def median(v: list[float]) -> float:
     s = sorted(v)
     n = len(s)
@@ -328,6 +356,16 @@ def main(argv: list[str] | None = None) -> int:
             ("label.body_prior_us", "prior"),
         ]:
             rows.append((goals[row], lb.get(key, math.nan), None, None))
+    if "skeleton" in groups:
+        sb = run_skeleton_bench(3 if a.quick else a.reps)
+        rows.append(
+            (
+                goals["skeleton.body15_us"],
+                sb["skeleton_us"],
+                sb["label_us"],
+                sb["skeleton_us"] / sb["label_us"],
+            )
+        )
     rows = [r for r in rows if r[0] in selected]
 
     print(f"issue 23 speed check, {started}; {machine()}")

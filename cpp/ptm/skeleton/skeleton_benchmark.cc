@@ -1,6 +1,6 @@
 // Cost per frame of the skeleton stage for a 15-segment body, as a ratio to the labeling time.
 //
-//   bench/skeleton_benchmark [--reps 21] [--frames 240] [--goal-us 20]
+//   bench/skeleton_benchmark [--reps 21] [--frames 240] [--goal-us 20] [--json]
 //
 // Skeleton: SkeletonSolver::Solve on MakeBody15's parts (15 segments, knees and elbows hinges,
 // shoulders Y-X-Y), a smooth motion at 240 Hz, all parts found; and the same with one part
@@ -8,7 +8,8 @@
 // label benchmark's 48-marker full body (ArticulatedBody::FullBody48, 10 % dropout, 2 ghosts,
 // 0.5 mm noise) with the temporal prior, the studio's live setting. Figures are medians of
 // interleaved repetitions (the contenders take turns within each). Exits 1 when the all-found
-// cost exceeds the goal (issue 26: <= 20 us per frame).
+// cost exceeds the goal (issue 26: <= 20 us per frame). --json: one JSON line instead of the table
+// (tools/bench/check.py reads it).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -38,12 +39,15 @@ int main(int argc, char** argv) {
   using namespace ptm;
   int reps = 21, frames = 240;
   double goal_us = 20.0;
+  bool json = false;
   for (int k = 1; k < argc; ++k) {
     if (!std::strcmp(argv[k], "--reps") && k + 1 < argc) reps = std::atoi(argv[++k]);
     else if (!std::strcmp(argv[k], "--frames") && k + 1 < argc) frames = std::atoi(argv[++k]);
     else if (!std::strcmp(argv[k], "--goal-us") && k + 1 < argc) goal_us = std::atof(argv[++k]);
+    else if (!std::strcmp(argv[k], "--json")) json = true;
     else {
-      std::fprintf(stderr, "skeleton_benchmark: unknown argument '%s' (--reps N, --frames N, --goal-us X)\n", argv[k]);
+      std::fprintf(stderr, "skeleton_benchmark: unknown argument '%s' (--reps N, --frames N, --goal-us X, --json)\n",
+                   argv[k]);
       return 2;
     }
   }
@@ -122,13 +126,18 @@ int main(int argc, char** argv) {
     t_miss.push_back(us(t2, t3));
   }
   const double label_us = Median(t_label), skel_us = Median(t_skel), miss_us = Median(t_miss);
+  const bool pass = skel_us <= goal_us;
+  if (json) {
+    std::printf("{\"segments\": %d, \"skeleton_us\": %.4f, \"missing_us\": %.4f, \"label_us\": %.4f}\n",
+                sk.num_bones(), skel_us, miss_us, label_us);
+    return pass ? 0 : 1;
+  }
   std::printf("skeleton stage, %d segments, %d frames x %d interleaved repetitions (medians; checksum %.3f, %d estimated)\n",
               sk.num_bones(), frames, reps, sink, estimated);
   std::printf("%-44s %10s %14s\n", "what", "us/frame", "x labeling");
   std::printf("%-44s %10.2f %14s\n", "labeling, full body 48 markers, prior", label_us, "1");
   std::printf("%-44s %10.2f %14.3f\n", "skeleton, all 15 parts found", skel_us, skel_us / label_us);
   std::printf("%-44s %10.2f %14.3f\n", "skeleton, one part missing (Gauss-Newton)", miss_us, miss_us / label_us);
-  const bool pass = skel_us <= goal_us;
   std::printf("goal: skeleton all found <= %.1f us: %s\n", goal_us, pass ? "pass" : "MISSED");
   return pass ? 0 : 1;
 }
