@@ -1,9 +1,11 @@
 #include "ptm/calib/wand_calibration.h"
 
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
+#include "ptm/calib/sweep_simulator.h"
 #include "ptm/calib/wand_simulator.h"
 
 namespace ptm {
@@ -176,6 +178,74 @@ TEST(BumpCheck, NamesTheMovedCameraAndNotTheOthers) {
   const BumpSummary n = CheckBump(s.truth, s.wand, still, BumpOptions());
   ASSERT_EQ(n.status, CalibStatus::kSuccess) << n.message;
   EXPECT_TRUE(n.moved.empty()) << n.message;
+}
+
+// Four ceiling heads (truth = nominal + mm / tenth-of-a-degree errors) aimed near the wand with
+// jitter, noise-free projections: the heads and intrinsics come back exactly (relative to the
+// reference camera, whose base fixes the world).
+TEST(WandCalibrationPanTilt, ExactWithoutNoise) {
+  std::vector<Camera> nominal, truth;
+  for (int c = 0; c < 4; ++c) {
+    const double a = M_PI / 2 * c + 0.3;
+    const Camera n("cam" + std::to_string(c), Intrinsics(),
+                   PanTiltHead::CeilingMounted(Eigen::Vector3d(3300 * std::cos(a), 3300 * std::sin(a), 3000),
+                                               a + M_PI));
+    nominal.push_back(n);
+    Camera t = PerturbCamera(n, CameraPerturbation(), 40 + c);
+    Intrinsics in = t.intrinsics();
+    in.k1 = -0.1;
+    in.k2 = 0.02;
+    truth.push_back(Camera(t.id(), in, t.head()));
+  }
+  WandModel wand{{0.0, 60.0, 200.0, 300.0, 500.0}};
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-700, 700);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::vector<WandSighting> sightings;
+  for (int f = 0; f < 250; ++f) {
+    const Eigen::Vector3d mid(u(rng), u(rng), 1000 + 0.7 * u(rng));
+    const Eigen::Vector3d d = Eigen::Vector3d(n01(rng), n01(rng), n01(rng)).normalized();
+    for (int c = 0; c < 4; ++c) {
+      const AimResult aim = AimAt(nominal[c].head(), mid, 0.0, 0.5);
+      if (!aim.ok) continue;
+      WandSighting s;
+      s.frame = f;
+      s.camera = c;
+      s.pan_rad = aim.pan + 0.03 * n01(rng);
+      s.tilt_rad = aim.tilt + 0.03 * n01(rng);
+      const Rigidd cam_from_world = truth[c].head().CamFromWorld(s.pan_rad, s.tilt_rad);
+      s.pixels.resize(5, 2);
+      bool ok = true;
+      for (int k = 0; k < 5 && ok; ++k) {
+        Eigen::Vector2d px;
+        ok = Project(truth[c].intrinsics(), cam_from_world * (mid + (wand.offsets_mm[k] - 250) * d), &px) &&
+             truth[c].intrinsics().InImage(px);
+        s.pixels.row(k) = px.transpose();
+      }
+      if (ok) sightings.push_back(s);
+    }
+  }
+  const PanTiltWandSummary r = CalibrateWandPanTilt(nominal, wand, sightings, WandCalibrationOptions());
+  ASSERT_EQ(r.status, CalibStatus::kSuccess) << r.message;
+  EXPECT_LT(r.rms_px, 1e-5);
+  const int ref = r.reference_camera;
+  for (int c = 0; c < 4; ++c) {
+    EXPECT_NEAR(r.cameras[c].intrinsics().k1, -0.1, 1e-5) << c;
+    for (double pan : {-0.2, 0.2}) {
+      // cam_c at (pan, 0.5) relative to the reference camera at (0, 0.5).
+      const Rigidd t = truth[c].head().CamFromWorld(pan, 0.5) * truth[ref].head().CamFromWorld(0, 0.5).Inverse();
+      const Rigidd e = r.cameras[c].head().CamFromWorld(pan, 0.5) *
+                       r.cameras[ref].head().CamFromWorld(0, 0.5).Inverse();
+      EXPECT_LT((t.t - e.t).norm(), 1e-3) << c;
+      EXPECT_LT(AngleDeg(t.R, e.R), 1e-5) << c;
+    }
+  }
+  // A non-finite encoder angle is named.
+  std::vector<WandSighting> bad = sightings;
+  bad[5].tilt_rad = NAN;
+  const PanTiltWandSummary b = CalibrateWandPanTilt(nominal, wand, bad, WandCalibrationOptions());
+  EXPECT_EQ(b.status, CalibStatus::kInvalidInput);
+  EXPECT_NE(b.message.find("sighting 5"), std::string::npos) << b.message;
 }
 
 }  // namespace
