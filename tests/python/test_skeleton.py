@@ -124,6 +124,14 @@ class TestSkeleton:
         with pytest.raises(Exception, match="not in the take"):
             part_poses(model, np.zeros((3, 2, 3)), ["A", "B"])
 
+    def test_model_without_joints_is_a_config_error(self, walking2):
+        from ptmocap.errors import ConfigError
+
+        _, pts, take = walking2
+        model, _ = fit_model(load_segments(SEGMENTS), pts, take.labels, joints=False)
+        with pytest.raises(ConfigError, match="no link with a joint"):
+            Skeleton.build(model)
+
     def test_unknown_root_is_a_config_error(self, walking2):
         with pytest.raises(Exception, match="no part 'nose'"):
             Skeleton.build(walking2[0], root="nose")
