@@ -20,6 +20,18 @@ struct BodyPose {
   double residual_mm = 0.0;                           // RMS fit residual; NaN if untracked
 };
 
+// Pose of one skeleton segment (a bone of ptm::skeleton) in the world frame; NaN if untracked.
+struct SegmentPose {
+  std::array<double, 3> position_mm{};                // the segment origin (its proximal joint)
+  std::array<double, 4> rotation_xyzw{0, 0, 0, 1};    // world_from_segment as a unit quaternion
+};
+
+// One skeleton in one frame: a pose per segment, in SkeletonDefinition::segments order.
+struct SkeletonPose {
+  std::vector<SegmentPose> segments;
+  std::vector<int> parents;                           // per segment: its parent's index, -1 for the root
+};
+
 // One frame as the studio's labeler produced it.
 struct Frame {
   uint32_t frame_number = 0;                          // the studio's frame counter
@@ -29,6 +41,7 @@ struct Frame {
   std::vector<std::array<double, 3>> unlabeled_mm;    // markers the labeler could not name
   std::vector<uint32_t> unlabeled_ids;                // per unlabeled marker; empty = 1..n
   std::vector<BodyPose> bodies;                       // in Parameters::bodies order
+  std::vector<SkeletonPose> skeletons;                // in Parameters::skeletons order (may be empty)
 };
 
 // A rigid body of the model as GetParameters 6D describes it.
@@ -37,6 +50,18 @@ struct BodyDefinition {
   std::vector<std::string> point_names;               // marker labels of the body's points
   std::vector<std::array<double, 3>> points_mm;       // the points in the body frame, mm
   uint32_t rgb_color = 0x00ff00;                      // 0xBBGGRR as QTM encodes colours
+};
+
+// A skeleton as GetParameters Skeleton describes it (QTM: segments nested under their parents).
+struct SkeletonSegmentDefinition {
+  std::string name;                                   // unique in the skeleton, e.g. "lshank"
+  uint32_t id = 0;                                    // 1-based, as QTM numbers segments
+  int parent = -1;                                    // index of the parent segment; -1 for the root
+  std::array<double, 3> offset_mm{};                  // the segment origin in the parent's frame (rest pose)
+};
+struct SkeletonDefinition {
+  std::string name;
+  std::vector<SkeletonSegmentDefinition> segments;    // parents before children
 };
 
 // One (pan-tilt) camera as GetParameters General describes it; the pose changes as it moves.
@@ -59,6 +84,7 @@ struct Parameters {
   std::vector<uint32_t> label_colors;                 // per label 0xBBGGRR; empty = default
   std::vector<std::pair<std::string, std::string>> bones;  // links of the labeling element model (label pairs)
   std::vector<BodyDefinition> bodies;                 // in Frame::bodies order
+  std::vector<SkeletonDefinition> skeletons;          // in Frame::skeletons order
   std::vector<CameraInfo> cameras;                    // pan-tilt cameras, may be empty
   std::string calibration_time = "";                  // free text, e.g. "2026-12-12 10:00:00"
 };

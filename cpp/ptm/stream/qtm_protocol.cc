@@ -152,6 +152,31 @@ void SixDXml(const Parameters& p, const ProtocolVersion& v, std::ostringstream& 
   x << "</The_6D>";
 }
 
+void SkeletonSegmentXml(const SkeletonDefinition& sk, size_t i, std::ostringstream& x) {
+  const SkeletonSegmentDefinition& s = sk.segments[i];
+  const uint32_t parent_id = s.parent >= 0 ? sk.segments[s.parent].id : 0;
+  x << "<Segment Name=\"" << XmlEscape(s.name) << "\" ID=\"" << s.id << "\"";
+  if (parent_id) x << " Parent_ID=\"" << parent_id << "\"";
+  x << "><Solver>Global Optimization</Solver><Transform><Position X=\"" << Num(s.offset_mm[0]) << "\" Y=\""
+    << Num(s.offset_mm[1]) << "\" Z=\"" << Num(s.offset_mm[2])
+    << "\"/><Rotation X=\"0\" Y=\"0\" Z=\"0\" W=\"1\"/></Transform>";
+  for (size_t c = 0; c < sk.segments.size(); ++c)
+    if (sk.segments[c].parent == static_cast<int>(i)) SkeletonSegmentXml(sk, c, x);
+  x << "</Segment>";
+}
+
+void SkeletonXml(const Parameters& p, std::ostringstream& x) {
+  x << "<Skeletons>";
+  for (const SkeletonDefinition& sk : p.skeletons) {
+    x << "<Skeleton Name=\"" << XmlEscape(sk.name) << "\"><Solver>Global Optimization</Solver><Scale>1</Scale>"
+      << "<Segments>";
+    for (size_t i = 0; i < sk.segments.size(); ++i)
+      if (sk.segments[i].parent < 0) SkeletonSegmentXml(sk, i, x);
+    x << "</Segments></Skeleton>";
+  }
+  x << "</Skeletons>";
+}
+
 }  // namespace
 
 bool IsSupportedVersion(const ProtocolVersion& v) {
@@ -210,6 +235,8 @@ const char* ComponentName(ComponentType c) {
     case ComponentType::k3dNoLabelsRes: return "3DNoLabelsRes";
     case ComponentType::k6dRes: return "6DRes";
     case ComponentType::k6dEulerRes: return "6DEulerRes";
+    case ComponentType::kSkeleton: return "Skeleton";
+    case ComponentType::kSkeletonGlobal: return "Skeleton:global";
   }
   return "?";
 }
@@ -220,9 +247,10 @@ bool ParseComponents(const std::vector<std::string>& words, size_t first, std::v
       {"3d", ComponentType::k3d},         {"3dres", ComponentType::k3dRes},
       {"3dnolabels", ComponentType::k3dNoLabels}, {"3dnolabelsres", ComponentType::k3dNoLabelsRes},
       {"6d", ComponentType::k6d},         {"6dres", ComponentType::k6dRes},
-      {"6deuler", ComponentType::k6dEuler}, {"6deulerres", ComponentType::k6dEulerRes}};
+      {"6deuler", ComponentType::k6dEuler}, {"6deulerres", ComponentType::k6dEulerRes},
+      {"skeleton", ComponentType::kSkeleton}, {"skeleton:global", ComponentType::kSkeletonGlobal}};
   static const char* kQtmOnly[] = {"2d", "2dlin", "analog", "analogsingle", "force", "forcesingle", "image",
-                                   "gazevector", "eyetracker", "timecode", "skeleton"};
+                                   "gazevector", "eyetracker", "timecode"};
   components->clear();
   for (size_t i = first; i < words.size(); ++i) {
     const std::string w = ToLower(words[i]);
@@ -240,7 +268,8 @@ bool ParseComponents(const std::vector<std::string>& words, size_t first, std::v
     for (const char* q : kQtmOnly) {
       if (base == q) {
         *error = "Component " + words[i] + " is not provided by the ptmocap stream server "
-                 "(supported: 3D 3DRes 3DNoLabels 3DNoLabelsRes 6D 6DRes 6DEuler 6DEulerRes)";
+                 "(supported: 3D 3DRes 3DNoLabels 3DNoLabelsRes 6D 6DRes 6DEuler 6DEulerRes Skeleton "
+                 "Skeleton:global)";
         return false;
       }
     }
@@ -368,6 +397,59 @@ std::array<double, 3> EulerXyzDeg(const std::array<double, 9>& R) {
   return {a * kDeg, b * kDeg, c * kDeg};
 }
 
+namespace {
+
+using Quat = std::array<double, 4>;  // x, y, z, w
+
+Quat QuatMul(const Quat& a, const Quat& b) {
+  return {a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1], a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+          a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3], a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2]};
+}
+
+// v rotated by the conjugate of unit q (the parent frame's coordinates of a world vector).
+std::array<double, 3> RotateInverse(const Quat& q, const std::array<double, 3>& v) {
+  const Quat c{-q[0], -q[1], -q[2], q[3]};
+  const Quat r = QuatMul(QuatMul(c, Quat{v[0], v[1], v[2], 0.0}), q);
+  return {r[0], r[1], r[2]};
+}
+
+bool Finite(const SegmentPose& s) {
+  for (double v : s.position_mm)
+    if (!std::isfinite(v)) return false;
+  for (double v : s.rotation_xyzw)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+}  // namespace
+
+// Local ("Skeleton"): each segment relative to its parent (parent_from_segment), the root in the
+// world; the hierarchy is the frame's `parents`, set from the definitions by the publisher.
+static void AppendSkeletons(const Frame& f, bool global, std::string* out) {
+  PutU32(out, static_cast<uint32_t>(f.skeletons.size()));
+  for (const SkeletonPose& sk : f.skeletons) {
+    PutU32(out, static_cast<uint32_t>(sk.segments.size()));
+    for (size_t i = 0; i < sk.segments.size(); ++i) {
+      const SegmentPose& s = sk.segments[i];
+      const int parent = i < sk.parents.size() ? sk.parents[i] : -1;
+      std::array<double, 3> p = s.position_mm;
+      Quat q = s.rotation_xyzw;
+      bool ok = Finite(s);
+      if (!global && parent >= 0 && static_cast<size_t>(parent) < sk.segments.size()) {
+        const SegmentPose& ps = sk.segments[parent];
+        ok = ok && Finite(ps);
+        const Quat pc{-ps.rotation_xyzw[0], -ps.rotation_xyzw[1], -ps.rotation_xyzw[2], ps.rotation_xyzw[3]};
+        p = RotateInverse(ps.rotation_xyzw, {p[0] - ps.position_mm[0], p[1] - ps.position_mm[1],
+                                             p[2] - ps.position_mm[2]});
+        q = QuatMul(pc, q);
+      }
+      PutU32(out, static_cast<uint32_t>(i + 1));
+      for (int k = 0; k < 3; ++k) PutF32(out, ok ? p[k] : kNaN);
+      for (int k = 0; k < 4; ++k) PutF32(out, ok ? q[k] : kNaN);
+    }
+  }
+}
+
 void AppendDataPacket(const Frame& f, const std::vector<ComponentType>& components, std::string* out) {
   const size_t start = out->size();
   PutU32(out, 0);  // size, patched below
@@ -378,7 +460,7 @@ void AppendDataPacket(const Frame& f, const std::vector<ComponentType>& componen
   for (ComponentType c : components) {
     const size_t cstart = out->size();
     PutU32(out, 0);
-    PutU32(out, static_cast<uint32_t>(c));
+    PutU32(out, WireType(c));
     switch (c) {
       case ComponentType::k3d:
       case ComponentType::k3dRes: {
@@ -436,6 +518,10 @@ void AppendDataPacket(const Frame& f, const std::vector<ComponentType>& componen
         }
         break;
       }
+      case ComponentType::kSkeleton:
+      case ComponentType::kSkeletonGlobal:
+        AppendSkeletons(f, c == ComponentType::kSkeletonGlobal, out);
+        break;
     }
     SetU32(out, cstart, static_cast<uint32_t>(out->size() - cstart));
   }
@@ -471,16 +557,17 @@ bool ParseDiscoveryRequest(const char* data, size_t size, uint16_t* reply_port) 
 
 bool ParametersXml(const Parameters& params, const std::vector<std::string>& sections, const ProtocolVersion& v,
                    std::string* xml, std::string* error) {
-  bool general = false, three_d = false, six_d = false;
-  static const char* kAbsent[] = {"analog", "force", "image", "gazevector", "eyetracker", "skeleton",
-                                  "skeleton:global", "calibration"};
+  bool general = false, three_d = false, six_d = false, skeleton = false;
+  static const char* kAbsent[] = {"analog", "force", "image", "gazevector", "eyetracker", "calibration"};
   if (sections.empty()) {
     *error = "GetParameters: no parameter section given (General, 3D, 6D or All)";
     return false;
   }
   for (const std::string& s : sections) {
     if (s == "all") {
-      general = three_d = six_d = true;
+      general = three_d = six_d = skeleton = true;
+    } else if (s == "skeleton" || s == "skeleton:global") {
+      skeleton = true;
     } else if (s == "general") {
       general = true;
     } else if (s == "3d") {
@@ -499,6 +586,7 @@ bool ParametersXml(const Parameters& params, const std::vector<std::string>& sec
   if (general) GeneralXml(params, x);
   if (three_d) ThreeDXml(params, x);
   if (six_d) SixDXml(params, v, x);
+  if (skeleton) SkeletonXml(params, x);
   x << "</" << root << ">";
   *xml = x.str();
   return true;

@@ -9,6 +9,9 @@
 // x,y,z float32 (mm) (+ residual float32 for 3DRes; + uint32 id for 3DNoLabels). 6D components:
 // [uint32 body_count][uint16][uint16] then per body x,y,z float32 and a 3x3 rotation (9 float32,
 // column-major) or Euler angles (3 float32, degrees) (+ residual float32 for the Res variants).
+// Skeleton components: [uint32 skeleton_count] then per skeleton [uint32 segment_count] and per
+// segment [uint32 id] x,y,z float32 (mm) and a quaternion x,y,z,w float32, relative to the
+// parent segment ("Skeleton") or in the world frame ("Skeleton:global").
 // Missing markers and untracked bodies are NaN. Reference clients: the `qtm-rt` Python SDK
 // (qualisys/qualisys_python_sdk, qtm_rt/packet.py) and the Qualisys C++ SDK (RTProtocol.cpp).
 #pragma once
@@ -48,7 +51,13 @@ enum class ComponentType : uint32_t {
   k3dNoLabelsRes = 10,
   k6dRes = 11,
   k6dEulerRes = 12,
+  kSkeleton = 18,  // segments relative to their parent ("Skeleton")
+  // "Skeleton:global": segments in the world frame; sent with the wire type kSkeleton.
+  kSkeletonGlobal = 0x10000 | 18,
 };
+
+// The component type as the data packet carries it.
+inline uint32_t WireType(ComponentType c) { return static_cast<uint32_t>(c) & 0xffff; }
 
 enum class Event : uint8_t {
   kConnected = 1,

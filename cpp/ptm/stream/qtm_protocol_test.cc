@@ -130,6 +130,55 @@ TEST(QtmProtocol, DataPacket6dIsColumnMajorAndUntrackedIsNaN) {
   for (int k = 0; k < 13; ++k) EXPECT_TRUE(std::isnan(F32(p, at + 4 * k))) << k;
 }
 
+TEST(QtmProtocol, DataPacketSkeletonLocalAndGlobal) {
+  // Root at (100, 0, 0) turned 90 deg about Z; child 50 mm further along world Y, turned 90 + 30.
+  const double h = std::sqrt(0.5);
+  Frame f;
+  SkeletonPose sk;
+  SegmentPose root, child, lost;
+  root.position_mm = {100, 0, 0};
+  root.rotation_xyzw = {0, 0, h, h};
+  child.position_mm = {100, 50, 0};
+  const double c = std::cos(0.5 * 120 * M_PI / 180), s = std::sin(0.5 * 120 * M_PI / 180);
+  child.rotation_xyzw = {0, 0, s, c};
+  lost.position_mm = {NAN, NAN, NAN};
+  sk.segments = {root, child, lost};
+  sk.parents = {-1, 0, 1};
+  f.skeletons = {sk};
+  for (const bool global : {false, true}) {
+    const std::string p =
+        MakeDataPacket(f, {global ? ComponentType::kSkeletonGlobal : ComponentType::kSkeleton});
+    size_t at = 24;
+    EXPECT_EQ(U32(p, at + 4), 18u);  // the wire type of both
+    EXPECT_EQ(U32(p, at + 8), 1u);   // skeletons
+    EXPECT_EQ(U32(p, at + 12), 3u);  // segments
+    at += 16;
+    EXPECT_EQ(U32(p, at), 1u);
+    EXPECT_FLOAT_EQ(F32(p, at + 4), 100.0f);
+    at += 32;
+    EXPECT_EQ(U32(p, at), 2u);
+    if (global) {
+      EXPECT_FLOAT_EQ(F32(p, at + 8), 50.0f);
+      EXPECT_NEAR(F32(p, at + 24), s, 1e-6);  // qz
+      EXPECT_NEAR(F32(p, at + 28), c, 1e-6);  // qw
+    } else {
+      // In the root's frame the child is 50 mm along +X (the root's X is world Y), turned 30 deg.
+      EXPECT_NEAR(F32(p, at + 4), 50.0f, 1e-4);
+      EXPECT_NEAR(F32(p, at + 8), 0.0f, 1e-4);
+      EXPECT_NEAR(F32(p, at + 24), std::sin(0.5 * 30 * M_PI / 180), 1e-6);
+      EXPECT_NEAR(F32(p, at + 28), std::cos(0.5 * 30 * M_PI / 180), 1e-6);
+    }
+    at += 32;
+    for (int k = 0; k < 7; ++k) EXPECT_TRUE(std::isnan(F32(p, at + 4 + 4 * k))) << k;
+    EXPECT_EQ(p.size(), at + 32);
+  }
+  std::vector<ComponentType> comps;
+  std::string err;
+  ASSERT_TRUE(ParseComponents({"Skeleton:global", "3D", "skeleton"}, 0, &comps, &err)) << err;
+  EXPECT_EQ(comps, (std::vector<ComponentType>{ComponentType::kSkeletonGlobal, ComponentType::k3d,
+                                               ComponentType::kSkeleton}));
+}
+
 TEST(QtmProtocol, EulerXyzRoundTrips) {
   for (double a : {-2.5, -0.4, 0.0, 0.7, 3.0})
     for (double b : {-1.2, 0.0, 0.3, 1.4})
@@ -366,6 +415,27 @@ TEST(QtmProtocol, ParametersXmlHasLabelsBonesAndVersionedBodies) {
   EXPECT_NE(err.find("bogus"), std::string::npos);
   ASSERT_TRUE(ParametersXml(p, {"all"}, {1, 25}, &xml, &err));
   EXPECT_NE(xml.find("<The_6D>"), std::string::npos);
+}
+
+TEST(QtmProtocol, ParametersXmlSkeletonNestsSegmentsUnderTheirParents) {
+  Parameters params;
+  SkeletonDefinition sk;
+  sk.name = "walker";
+  sk.segments = {{"pelvis", 1, -1, {0, 0, 0}}, {"lthigh", 2, 0, {0, -60, -150}}, {"lshank", 3, 1, {0, -470, 0}}};
+  params.skeletons = {sk};
+  std::string xml, err;
+  ASSERT_TRUE(ParametersXml(params, {"skeleton"}, ProtocolVersion{1, 25}, &xml, &err)) << err;
+  const std::string want =
+      "<Skeletons><Skeleton Name=\"walker\"><Solver>Global Optimization</Solver><Scale>1</Scale><Segments>"
+      "<Segment Name=\"pelvis\" ID=\"1\"><Solver>";
+  EXPECT_NE(xml.find(want), std::string::npos) << xml;
+  const size_t thigh = xml.find("<Segment Name=\"lthigh\" ID=\"2\" Parent_ID=\"1\">");
+  const size_t shank = xml.find("<Segment Name=\"lshank\" ID=\"3\" Parent_ID=\"2\">");
+  ASSERT_NE(thigh, std::string::npos);
+  ASSERT_NE(shank, std::string::npos);
+  EXPECT_LT(thigh, shank);
+  EXPECT_NE(xml.find("<Position X=\"0\" Y=\"-470\" Z=\"0\"/>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("</Segment></Segment></Segment></Segments></Skeleton></Skeletons>"), std::string::npos);
 }
 
 TEST(QtmProtocol, DiscoveryRequestAndResponse) {

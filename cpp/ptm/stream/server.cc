@@ -64,7 +64,10 @@ int BindSocket(int type, const in_addr& address, int port, bool reuse, std::stri
 
 std::string ComponentKey(const std::vector<ComponentType>& cs) {
   std::string k;
-  for (ComponentType c : cs) k += static_cast<char>(static_cast<uint32_t>(c));
+  for (ComponentType c : cs) {  // the whole value: Skeleton and Skeleton:global share a wire type
+    const uint32_t v = static_cast<uint32_t>(c);
+    k.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
   return k;
 }
 
