@@ -58,6 +58,7 @@ _FIELDS = {
     "latch_control": ("raw", False),
     "latch_status": ("raw", False),
     "latch_position": ("position", False),
+    "latch_count": ("raw", False),
 }
 _SCALE_KEYS = {
     "position": ("counts_per_rev", "deg_per_count", "offset_deg"),

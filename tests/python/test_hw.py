@@ -31,6 +31,10 @@ def test_packaged_map_matches_the_cpp_default():
         "alarm",
         "control",
         "timestamp",
+        "latch_control",
+        "latch_status",
+        "latch_position",
+        "latch_count",
     ):
         a, b = getattr(m, name), getattr(d, name)
         assert (a.address, a.num_words, a.is_signed, a.word_order, a.table) == (
@@ -438,28 +442,44 @@ def test_a_latch_is_configured_from_yaml_and_checked():
     del d["latch_status"]
     with pytest.raises(ConfigError, match="latch"):
         hw.register_map_from_dict(d, "register_maps.lexium_tp")
-    d = _default_dict()
+    # The AZ has no latch; an edge counter needs the latch.
+    d = copy.deepcopy(packaged["oriental_az"])
     d["latch_control"] = {"address": 20, "type": "uint16"}
     d["latch_status"] = {"address": 21, "type": "uint16"}
-    d["latch_position"] = {"address": 22, "type": "int32", "counts_per_rev": 131072}
+    d["latch_position"] = {"address": 22, "type": "int32", "counts_per_rev": 1000}
     with pytest.raises(ConfigError, match="cia402"):
+        hw.register_map_from_dict(d, "register_maps.az_tp")
+    d = _default_dict()
+    for k in ("latch_control", "latch_status", "latch_position"):
+        del d[k]
+    with pytest.raises(ConfigError, match="latch_count"):
         hw.register_map_from_dict(d)
 
 
 def test_the_latch_reads_through_the_binding():
-    # The default map has no latch: both calls answer with a status naming that, and the reading
-    # comes back as a LatchReading (the binding knows the type).
+    # The default map's latch with its edge counter (the studio's default heads use it): armed in
+    # continuous mode, nothing stored until the input's edge; a map without a latch answers with
+    # a status naming that.
     cfg = load_studio_config()
     cfg.cameras = cfg.cameras[:1]
     cam = cfg.cameras[0]
+    m = hw.load_register_map(cfg, cam.driver.register_map)
+    assert (m.latch_control.address, m.latch_status.address, m.latch_position.address,
+            m.latch_count.address) == (14, 15, 16, 18)
     with hw.SimDrivers(cfg) as sims:
         server = sims.servers[cam.id]
-        client = _core.DriverClient(hw.driver_options(cam, server.port),
-                                    hw.load_register_map(cfg, cam.driver.register_map))
+        client = _core.DriverClient(hw.driver_options(cam, server.port), m)
         assert client.connect().ok
-        assert "no position latch" in client.arm_latch(_core.Axis.PAN).message
+        assert client.arm_latch(_core.Axis.PAN, continuous=True).ok
         status, reading = client.read_latch(_core.Axis.PAN)
-        assert not status.ok and "no position latch" in status.message
+        assert status.ok, status.message
         assert isinstance(reading, _core.LatchReading)
-        assert not reading.stored and reading.position_counts == 0
+        assert not reading.stored and reading.has_count and reading.count == 0
         client.close()
+        d = _default_dict()
+        for k in ("latch_control", "latch_status", "latch_position", "latch_count"):
+            del d[k]
+        plain = _core.DriverClient(hw.driver_options(cam, server.port), hw.register_map_from_dict(d))
+        assert plain.connect().ok
+        assert "no position latch" in plain.arm_latch(_core.Axis.PAN).message
+        plain.close()

@@ -342,5 +342,55 @@ TEST(DriverClient, ReadsThePositionLatchedOnTheInputEdge) {
   EXPECT_EQ(server->num_latches(), 3);  // pan, tilt, pan again
 }
 
+// Continuous capture (the studio's mode): every edge overwrites the value and counts; the
+// counter restarts when the probe is switched on again. The default map's latch (touch probe
+// bits on the example profile), read with its counter in one block.
+TEST(DriverClient, AContinuousLatchCapturesAndCountsEveryEdge) {
+  const RegisterMap map = RegisterMap::Default();
+  ASSERT_TRUE(map.has_latch() && map.latch_count.present());
+  SimDriverServerOptions so;
+  so.pan_motor.max_velocity_rad_s = 0.5;
+  auto server = StartServer(map, so);
+  DriverClient c(ClientOptions(*server), map);
+  ASSERT_TRUE(c.Connect().ok());
+  ASSERT_TRUE(c.ArmLatch(Axis::kPan, /*continuous=*/true).ok());
+  LatchReading l;
+  ASSERT_TRUE(c.ReadLatch(Axis::kPan, &l).ok());
+  EXPECT_FALSE(l.stored);
+  EXPECT_TRUE(l.has_count);
+  EXPECT_EQ(l.count, 0);
+  ASSERT_TRUE(c.SetEnabled(Axis::kPan, true).ok());
+  ASSERT_TRUE(c.WriteTarget(Axis::kPan, 2.5).ok());
+  ASSERT_TRUE(WaitFor([&] { return server->true_angle_rad(Axis::kPan) > 0.1; }, 10.0));
+  double last = -1;
+  for (int i = 1; i <= 3; ++i) {
+    ASSERT_TRUE(WaitFor([&] { return server->true_angle_rad(Axis::kPan) > last + 0.02; }, 10.0));
+    const int64_t t = SteadyNowNs();
+    server->FireLatchInput(t);
+    double pan, tilt;
+    ASSERT_TRUE(server->TrueAnglesAt(t, &pan, &tilt));
+    ASSERT_TRUE(c.ReadLatch(Axis::kPan, &l).ok());
+    EXPECT_TRUE(l.stored);
+    EXPECT_EQ(l.count, i);
+    EXPECT_NEAR(l.position_rad, pan, map.latch_position.scale) << "edge " << i;
+    EXPECT_GT(l.position_rad, last) << "edge " << i;  // overwritten by each edge
+    last = l.position_rad;
+  }
+  ASSERT_TRUE(c.ArmLatch(Axis::kPan, true).ok());
+  ASSERT_TRUE(c.ReadLatch(Axis::kPan, &l).ok());
+  EXPECT_FALSE(l.stored);
+  EXPECT_EQ(l.count, 0);
+}
+
+// A map's latch on a profile without one (the AZ) is refused; an edge counter needs the latch.
+TEST(RegisterMap, ALatchCounterNeedsTheLatch) {
+  RegisterMap m = RegisterMap::Default();
+  std::string why;
+  EXPECT_TRUE(m.Check(&why)) << why;
+  m.latch_control = m.latch_status = m.latch_position = RegisterField();
+  EXPECT_FALSE(m.Check(&why));
+  EXPECT_NE(why.find("latch_count"), std::string::npos) << why;
+}
+
 }  // namespace
 }  // namespace ptm::hw

@@ -246,14 +246,16 @@ Status DriverClient::Home(Axis axis) {
   return Status::Ok();
 }
 
-Status DriverClient::ArmLatch(Axis axis) {
+Status DriverClient::ArmLatch(Axis axis, bool continuous) {
   if (!map_.has_latch()) {
     return {StatusCode::kInvalidArgument, options_.name + ": the register map has no position latch"};
   }
-  // 60B8h: bit 0 touch probe 1 on, bit 1 = 0 first event, bit 4 sample on the positive edge.
-  // Off first: a rising edge of bit 4 re-arms a probe that has already captured.
-  if (Status s = WriteField(axis, map_.latch_control, 0x01, "latch: off"); !s.ok()) return s;
-  return WriteField(axis, map_.latch_control, 0x11, "latch: arm on the rising edge");
+  // 60B8h: bit 0 touch probe 1 on, bit 1 first event (0) or continuous (1), bit 4 sample on the
+  // positive edge. Probe off first: the rising edge of bit 0 restarts the edge counter, and that
+  // of bit 4 re-arms a probe that has already captured.
+  if (Status s = WriteField(axis, map_.latch_control, 0x00, "latch: off"); !s.ok()) return s;
+  return WriteField(axis, map_.latch_control, continuous ? 0x13 : 0x11,
+                    "latch: arm on the rising edge");
 }
 
 Status DriverClient::ReadLatch(Axis axis, LatchReading* latch) {
@@ -263,28 +265,41 @@ Status DriverClient::ReadLatch(Axis axis, LatchReading* latch) {
   if (Status s = Prepare(axis); !s.ok()) return s;
   const RegisterField& st = map_.latch_status;
   const RegisterField& pos = map_.latch_position;
-  uint16_t a[MODBUS_MAX_READ_REGISTERS], b[2];
-  const int first = std::min(st.address, pos.address);
-  const int last = std::max(st.address + st.num_words, pos.address + pos.num_words) - 1;
+  const RegisterField& cnt = map_.latch_count;
+  std::vector<const RegisterField*> fields = {&st, &pos};
+  if (cnt.present()) fields.push_back(&cnt);
+  uint16_t block[MODBUS_MAX_READ_REGISTERS], words[3][2] = {};
+  const uint16_t* w[3] = {nullptr, nullptr, nullptr};
+  int first = INT32_MAX, last = -1;
+  bool one_table = true;
+  for (const RegisterField* f : fields) {
+    first = std::min(first, f->address);
+    last = std::max(last, f->address + f->num_words - 1);
+    one_table = one_table && f->table == st.table;
+  }
   const int64_t t0 = SteadyNowNs();
-  const uint16_t* ws;
-  const uint16_t* wp;
-  if (st.table == pos.table && last - first + 1 <= MODBUS_MAX_READ_REGISTERS) {
-    if (Status s = ReadBlock(axis, st.table, first, last - first + 1, a); !s.ok()) return s;
-    ws = a + (st.address - first);
-    wp = a + (pos.address - first);
+  if (one_table && last - first + 1 <= MODBUS_MAX_READ_REGISTERS) {
+    if (Status s = ReadBlock(axis, st.table, first, last - first + 1, block); !s.ok()) return s;
+    for (size_t i = 0; i < fields.size(); ++i) w[i] = block + (fields[i]->address - first);
   } else {
-    if (Status s = ReadBlock(axis, st.table, st.address, st.num_words, a); !s.ok()) return s;
-    if (Status s = ReadBlock(axis, pos.table, pos.address, pos.num_words, b); !s.ok()) return s;
-    ws = a;
-    wp = b;
+    for (size_t i = 0; i < fields.size(); ++i) {
+      const RegisterField& f = *fields[i];
+      if (Status s = ReadBlock(axis, f.table, f.address, f.num_words, words[i]); !s.ok()) return s;
+      w[i] = words[i];
+    }
   }
   const int64_t t1 = SteadyNowNs();
   *latch = LatchReading{};
+  latch->request_start_ns = t0;
+  latch->request_end_ns = t1;
   latch->host_timestamp_ns = t0 + (t1 - t0) / 2;
-  latch->stored = (st.DecodeCounts(ws) & 0x02) != 0;  // 60B9h bit 1: positive edge value stored
-  latch->position_counts = pos.DecodeCounts(wp);
+  latch->stored = (st.DecodeCounts(w[0]) & 0x02) != 0;  // 60B9h bit 1: positive edge value stored
+  latch->position_counts = pos.DecodeCounts(w[1]);
   latch->position_rad = pos.FromCounts(latch->position_counts);
+  if (cnt.present()) {
+    latch->has_count = true;
+    latch->count = cnt.DecodeCounts(w[2]);
+  }
   return Status::Ok();
 }
 

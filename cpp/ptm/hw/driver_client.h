@@ -36,7 +36,10 @@ struct LatchReading {
   bool stored = false;  // a value was captured since the latch was armed
   int64_t position_counts = 0;
   double position_rad = 0.0;
+  bool has_count = false;  // the map has latch_count
+  int64_t count = 0;       // edges captured since the probe was switched on (wraps with the field)
   int64_t host_timestamp_ns = 0;  // midpoint of the read request
+  int64_t request_start_ns = 0, request_end_ns = 0;  // steady clock, the read's send and answer
 };
 enum class Axis { kPan = 0, kTilt = 1 };
 const char* AxisName(Axis axis);
@@ -119,9 +122,10 @@ class DriverClient {
   Status WriteTarget(Axis axis, double position_rad);
   Status WriteTargetVelocity(Axis axis, double velocity_rad_s);
   // Position latch (map.has_latch()): arms it for the next rising edge of the input (CiA 402
-  // touch probe 1, first event; arming again re-arms), and reads it (one request when the
-  // status and the position are within one block). kInvalidArgument without a latch.
-  Status ArmLatch(Axis axis);
+  // touch probe 1, first event; arming again re-arms; `continuous`: every edge overwrites the
+  // value and counts, no re-arming), and reads it (status, position and the edge counter in one
+  // request when they are within one block). kInvalidArgument without a latch.
+  Status ArmLatch(Axis axis, bool continuous = false);
   Status ReadLatch(Axis axis, LatchReading* latch);
   // Resets an alarm (a fault) whose cause is gone; the servo stays off until enabled again.
   // kInvalidArgument if the map has no reset command.

@@ -71,6 +71,8 @@ HeadLink::HeadLink(std::string camera_id, DriverOptions driver, RegisterMap map,
     clock_wrap_ns_ = static_cast<int64_t>(std::ldexp(1.0, 16 * m.timestamp.num_words) * m.timestamp.scale);
     ResetClocks();
   }
+  latch_active_ = options_.use_latch && m.has_latch() && m.latch_count.present();
+  if (latch_active_) latch_count_span_ = m.latch_count.MaxCounts() - m.latch_count.MinCounts() + 1;
   options_.min_pan_rad = std::max(options_.min_pan_rad, m.min_position_rad);
   options_.max_pan_rad = std::min(options_.max_pan_rad, m.max_position_rad);
   options_.min_tilt_rad = std::max(options_.min_tilt_rad, m.min_position_rad);
@@ -125,10 +127,161 @@ Status HeadLink::ConnectAndEnable(int64_t now_ns) {
     awaiting_servo_on_ = true;
   }
   has_target_ = false;
+  if (latch_active_) {
+    // Continuous capture on every strobe edge; the counter restarts, so the base is taken anew.
+    for (Axis a : {Axis::kPan, Axis::kTilt}) {
+      if (Status s = client_.ArmLatch(a, /*continuous=*/true); !s.ok()) return s;
+    }
+    for (int a = 0; a < 2; ++a) {
+      latch_based_[a] = latch_candidate_[a] = false;
+      latch_last_count_[a] = -1;
+      latch_ahead_[a] = 0;
+    }
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   command_sent_ = !has_command_;  // re-send the latched target after every (re)connection
   return Status::Ok();
 }
+
+void HeadLink::RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns) {
+  if (!latch_active_) return;
+  std::optional<LatchRequest> dropped;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (frame_index <= last_latch_request_) return;  // asked already (at the trigger, say)
+    last_latch_request_ = frame_index;
+    latch_requests_.push_back(LatchRequest{frame_index, exposure_ns, period_ns});
+    if (static_cast<int>(latch_requests_.size()) > kMaxPending) {
+      dropped = latch_requests_.front();
+      latch_requests_.pop_front();
+    }
+  }
+  // kMaxPending frames behind: the link is blocked (a silent driver), that frame's read never came.
+  if (dropped) FinishLatch({dropped->frame_index, LatchOutcome::kFailed});
+}
+
+bool HeadLink::latch_requested() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !latch_requests_.empty();
+}
+
+void HeadLink::FinishLatch(LatchResult r) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++(r.outcome == LatchOutcome::kOk       ? num_latched_
+     : r.outcome == LatchOutcome::kMissed ? num_latch_missed_
+                                          : num_latch_failed_);
+  latch_results_.push_back(r);
+  while (latch_results_.size() > 32) latch_results_.pop_front();
+}
+
+void HeadLink::ServiceLatch(int64_t now_ns) {
+  std::deque<LatchRequest> reqs;
+  HeadState state;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    reqs.swap(latch_requests_);
+    state = state_;
+  }
+  if (reqs.empty()) return;
+  auto finish_all = [&](LatchOutcome o) {
+    for (const LatchRequest& q : reqs) FinishLatch({q.frame_index, o});
+  };
+  if (state != HeadState::kOk || !client_.connected()) {
+    finish_all(LatchOutcome::kFailed);  // the pose is unknown anyway
+    return;
+  }
+  LatchReading r[2];
+  for (int a = 0; a < 2; ++a) {
+    if (Status s = client_.ReadLatch(a == 0 ? Axis::kPan : Axis::kTilt, &r[a]); !s.ok()) {
+      Fail(s, now_ns);  // as a failed poll: pose unknown, reconnection with back-off
+      finish_all(LatchOutcome::kFailed);
+      return;
+    }
+  }
+  const auto wrap = [&](int64_t c) {
+    return ((c % latch_count_span_) + latch_count_span_) % latch_count_span_;
+  };
+  // Per axis, the frame whose edge this reading holds (-1: none of the requests').
+  int64_t frame_of[2] = {-1, -1};
+  const LatchRequest& newest = reqs.back();
+  for (int a = 0; a < 2; ++a) {
+    const bool moved = r[a].count != latch_last_count_[a];
+    latch_last_count_[a] = r[a].count;
+    if (!r[a].stored) continue;
+    if (latch_based_[a]) {
+      for (const LatchRequest& q : reqs)
+        if (wrap(r[a].count - latch_base_count_[a]) == wrap(q.frame_index - latch_base_frame_[a]))
+          frame_of[a] = q.frame_index;
+      if (frame_of[a] >= 0) {
+        latch_ahead_[a] = 0;
+        continue;
+      }
+      // A few edges ahead of the newest frame: a late reading, the next frames' edges already
+      // captured (this frame is missed, the base stands), unless it keeps happening (an edge too
+      // many). Behind it: an edge lost. Either way the base is taken anew.
+      const int64_t ahead =
+          wrap(r[a].count - latch_base_count_[a] - (newest.frame_index - latch_base_frame_[a]));
+      if (ahead >= 1 && ahead <= kMaxPending && ++latch_ahead_[a] < kMaxPending) continue;
+      latch_based_[a] = false;
+      latch_ahead_[a] = 0;
+    }
+    // A candidate base from a reading that should hold the newest frame's edge alone (read
+    // after its exposure, answered within a period of it, a new edge); confirmed by the next
+    // such reading one edge per frame on, so that one reading delayed past the next edge (a
+    // late frame's exposure close to the next one's) cannot shift the base.
+    const bool unambiguous = r[a].request_start_ns >= newest.exposure_ns &&
+                             r[a].request_end_ns < newest.exposure_ns + newest.period_ns && moved;
+    if (!unambiguous) continue;
+    if (latch_candidate_[a] && wrap(r[a].count - latch_candidate_count_[a]) ==
+                                   wrap(newest.frame_index - latch_candidate_frame_[a])) {
+      latch_based_[a] = true;
+      latch_base_count_[a] = r[a].count;
+      latch_base_frame_[a] = newest.frame_index;
+      frame_of[a] = newest.frame_index;
+      latch_candidate_[a] = false;
+    } else {
+      latch_candidate_[a] = true;
+      latch_candidate_count_[a] = r[a].count;
+      latch_candidate_frame_[a] = newest.frame_index;
+    }
+  }
+  for (const LatchRequest& q : reqs) {
+    LatchResult out{q.frame_index, LatchOutcome::kMissed};
+    if (frame_of[0] == q.frame_index && frame_of[1] == q.frame_index) {
+      out.outcome = LatchOutcome::kOk;
+      out.pan_rad = r[0].position_rad;
+      out.tilt_rad = r[1].position_rad;
+    }
+    FinishLatch(out);
+  }
+}
+
+LatchResult HeadLink::LatchFor(int64_t frame_index) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = latch_results_.rbegin(); it != latch_results_.rend(); ++it)
+    if (it->frame_index == frame_index) return *it;
+  LatchResult r{frame_index, LatchOutcome::kPending};
+  bool pending = false;
+  for (const LatchRequest& q : latch_requests_) pending = pending || q.frame_index == frame_index;
+  // Not pending and older than every result kept: forgotten, or never requested.
+  if (!pending && !latch_results_.empty() && frame_index < latch_results_.back().frame_index)
+    r.outcome = LatchOutcome::kMissed;
+  return r;
+}
+
+int64_t HeadLink::num_latched() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_latched_;
+}
+int64_t HeadLink::num_latch_missed() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_latch_missed_;
+}
+int64_t HeadLink::num_latch_failed() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return num_latch_failed_;
+}
+
 
 bool HeadLink::Following(FollowWatch* w, double target, double actual, int64_t now_ns) const {
   const double e = target - actual;

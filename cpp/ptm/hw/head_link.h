@@ -30,9 +30,26 @@
 // servos are read back on without an alarm (re-enabled by whoever stopped them). While the servo
 // is off or in alarm, commands are latched but not written; they go out after re-enabling.
 //
-// Threading: Poll and Shutdown do I/O and must be called from one thread; Command,
-// RequestEnable, State, Drive, LatestSample, History and the counters may be called from any
-// thread.
+// Position latch (the map has latch_control / latch_status / latch_position and latch_count,
+// and use_latch): after each (re)connection the link arms both axes' latch in continuous mode,
+// so the drive captures the encoder on every edge of its input wired to the camera's trigger or
+// strobe and counts the edges. RequestLatch(frame k, exposure t_k) asks for frame k's angles;
+// ServiceLatch (the polling thread, at once) reads each axis' latch (one request per axis) and
+// matches it to the frame by the edge counter: count = base_count + (k - base_frame). The base
+// is taken from two readings that should each hold their frame's edge alone (read after t_k,
+// answered within a period of it, the counter moved since the previous reading) and agree (one
+// edge per frame between them). A count off the base is a miss for that frame, never another
+// frame's angle: a few edges ahead (a late reading: the next frames' edges already captured)
+// keeps the base unless it persists; behind (an edge lost) takes it anew. Requests that queued
+// up while the link was busy are answered by one reading: the one frame whose count it holds is
+// ok, the others missed (their value was overwritten). LatchFor(k): pending, ok (the angles at
+// the exposure, to one encoder count), missed (use the polled samples) or failed (the read
+// failed, the link is down, or kMaxPending requests queued up behind a blocked read: the pose
+// is unknown).
+//
+// Threading: Poll, ServiceLatch and Shutdown do I/O and must be called from one thread;
+// Command, RequestEnable, RequestLatch, LatchFor, State, Drive, LatestSample, History and the
+// counters may be called from any thread.
 #pragma once
 
 #include <cmath>
@@ -58,6 +75,14 @@ enum class DriveState { kOk, kDisabled, kAlarm, kNotFollowing };
 // "ok", "disabled", "alarm", "not-following".
 const char* DriveStateName(DriveState state);
 
+// One frame's reading of the position latch (header comment).
+enum class LatchOutcome { kPending, kOk, kMissed, kFailed };
+struct LatchResult {
+  int64_t frame_index = -1;
+  LatchOutcome outcome = LatchOutcome::kPending;
+  double pan_rad = NAN, tilt_rad = NAN;  // kOk only
+};
+
 struct HeadLinkOptions {
   // First retry delay after a fault, ms.
   double backoff_initial_ms = 10.0;
@@ -79,6 +104,8 @@ struct HeadLinkOptions {
   bool use_driver_clock = true;
   // Window of DriverClockSync, samples.
   int clock_sync_window = 256;
+  // Arm and read the map's position latch when it has one with an edge counter (header comment).
+  bool use_latch = true;
   // Joint angles outside these (rad) make the pose unknown (with the register map's own
   // plausible range, whichever is narrower).
   double min_pan_rad = -M_PI, max_pan_rad = M_PI;
@@ -125,6 +152,21 @@ class HeadLink {
   // An operator's explicit re-enable: the next poll writes enable to both axes and lifts the
   // hold on re-enabling (a driver still in alarm refuses it and shows kAlarm again).
   void RequestEnable();
+  // The position latch is in use (use_latch and the map has it with latch_count).
+  bool latch_active() const { return latch_active_; }
+  // Asks for frame `frame_index`'s latched angles, exposed at steady-clock `exposure_ns`, the
+  // next frame's edge not before exposure_ns + period_ns (frames in increasing order; a frame
+  // already asked for is ignored). No-op unless latch_active().
+  static constexpr int kMaxPending = 8;
+  void RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns);
+  bool latch_requested() const;
+  // Services the pending requests (the polling thread): reads both axes' latch and matches it.
+  void ServiceLatch(int64_t now_ns);
+  // Frame `frame_index`'s outcome (kPending while not serviced; kMissed once forgotten).
+  LatchResult LatchFor(int64_t frame_index) const;
+  int64_t num_latched() const;       // frames whose latch matched
+  int64_t num_latch_missed() const;  // ... that did not (not stored, off the count, overwritten)
+  int64_t num_latch_failed() const;  // ... whose read failed or never came
   // The angles at t_ns from the sample history (see InterpolateHeadAngles).
   InterpolatedAngles AnglesAt(int64_t t_ns, const InterpolationOptions& options = {}) const;
   std::vector<HeadSample> History() const;
@@ -178,6 +220,16 @@ class HeadLink {
   int64_t drive_fault_start_ns_ = 0;
 
   void ResetClocks();
+  void FinishLatch(LatchResult r);
+  // Latch matching, the polling thread only (header comment); per axis.
+  bool latch_active_ = false;
+  int64_t latch_count_span_ = 0;
+  bool latch_based_[2] = {false, false};
+  int64_t latch_base_count_[2] = {0, 0}, latch_base_frame_[2] = {0, 0};
+  int64_t latch_last_count_[2] = {-1, -1};
+  bool latch_candidate_[2] = {false, false};
+  int latch_ahead_[2] = {0, 0};  // consecutive readings ahead of the base
+  int64_t latch_candidate_count_[2] = {0, 0}, latch_candidate_frame_[2] = {0, 0};
   int64_t clock_wrap_ns_ = 0;
   std::optional<DriverClockSync> pan_clock_, tilt_clock_;  // used by Poll's thread only
 
@@ -193,6 +245,14 @@ class HeadLink {
   bool enable_requested_ = false;
   int64_t num_polls_ = 0, num_faults_ = 0, num_failed_attempts_ = 0, num_log_lines_ = 0;
   int64_t num_drive_faults_ = 0;
+  // Latch requests and results (guarded by mutex_).
+  struct LatchRequest {
+    int64_t frame_index = -1, exposure_ns = 0, period_ns = 0;
+  };
+  std::deque<LatchRequest> latch_requests_;  // oldest first
+  int64_t last_latch_request_ = INT64_MIN;
+  std::deque<LatchResult> latch_results_;  // newest last, a few frames
+  int64_t num_latched_ = 0, num_latch_missed_ = 0, num_latch_failed_ = 0;
 };
 
 }  // namespace ptm::hw

@@ -436,5 +436,102 @@ TEST(HeadLink, StampsSamplesWithTheDriversLatchClock) {
   EXPECT_LT(std::llabs((b.timestamp_ns - a.timestamp_ns) - driver_spacing), 25'000'000);
 }
 
+// The position latch (header comment of head_link.h): armed in continuous mode on connecting,
+// read on request, matched to its frame by the edge counter. The "frames" here are 10 s apart,
+// so every reading is unambiguous by its timing whatever the load.
+TEST(HeadLink, MatchesTheLatchToItsFrameByTheEdgeCount) {
+  Fixture f;
+  ASSERT_TRUE(f.link->latch_active());
+  ASSERT_EQ(f.link->Poll(SteadyNowNs()), HeadState::kOk) << f.link->last_error();
+  f.link->Command(-0.3, 0.9);
+  const double count_rad = RegisterMap::Default().latch_position.scale;
+  const int64_t period = 10'000'000'000;
+  // Frame k: the strobe (if `edges` > 0, that many), the request, the read.
+  auto frame = [&](int64_t k, int edges, double* pan, double* tilt) {
+    int64_t t = 0;
+    for (int e = 0; e < edges; ++e) {
+      f.link->Poll(SteadyNowNs());  // the head moves on between edges
+      t = SteadyNowNs();
+      f.server->FireLatchInput(t);
+    }
+    if (edges > 0) {
+      EXPECT_TRUE(f.server->TrueAnglesAt(t, pan, tilt));
+    }
+    f.link->RequestLatch(k, t, period);
+  };
+  double pan = NAN, tilt = NAN;
+  auto serviced = [&](int64_t k) {
+    f.link->ServiceLatch(SteadyNowNs());
+    return f.link->LatchFor(k);
+  };
+  // Frame 0's reading is a candidate base only; frame 1's, one edge on, confirms it.
+  frame(0, 1, &pan, &tilt);
+  EXPECT_TRUE(f.link->latch_requested());
+  EXPECT_EQ(f.link->LatchFor(0).outcome, LatchOutcome::kPending);
+  EXPECT_EQ(serviced(0).outcome, LatchOutcome::kMissed);
+  for (int64_t k = 1; k < 3; ++k) {
+    frame(k, 1, &pan, &tilt);
+    const LatchResult r = serviced(k);
+    ASSERT_EQ(r.outcome, LatchOutcome::kOk) << "frame " << k;
+    EXPECT_NEAR(r.pan_rad, pan, count_rad);
+    EXPECT_NEAR(r.tilt_rad, tilt, count_rad);
+  }
+  // Frame 3's strobe never reaches the drive: the latch still holds frame 2's value, which
+  // must not be taken for frame 3's.
+  frame(3, 0, &pan, &tilt);
+  EXPECT_EQ(serviced(3).outcome, LatchOutcome::kMissed);
+  // Frame 4's edge is off the count by the lost one: missed, a candidate base; frame 5 confirms.
+  frame(4, 1, &pan, &tilt);
+  EXPECT_EQ(serviced(4).outcome, LatchOutcome::kMissed);
+  frame(5, 1, &pan, &tilt);
+  LatchResult r = serviced(5);
+  ASSERT_EQ(r.outcome, LatchOutcome::kOk);
+  EXPECT_NEAR(r.pan_rad, pan, count_rad);
+  // Frames 6 and 7 requested before the link read either: one reading answers both, frame 7
+  // with its value, frame 6 missed (its value overwritten by frame 7's edge).
+  double pan6, tilt6;
+  frame(6, 1, &pan6, &tilt6);
+  frame(7, 1, &pan, &tilt);
+  EXPECT_EQ(serviced(7).outcome, LatchOutcome::kOk);
+  EXPECT_EQ(f.link->LatchFor(6).outcome, LatchOutcome::kMissed);
+  EXPECT_NEAR(f.link->LatchFor(7).pan_rad, pan, count_rad);
+  // A link that reads nothing (blocked on a silent driver) fails the oldest requests once
+  // kMaxPending have queued up.
+  for (int64_t k = 8; k < 8 + HeadLink::kMaxPending + 1; ++k) {
+    f.link->RequestLatch(k, SteadyNowNs(), period);
+  }
+  EXPECT_EQ(f.link->LatchFor(8).outcome, LatchOutcome::kFailed);
+  EXPECT_EQ(f.link->LatchFor(9).outcome, LatchOutcome::kPending);
+  EXPECT_EQ(f.link->num_latched(), 4);
+  EXPECT_EQ(f.link->num_latch_missed(), 4);
+  EXPECT_EQ(f.link->num_latch_failed(), 1);
+  // Without an edge counter the latch is not used (nothing matches a value to its frame).
+  RegisterMap no_counter = RegisterMap::Default();
+  no_counter.latch_count = RegisterField();
+  HeadLink plain("cam4", ClientOptions(*f.server), no_counter);
+  EXPECT_FALSE(plain.latch_active());
+  HeadLinkOptions off;
+  off.use_latch = false;
+  HeadLink unused("cam5", ClientOptions(*f.server), RegisterMap::Default(), off);
+  EXPECT_FALSE(unused.latch_active());
+}
+
+// A latch read that fails is the link's fault, as a failed poll: the frame's pose is unknown.
+TEST(HeadLink, AFailedLatchReadFailsTheFrameAndTheLink) {
+  Fixture f({}, 100.0);
+  ASSERT_EQ(f.link->Poll(SteadyNowNs()), HeadState::kOk) << f.link->last_error();
+  f.server->FireLatchInput(SteadyNowNs());
+  f.server->SetFault(ServerFault::kSilent);
+  f.link->RequestLatch(0, SteadyNowNs(), 10'000'000'000);
+  f.link->ServiceLatch(SteadyNowNs());
+  EXPECT_EQ(f.link->LatchFor(0).outcome, LatchOutcome::kFailed);
+  EXPECT_NE(f.link->State(), HeadState::kOk);
+  // While the link is down a request fails at once, without I/O.
+  f.link->RequestLatch(1, SteadyNowNs(), 10'000'000'000);
+  f.link->ServiceLatch(SteadyNowNs());
+  EXPECT_EQ(f.link->LatchFor(1).outcome, LatchOutcome::kFailed);
+  f.server->SetFault(ServerFault::kNone);
+}
+
 }  // namespace
 }  // namespace ptm::hw

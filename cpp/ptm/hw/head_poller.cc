@@ -39,9 +39,31 @@ void HeadPoller::Start() {
 void HeadPoller::Stop() {
   stop_ = true;
   for (auto& w : workers_) {
+    {
+      std::lock_guard<std::mutex> lock(w->mu);
+      w->wake = true;
+    }
+    w->cv.notify_one();
+  }
+  for (auto& w : workers_) {
     if (w->thread.joinable()) w->thread.join();
   }
   running_ = false;
+}
+
+void HeadPoller::RequestLatch(int i, int64_t frame_index, int64_t exposure_ns, int64_t period_ns) {
+  if (i < 0 || i >= num_links()) {
+    throw std::invalid_argument("HeadPoller::RequestLatch: link " + std::to_string(i) +
+                                " out of range [0, " + std::to_string(num_links()) + ")");
+  }
+  Worker& w = *workers_[i];
+  if (!w.link->latch_active()) return;
+  w.link->RequestLatch(frame_index, exposure_ns, period_ns);
+  {
+    std::lock_guard<std::mutex> lock(w.mu);
+    w.wake = true;
+  }
+  w.cv.notify_one();
 }
 
 int64_t HeadPoller::num_cycles() const {
@@ -74,6 +96,15 @@ int64_t HeadPoller::max_cycle_ns() const {
 void HeadPoller::Run(Worker* w) {
   int64_t next = SteadyNowNs();
   while (!stop_) {
+    if (w->link->latch_requested()) w->link->ServiceLatch(SteadyNowNs());
+    if (SteadyNowNs() < next) {
+      // Until the next poll, or a latch request.
+      std::unique_lock<std::mutex> lock(w->mu);
+      w->cv.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next)),
+                       [&] { return w->wake; });
+      w->wake = false;
+      continue;
+    }
     const int64_t start = SteadyNowNs();
     w->link->Poll(start);
     const int64_t end = SteadyNowNs();
@@ -84,9 +115,7 @@ void HeadPoller::Run(Worker* w) {
     if (end > next) {
       ++w->overruns;
       next = end;  // re-anchor
-      continue;
     }
-    std::this_thread::sleep_for(std::chrono::nanoseconds(next - end));
   }
 }
 

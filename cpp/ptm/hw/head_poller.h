@@ -10,11 +10,17 @@
 // once (a link in back-off costs nothing); a cycle that takes longer than the period is an
 // overrun: the next starts at once and that link's schedule re-anchors (no burst of catch-up
 // cycles).
+//
+// A position latch request (RequestLatch) wakes the link's thread at once: it reads the latch
+// before anything else (after the request in flight, if any), so a frame waits for one register
+// read per axis, not for the next poll.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -38,6 +44,8 @@ class HeadPoller {
   bool running() const { return running_; }
 
   int num_links() const { return static_cast<int>(workers_.size()); }
+  // HeadLink::RequestLatch on link i, and wakes its thread to service it.
+  void RequestLatch(int i, int64_t frame_index, int64_t exposure_ns, int64_t period_ns);
   // Cycles of the least polled link (every link was polled at least this often).
   int64_t num_cycles() const;
   // Cycles of link i (its Poll calls by the poller).
@@ -52,6 +60,9 @@ class HeadPoller {
     HeadLink* link = nullptr;
     std::thread thread;
     std::atomic<int64_t> cycles{0}, overruns{0}, max_cycle_ns{0};
+    std::mutex mu;
+    std::condition_variable cv;
+    bool wake = false;  // guarded by mu
   };
   void Run(Worker* w);
 

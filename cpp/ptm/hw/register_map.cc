@@ -104,7 +104,7 @@ bool RegisterMap::Check(std::string* why) const {
       {"control", &control},                 {"timestamp", &timestamp},
       {"mode", &mode},                       {"trigger", &trigger},
       {"latch_control", &latch_control},     {"latch_status", &latch_status},
-      {"latch_position", &latch_position}};
+      {"latch_position", &latch_position},   {"latch_count", &latch_count}};
   for (const auto& [name, f] : fields) {
     if (!f->Check(name, why)) return false;
   }
@@ -122,9 +122,12 @@ bool RegisterMap::Check(std::string* why) const {
     return Fail(why, "latch_control: the latch needs all of latch_control, latch_status and "
                      "latch_position, or none");
   }
-  if (latch_control.present() && profile != DriveProfile::kCia402) {
-    return Fail(why, "latch_control: a position latch is implemented for profile cia402 only "
-                     "(touch probe)");
+  if (latch_control.present() && profile == DriveProfile::kOrientalAz) {
+    return Fail(why, "latch_control: a position latch is implemented for profiles cia402 and "
+                     "command_value only (touch probe)");
+  }
+  if (latch_count.present() && !latch_control.present()) {
+    return Fail(why, "latch_count: needs the latch (latch_control, latch_status, latch_position)");
   }
   if (profile == DriveProfile::kCia402) {
     if (!status.present()) return Fail(why, "status: required by profile cia402 (the statusword)");
@@ -212,6 +215,12 @@ RegisterMap RegisterMap::Default() {
   m.timestamp = s32(12, 1000.0);  // driver clock in us
   m.timestamp.is_signed = false;
   m.control_reset = 3;
+  // The position latch with the touch probe's bits (register_map.h), status, position and
+  // counter contiguous so that one request reads them.
+  m.latch_control = u16(14);
+  m.latch_status = u16(15);
+  m.latch_position = s32(16, rad_per_count);
+  m.latch_count = u16(18);
   return m;
 }
 

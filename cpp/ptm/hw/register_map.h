@@ -99,10 +99,15 @@ struct RegisterMap {
   // edge of a digital input wired to the camera's trigger or strobe. CiA 402 touch probe 1:
   // latch_control = 60B8h touch probe function (write), latch_status = 60B9h touch probe status
   // (read; bit 1 = positive edge value stored), latch_position = 60BAh touch probe 1 positive
-  // edge position (read, position scaling). Only profile cia402 uses them.
+  // edge position (read, position scaling). Profiles cia402 and command_value (the example map
+  // gives them the touch probe's bits); the AZ has no latch.
   RegisterField latch_control;
   RegisterField latch_status;
   RegisterField latch_position;
+  // Touch probe 1 positive edge counter (60D5h, read, optional, raw): edges captured since the
+  // probe was switched on, wrapping with its width. It matches a latched value to its trigger
+  // (the frame), so the studio uses a latch only with it.
+  RegisterField latch_count;
   bool has_latch() const { return latch_control.present(); }
 
   // Control word values.
@@ -124,7 +129,8 @@ struct RegisterMap {
 
   bool Check(std::string* why = nullptr) const;
   // A documented default (the one in python/ptmocap/data/register_map.yaml): 32-bit signed
-  // positions of 2^17 counts per revolution, high word first, holding registers from 0.
+  // positions of 2^17 counts per revolution, high word first, holding registers from 0, with a
+  // position latch and its edge counter (touch probe bits, registers 14..18).
   static RegisterMap Default();
   // Oriental Motor AZ series, Modbus RTU (AZD-xD) or through a network converter, initial
   // parameters (1000 steps per revolution, upper word first). See register_map.cc.

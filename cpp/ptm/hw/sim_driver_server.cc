@@ -43,6 +43,8 @@ struct SimDriverServer::AxisState {
   bool setpoint_ack = false;  // CiA 402 statusword bit 12 in profile position mode
   int64_t prev_latch_control = 0;
   bool latch_armed = false;  // touch probe 1 waits for the input's rising edge
+  bool latch_continuous = false;  // 60B8h bit 1: every edge captured (else the first only)
+  int64_t latch_count = 0;  // 60D5h: positive edges captured since the probe was switched on
   std::vector<int> clients;
 };
 
@@ -69,7 +71,9 @@ namespace {
 int MappingSize(const RegisterMap& m, RegisterTable table) {
   int n = 1;
   for (const RegisterField* f : {&m.target_position, &m.target_velocity, &m.actual_position,
-                                 &m.actual_velocity, &m.status, &m.alarm, &m.control, &m.timestamp, &m.mode, &m.trigger, &m.latch_control, &m.latch_status, &m.latch_position}) {
+                                 &m.actual_velocity, &m.status, &m.alarm, &m.control, &m.timestamp,
+                                 &m.mode, &m.trigger, &m.latch_control, &m.latch_status,
+                                 &m.latch_position, &m.latch_count}) {
     if (f->present() && f->table == table) n = std::max(n, f->address + f->num_words);
   }
   return n;
@@ -225,6 +229,11 @@ void SimDriverServer::DoReset() {
     s.alarm_code = 0;
     s.cia = Cia402State::kSwitchOnDisabled;
     s.setpoint_ack = false;
+    s.latch_armed = s.latch_continuous = false;  // the touch probe is off after a reset
+    s.latch_count = s.prev_latch_control = 0;
+    Put(s.mapping, map_.latch_control, 0);
+    Put(s.mapping, map_.latch_status, 0);
+    Put(s.mapping, map_.latch_count, 0);
     s.stored_target_rad = a == 0 ? pan : tilt;
     PutControl(a);
     Put(s.mapping, map_.target_position, s.stored_target_rad);
@@ -410,18 +419,25 @@ void SimDriverServer::Execute(int a) {
   if (!s.stuck) m.SetTarget(s.stored_target_rad);
 }
 
-// Called with mutex_ held: 60B8h written. Bit 0 switches touch probe 1 on, a rising edge of
-// bit 4 arms it for the next positive edge (first event) and clears the stored flag.
+// Called with mutex_ held: 60B8h written. Bit 0 switches touch probe 1 on (and its edge
+// counter 60D5h restarts from 0), bit 1 selects continuous capture (every edge; else the first
+// event only), a rising edge of bit 4 arms it for the next positive edge and clears the stored
+// flag.
 void SimDriverServer::ApplyLatchControl(int a) {
   AxisState& s = *axes_[a];
   const int64_t c = map_.latch_control.DecodeCounts(Words(s.mapping, map_.latch_control));
   const int64_t rising = c & ~s.prev_latch_control;
   s.prev_latch_control = c;
   const int64_t status = map_.latch_status.DecodeCounts(Words(s.mapping, map_.latch_status));
+  s.latch_continuous = (c & 0x02) != 0;
   if (!(c & 0x01)) {
     s.latch_armed = false;
     Put(s.mapping, map_.latch_status, 0);
     return;
+  }
+  if (rising & 0x01) {
+    s.latch_count = 0;
+    Put(s.mapping, map_.latch_count, 0);
   }
   if (rising & 0x10) {
     s.latch_armed = true;
@@ -441,9 +457,14 @@ void SimDriverServer::FireLatchInput(int64_t t_ns) {
   for (int a = 0; a < 2; ++a) {
     AxisState& s = *axes_[a];
     if (!s.latch_armed) continue;
-    s.latch_armed = false;  // first event
+    s.latch_armed = s.latch_continuous;  // first event: until re-armed
     Put(s.mapping, map_.latch_position, angles[a]);
     Put(s.mapping, map_.latch_status, 0x03);
+    ++s.latch_count;
+    if (map_.latch_count.present()) {
+      const int64_t span = map_.latch_count.MaxCounts() - map_.latch_count.MinCounts() + 1;
+      map_.latch_count.EncodeCounts(s.latch_count % span, Words(s.mapping, map_.latch_count));
+    }
     ++num_latches_;
   }
 }

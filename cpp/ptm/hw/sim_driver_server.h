@@ -107,7 +107,8 @@ class SimDriverServer {
   void SetStuck(Axis axis, bool stuck);
   // The digital input of both axes' position latch sees a rising edge at steady-clock time
   // t_ns (real-time mode; simulated time in lock-step): each armed latch captures the true angle
-  // then (quantised to the map's counts) and disarms. The simulated camera's trigger.
+  // then (quantised to the map's counts), counts the edge (latch_count) and, in first-event
+  // mode, disarms. The simulated camera's trigger (strobe) at its exposure.
   void FireLatchInput(int64_t t_ns);
   int64_t num_latches() const { return num_latches_.load(); }
   int alarm_code(Axis axis) const;

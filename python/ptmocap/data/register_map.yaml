@@ -21,12 +21,12 @@
 #   velocities    deg_s_per_count; offset_deg_s
 #   timestamp     ns_per_count (the driver's own clock latched with the position; wraps with
 #                 its register width)
-#   control, status, alarm: raw words, no scaling.
-#   control, status, alarm, mode, trigger, latch_control, latch_status: raw words, no scaling.
+#   control, status, alarm, mode, trigger, latch_control, latch_status, latch_count: raw words.
 #   latch_position: positions' scaling.
 # Optional fields (target_velocity, actual_velocity, alarm, timestamp, mode, trigger, and the
-# position latch latch_control / latch_status / latch_position, all three or none, profile cia402:
-# the touch probe objects 60B8h / 60B9h / 60BAh) may be left out.
+# position latch latch_control / latch_status / latch_position, all three or none, profiles
+# cia402 and command_value: the touch probe objects 60B8h / 60B9h / 60BAh, with its edge counter
+# latch_count, 60D5h, which the studio needs to use the latch) may be left out.
 #
 # profile says how the driver is commanded (the protocol is code, the addresses are here):
 #   command_value  [default] control takes one value per command (control_values); a target
@@ -57,6 +57,12 @@ register_maps:
     actual_velocity: {address: 10, type: int32, word_order: high_first, deg_s_per_count: 0.01}
     # The driver's microsecond clock, latched with the position.
     timestamp: {address: 12, type: uint32, word_order: high_first, ns_per_count: 1000}
+    # Position latch on the camera's strobe input, with the touch probe's bits (60B8h / 60B9h /
+    # 60BAh / 60D5h): control, status, the position captured on the edge, edges counted.
+    latch_control: {address: 14, type: uint16}
+    latch_status: {address: 15, type: uint16}
+    latch_position: {address: 16, type: int32, word_order: high_first, counts_per_rev: 131072}
+    latch_count: {address: 18, type: uint16}
     # Readings outside this range are treated as faults (encoder glitch, wrong map): the
     # camera's pose becomes unknown until plausible readings return.
     position_range_deg: [-189.0, 189.0]
