@@ -63,8 +63,12 @@ def test_default_run_reports_and_records(short_run):
     seen_in_use = _figure(r"by >=2 in use: ([\d.]+)%", out)
     assert 0 < seen_in_use <= seen_all
     assert re.search(r"heads at the end:( cam\d:\S+){6}\n", out), out
-    # The wait for encoder samples is its own stage, not part of reconstruction.
-    angles = _figure(r"head angles \(waits for encoders\)\s+([\d.]+) us", out)
+    # The default heads latch their encoders at each exposure (the default register map has a
+    # position latch with an edge counter), and the report says so.
+    assert re.search(r"position latch at the exposure:( cam\d){6}; (\d+) camera-frames latched", out), out
+    assert _figure(r"(\d+) camera-frames latched", out) > 0
+    # The wait for the latch read (or encoder samples) is its own stage, not part of reconstruction.
+    angles = _figure(r"head angles \(latch / encoder wait\)\s+([\d.]+) us", out)
     recon = _figure(r"  reconstruction\s+([\d.]+) us", out)
     compute = _figure(r"compute \(image available->labeled\)\s+([\d.]+) us", out)
     assert angles >= 0 and 0 < recon < compute

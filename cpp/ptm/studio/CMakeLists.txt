@@ -21,5 +21,5 @@ endif()
 
 ptm_add_test(studio_test
   SRCS bounded_queue_test.cc latency_test.cc take_writer_test.cc pipeline_test.cc sim_heads_test.cc
-    head_health_test.cc
+    head_health_test.cc head_latch_test.cc
   DEPS ptm_studio)

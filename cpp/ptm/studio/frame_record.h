@@ -31,6 +31,7 @@ struct CameraRecord {
   uint16_t camera = 0;
   CameraState state = CameraState::kUsed;
   double pan_rad = 0.0, tilt_rad = 0.0;  // at the exposure time (NaN if unknown)
+  bool latched = false;  // the pose is the driver's position latch (not in the take file)
   std::vector<EncoderSampleRecord> encoder;  // samples received since the previous frame
   std::vector<CentroidRecord> centroids;
 };

@@ -147,6 +147,7 @@ TEST_P(HeadHealth, OneFaultedDriverCostsTheOthersNothing) {
   // starved by the machine's load does not make its pose unknown. The faulted head's pose is
   // unknown as soon as the exposure is beyond its last sample by the extrapolation bound.
   o.max_encoder_gap_ms = 1000.0;
+  o.use_head_latch = false;  // the polled samples' path (the latch's: head_latch_test.cc)
   Studio st(&source, mh, cams, Model(), {}, o);
   // Diagnostics: each healthy camera-frame of unknown pose, with its samples' times relative to
   // the exposure, us.

@@ -114,6 +114,30 @@ bool ModbusHeads::Aimable(int c) const {
   return l.State() == hw::HeadState::kOk && l.Drive() == hw::DriveState::kOk;
 }
 
+void ModbusHeads::RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns) {
+  for (int c = 0; c < num_heads(); ++c) {
+    poller_->RequestLatch(c, frame_index, exposure_ns, period_ns);
+  }
+}
+
+LatchedPose ModbusHeads::Latched(int c, int64_t frame_index, double* pan, double* tilt) {
+  const hw::LatchResult r = links_.at(c)->LatchFor(frame_index);
+  switch (r.outcome) {
+    case hw::LatchOutcome::kPending: return LatchedPose::kPending;
+    case hw::LatchOutcome::kMissed: return LatchedPose::kMissed;
+    case hw::LatchOutcome::kFailed: return LatchedPose::kFailed;
+    case hw::LatchOutcome::kOk: break;
+  }
+  *pan = r.pan_rad;
+  *tilt = r.tilt_rad;
+  return LatchedPose::kOk;
+}
+
+void ModbusHeads::Strobe(int64_t frame_index, int64_t t_ns, int64_t period_ns) {
+  for (auto& s : servers_) s->FireLatchInput(t_ns);
+  RequestLatch(frame_index, t_ns, period_ns);
+}
+
 bool ParseDriverFault(const std::string& kind, DriverFault* out) {
   static const std::pair<const char*, DriverFault> kKinds[] = {
       {"silent", DriverFault::kSilent},   {"disconnect", DriverFault::kDisconnect},

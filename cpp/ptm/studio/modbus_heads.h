@@ -5,6 +5,13 @@
 // (hw::SimDriverServer) running the motor model in real time; the renderer reads the true angles
 // from those servers, so what the cameras see and what the encoders report come from the same
 // motors.
+//
+// Heads whose register map has a position latch with an edge counter (hw::HeadLink) give the
+// pipeline their pose at each exposure from it: RequestLatch wakes each link's thread to read
+// its latch for the frame just delivered, Latched returns it. The simulated cameras' trigger
+// (Strobe, at each exposure) fires the simulated drivers' latch input and, as a host that
+// triggers its cameras can, asks for the latch read at once, so that it overlaps the exposure
+// and the image's readout instead of following them.
 #pragma once
 
 #include <memory>
@@ -60,6 +67,12 @@ class ModbusHeads : public HeadSystem {
   bool Responsive(int c) const override;
   // The link is up and the driver is enabled without alarm (HeadLink::Drive()).
   bool Aimable(int c) const override;
+  bool Latches(int c) const override { return links_.at(c)->latch_active(); }
+  void RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns) override;
+  LatchedPose Latched(int c, int64_t frame_index, double* pan_rad, double* tilt_rad) override;
+  // Simulated drivers only: frame `frame_index`'s trigger at steady-clock t_ns fires every
+  // driver's latch input (hw::SimDriverServer::FireLatchInput), then RequestLatch.
+  void Strobe(int64_t frame_index, int64_t t_ns, int64_t period_ns);
   int64_t fault_count() const override;
   void Shutdown() override;
 

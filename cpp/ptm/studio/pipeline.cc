@@ -133,6 +133,12 @@ void Studio::SourceLoop() {
     }
     Work w;
     if (!source_->Next(&w.frame)) break;
+    // The heads that latch read their latch for this frame now, while it waits and is extracted.
+    if (options_.use_head_latch) {
+      const double rate = source_->frame_rate_hz();
+      heads_->RequestLatch(w.frame.frame_index, w.frame.timestamp_ns,
+                           rate > 0 ? static_cast<int64_t>(1e9 / rate) : 0);
+    }
     const int64_t t1 = NowNs();
     busy_source_ns_ = ThreadCpuNs();
     ++frames_in_;
@@ -193,15 +199,32 @@ void Studio::Process(Work& w, Output* out) {
   input.timestamp_ns = f.timestamp_ns;
   // The samples received so far; then one wait, for all heads at once, for a sample after the
   // exposure from each head that samples on its own clock (the Modbus poller), so its pose is
-  // interpolated, not extrapolated. Each head is waited for up to its own recent bound; a head
-  // whose driver is not answering, or that missed its last deadline and has not answered since,
-  // is not waited for (its pose is extrapolated if it can be, unknown otherwise).
+  // interpolated, not extrapolated, or for its latch read when it latches. Each head is waited
+  // for up to its own recent bound; a head whose driver is not answering, or that missed its
+  // last deadline and has not answered since, is not waited for (its pose is extrapolated if it
+  // can be, unknown otherwise; a latching head's is unknown).
   std::vector<std::vector<EncoderSampleRecord>> fresh(num_cams);
   std::vector<HeadCounters> counted(num_cams);
+  std::vector<char> latching(num_cams, 0), fallback(num_cams, 0);
+  std::vector<LatchedPose> latched(num_cams, LatchedPose::kMissed);
+  std::vector<Eigen::Vector2d> latched_angles(num_cams, Eigen::Vector2d(NAN, NAN));
   auto newest = [&](int c) {
     int64_t t = encoder_[c].empty() ? INT64_MIN : encoder_[c].back().timestamp_ns;
     for (const auto& e : fresh[c]) t = std::max(t, e.timestamp_ns);
     return t;
+  };
+  // Head c's pose for this frame is in: its latch read (ok or failed), or a polled sample after
+  // the exposure, which is also what a head whose latch missed the frame waits for.
+  auto have = [&](int c) {
+    if (latching[c]) {
+      Eigen::Vector2d& q = latched_angles[c];
+      latched[c] = heads_->Latched(c, f.frame_index, &q.x(), &q.y());
+      if (latched[c] == LatchedPose::kPending) return false;
+      if (latched[c] != LatchedPose::kMissed) return true;
+      latching[c] = 0;
+      fallback[c] = 1;
+    }
+    return newest(c) >= f.timestamp_ns;
   };
   const int64_t cap_ns = static_cast<int64_t>(options_.max_encoder_wait_ms * 1e6);
   std::vector<int64_t> deadline(num_cams, 0);
@@ -212,7 +235,9 @@ void Studio::Process(Work& w, Output* out) {
     heads_->DrainSamples(c, &fresh[c]);
     if (missed_[c] && newest(c) > missed_newest_ns_[c]) missed_[c] = 0;  // it answered again
     const bool own_clock = f.encoder.empty() || f.encoder[c].empty();
-    if (!own_clock || cap_ns <= 0 || !f.images[c].ok || newest(c) >= f.timestamp_ns) continue;
+    latching[c] = own_clock && options_.use_head_latch && heads_->Latches(c);
+    if (latching[c]) latched[c] = LatchedPose::kPending;
+    if (!own_clock || !f.images[c].ok || have(c) || cap_ns <= 0) continue;
     if (!heads_->Responsive(c)) {
       ++counted[c].not_waited_unresponsive;
     } else if (missed_[c]) {
@@ -228,7 +253,7 @@ void Studio::Process(Work& w, Output* out) {
     for (size_t i = 0; i < waiting.size();) {
       const int c = waiting[i];
       heads_->DrainSamples(c, &fresh[c]);
-      if (newest(c) >= f.timestamp_ns) {
+      if (have(c)) {
         head_wait_[c].Observe(now - f.timestamp_ns);
       } else if (now >= deadline[c]) {
         ++counted[c].wait_timeouts;
@@ -267,8 +292,25 @@ void Studio::Process(Work& w, Output* out) {
     } catch (const std::exception&) {
       a.status = AngleStatus::kNotFinite;
     }
+    bool from_latch = false;
+    if (latching[c] && f.images[c].ok && cap_ns <= 0 && latched[c] == LatchedPose::kPending) {
+      fallback[c] = 1;  // no waiting asked for: the polled samples' pose, extrapolated
+    } else if (latching[c] && f.images[c].ok) {
+      if (latched[c] == LatchedPose::kOk) {
+        a.status = AngleStatus::kOk;
+        a.pan_rad = latched_angles[c].x();
+        a.tilt_rad = latched_angles[c].y();
+        from_latch = true;
+        ++counted[c].latched;
+      } else {
+        a.status = AngleStatus::kNotFinite;  // failed or not in time: only this head's frame
+        ++counted[c].latch_lost;
+      }
+    }
+    if (fallback[c] && f.images[c].ok) ++counted[c].latch_fallbacks;  // polled, as without a latch
     cr.pan_rad = a.ok() ? a.pan_rad : NAN;
     cr.tilt_rad = a.ok() ? a.tilt_rad : NAN;
+    cr.latched = from_latch;
     if (a.ok()) last_angles_[c] = {a.pan_rad, a.tilt_rad};
     for (const Blob& b : blobs_[c]) cr.centroids.push_back({b.x, b.y, b.flags});
     const CameraImage& im = f.images[c];
@@ -286,7 +328,9 @@ void Studio::Process(Work& w, Output* out) {
     }
     cr.state = CameraState::kUsed;
     const int64_t doubtful_ns = static_cast<int64_t>(options_.doubtful_encoder_gap_ms * 1e6);
-    if (it == hist.end()) {
+    if (from_latch) {
+      // Exact at the exposure: no interpolation to doubt.
+    } else if (it == hist.end()) {
       // Held past the newest sample: as doubtful as the middle of a gap twice as wide.
       if (!hist.empty() && 2 * (f.timestamp_ns - hist.back().timestamp_ns) > doubtful_ns)
         ++counted[c].held_past_newest;
@@ -402,6 +446,9 @@ void Studio::Process(Work& w, Output* out) {
       h.not_waited_missed += d.not_waited_missed;
       h.wide_gap += d.wide_gap;
       h.held_past_newest += d.held_past_newest;
+      h.latched += d.latched;
+      h.latch_fallbacks += d.latch_fallbacks;
+      h.latch_lost += d.latch_lost;
       h.wait_bound_us = head_wait_[c].BoundNs(cap_ns) / 1000;
     }
   }
@@ -646,7 +693,7 @@ std::string Studio::Report() const {
   for (size_t c = 0; c < head_counters_.size(); ++c) {
     const HeadCounters& h = head_counters_[c];
     if (h.late + h.no_image + h.pose_unknown + h.wait_timeouts + h.not_waited_unresponsive +
-            h.not_waited_missed == 0)
+            h.not_waited_missed + h.latch_lost == 0)
       continue;
     std::snprintf(buf, sizeof buf,
                   "  %s: left out %lld late, %lld without image, %lld with unknown pose; encoder "
@@ -656,6 +703,42 @@ std::string Studio::Report() const {
                   (long long)h.pose_unknown, (long long)h.waits, (long long)h.wait_timeouts,
                   (long long)h.not_waited_unresponsive, (long long)h.not_waited_missed);
     o << buf;
+  }
+  // Where each head's pose came from: its driver's latch at the exposure, or the polled samples.
+  {
+    std::string latching, polled;
+    int64_t latched = 0, fallbacks = 0, lost = 0;
+    for (size_t c = 0; c < head_counters_.size() && c < cameras_.size(); ++c) {
+      const bool l = options_.use_head_latch && static_cast<int>(c) < heads_->num_heads() &&
+                     heads_->Latches(static_cast<int>(c));
+      (l ? latching : polled) += " " + cameras_[c].id();
+      latched += head_counters_[c].latched;
+      fallbacks += head_counters_[c].latch_fallbacks;
+      lost += head_counters_[c].latch_lost;
+    }
+    if (!latching.empty()) {
+      std::snprintf(buf, sizeof buf,
+                    "head angles from the drivers' position latch at the exposure:%s; %lld camera-frames "
+                    "latched, %lld from the polled samples (the latch missed the frame), %lld left out "
+                    "(latch read failed or late)",
+                    latching.c_str(), (long long)latched, (long long)fallbacks, (long long)lost);
+      o << buf;
+      std::string per;
+      for (size_t c = 0; c < head_counters_.size() && c < cameras_.size(); ++c) {
+        const HeadCounters& h = head_counters_[c];
+        if (h.latch_fallbacks + h.latch_lost > 0)
+          per += " " + cameras_[c].id() + " " + std::to_string(h.latch_fallbacks) + "+" +
+                 std::to_string(h.latch_lost);
+      }
+      if (!per.empty()) o << "; per head polled+left out:" << per;
+      o << "\n";
+    }
+    if (!polled.empty() && heads_->num_heads() > 0) {
+      o << "head angles interpolated between polled encoder samples:" << polled
+        << (options_.use_head_latch ? " (no position latch with an edge counter in the register map, "
+                                      "or heads without a driver)\n"
+                                    : " (the position latch is off)\n");
+    }
   }
   // Poses used but doubtful: what a loaded machine costs in accuracy, said where it happened.
   {
@@ -699,7 +782,7 @@ std::string Studio::Report() const {
   line("compute (image available->labeled)", latency_.compute);
   line("  queue wait", latency_.queue_wait);
   line("  extraction (all cameras)", latency_.extract);
-  line("  head angles (waits for encoders)", latency_.head_angles);
+  line("  head angles (latch / encoder wait)", latency_.head_angles);
   line("  reconstruction", latency_.reconstruct);
   line("  labeling", latency_.label);
   line("tracking", latency_.track);

@@ -70,6 +70,12 @@ struct StudioOptions {
   // that is not responsive, or missed its last deadline and has not answered since, is not
   // waited for.
   double max_encoder_wait_ms = 5.0;
+  // Take a head's pose at the exposure from its driver's position latch when it has one
+  // (HeadSystem::Latches): the frame waits (at most as for an encoder sample) for one latch
+  // read, not for the next polled sample. A frame the latch missed falls back to the polled
+  // samples (waiting for one after the exposure, as without a latch); a latch read that fails or
+  // does not come in time leaves that head's camera out.
+  bool use_head_latch = true;
   // Testing: extra busy time spent in the processing stage per frame, us.
   int64_t slow_stage_us = 0;
   // Testing: lock step with the source (0 = off). After each frame the processing stage lets
@@ -138,6 +144,11 @@ struct HeadCounters {
   // Camera-frames used with a doubtful pose: interpolated across a gap wider than
   // doubtful_encoder_gap_ms, or held past the newest sample by more than half of it.
   int64_t wide_gap = 0, held_past_newest = 0;
+  // Position latch (use_head_latch, a head that latches): camera-frames posed from the latch,
+  // from the polled samples because the latch missed the frame (or max_encoder_wait_ms is 0 and
+  // it was not read yet), and left out because the latch read failed or did not come in time
+  // (counted in pose_unknown too).
+  int64_t latched = 0, latch_fallbacks = 0, latch_lost = 0;
 };
 
 // The bound on one head's wait for an encoder sample after an exposure: the largest of its

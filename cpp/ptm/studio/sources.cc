@@ -71,6 +71,7 @@ bool SimStudioSource::Next(SourceFrame* f) {
       // The exposure is now; the heads are drawn at their pose at this instant, however late the
       // reading of the angles comes (a preempted source thread).
       exposure_wall_ns = NowNs();
+      if (strobe_) strobe_(k, exposure_wall_ns, std::llround(1e9 / frame_rate_hz()));
       if (render_delay_hook_) render_delay_hook_(k, exposure_wall_ns);
       const int64_t t_k = studio_->FrameTimestampNs(k);
       for (int c = 0; c < num_cameras(); ++c) {

@@ -59,6 +59,14 @@ class FrameSource {
   std::vector<std::string> messages_;
 };
 
+// A head's angles at one frame's exposure from its driver's position latch.
+enum class LatchedPose {
+  kPending,  // not read yet
+  kOk,       // the encoder values captured on the frame's strobe
+  kMissed,   // no value for this frame (not captured, off the edge count): use the polled samples
+  kFailed,   // the read failed (the driver timed out, the link is down): the pose is unknown
+};
+
 // The pan-tilt heads: encoder samples in, commands out.
 class HeadSystem {
  public:
@@ -78,6 +86,16 @@ class HeadSystem {
   virtual bool Responsive(int c) const { return true; }
   // Head c follows commands (link up, driver enabled, no alarm): the tracker may aim it.
   virtual bool Aimable(int c) const { return true; }
+  // Head c's driver latches its encoders on the camera's strobe (a position latch with an edge
+  // counter in its register map): the pipeline takes the pose at the exposure from it.
+  virtual bool Latches(int c) const { return false; }
+  // The source delivered frame `frame_index`, exposed at `exposure_ns` (this system's clock),
+  // frames `period_ns` apart: the heads that latch read their latch for it, asynchronously.
+  virtual void RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns) {}
+  // Head c's latched angles for that frame (kPending until read).
+  virtual LatchedPose Latched(int c, int64_t frame_index, double* pan_rad, double* tilt_rad) {
+    return LatchedPose::kMissed;
+  }
   virtual int64_t fault_count() const { return 0; }
   // Hold position, then disable.
   virtual void Shutdown() {}
@@ -118,6 +136,11 @@ class SimStudioSource : public FrameSource, public HeadSystem {
   // (paced sources only). Commands must go to the drivers, not to this source.
   using ExternalHeads = std::function<bool(int camera, int64_t t_ns, double* pan_rad, double* tilt_rad)>;
   void SetExternalHeads(ExternalHeads angles) { external_ = std::move(angles); }
+  // With external heads: called with the frame index, the exposure time t_ns and the frame
+  // period as each frame is exposed, before its images exist (the cameras' trigger: their strobe
+  // output wired to the drivers' latch input).
+  using Strobe = std::function<void(int64_t frame_index, int64_t t_ns, int64_t period_ns)>;
+  void SetStrobe(Strobe strobe) { strobe_ = std::move(strobe); }
   // Testing: called with the frame index and exposure time after the exposure time is taken and
   // before the heads are read (to stand for a starved source thread).
   void SetRenderDelayHook(std::function<void(int64_t, int64_t)> hook) {
@@ -128,6 +151,7 @@ class SimStudioSource : public FrameSource, public HeadSystem {
 
  private:
   ExternalHeads external_;
+  Strobe strobe_;
   std::function<void(int64_t, int64_t)> render_delay_hook_;
   std::atomic<int64_t> stale_head_frames_{0};
   std::unique_ptr<sim::SimStudio> studio_;
