@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include "common.h"
+#include "options.h"
 #include "ptm/hw/driver_client.h"
 #include "ptm/hw/head_link.h"
 #include "ptm/hw/head_poller.h"
@@ -132,7 +133,6 @@ void BindHw(py::module_& m) {
       .def_readwrite("latch_control", &RegisterMap::latch_control)
       .def_readwrite("latch_status", &RegisterMap::latch_status)
       .def_readwrite("latch_position", &RegisterMap::latch_position)
-      .def_readwrite("latch_count", &RegisterMap::latch_count)
       .def_readwrite("control_reset", &RegisterMap::control_reset)
       .def_readwrite("target_position", &RegisterMap::target_position)
       .def_readwrite("target_velocity", &RegisterMap::target_velocity)
@@ -192,8 +192,6 @@ void BindHw(py::module_& m) {
       .def_readonly("stored", &LatchReading::stored)
       .def_readonly("position_counts", &LatchReading::position_counts)
       .def_readonly("position_rad", &LatchReading::position_rad)
-      .def_readonly("has_count", &LatchReading::has_count)
-      .def_readonly("count", &LatchReading::count)
       .def_readonly("host_timestamp_ns", &LatchReading::host_timestamp_ns);
   py::class_<AxisReading>(m, "AxisReading")
       .def_readonly("host_timestamp_ns", &AxisReading::host_timestamp_ns)
@@ -221,7 +219,7 @@ void BindHw(py::module_& m) {
       .def("set_enabled", &DriverClient::SetEnabled, py::arg("axis"), py::arg("enabled"), GilFree())
       .def("home", &DriverClient::Home, py::arg("axis"), GilFree())
       .def("reset_alarm", &DriverClient::ResetAlarm, py::arg("axis"), GilFree())
-      .def("arm_latch", &DriverClient::ArmLatch, py::arg("axis"), py::arg("continuous") = false, GilFree())
+      .def("arm_latch", &DriverClient::ArmLatch, py::arg("axis"), GilFree())
       .def("read_latch", [](DriverClient& c, Axis axis) { return ReadReleased(c, axis, &DriverClient::ReadLatch); },
            py::arg("axis"), "-> (HwStatus, LatchReading)")
       .def("write_target", &DriverClient::WriteTarget, py::arg("axis"), py::arg("position_rad"), GilFree())
@@ -384,26 +382,25 @@ void BindHw(py::module_& m) {
       .def_property_readonly("max_cycle_ns", &HeadPoller::max_cycle_ns);
   m.def("steady_now_ns", &SteadyNowNs, "The steady clock HeadLink stamps samples with, ns");
 
-  py::class_<TrackingOptions>(m, "TrackingOptions")
-      .def(py::init<>())
-      .def_readwrite("latency_s", &TrackingOptions::latency_s)
-      .def_readwrite("velocity_smoothing", &TrackingOptions::velocity_smoothing)
-      .def_readwrite("max_speed_mm_s", &TrackingOptions::max_speed_mm_s)
-      .def_readwrite("max_velocity_rad_s", &TrackingOptions::max_velocity_rad_s)
-      .def_readwrite("max_acceleration_rad_s2", &TrackingOptions::max_acceleration_rad_s2)
-      .def_readwrite("deadband_rad", &TrackingOptions::deadband_rad)
-      .def_readwrite("min_markers", &TrackingOptions::min_markers)
-      .def_readwrite("lost_hold_s", &TrackingOptions::lost_hold_s)
-      .def_readwrite("search_period_s", &TrackingOptions::search_period_s)
-      .def_readwrite("search_min_mm", &TrackingOptions::search_min_mm)
-      .def_readwrite("search_max_mm", &TrackingOptions::search_max_mm)
-      .def_readwrite("search_height_mm", &TrackingOptions::search_height_mm)
-      .def_readwrite("log_capacity", &TrackingOptions::log_capacity)
-      .def("check", [](const TrackingOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return CheckTuple(ok, why);
-      });
+  constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;  // files speak degrees
+  BindOptions<TrackingOptions>(m, "TrackingOptions", "The heads' tracking controller (tracking.h)",
+                               CheckWhy<TrackingOptions>)
+      .field("latency_s", &TrackingOptions::latency_s, "exposure to motor command latency (prediction horizon), s")
+      .field("velocity_smoothing", &TrackingOptions::velocity_smoothing, "weight of a new velocity estimate, (0, 1]")
+      .field("max_speed_mm_s", &TrackingOptions::max_speed_mm_s, "predicted subject speeds clamp here, mm/s")
+      .scaled("max_velocity_deg_s", "max_velocity_rad_s", &TrackingOptions::max_velocity_rad_s, kDegPerRad,
+              "axis velocity limit of the commands, deg/s")
+      .scaled("max_acceleration_deg_s2", "max_acceleration_rad_s2", &TrackingOptions::max_acceleration_rad_s2,
+              kDegPerRad, "axis acceleration limit of the commands, deg/s^2")
+      .scaled("deadband_deg", "deadband_rad", &TrackingOptions::deadband_rad, kDegPerRad,
+              "goal changes below this on both axes are ignored, deg")
+      .field("min_markers", &TrackingOptions::min_markers, "fewest finite markers that count as the subject seen")
+      .field("lost_hold_s", &TrackingOptions::lost_hold_s, "heads hold this long after losing the subject, s")
+      .field("search_period_s", &TrackingOptions::search_period_s, "period of the search figure, s")
+      .field("search_min_mm", &TrackingOptions::search_min_mm, "search rectangle on the floor, min (x, y), mm")
+      .field("search_max_mm", &TrackingOptions::search_max_mm, "search rectangle on the floor, max (x, y), mm")
+      .field("search_height_mm", &TrackingOptions::search_height_mm, "height of the search target, mm")
+      .field("log_capacity", &TrackingOptions::log_capacity, "log entries kept (oldest dropped); 0 = no log");
 
   py::class_<AimRegion>(m, "AimRegion")
       .def(py::init<>())

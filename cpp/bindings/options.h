@@ -15,8 +15,11 @@
 // A field is declared once here, with its docstring; Python derives defaults and docs from it.
 #pragma once
 
+#include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+
+#include <Eigen/Core>
 
 #include <cctype>
 #include <cmath>
@@ -305,6 +308,30 @@ class BindOptions {
     return *this;
   }
 
+  // A fixed-size vector of doubles: a list of N numbers in files.
+  template <int N>
+  BindOptions& field(const char* name, Eigen::Matrix<double, N, 1> T::*member, const char* doc) {
+    namespace py = pybind11;
+    namespace d = options_detail;
+    Add(name, doc,
+        [member](T& o, py::handle v, const std::string& p) {
+          if (!PyList_Check(v.ptr()) && !PyTuple_Check(v.ptr()))
+            d::Fail(p, "expected a list of " + std::to_string(N) + " numbers, got " + d::Repr(v));
+          const py::sequence seq = py::reinterpret_borrow<py::sequence>(v);
+          if (static_cast<int>(seq.size()) != N)
+            d::Fail(p, "expected a list of " + std::to_string(N) + " numbers, got " + std::to_string(seq.size()));
+          for (int i = 0; i < N; ++i)
+            (o.*member)[i] = d::Scalar<double>::From(seq[i], p + "[" + std::to_string(i) + "]");
+        },
+        [member](const T& o) -> py::object {
+          py::list l;
+          for (int i = 0; i < N; ++i) l.append(py::float_((o.*member)[i]));
+          return std::move(l);
+        });
+    cls_.def_readwrite(name, member, doc);
+    return *this;
+  }
+
   // An enum field, named in files by the given words (also accepts the bound enum value).
   template <typename E>
   BindOptions& field(const char* name, E T::*member, const char* doc, std::vector<std::pair<std::string, E>> names) {
@@ -312,7 +339,8 @@ class BindOptions {
     namespace d = options_detail;
     std::string allowed;
     for (const auto& n : names) allowed += (allowed.empty() ? "" : ", ") + n.first;
-    Add(name, doc,
+    const std::string doc_allowed = std::string(doc) + " (" + allowed + ")";
+    Add(name, doc_allowed.c_str(),
         [member, names, allowed](T& o, py::handle v, const std::string& p) {
           if (PyUnicode_Check(v.ptr())) {
             std::string s = v.cast<std::string>();
@@ -333,7 +361,7 @@ class BindOptions {
             if (n.second == o.*member) return py::str(n.first);
           return py::none();
         });
-    cls_.def_readwrite(name, member, (std::string(doc) + " (" + allowed + ")").c_str());
+    cls_.def_readwrite(name, member, doc_allowed.c_str());
     return *this;
   }
 

@@ -3305,9 +3305,21 @@ class HeadPoller:
     def running(self) -> bool:
         ...
 class TrackingOptions:
-    def __init__(self) -> None:
+    @typing.overload
+    def __init__(self, data: dict[str, typing.Any]) -> None:
         ...
-    def check(self) -> tuple:
+    @typing.overload
+    def __init__(self, **fields: typing.Any) -> None:
+        ...
+    @staticmethod
+    def from_dict(data: dict[str, typing.Any] | None, section: str = "", base: TrackingOptions | None = None) -> TrackingOptions:
+        ...
+    def todict(self) -> dict[str, typing.Any]:
+        ...
+    @staticmethod
+    def fields() -> dict[str, str]:
+        ...
+    def check(self) -> None:
         ...
     @property
     def deadband_rad(self) -> float:

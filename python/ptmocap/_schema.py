@@ -154,7 +154,7 @@ def dump_dataclass(obj: Any) -> Any:
         return {f.name: dump_dataclass(getattr(obj, f.name)) for f in dataclasses.fields(obj)
                 if getattr(obj, f.name) is not None}
     if is_bound_options(type(obj)):
-        return dump_dataclass(obj.todict())
+        return obj.todict()  # exact (repr) floats: converted units load back bit for bit
     if isinstance(obj, (list, tuple)):
         return [dump_dataclass(v) for v in obj]
     if isinstance(obj, dict):

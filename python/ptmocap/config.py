@@ -378,6 +378,8 @@ class StudioConfig:
     # The studio labels with every core unless told (num_threads 0), the one default it changes.
     label: _core.LabelerOptions = field(default_factory=lambda: _core.LabelerOptions(num_threads=0))
     stream: _core.StreamServerOptions = field(default_factory=_core.StreamServerOptions)
+    # The heads' tracking controller (real and Modbus-simulated heads; keys in deg, mm, s).
+    tracking: _core.TrackingOptions = field(default_factory=_core.TrackingOptions)
     outputs: OutputsConfig = field(default_factory=OutputsConfig)
     register_maps: dict[str, Any] = field(default_factory=dict)
     # The file it was loaded from (set by the loader, not a key of the file).
@@ -449,7 +451,7 @@ class StudioConfig:
 
 
 # The sections that are C++ options structs, by name (StudioConfig's fields of bound types).
-BOUND_SECTIONS = ("extract", "reconstruct", "label", "stream")
+BOUND_SECTIONS = ("extract", "reconstruct", "label", "stream", "tracking")
 # ... and the bound structs inside other sections, by key path (config show documents them too).
 BOUND_SUBSECTIONS = ("simulation.pan_motor", "simulation.tilt_motor")
 

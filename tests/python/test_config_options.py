@@ -28,6 +28,7 @@ STRUCTS = {
     "reconstruct": _core.ReconstructOptions,
     "label": _core.LabelerOptions,
     "stream": _core.StreamServerOptions,
+    "tracking": _core.TrackingOptions,
 }
 
 
@@ -146,7 +147,7 @@ def test_config_show_lists_every_field_of_every_bound_struct():
     for path in BOUND_SUBSECTIONS:  # structs inside other sections: the motors
         parent, key = path.split(".")
         struct = getattr(getattr(cfg, parent), key)
-        assert shown[parent][key] == pytest.approx(struct.todict(), rel=1e-11), path  # 12 digits
+        assert shown[parent][key] == struct.todict(), path
         assert list(shown[parent][key]) == list(type(struct)().todict())
 
 
@@ -172,6 +173,19 @@ def test_motor_keys_are_in_file_units_and_bad_ones_are_named(tmp_path):
     p.write_text(yaml.safe_dump(data, sort_keys=False))
     with pytest.raises(ConfigError, match="overshoot"):
         load_studio_config(p)
+
+
+def test_tracking_section_in_degrees_and_vectors(tmp_path):
+    p = _studio_yaml(tmp_path, tracking={"max_velocity_deg_s": 90.0,
+                                         "search_min_mm": [-1000, -2000]})
+    t = load_studio_config(p).tracking
+    assert t.max_velocity_rad_s == pytest.approx(math.pi / 2)
+    assert list(t.search_min_mm) == [-1000.0, -2000.0]
+    p = _studio_yaml(tmp_path, tracking={"search_max_mm": [1000.0]})
+    with pytest.raises(ConfigError) as e:
+        load_studio_config(p)
+    assert e.value.key_path == "tracking.search_max_mm"
+    assert e.value.reason == "expected a list of 2 numbers, got 1"
 
 
 def test_config_show_round_trips(tmp_path):

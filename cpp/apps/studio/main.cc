@@ -106,8 +106,9 @@ label::BodyModel ModelFrom(const py::handle& o) {
 // DH chain, velocity/acceleration limits, dead-band, search when lost) driving the head system.
 class HwTracker : public studio::Tracker {
  public:
-  HwTracker(const std::vector<Camera>& cameras, const std::vector<Eigen::Vector2d>& home)
-      : controller_(Heads(cameras), home) {}
+  HwTracker(const std::vector<Camera>& cameras, const std::vector<Eigen::Vector2d>& home,
+            const hw::TrackingOptions& options)
+      : controller_(Heads(cameras), home, options) {}
 
   void Update(int64_t t_ns, const std::vector<Eigen::Vector3d>& points,
               const std::vector<Eigen::Vector2d>& measured, studio::HeadSystem* heads) override {
@@ -271,6 +272,7 @@ int Run(const py::dict& spec) {
     motion.assign(arr.data(), arr.data() + arr.size());
   }
   std::unique_ptr<HwTracker> tracker;
+  const auto tracking = spec["tracking"].cast<hw::TrackingOptions>();  // the `tracking` section
   std::unique_ptr<studio::ModbusHeads> modbus;
   // Each camera's register map as its YAML driver block names it, on every source.
   std::vector<hw::RegisterMap> register_maps;
@@ -292,12 +294,10 @@ int Run(const py::dict& spec) {
       s->SetExternalHeads([mh](int c, int64_t t_ns, double* p, double* t) {
         return mh->TrueAnglesAt(c, t_ns, p, t);
       });
-      // The cameras' trigger fires the drivers' latch input.
-      s->SetStrobe([mh](int64_t k, int64_t t_ns, int64_t period_ns) { mh->Strobe(k, t_ns, period_ns); });
       heads = mh;
     }
     source = std::move(s);
-    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home);
+    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home, tracking);
   } else if (source_kind == "replay") {
     // Pre-render into memory (the heads hold their home pose), then replay.
     const int n = opt["replay_frames"].cast<int>();
@@ -382,7 +382,7 @@ int Run(const py::dict& spec) {
     modbus = std::make_unique<studio::ModbusHeads>(ids, drivers, register_maps, cameras,
                                                    studio::ModbusHeadsOptions{});
     heads = modbus.get();
-    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home);
+    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home, tracking);
   }
 
   studio::StudioOptions so;
@@ -400,7 +400,6 @@ int Run(const py::dict& spec) {
   so.reconstruct = spec["reconstruct"].cast<ReconstructOptions>();
   so.label = spec["label"].cast<label::LabelerOptions>();
   so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
-  if (opt.contains("head_latch")) so.use_head_latch = opt["head_latch"].cast<bool>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
   so.take_metadata_json = spec["metadata_json"].cast<std::string>();
   const std::string take_dir = spec["take_dir"].cast<std::string>();

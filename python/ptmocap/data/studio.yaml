@@ -18,9 +18,10 @@
 # simulation     the simulated studio: seeds, and how its true cameras differ from the nominal
 #                ones above (calibration recovers the truth).
 # pipeline       realtime pipeline settings.
-# extract, reconstruct, label, stream
+# extract, reconstruct, label, stream, tracking
 #                the stages' options: each section is the stage's C++ options struct
-#                (ExtractOptions, ReconstructOptions, LabelerOptions, StreamServerOptions), every
+#                (ExtractOptions, ReconstructOptions, LabelerOptions, StreamServerOptions,
+#                TrackingOptions), every
 #                key optional; `ptmocap config show` prints them all with their defaults.
 # outputs        recordings, the stream on/off, the JSON report.
 studio:
@@ -195,4 +196,5 @@ extract: {threshold_mode: adaptive}  # or fixed with threshold_dn: 40 (DN)
 reconstruct: {gate_mm: 6.0, min_views: 2}
 label: {num_threads: 0}              # 0 = every core; e.g. ambiguity_margin: 0.3 (docs/labeling.md)
 stream: {bind_address: 127.0.0.1, command_port: 22223}  # QTM RT; 0.0.0.0 = all interfaces (opt in)
+tracking: {latency_s: 0.015, min_markers: 3}  # the heads' controller (e.g. max_velocity_deg_s)
 outputs: {take_dir: takes, flush_every_frames: 262, on_record_error: stop}  # or continue (stream only)
