@@ -133,6 +133,7 @@ void BindHw(py::module_& m) {
       .def_readwrite("latch_control", &RegisterMap::latch_control)
       .def_readwrite("latch_status", &RegisterMap::latch_status)
       .def_readwrite("latch_position", &RegisterMap::latch_position)
+      .def_readwrite("latch_count", &RegisterMap::latch_count)
       .def_readwrite("control_reset", &RegisterMap::control_reset)
       .def_readwrite("target_position", &RegisterMap::target_position)
       .def_readwrite("target_velocity", &RegisterMap::target_velocity)
@@ -192,6 +193,8 @@ void BindHw(py::module_& m) {
       .def_readonly("stored", &LatchReading::stored)
       .def_readonly("position_counts", &LatchReading::position_counts)
       .def_readonly("position_rad", &LatchReading::position_rad)
+      .def_readonly("has_count", &LatchReading::has_count)
+      .def_readonly("count", &LatchReading::count)
       .def_readonly("host_timestamp_ns", &LatchReading::host_timestamp_ns);
   py::class_<AxisReading>(m, "AxisReading")
       .def_readonly("host_timestamp_ns", &AxisReading::host_timestamp_ns)
@@ -219,7 +222,7 @@ void BindHw(py::module_& m) {
       .def("set_enabled", &DriverClient::SetEnabled, py::arg("axis"), py::arg("enabled"), GilFree())
       .def("home", &DriverClient::Home, py::arg("axis"), GilFree())
       .def("reset_alarm", &DriverClient::ResetAlarm, py::arg("axis"), GilFree())
-      .def("arm_latch", &DriverClient::ArmLatch, py::arg("axis"), GilFree())
+      .def("arm_latch", &DriverClient::ArmLatch, py::arg("axis"), py::arg("continuous") = false, GilFree())
       .def("read_latch", [](DriverClient& c, Axis axis) { return ReadReleased(c, axis, &DriverClient::ReadLatch); },
            py::arg("axis"), "-> (HwStatus, LatchReading)")
       .def("write_target", &DriverClient::WriteTarget, py::arg("axis"), py::arg("position_rad"), GilFree())

@@ -137,6 +137,9 @@ def _add_health_options(p: argparse.ArgumentParser) -> None:
                    help="simulated Modbus heads: the driver of camera CAM turns KIND ("
                    + ", ".join(_DRIVER_FAULT_KINDS) + ") START_S seconds into the run for "
                    "DURATION_S seconds (repeatable)")
+    p.add_argument("--no-head-latch", action="store_true",
+                   help="take the head poses from the polled encoder samples even where the "
+                   "driver latches them at the exposure (the comparison in docs/studio.md)")
     p.add_argument("--lockstep-frames", type=int, default=0,
                    help="testing: the source delivers exactly this many frames per frame "
                    "processed (a stage that many frame periods slow, whatever the machine's "
@@ -151,6 +154,7 @@ def _health_options(args: argparse.Namespace, cfg: StudioConfig, options: dict[s
         raise ConfigError("--lockstep-frames", f"with --every-frame 0 or 1 (nothing is dropped), "
                           f"got {args.lockstep_frames}")
     options["lockstep_frames"] = int(args.lockstep_frames)
+    options["head_latch"] = not args.no_head_latch
     options["on_record_error"] = cfg.outputs.on_record_error  # --on-record-error: an override
 
 

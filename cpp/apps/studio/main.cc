@@ -294,6 +294,8 @@ int Run(const py::dict& spec) {
       s->SetExternalHeads([mh](int c, int64_t t_ns, double* p, double* t) {
         return mh->TrueAnglesAt(c, t_ns, p, t);
       });
+      // The cameras' trigger fires the drivers' latch input.
+      s->SetStrobe([mh](int64_t k, int64_t t_ns, int64_t period_ns) { mh->Strobe(k, t_ns, period_ns); });
       heads = mh;
     }
     source = std::move(s);
@@ -400,6 +402,7 @@ int Run(const py::dict& spec) {
   so.reconstruct = spec["reconstruct"].cast<ReconstructOptions>();
   so.label = spec["label"].cast<label::LabelerOptions>();
   so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
+  if (opt.contains("head_latch")) so.use_head_latch = opt["head_latch"].cast<bool>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
   so.take_metadata_json = spec["metadata_json"].cast<std::string>();
   const std::string take_dir = spec["take_dir"].cast<std::string>();
