@@ -504,6 +504,10 @@ def load_studio_config(path: str | os.PathLike | None = None,
     except RecursionError:
         raise ConfigError("(file)", "not valid YAML (nested too deeply)", p) from None
     data = _apply_overrides(data, overrides, p)
+    pipeline = data.get("pipeline")
+    if isinstance(pipeline, dict) and "label_threads" in pipeline:  # files before the label section
+        raise ConfigError("pipeline.label_threads", "moved: write label: {num_threads: N} "
+                          "(0 = every core)", p)
     try:
         cfg = load_dataclass(StudioConfig, data, "", p)
     except ConfigError as e:

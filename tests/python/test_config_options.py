@@ -105,6 +105,13 @@ def test_unknown_key_in_a_section_names_key_and_section(tmp_path):
     assert "unknown key of ExtractOptions" in e.value.reason and "threshold_dn" in e.value.reason
 
 
+def test_the_old_label_threads_key_says_where_it_went(tmp_path):
+    p = _studio_yaml(tmp_path, pipeline={"label_threads": 2})
+    with pytest.raises(ConfigError) as e:
+        load_studio_config(p)
+    assert e.value.key_path == "pipeline.label_threads" and "label: {num_threads" in e.value.reason
+
+
 def test_wrong_type_says_path_and_what_is_allowed(tmp_path):
     p = _studio_yaml(tmp_path, reconstruct={"gate_mm": "wide"})
     with pytest.raises(ConfigError) as e:
