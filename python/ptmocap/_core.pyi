@@ -490,6 +490,9 @@ class FixedGhost:
     @typing.overload
     def __init__(self, **fields: typing.Any) -> None:
         ...
+    @typing.overload
+    def __init__(self, camera: typing.SupportsInt | typing.SupportsIndex, u: typing.SupportsFloat | typing.SupportsIndex = 0.0, v: typing.SupportsFloat | typing.SupportsIndex = 0.0, radius_px: typing.SupportsFloat | typing.SupportsIndex = 2.0, peak_dn: typing.SupportsFloat | typing.SupportsIndex = 150.0) -> None:
+        ...
     @staticmethod
     def from_dict(data: dict[str, typing.Any] | None, section: str = "", base: FixedGhost | None = None) -> FixedGhost:
         ...
@@ -499,9 +502,6 @@ class FixedGhost:
     def fields() -> dict[str, str]:
         ...
     def check(self) -> None:
-        ...
-    @typing.overload
-    def __init__(self, camera: typing.SupportsInt | typing.SupportsIndex, u: typing.SupportsFloat | typing.SupportsIndex = 0.0, v: typing.SupportsFloat | typing.SupportsIndex = 0.0, radius_px: typing.SupportsFloat | typing.SupportsIndex = 2.0, peak_dn: typing.SupportsFloat | typing.SupportsIndex = 150.0) -> None:
         ...
     @property
     def camera(self) -> int:
