@@ -191,6 +191,7 @@ def test_a_bad_take_fails_alone_and_is_redone_once_fixed(archive, single, tmp_pa
     (["{t}/*.none"], "{t}/*.none: no take matches this pattern"),
     (["{t}/nothing_here", "-o", "{t}/no/out"],
      "{t}/no/out: the output folder's parent {t}/no does not exist"),
+    (["{t}/nothing_here", "--model", "{t}/none.yaml"], "{t}/none.yaml: no such file (--model)"),
 ])
 def test_batch_errors_are_one_line(tmp_path, args, message):
     (tmp_path / "nothing_here").mkdir()
@@ -276,7 +277,11 @@ def test_a_worker_that_dies_fails_its_take_alone(archive, single, tmp_path):
                 time.sleep(0.1)
         else:
             pytest.fail("no worker opened the FIFO")
-        victims = _holders(stuck / "command.json")
+        for _ in range(6000):  # the reader's open() returns just after ours
+            victims = _holders(stuck / "command.json")
+            if victims:
+                break
+            time.sleep(0.1)
         assert len(victims) == 1
         os.kill(victims[0], signal.SIGKILL)
         os.close(fd)

@@ -131,6 +131,10 @@ def _plan(B, command, options, args):
         from ..label import check_labeler_options
 
         check_labeler_options(dict(options["label_option"]), "--label-option")
+    for key in ("model", "config"):  # files every take reads: missing is no take's fault
+        given = options.get(key)
+        if given and not Path(given).is_file():
+            raise B.BatchError(f"{given}: no such file (--{key})")
     out_dir = None
     if args.output_dir:
         out_dir = Path(args.output_dir)
