@@ -25,6 +25,8 @@ using stream::Frame;
 using stream::Parameters;
 using stream::Server;
 using stream::ServerOptions;
+using stream::SkeletonDefinition;
+using stream::SkeletonPose;
 
 using Rows3 = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
@@ -114,6 +116,26 @@ void BindStream(py::module_& m) {
       .def_readonly("name", &BodyDefinition::name)
       .def_readonly("point_names", &BodyDefinition::point_names);
 
+  py::class_<SkeletonDefinition>(m, "StreamSkeleton")
+      .def(py::init([](std::string name, std::vector<std::string> segment_names, std::vector<int> parents,
+                       const Rows3& offsets_mm) {
+             SkeletonDefinition d;
+             d.name = std::move(name);
+             const auto off = ToPoints(offsets_mm, "StreamSkeleton offsets_mm");
+             if (parents.size() != segment_names.size() || off.size() != segment_names.size())
+               throw std::invalid_argument("StreamSkeleton '" + d.name + "': segment_names, parents and offsets_mm "
+                                           "must have one entry per segment");
+             for (size_t i = 0; i < segment_names.size(); ++i) {
+               if (parents[i] >= static_cast<int>(i) || parents[i] < -1)
+                 throw std::invalid_argument("StreamSkeleton '" + d.name + "': segment " + segment_names[i] +
+                                             " must come after its parent");
+               d.segments.push_back({segment_names[i], static_cast<uint32_t>(i + 1), parents[i], off[i]});
+             }
+             return d;
+           }),
+           py::arg("name"), py::arg("segment_names"), py::arg("parents"), py::arg("offsets_mm"))
+      .def_readonly("name", &SkeletonDefinition::name);
+
   py::class_<CameraInfo>(m, "StreamCamera")
       .def(py::init([](int id, std::array<double, 3> position_mm, const Rows3& world_from_cam_rotation, double pan_rad,
                        double tilt_rad, int width, int height, double focal_px, std::string model) {
@@ -159,9 +181,10 @@ void BindStream(py::module_& m) {
           "set_parameters",
           [](Server& s, double frequency_hz, std::vector<std::string> labels,
              std::vector<std::pair<std::string, std::string>> bones, std::vector<BodyDefinition> bodies,
-             std::vector<CameraInfo> cameras, std::string calibration_time) {
+             std::vector<CameraInfo> cameras, std::string calibration_time, std::vector<SkeletonDefinition> skeletons) {
             if (!(frequency_hz > 0)) throw std::invalid_argument("set_parameters: frequency_hz must be > 0");
             Parameters p;
+            p.skeletons = std::move(skeletons);
             p.frequency_hz = frequency_hz;
             p.labels = std::move(labels);
             p.bones = std::move(bones);
@@ -172,7 +195,7 @@ void BindStream(py::module_& m) {
           },
           py::arg("frequency_hz"), py::arg("labels"), py::arg("bones") = std::vector<std::pair<std::string, std::string>>{},
           py::arg("bodies") = std::vector<BodyDefinition>{}, py::arg("cameras") = std::vector<CameraInfo>{},
-          py::arg("calibration_time") = "")
+          py::arg("calibration_time") = "", py::arg("skeletons") = std::vector<SkeletonDefinition>{})
       .def("set_cameras", &Server::SetCameras, py::arg("cameras"))
       .def(
           "publish",
@@ -180,7 +203,9 @@ void BindStream(py::module_& m) {
              std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> residuals_mm,
              std::optional<Rows3> body_positions_mm, std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> body_rotations,
              std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> body_residuals_mm,
-             std::optional<Rows3> unlabeled_mm, std::optional<std::vector<uint32_t>> unlabeled_ids) {
+             std::optional<Rows3> unlabeled_mm, std::optional<std::vector<uint32_t>> unlabeled_ids,
+             std::optional<std::vector<std::pair<Rows3, py::array_t<double, py::array::c_style | py::array::forcecast>>>>
+                 skeletons) {
             Frame f;
             f.frame_number = frame_number;
             f.timestamp_us = timestamp_us;
@@ -214,14 +239,31 @@ void BindStream(py::module_& m) {
                 throw std::invalid_argument("publish unlabeled_ids: one id per unlabeled marker expected");
               f.unlabeled_ids = std::move(*unlabeled_ids);
             }
+            if (skeletons) {
+              for (const auto& [pos_rows, quats] : *skeletons) {
+                const auto pos = ToPoints(pos_rows, "publish skeletons positions_mm");
+                if (quats.ndim() != 2 || static_cast<size_t>(quats.shape(0)) != pos.size() || quats.shape(1) != 4)
+                  throw std::invalid_argument("publish skeletons: rotations_xyzw expected (" +
+                                              std::to_string(pos.size()) + ", 4)");
+                SkeletonPose sp;
+                sp.segments.resize(pos.size());
+                for (size_t i = 0; i < pos.size(); ++i) {
+                  sp.segments[i].position_mm = pos[i];
+                  std::copy(quats.data() + 4 * i, quats.data() + 4 * i + 4, sp.segments[i].rotation_xyzw.begin());
+                }
+                f.skeletons.push_back(std::move(sp));
+              }
+            }
             s.Publish(f);
           },
           py::arg("frame_number"), py::arg("timestamp_us"), py::arg("points_mm"), py::arg("residuals_mm") = py::none(),
           py::arg("body_positions_mm") = py::none(), py::arg("body_rotations") = py::none(),
           py::arg("body_residuals_mm") = py::none(), py::arg("unlabeled_mm") = py::none(),
-          py::arg("unlabeled_ids") = py::none(),
+          py::arg("unlabeled_ids") = py::none(), py::arg("skeletons") = py::none(),
           "Queue one frame: (M, 3) labeled points (NaN missing), optional (M,) residuals, (B, 3) body "
-          "positions (NaN untracked), (B, 3, 3) world_from_body rotations, (B,) residuals, (U, 3) unlabeled.")
+          "positions (NaN untracked), (B, 3, 3) world_from_body rotations, (B,) residuals, (U, 3) unlabeled, "
+          "skeletons: per set_parameters skeleton a pair ((S, 3) segment origins mm, (S, 4) world_from_segment "
+          "quaternions x y z w), NaN untracked.")
       .def("send_event", &Server::SendEvent, py::arg("event"))
       .def("stats", [](const Server& s) { return StatsDict(s.Stats()); })
       .def("clients", [](const Server& s) {

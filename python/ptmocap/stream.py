@@ -17,6 +17,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -217,6 +218,10 @@ class TakePublisher:
     cameras: list | None = None
     #: move the take into the studio frame first (Z up, centred; see ``ptmocap.view.studio_frame``)
     to_studio: bool = False
+    #: a body model with joints (``ptmocap.label.BodyModel``): its skeleton on the take is served
+    #: as the QTM Skeleton component (``GetParameters Skeleton``; segments = bones, world poses
+    #: of their segment frames, NaN where a bone has no pose)
+    model: Any = None
 
     def __post_init__(self) -> None:
         if self.to_studio:
@@ -244,6 +249,28 @@ class TakePublisher:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
+        skeletons = []
+        self.skeleton = None
+        if self.model is not None:
+            from scipy.spatial.transform import Rotation
+
+            from .skeleton import skeleton_from_markers
+
+            pts = self.take.points.copy()
+            pts[~self.take.visible()] = np.nan
+            self.skeleton = skeleton_from_markers(self.model, pts, self.take.labels, self.take.rate)
+            sk = self.skeleton.skeleton
+            names = sk.bone_names
+            parents = [names.index(b.parent) if b.parent else -1 for b in sk.bones]
+            offsets = np.array([b.offset_mm for b in sk.bones], dtype=np.float64)
+            skeletons = [_core.StreamSkeleton("ptmocap", names, parents, offsets)]
+            w = self.skeleton.world_from_segment
+            f, nb = w.shape[:2]
+            ok = self.skeleton.valid
+            quats = np.full((f, nb, 4), np.nan)
+            quats[ok] = Rotation.from_matrix(w[ok]).as_quat()  # x, y, z, w
+            self._skel_quats = quats
+            self._skel_pos = np.where(ok[..., None], self.skeleton.joints_mm, np.nan)
         self.server.set_parameters(
             frequency_hz=self.rate_hz,
             labels=self.labels,
@@ -253,6 +280,7 @@ class TakePublisher:
                 for b in self.bodies
             ],
             cameras=self.camera_infos(0) if self.cameras else [],
+            skeletons=skeletons,
         )
 
     # Frame k of the take as the server will send it.
@@ -281,6 +309,9 @@ class TakePublisher:
             ok = np.isfinite(u).all(axis=1)
             kw["unlabeled_mm"] = np.ascontiguousarray(u[ok])
             kw["unlabeled_ids"] = [i for i, o in zip(self._unl_ids, ok) if o]
+        if self.skeleton is not None:
+            pos, quat = self._skel_pos[k], self._skel_quats[k]
+            kw["skeletons"] = [(np.ascontiguousarray(pos), np.ascontiguousarray(quat))]
         with self._lock:
             self.published[number] = k
         if self.cameras:

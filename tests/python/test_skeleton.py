@@ -293,3 +293,71 @@ def test_view_draws_the_bones(walking2, motion, model_yaml, tmp_path, capsys):
     k = names.index("lshank")
     want = np.stack([motion.joints_mm[f, names.index("lthigh")], motion.joints_mm[f, k]]) + shift
     assert np.min([np.abs(s - want).max() for s in segs]) < 1e-3
+
+
+def test_qtm_rt_receives_skeletons(walking2):
+    """The QTM RT Skeleton component, read by qtm-rt: the segments' world poses (Skeleton:global)
+    are the skeleton's; local ones (Skeleton) compose back to them; GetParameters Skeleton
+    nests the segments under their parents."""
+    import asyncio
+    import xml.etree.ElementTree as ET
+
+    qtm_rt = pytest.importorskip("qtm_rt")
+    from ptmocap.io.bvh import bvh_order
+    from ptmocap.stream import TakePublisher, make_server
+
+    model, _, take = walking2
+    server = make_server(command_port=0, discovery_port=-1)
+    pub = TakePublisher(server, take, model=model)
+    pub.start()
+    try:
+
+        async def main():
+            conn = await qtm_rt.connect("127.0.0.1", port=server.command_port)
+            xml = await conn.get_parameters(parameters=["skeleton"])
+            got = {}
+            # One stream each: qtm-rt keys a packet's components by type (both are type 18).
+            for comp in ("skeleton:global", "skeleton"):
+                got[comp] = []
+                await conn.stream_frames(components=[comp], on_packet=got[comp].append)
+                await asyncio.sleep(0.8)
+                await conn.stream_frames_stop()
+            conn.disconnect()
+            return xml, got
+
+        xml, packets = asyncio.run(asyncio.wait_for(main(), 15))
+    finally:
+        pub.stop()
+        server.stop()
+    root = ET.fromstring(xml)
+    motion = pub.skeleton
+    sk = motion.skeleton
+    segs = root.findall(".//Skeleton/Segments//Segment")
+    assert [s.get("Name") for s in segs] == [sk.bone_names[k] for k in bvh_order(sk)]
+    shank = root.find(".//Segment[@Name='lthigh']/Segment[@Name='lshank']")
+    assert shank is not None and shank.get("Parent_ID") == str(sk.bone_names.index("lthigh") + 1)
+    checked = 0
+    for comp, got in packets.items():
+        assert len(got) > 50, comp
+        for p in got:
+            k = pub.published[p.framenumber]
+            _, skeletons = p.get_skeletons()
+            assert len(skeletons) == 1
+            for b, (seg_id, pos, rot) in enumerate(skeletons[0]):
+                assert seg_id == b + 1
+                if not motion.valid[k, b]:
+                    assert np.isnan(pos.x)
+                    continue
+                want = Rotation.from_matrix(motion.world_from_segment[k, b])
+                r = Rotation.from_quat([rot.x, rot.y, rot.z, rot.w])
+                xyz = np.array([pos.x, pos.y, pos.z])
+                parent = sk.bones[b].parent
+                if comp == "skeleton" and parent is not None:  # relative to the parent segment
+                    q = sk.bone_names.index(parent)
+                    pw = Rotation.from_matrix(motion.world_from_segment[k, q])
+                    xyz = pw.apply(xyz) + motion.joints_mm[k, q]
+                    r = pw * r
+                np.testing.assert_allclose(xyz, motion.joints_mm[k, b], atol=0.05)
+                assert (want.inv() * r).magnitude() < 1e-5
+                checked += 1
+    assert checked > 500

@@ -269,7 +269,22 @@ void Server::Publish(const Frame& frame) {
     s.frames_rejected.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  auto copy = std::make_shared<const Frame>(frame);
+  std::shared_ptr<const Frame> copy;
+  if (!frame.skeletons.empty() && frame.skeletons.front().parents.empty()) {
+    // The local Skeleton component needs each segment's parent: from the definitions.
+    Frame f = frame;
+    {
+      std::lock_guard<std::mutex> lk(s.params_mu);
+      for (size_t k = 0; k < f.skeletons.size() && k < s.params.skeletons.size(); ++k) {
+        const auto& segs = s.params.skeletons[k].segments;
+        f.skeletons[k].parents.resize(segs.size());
+        for (size_t i = 0; i < segs.size(); ++i) f.skeletons[k].parents[i] = segs[i].parent;
+      }
+    }
+    copy = std::make_shared<const Frame>(std::move(f));
+  } else {
+    copy = std::make_shared<const Frame>(frame);
+  }
   {
     std::lock_guard<std::mutex> lk(s.ingress_mu);
     if (static_cast<int>(s.ingress.size()) >= options_.ingress_frames) {
