@@ -57,7 +57,7 @@ def main() -> int:
         model.save(model_path)
         take_dir = Path(tmp.name) / "take"
         studio = Path(sys.executable).parent / "ptmocap-studio"
-        subprocess.run(
+        r = subprocess.run(
             [
                 str(studio),
                 "--model",
@@ -70,9 +70,12 @@ def main() -> int:
                 "--no-stream",
                 "--quiet",
             ],
-            check=True,
             stdout=subprocess.DEVNULL,
         )
+        if r.returncode != 0:
+            sys.exit(
+                f"skeleton_accuracy: {studio.name} failed (exit {r.returncode}); see its error above"
+            )
     else:
         take_dir = Path(args.take)
     st = read_studio_take(take_dir)
