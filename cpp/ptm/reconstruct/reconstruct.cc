@@ -430,6 +430,29 @@ int Reconstructor::Unexplained(const Eigen::Vector3d& X, const RayList& rays) co
   return count;
 }
 
+namespace {
+// A view is wrong when its deleted residual (below) exceeds this many expected_residual_px: three
+// standard deviations of a good view. On the studio take a centroid of a neighbouring marker
+// joined 0.7 % of the seeded points (deleted residual 0.9-2 px, within max_residual_px). Only a
+// view whose own residual is at least half that is tested: a deleted residual is r / (1 - h),
+// and no view of a point seen by three or more carries more than half its weight (h <= 1/2).
+constexpr double kDeletedFactor = 3.0;
+// The residual of view k (px) at the point refined from the other n - 1 views, starting at X: a
+// wrong ray pulls the point towards itself and hides most of its residual; this one it cannot.
+double DeletedResidual(int n, const TriangulationView* views, int k, const Eigen::Vector3d& X) {
+  TriangulationView others[kMaxViews];
+  int m = 0;
+  for (int i = 0; i < n; ++i)
+    if (i != k) others[m++] = views[i];
+  Eigen::Vector3d Y = X;
+  if (!RefinePoint(m, others, &Y, nullptr, 1).ok) return 0.0;
+  Eigen::Vector2d px;
+  double depth = 0;
+  if (!ProjectWithJacobian(*views[k].cam_from_world, views[k].intrinsics, Y, &px, nullptr, &depth)) return 0.0;
+  return (px - views[k].pixel).norm();
+}
+}  // namespace
+
 // Refines the point of `rays`, drops views beyond max_residual_px, runs the ghost check for
 // two-view points, and appends the point to the result. False if rejected.
 bool Reconstructor::Finish(RayList& rays, FrameResult* result, const Eigen::Vector3d* linear) {
@@ -469,7 +492,10 @@ bool Reconstructor::Finish(RayList& rays, FrameResult* result, const Eigen::Vect
       return false;
     }
     const int worst = static_cast<int>(std::max_element(res, res + n) - res);
-    if (res[worst] <= options_.max_residual_px) break;
+    if (res[worst] <= options_.max_residual_px &&
+        !(n >= 3 && !keep_all_views_ && res[worst] > 0.5 * kDeletedFactor * options_.expected_residual_px &&
+          DeletedResidual(n, views, worst, X) > kDeletedFactor * options_.expected_residual_px))
+      break;
     if (n <= 2) {
       ++result->num_rejected_residual;
       return false;
@@ -1262,6 +1288,7 @@ void Reconstructor::TriangulateKnown(const FrameInput& frame,
   const ReconstructOptions saved = options_;
   options_.max_unexplained_views = 1 << 30;   // the oracle keeps every track
   options_.max_residual_px = 1e30;
+  keep_all_views_ = true;
   for (const auto& track : tracks) {
     RayList rays;
     uint64_t used = 0;
@@ -1284,6 +1311,7 @@ void Reconstructor::TriangulateKnown(const FrameInput& frame,
     }
   }
   options_ = saved;
+  keep_all_views_ = false;
 }
 
 }  // namespace ptm

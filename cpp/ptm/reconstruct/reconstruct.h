@@ -74,7 +74,8 @@ struct ReconstructOptions {
   double min_ray_angle_rad = 0.05;
   // Views whose reprojection residual after refinement exceeds this are dropped, px.
   double max_residual_px = 2.0;
-  // Typical residual of a good point (sets the quality score scale), px.
+  // Typical residual of a good point, px: sets the quality score scale, and a view of a point of
+  // >= 3 views whose residual at the point of the other views exceeds 3x this is dropped.
   double expected_residual_px = 0.3;
   // Ghost check for 2-view points: a camera counts as an unexplained view if the point projects
   // at least this far inside its image ...
@@ -290,6 +291,7 @@ class Reconstructor {
   std::vector<int> result_camera_of_slot_;
   // Seeded search scratch.
   Search search_ = Search::kSeeded;
+  bool keep_all_views_ = false;  // TriangulateKnown: the oracle drops no view
   // A ray in a camera's grid, with what the growth tests read (one cell is contiguous).
   struct GridRay {
     double x, y;                // normalised coordinates

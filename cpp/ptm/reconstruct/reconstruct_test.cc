@@ -348,6 +348,29 @@ TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
   const double e_merged = (merged.points[0].position_mm - one.row(0).transpose()).norm();
   EXPECT_LT(e_merged, 0.6 * e_plain);  // the biased view counts a quarter as much
 }
+
+TEST(Reconstructor, AViewOfANeighbouringMarkerIsDroppedByItsDeletedResidual) {
+  // Camera 0 sees only a neighbouring marker's centroid, 1.1 px off: within max_residual_px (2)
+  // once the point has moved towards it, but 1.1 px from where the other three views put it.
+  std::vector<Eigen::Vector2d> angles;
+  auto rig = testing::MakeRig(4, &angles);
+  PointsX3 one(1, 3);
+  one << 20, 40, 1100;
+  std::vector<std::vector<int>> truth;
+  FrameInput f = testing::MakeFrame(rig, angles, one, 0.0, 3, &truth);
+  f.cameras[0].centroids_px(0, 0) += 1.1;
+  for (const auto search : {Reconstructor::Search::kSeeded, Reconstructor::Search::kAllPairs}) {
+    Reconstructor rec(rig);
+    rec.SetSearch(search);
+    FrameResult r;
+    rec.Reconstruct(f, &r);
+    ASSERT_EQ(r.points.size(), 1u);
+    EXPECT_EQ(r.points[0].num_observations, 3);
+    for (int i = 0; i < r.points[0].num_observations; ++i)
+      EXPECT_NE(r.observations[r.points[0].first_observation + i].camera, f.cameras[0].camera);
+    EXPECT_LT((r.points[0].position_mm - one.row(0).transpose()).norm(), 0.05);
+  }
+}
 }  // namespace
 }  // namespace ptm
 
