@@ -213,16 +213,20 @@ void Studio::Process(Work& w, Output* out) {
     for (const auto& e : fresh[c]) t = std::max(t, e.timestamp_ns);
     return t;
   };
-  // Head c's pose for this frame is in: its latch read (ok or failed), or a polled sample after
-  // the exposure, which is also what a head whose latch missed the frame waits for.
+  // Head c's pose for this frame is in: its latch read (ok, failed, or missed: then the pose is
+  // taken from the polled samples received so far, not waited for, so that the frames the latch
+  // misses cost no latency), or, for a head that does not latch, a polled sample after the
+  // exposure.
   auto have = [&](int c) {
     if (latching[c]) {
       Eigen::Vector2d& q = latched_angles[c];
       latched[c] = heads_->Latched(c, f.frame_index, &q.x(), &q.y());
       if (latched[c] == LatchedPose::kPending) return false;
-      if (latched[c] != LatchedPose::kMissed) return true;
-      latching[c] = 0;
-      fallback[c] = 1;
+      if (latched[c] == LatchedPose::kMissed) {
+        latching[c] = 0;
+        fallback[c] = 1;
+      }
+      return true;
     }
     return newest(c) >= f.timestamp_ns;
   };

@@ -73,8 +73,8 @@ struct StudioOptions {
   // Take a head's pose at the exposure from its driver's position latch when it has one
   // (HeadSystem::Latches): the frame waits (at most as for an encoder sample) for one latch
   // read, not for the next polled sample. A frame the latch missed falls back to the polled
-  // samples (waiting for one after the exposure, as without a latch); a latch read that fails or
-  // does not come in time leaves that head's camera out.
+  // samples received so far (interpolated or extrapolated, not waited for); a latch read that
+  // fails or does not come in time leaves that head's camera out.
   bool use_head_latch = true;
   // Testing: extra busy time spent in the processing stage per frame, us.
   int64_t slow_stage_us = 0;
