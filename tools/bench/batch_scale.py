@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Wall time of ``ptmocap batch reprocess`` over an archive of studio takes against the number of
 workers: a process pool of 1 and 2 (``-j``), and under ``mpirun -np R`` (R - 1 worker ranks, rank 0
-schedules). One table: workers, wall seconds (the least of --repeats runs, each from scratch with
---force), speed-up over one worker, the CPU seconds of all the batch's processes (the work plus
+schedules). One table: workers, wall seconds (the median of --repeats runs, each from scratch with
+--force, the engines interleaved: every engine once, then again), speed-up over one worker, the CPU seconds of all the batch's processes (the work plus
 the engine's overhead), the cores it got (CPU s / wall s), and the machine's load average before
 the runs (others may be busy on it: the figures say how this machine did, not what the code can
 do on idle cores).
@@ -11,7 +11,7 @@ The archive: --distinct takes recorded by the simulated studio (--seconds each, 
 each copied until there are --takes (copies are real takes; reprocessing a copy costs the same).
 
   PYTHONPATH=build/release/python:python .venv/bin/python tools/bench/batch_scale.py
-  ... --takes 20 --distinct 5 --seconds 4 --ranks 2,3,4,5 --repeats 2 [--work DIR] [--json out.json]
+  ... --takes 20 --distinct 5 --seconds 4 --ranks 2,3,4,5 --repeats 3 [--work DIR] [--json out.json]
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import json
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -82,7 +83,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="length of each recorded take")
     ap.add_argument("--pool", default="1,2", help="process-pool sizes (-j)")
     ap.add_argument("--ranks", default="2,3,4,5", help="mpirun -np values (empty: none)")
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--work", help="keep the archive here (reused by the next run)")
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args()
@@ -103,17 +104,20 @@ def main() -> int:
         configs += [(f"mpirun -np {r}", int(r) - 1,
                      [mpirun, "--oversubscribe", "--allow-run-as-root", "-np", r], [])
                     for r in args.ranks.split(",") if r]
+    runs: list[list[tuple[float, float]]] = [[] for _ in configs]
+    for _ in range(args.repeats):  # interleaved, so that a change of load hits every engine alike
+        for i, (name, workers, launcher, jobs) in enumerate(configs):
+            runs[i].append(run_batch(archive, root / "out", launcher, jobs))
     rows = []
-    for name, workers, launcher, jobs in configs:
-        runs = [run_batch(archive, root / "out", launcher, jobs) for _ in range(args.repeats)]
-        wall, cpu = min(runs)
-        rows.append({"engine": name, "workers": workers, "wall_s": wall, "cpu_s": cpu,
-                     "walls_s": [w for w, _ in runs]})
+    for (name, workers, _, _), got in zip(configs, runs):
+        rows.append({"engine": name, "workers": workers,
+                     "wall_s": statistics.median(w for w, _ in got),
+                     "cpu_s": statistics.median(c for _, c in got), "walls_s": [w for w, _ in got]})
     base = next((r["wall_s"] for r in rows if r["workers"] == 1 and r["engine"].startswith("pool")),
                 rows[0]["wall_s"])
     print(f"ptmocap batch reprocess: {len(takes)} takes ({args.distinct} recorded, "
           f"{args.seconds:g} s each, {frames} frames in all); {os.cpu_count()} cores, load average "
-          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the runs; least of {args.repeats}")
+          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} before the runs; medians of {args.repeats} interleaved runs")
     print(f"{'engine':<16} {'workers':>7} {'wall s':>8} {'speed-up':>8} {'takes/s':>8} "
           f"{'CPU s':>7} {'cores':>6}")
     for r in rows:
