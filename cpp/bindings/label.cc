@@ -12,6 +12,7 @@
 #include "common.h"
 #include "options.h"
 #include "ptm/label/labeler.h"
+#include "ptm/label/scene.h"
 #include "ptm/label/scenes.h"
 
 namespace py = pybind11;
@@ -308,6 +309,21 @@ void BindLabel(py::module_& m) {
             return SceneTuple(label::MakeScene(b.Motion(t), rng, dropout, ghosts, noise_mm));
           },
           py::arg("t"), py::arg("seed"), py::arg("dropout") = 0.0, py::arg("ghosts") = 0, py::arg("noise_mm") = 0.0);
+
+  // Scenes of several subjects (scene.h): (body, marker_subject, part_subject, first_marker, first_part).
+  m.def(
+      "make_scene_model",
+      [](const std::vector<std::string>& names, const std::vector<BodyModel>& models) {
+        if (names.size() != models.size())
+          throw std::invalid_argument("make_scene_model: " + std::to_string(names.size()) + " names for " +
+                                      std::to_string(models.size()) + " models");
+        std::vector<label::SceneSubject> subjects;
+        for (size_t k = 0; k < names.size(); ++k) subjects.push_back({names[k], models[k]});
+        label::SceneModel s = label::MakeSceneModel(subjects);
+        return py::make_tuple(s.body, s.marker_subject, s.part_subject, s.first_marker, s.first_part);
+      },
+      py::arg("names"), py::arg("models"));
+  m.def("numbered_subject_names", &label::NumberedSubjectNames, py::arg("base"), py::arg("count"));
 }
 
 }  // namespace ptm::bindings
