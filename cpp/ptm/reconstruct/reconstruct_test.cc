@@ -325,13 +325,18 @@ TEST(Reconstructor, ConsistencyCheckRejectsTwoViewPointsAThirdCameraShouldSee) {
 namespace ptm {
 namespace {
 
-TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
+// One marker seen by the four cameras of the test rig, noise-free.
+struct OneMarker {
   std::vector<Eigen::Vector2d> angles;
-  auto rig = testing::MakeRig(4, &angles);
-  PointsX3 one(1, 3);
-  one << 20, 40, 1100;
+  std::vector<Camera> rig = testing::MakeRig(4, &angles);
+  PointsX3 one = (PointsX3(1, 3) << 20, 40, 1100).finished();
   std::vector<std::vector<int>> truth;
   FrameInput f = testing::MakeFrame(rig, angles, one, 0.0, 3, &truth);
+};
+
+TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
+  OneMarker s;
+  auto& [angles, rig, one, truth, f] = s;
   // Camera 0's centroid is off by 0.6 px (~4 mm at 4 m, inside the gate), as a merged blob's.
   f.cameras[0].centroids_px(0, 0) += 0.6;
   Reconstructor rec(rig);
@@ -352,12 +357,8 @@ TEST(Reconstructor, MergedCentroidsAreDownWeightedAndFlagged) {
 TEST(Reconstructor, AViewOfANeighbouringMarkerIsDroppedByItsDeletedResidual) {
   // Camera 0 sees only a neighbouring marker's centroid, 1.1 px off: within max_residual_px (2)
   // once the point has moved towards it, but 1.1 px from where the other three views put it.
-  std::vector<Eigen::Vector2d> angles;
-  auto rig = testing::MakeRig(4, &angles);
-  PointsX3 one(1, 3);
-  one << 20, 40, 1100;
-  std::vector<std::vector<int>> truth;
-  FrameInput f = testing::MakeFrame(rig, angles, one, 0.0, 3, &truth);
+  OneMarker s;
+  auto& [angles, rig, one, truth, f] = s;
   f.cameras[0].centroids_px(0, 0) += 1.1;
   for (const auto search : {Reconstructor::Search::kSeeded, Reconstructor::Search::kAllPairs}) {
     Reconstructor rec(rig);
