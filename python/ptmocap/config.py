@@ -157,8 +157,11 @@ class HeadConfig:
 
 @dataclass
 class DriverConfig:
-    protocol: str = field(default="tcp", metadata=check(lambda v: v in ("tcp", "rtu", "sim"),
-                                                         "must be tcp, rtu or sim"))
+    # tcp / rtu: Modbus TCP or RTU; sim: Modbus TCP to a simulated driver on 127.0.0.1; none: no
+    # pan-tilt head, the camera is fixed at home_deg (its calibrated head at those angles) and
+    # its frames are reconstructed from that pose (live sources: genicam, v4l2).
+    protocol: str = field(default="tcp", metadata=check(
+        lambda v: v in ("tcp", "rtu", "sim", "none"), "must be tcp, rtu, sim or none"))
     host: str = "127.0.0.1"  # Modbus TCP
     port: int = field(default=5020, metadata=check(lambda v: 0 < v < 65536, "must be 1..65535"))
     serial_device: str = ""  # Modbus RTU, e.g. /dev/ttyUSB0

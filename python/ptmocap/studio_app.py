@@ -424,6 +424,12 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
             raise ConfigError("cameras[].source", f"the cameras mix sources {kinds}; "
                               "give them all the same one, or --source")
         args.source = kinds[0] if kinds else "sim"
+    # Cameras without a pan-tilt head (driver protocol none): fixed at their home pose.
+    fixed = [c.driver.protocol == "none" for c in cfg.cameras]
+    if args.source in ("sim", "replay") and any(fixed):
+        i = fixed.index(True)
+        raise ConfigError(f"cameras[{i}].driver.protocol", f"none (a fixed camera) is for live "
+                          f"cameras; --source {args.source} simulates every camera's head", cfg.source)
     if args.source == "replay":
         _check_replay_memory(args.replay_frames, cfg.nominal_cameras(), _available_memory_bytes())
     if cfg.outputs.stream:
@@ -432,7 +438,8 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
                              or cfg.stream.command_port != DEFAULT_STREAM_PORT)
     from .sim import studio as simstudio
 
-    out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz}
+    out: dict[str, Any] = {"args": vars(args).copy(), "frame_rate_hz": cfg.frame_rate_hz,
+                           "fixed": fixed}
     rate = cfg.frame_rate_hz
     ids = [c.id for c in cfg.cameras]
     driver_faults = _driver_faults(args, ids)  # H2: checked before the motion and model load
@@ -502,13 +509,9 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
         out["capsules"] = [([labels.index(x) for x in a], [labels.index(x) for x in b], float(r))
                            for a, b, r in caps]
     else:
-        out["drivers"] = [{"protocol": c.driver.protocol, "host": c.driver.host,
-                           "port": c.driver.port, "serial_device": c.driver.serial_device,
-                           "baud": c.driver.baud, "parity": c.driver.parity,
-                           "data_bits": c.driver.data_bits, "stop_bits": c.driver.stop_bits,
-                           "pan_unit": c.driver.pan_unit, "tilt_unit": c.driver.tilt_unit,
-                           "response_timeout_ms": c.driver.response_timeout_ms,
-                           "retries": c.driver.retries} for c in cfg.cameras]
+        # The moving heads' drivers as the C++ struct itself (hw::DriverOptions, checked).
+        out["drivers"] = [hw.driver_options(c, index=i) for i, c in enumerate(cfg.cameras)
+                          if c.driver.protocol != "none"]
     if args.source == "genicam":
         out["genicam"] = []
         for i, c in enumerate(cfg.cameras):

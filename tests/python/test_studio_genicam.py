@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import re
 import shutil
 import signal
@@ -40,6 +41,33 @@ def test_two_fake_genicam_cameras_run_through_the_pipeline(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+def test_fixed_genicam_cameras_are_posed_for_reconstruction(tmp_path):
+    """The two cameras have no pan-tilt head (driver protocol none): every camera-frame that
+    came on time is used at the camera's home pose; with drivers that do not answer instead,
+    the same frames have no pose and are left out."""
+    from ptmocap.studio_take import CAMERA_LATE, CAMERA_USED, read_studio_take
+
+    r = subprocess.run([studio_binary(), "--quiet", "--no-stream", "--config", str(CONFIG),
+                        "--seconds", "1", "--take-dir", str(tmp_path / "take")],
+                       capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    take = read_studio_take(tmp_path / "take" / "take.ptmt")
+    states = [c.state for f in take.frames for c in f.cameras]
+    assert len(states) == 2 * len(take.frames) > 0
+    assert states.count(CAMERA_USED) >= len(states) - states.count(CAMERA_LATE) > 0
+    home_tilt = math.radians(31.218403)
+    assert all(abs(c.pan_rad) < 1e-12 and abs(c.tilt_rad - home_tilt) < 1e-9
+               for f in take.frames for c in f.cameras if c.state == CAMERA_USED)
+    moving = tmp_path / "moving.yaml"  # drivers on ports where nothing answers
+    moving.write_text(CONFIG.read_text().replace("protocol: none", "protocol: tcp"))
+    report = tmp_path / "moving.json"
+    r = _run("--config", str(moving), "--seconds", "1", "--report-json", str(report))
+    assert r.returncode == 0, r.stderr
+    rep = json.loads(report.read_text())
+    assert rep["processed"] > 0
+    assert all(h["pose_unknown"] > 0 for h in rep["heads"]), rep["heads"]
+
+
 def test_genicam_config_errors_name_the_key(tmp_path):
     text = CONFIG.read_text()
     bad = tmp_path / "no_id.yaml"
@@ -49,6 +77,9 @@ def test_genicam_config_errors_name_the_key(tmp_path):
     bad.write_text(text.replace("\n  source: genicam", "\n  source: sim", 1))
     r = _run("--config", str(bad), "--seconds", "1")
     assert r.returncode == 2 and "the cameras mix sources" in r.stderr, r.stderr
+    r = _run("--config", str(bad), "--seconds", "1", "--source", "sim")
+    assert r.returncode == 2 and "cameras[0].driver.protocol: none (a fixed camera) is for live" \
+        in r.stderr, r.stderr
     bad.write_text(text.replace("exposure_us: 0.0", "exposure_us: 5000000000.0", 1))
     r = _run("--config", str(bad), "--seconds", "1")
     assert r.returncode == 1, r.stderr

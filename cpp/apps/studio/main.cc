@@ -29,6 +29,7 @@
 #include <thread>
 
 #include "ptm/hw/tracking.h"
+#include "ptm/studio/fixed_heads.h"
 #include "ptm/studio/modbus_heads.h"
 #ifdef PTM_HAVE_GENICAM
 #include "ptm/studio/genicam_source.h"
@@ -274,6 +275,8 @@ int Run(const py::dict& spec) {
   std::unique_ptr<HwTracker> tracker;
   const auto tracking = spec["tracking"].cast<hw::TrackingOptions>();  // the `tracking` section
   std::unique_ptr<studio::ModbusHeads> modbus;
+  std::unique_ptr<studio::FixedHeads> fixed_heads;  // cameras without a pan-tilt head
+  std::unique_ptr<studio::FrameSource> fixed_source;  // ... their frames posed at home
   // Each camera's register map as its YAML driver block names it, on every source.
   std::vector<hw::RegisterMap> register_maps;
   for (const auto& m : spec["register_maps"]) register_maps.push_back(m.cast<hw::RegisterMap>());
@@ -361,30 +364,32 @@ int Run(const py::dict& spec) {
       std::fprintf(stderr, "ptmocap-studio: error: %s\n", why.c_str());
       return 1;
     }
-    // The heads' real motor drivers, as the studio YAML wires them.
+    // The heads' real motor drivers, as the studio YAML wires them (hw::DriverOptions checked by
+    // ptmocap.hw.driver_options); a camera without one (protocol none) is fixed at its home pose.
     std::vector<std::string> ids;
-    std::vector<hw::DriverOptions> drivers;
-    for (const auto& c : cameras) ids.push_back(c.id());
-    for (const auto& d : spec["drivers"]) {
-      hw::DriverOptions o;
-      o.protocol = d["protocol"].cast<std::string>() == "rtu" ? hw::Protocol::kRtu : hw::Protocol::kTcp;
-      o.host = d["host"].cast<std::string>();
-      o.port = d["port"].cast<int>();
-      o.serial_device = d["serial_device"].cast<std::string>();
-      o.baud = d["baud"].cast<int>();
-      o.parity = d["parity"].cast<std::string>()[0];
-      o.data_bits = d["data_bits"].cast<int>();
-      o.stop_bits = d["stop_bits"].cast<int>();
-      o.pan_unit = d["pan_unit"].cast<int>();
-      o.tilt_unit = d["tilt_unit"].cast<int>();
-      o.response_timeout_ms = d["response_timeout_ms"].cast<double>();
-      o.retries = d["retries"].cast<int>();
-      drivers.push_back(o);
+    std::vector<hw::RegisterMap> moving_maps;
+    std::vector<Camera> moving_cameras;
+    std::vector<studio::FixedPose> poses;
+    const auto fixed = spec["fixed"].cast<std::vector<bool>>();
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      poses.push_back({fixed[c], home[c].x(), home[c].y()});
+      if (fixed[c]) continue;
+      ids.push_back(cameras[c].id());
+      moving_cameras.push_back(cameras[c]);
+      moving_maps.push_back(register_maps[c]);
     }
-    modbus = std::make_unique<studio::ModbusHeads>(ids, drivers, register_maps, cameras,
-                                                   studio::ModbusHeadsOptions{});
-    heads = modbus.get();
-    if (opt["tracking"].cast<bool>()) tracker = std::make_unique<HwTracker>(cameras, home, tracking);
+    const auto drivers = spec["drivers"].cast<std::vector<hw::DriverOptions>>();
+    if (!ids.empty()) {
+      modbus = std::make_unique<studio::ModbusHeads>(ids, drivers, moving_maps, moving_cameras,
+                                                     studio::ModbusHeadsOptions{});
+      heads = modbus.get();
+    }
+    if (ids.size() < cameras.size()) {
+      fixed_heads = std::make_unique<studio::FixedHeads>(poses, modbus.get());
+      fixed_source = std::make_unique<studio::FixedPoseSource>(source.get(), poses);
+      heads = fixed_heads.get();
+    }
+    if (opt["tracking"].cast<bool>() && !ids.empty()) tracker = std::make_unique<HwTracker>(cameras, home, tracking);
   }
 
   studio::StudioOptions so;
@@ -426,7 +431,7 @@ int Run(const py::dict& spec) {
     }
   }
   const int num_model_markers = model.num_markers();
-  studio::Studio st(source.get(), heads, cameras, std::move(model), truth_to_model, so);
+  studio::Studio st(fixed_source ? fixed_source.get() : source.get(), heads, cameras, std::move(model), truth_to_model, so);
   if (tracker) st.SetTracker(tracker.get());
   if (server) {
     stream::Server* srv = server.get();

@@ -1,7 +1,7 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
 
 ptm_add_library(studio
-  SRCS latency.cc take_writer.cc sources.cc pipeline.cc modbus_heads.cc
+  SRCS latency.cc take_writer.cc sources.cc pipeline.cc modbus_heads.cc fixed_heads.cc
   DEPS ptm_geometry ptm_sim ptm_extract ptm_reconstruct ptm_label ptm_hw ptm_hw_sim ptm_stream
        Threads::Threads
   PRIVATE_DEPS ${OpenCV_LIBS})
@@ -21,5 +21,5 @@ endif()
 
 ptm_add_test(studio_test
   SRCS bounded_queue_test.cc latency_test.cc take_writer_test.cc pipeline_test.cc sim_heads_test.cc
-    head_health_test.cc head_latch_test.cc
+    head_health_test.cc head_latch_test.cc fixed_heads_test.cc
   DEPS ptm_studio)

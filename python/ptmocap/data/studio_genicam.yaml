@@ -4,8 +4,10 @@
 #   ptmocap-studio --config python/ptmocap/data/studio_genicam.yaml --seconds 5 --no-record
 # For real cameras put their Aravis ids in cameras[i].genicam.id (arv-tool-0.8 lists them) and
 # the camera settings (ROI, exposure_us, gain_db, trigger_source) beside it; see docs/cameras.md.
-# Geometry and drivers are the first two cameras of the default studio (studio.yaml); with no
-# drivers answering, head poses are unknown and the cameras are left out of reconstruction.
+# Geometry is the first two cameras of the default studio (studio.yaml), here without pan-tilt
+# heads (driver protocol none): each camera is fixed at its calibrated head's home_deg pose and
+# its frames go through extraction and reconstruction. For cameras on pan-tilt heads give each
+# its motor driver (protocol tcp or rtu, see studio.yaml and docs/hardware.md).
 # ptmocap studio configuration (written by ptmocap)
 studio:
   name: genicam-two-fake
@@ -27,7 +29,7 @@ cameras:
     pan_limits_deg: [-170.0, 170.0]
     tilt_limits_deg: [-10.0, 85.0]
   home_deg: [-0.0, 31.218403]
-  driver: {protocol: tcp, host: 127.0.0.1, port: 5020, serial_device: '', baud: 115200, pan_unit: 1, tilt_unit: 2,
+  driver: {protocol: none, host: 127.0.0.1, port: 5020, serial_device: '', baud: 115200, pan_unit: 1, tilt_unit: 2,
     register_map: default, parity: N, data_bits: 8, stop_bits: 1, response_timeout_ms: 20.0, retries: 1}
   source: genicam
   genicam: {id: Fake_1, width_px: 0, height_px: 0, offset_x_px: 0, offset_y_px: 0, exposure_us: 0.0, gain_db: -1.0,
@@ -46,7 +48,7 @@ cameras:
     pan_limits_deg: [-170.0, 170.0]
     tilt_limits_deg: [-10.0, 85.0]
   home_deg: [-0.0, 31.218403]
-  driver: {protocol: tcp, host: 127.0.0.1, port: 5021, serial_device: '', baud: 115200, pan_unit: 1, tilt_unit: 2,
+  driver: {protocol: none, host: 127.0.0.1, port: 5021, serial_device: '', baud: 115200, pan_unit: 1, tilt_unit: 2,
     register_map: default, parity: N, data_bits: 8, stop_bits: 1, response_timeout_ms: 20.0, retries: 1}
   source: genicam
   genicam: {id: Fake_1, width_px: 0, height_px: 0, offset_x_px: 0, offset_y_px: 0, exposure_us: 0.0, gain_db: -1.0,
