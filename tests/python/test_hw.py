@@ -479,7 +479,8 @@ def test_the_latch_reads_through_the_binding():
         d = _default_dict()
         for k in ("latch_control", "latch_status", "latch_position", "latch_count"):
             del d[k]
-        plain = _core.DriverClient(hw.driver_options(cam, server.port), hw.register_map_from_dict(d))
+        plain = _core.DriverClient(hw.driver_options(cam, server.port),
+                                   hw.register_map_from_dict(d))
         assert plain.connect().ok
         assert "no position latch" in plain.arm_latch(_core.Axis.PAN).message
         plain.close()

@@ -65,7 +65,8 @@ def test_default_run_reports_and_records(short_run):
     assert re.search(r"heads at the end:( cam\d:\S+){6}\n", out), out
     # The default heads latch their encoders at each exposure (the default register map has a
     # position latch with an edge counter), and the report says so.
-    assert re.search(r"position latch at the exposure:( cam\d){6}; (\d+) camera-frames latched", out), out
+    assert re.search(r"position latch at the exposure:( cam\d){6}; (\d+) camera-frames latched",
+                     out), out
     assert _figure(r"(\d+) camera-frames latched", out) > 0
     # The wait for the latch read (or encoder samples) is its own stage, not part of reconstruction.
     angles = _figure(r"head angles \(latch / encoder wait\)\s+([\d.]+) us", out)

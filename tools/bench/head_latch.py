@@ -33,7 +33,8 @@ FIGURES = {
     "rms_mm": r"3D RMS error: ([\d.]+) mm",
     "pose_unknown": r"(\d+) with unknown pose\n",
 }
-LATCH = re.compile(r"(\d+) camera-frames latched, (\d+) from the polled samples .*?, (\d+) left out")
+LATCH = re.compile(r"(\d+) camera-frames latched, (\d+) from the polled samples .*?, "
+                   r"(\d+) left out")
 
 
 def run(exe: str, seconds: float, extra: list[str]) -> dict[str, float]:
@@ -48,7 +49,8 @@ def run(exe: str, seconds: float, extra: list[str]) -> dict[str, float]:
             sys.exit(f"head_latch: no {name} in the report of {' '.join(args)}:\n{r.stdout}")
         out[name] = float(m.group(1))
     m = LATCH.search(r.stdout)
-    out["latched"], out["polled"], out["left_out"] = (float(g) for g in m.groups()) if m else (0, 0, 0)
+    counts = [float(g) for g in m.groups()] if m else [0.0, 0.0, 0.0]
+    out["latched"], out["polled"], out["left_out"] = counts
     return out
 
 
@@ -76,7 +78,8 @@ def main() -> int:
     med = {m: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for m, rs in runs.items()}
     for mode in MODES:
         print(row(f"**{mode}, median**", med[mode]))
-    ok = med["latch"]["compute_p99"] <= a.max_p99_us and med["latch"]["rms_mm"] <= med["wait"]["rms_mm"]
+    latch, wait = med["latch"], med["wait"]
+    ok = latch["compute_p99"] <= a.max_p99_us and latch["rms_mm"] <= wait["rms_mm"]
     print(f"latch: compute p99 {med['latch']['compute_p99']:.0f} us (goal <= {a.max_p99_us:.0f}), "
           f"3D RMS {med['latch']['rms_mm']:.3f} mm vs the wait's {med['wait']['rms_mm']:.3f}: "
           + ("met" if ok else "NOT met"))
