@@ -7,7 +7,8 @@
 // Set-up happens first and entirely in Python (ptmocap.studio_app.prepare: the command line, the
 // studio YAML, the motion, the body model), so a configuration error is reported before any
 // hardware is touched. Then the interpreter's lock is released and the C++ pipeline runs:
-// capture -> extraction -> reconstruction -> labeling -> poses -> tracking -> take + stream.
+// capture -> extraction -> reconstruction -> labeling -> poses -> skeleton -> tracking -> take +
+// stream.
 // SIGINT / SIGTERM stop capture, drain, flush the take, hold then disable the heads, exit 0.
 #include <pybind11/embed.h>
 #include <pybind11/numpy.h>
@@ -27,6 +28,8 @@
 #include <memory>
 #include <string>
 #include <thread>
+
+#include <Eigen/Geometry>
 
 #include "ptm/hw/tracking.h"
 #include "ptm/studio/fixed_heads.h"
@@ -136,9 +139,9 @@ class HwTracker : public studio::Tracker {
 };
 
 // The QTM RT stream's model: labels, the labeling element model's links as bones, parts as
-// 6D bodies, the pan-tilt cameras.
+// 6D bodies, the pan-tilt cameras, the skeleton (segments = bones, the rest offsets).
 stream::Parameters StreamParameters(const label::BodyModel& m, const std::vector<Camera>& cams,
-                                    double rate) {
+                                    double rate, const std::optional<skeleton::Skeleton>& sk) {
   stream::Parameters p;
   p.frequency_hz = rate;
   p.labels = m.marker_names;
@@ -169,6 +172,20 @@ stream::Parameters StreamParameters(const label::BodyModel& m, const std::vector
     ci.focal_px = cams[c].intrinsics().alpha;
     p.cameras.push_back(ci);
   }
+  if (sk) {
+    stream::SkeletonDefinition d;
+    d.name = "ptmocap";
+    for (size_t b = 0; b < sk->bones.size(); ++b) {
+      const skeleton::Bone& bone = sk->bones[b];
+      stream::SkeletonSegmentDefinition s;
+      s.name = bone.name;
+      s.id = static_cast<uint32_t>(b) + 1;
+      s.parent = bone.parent;
+      for (int k = 0; k < 3; ++k) s.offset_mm[k] = bone.offset_in_parent_segment[k];
+      d.segments.push_back(s);
+    }
+    p.skeletons.push_back(std::move(d));
+  }
   return p;
 }
 
@@ -198,6 +215,25 @@ stream::Frame StreamFrame(const studio::FrameRecord& r, int num_markers) {
       b.residual_mm = nan;
     }
     f.bodies.push_back(b);
+  }
+  if (!r.segments.empty()) {
+    stream::SkeletonPose sp;
+    for (const auto& s : r.segments) {
+      stream::SegmentPose pose;
+      if (s.valid) {
+        pose.position_mm = s.joint_mm;
+        Eigen::Matrix3d m;
+        for (int i = 0; i < 3; ++i)
+          for (int k = 0; k < 3; ++k) m(i, k) = s.world_from_segment[3 * i + k];
+        const Eigen::Quaterniond q(m);
+        pose.rotation_xyzw = {q.x(), q.y(), q.z(), q.w()};
+      } else {
+        pose.position_mm = {nan, nan, nan};
+        pose.rotation_xyzw = {nan, nan, nan, nan};
+      }
+      sp.segments.push_back(pose);
+    }
+    f.skeletons.push_back(std::move(sp));
   }
   return f;
 }
@@ -406,6 +442,9 @@ int Run(const py::dict& spec) {
   so.extract = spec["extract"].cast<ExtractOptions>();
   so.reconstruct = spec["reconstruct"].cast<ReconstructOptions>();
   so.label = spec["label"].cast<label::LabelerOptions>();
+  // The skeleton ptmocap.studio_app built from the body model (the `skeleton` section), if any.
+  if (spec.contains("skeleton") && !spec["skeleton"].is_none())
+    so.skeleton = spec["skeleton"].cast<skeleton::Skeleton>();
   so.max_encoder_wait_ms = opt["encoder_wait_ms"].cast<double>();
   if (opt.contains("head_latch")) so.use_head_latch = opt["head_latch"].cast<bool>();
   if (spec.contains("take_path")) so.take_path = spec["take_path"].cast<std::string>();
@@ -425,7 +464,7 @@ int Run(const py::dict& spec) {
                    "(another studio running? use --stream-port 0 or --no-stream)\n", err.c_str());
       server.reset();
     } else {
-      server->SetParameters(StreamParameters(model, cameras, rate));
+      server->SetParameters(StreamParameters(model, cameras, rate, so.skeleton));
       std::fprintf(stderr, "ptmocap-studio: QTM RT stream on %s:%d (discovery UDP %d)\n",
                    sopt.bind_address.c_str(), server->command_port(), server->discovery_port());
     }
@@ -558,6 +597,8 @@ int Run(const py::dict& spec) {
        << ",\"compute_p99_us\":" << l.compute.PercentileNs(0.99) / 1e3
        << ",\"head_angles_p50_us\":" << l.head_angles.PercentileNs(0.5) / 1e3
        << ",\"reconstruct_p50_us\":" << l.reconstruct.PercentileNs(0.5) / 1e3
+       << ",\"label_p50_us\":" << l.label.PercentileNs(0.5) / 1e3
+       << ",\"skeleton_p50_us\":" << l.skeleton.PercentileNs(0.5) / 1e3
        << ",\"marker_frames\":" << a.marker_frames << ",\"reconstructed\":" << a.reconstructed
        << ",\"marker_frames_2views_all\":" << a.marker_frames_2views_all
        << ",\"marker_frames_2views\":" << a.marker_frames_2views  // cameras in use

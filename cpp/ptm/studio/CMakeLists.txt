@@ -2,7 +2,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
 
 ptm_add_library(studio
   SRCS latency.cc take_writer.cc sources.cc pipeline.cc modbus_heads.cc fixed_heads.cc
-  DEPS ptm_geometry ptm_sim ptm_extract ptm_reconstruct ptm_label ptm_hw ptm_hw_sim ptm_stream
+  DEPS ptm_geometry ptm_sim ptm_extract ptm_reconstruct ptm_label ptm_skeleton ptm_hw ptm_hw_sim ptm_stream
        Threads::Threads
   PRIVATE_DEPS ${OpenCV_LIBS})
 target_include_directories(ptm_studio SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

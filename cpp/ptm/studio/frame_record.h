@@ -59,6 +59,16 @@ struct PartRecord {
   std::array<double, 3> translation_mm{};
 };
 
+// One skeleton bone in one frame (the live skeleton stage; not in the take file: the take keeps
+// the part poses it is solved from, `ptmocap skeleton TAKE` re-solves it offline).
+struct SegmentRecord {
+  bool valid = false;      // has a pose (its part found, or estimated)
+  bool estimated = false;  // its part was missing: posed by the whole-skeleton fit
+  std::array<double, 9> world_from_segment{};  // row-major
+  std::array<double, 3> joint_mm{};            // the segment origin (proximal joint), world, mm
+  std::array<double, 3> angles_rad{};          // relative to the parent segment (root: the lab frame)
+};
+
 struct FrameRecord {
   int64_t frame_index = 0;
   int64_t timestamp_ns = 0;  // mid-exposure
@@ -67,6 +77,7 @@ struct FrameRecord {
   std::vector<PointRecord> points;
   std::vector<EstimatedRecord> estimated;
   std::vector<PartRecord> parts;
+  std::vector<SegmentRecord> segments;  // per skeleton bone (empty: no skeleton stage)
 };
 
 }  // namespace ptm::studio

@@ -28,6 +28,34 @@ void BusyWaitUs(int64_t us) {
 constexpr size_t kEncoderHistory = 4096;  // samples kept per camera (~4 s at 1 kHz)
 constexpr int64_t kWaitMarginNs = 500'000;  // added to a head's largest recent lag
 constexpr int64_t kWaitPollNs = 100'000;    // the wait's drain period
+
+// A solved skeleton frame as the frame's record carries it (matrices row-major).
+void FillSegments(const skeleton::SkeletonFrame& in, std::vector<SegmentRecord>* out) {
+  out->resize(in.bones.size());
+  for (size_t b = 0; b < in.bones.size(); ++b) {
+    const skeleton::BoneState& s = in.bones[b];
+    SegmentRecord& r = (*out)[b];
+    r.valid = s.valid;
+    r.estimated = s.estimated;
+    for (int i = 0; i < 3; ++i) {
+      for (int k = 0; k < 3; ++k) r.world_from_segment[3 * i + k] = s.world_from_segment(i, k);
+      r.joint_mm[i] = s.joint_in_world[i];
+      r.angles_rad[i] = s.angles_rad[i];
+    }
+  }
+}
+
+Eigen::Matrix3d RowMajor(const std::array<double, 9>& m) {
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) r(i, k) = m[3 * i + k];
+  return r;
+}
+
+double RotationAngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  const double c = std::clamp(((a.transpose() * b).trace() - 1.0) / 2.0, -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
 }  // namespace
 
 int64_t HeadWait::BoundNs(int64_t cap_ns) const {
@@ -62,6 +90,26 @@ Studio::Studio(FrameSource* source, HeadSystem* heads, std::vector<Camera> camer
   reconstructor_ = std::make_unique<Reconstructor>(cameras_, options_.reconstruct);
   model_.Check();
   labeler_ = std::make_unique<label::Labeler>(model_, options_.label);
+  if (options_.skeleton) {
+    const skeleton::Skeleton& sk = *options_.skeleton;
+    if (sk.num_parts != static_cast<int>(model_.parts.size()) || sk.num_bones() == 0)
+      throw std::invalid_argument("studio: the skeleton has " + std::to_string(sk.num_bones()) + " bones over " +
+                                  std::to_string(sk.num_parts) + " parts but the body model has " +
+                                  std::to_string(model_.parts.size()) + " parts");
+    skeleton_solver_ = std::make_unique<skeleton::SkeletonSolver>(sk);
+    truth_solver_ = std::make_unique<skeleton::SkeletonSolver>(sk);
+    // The simulated marker standing for each part marker (accuracy against the truth).
+    truth_of_part_marker_.resize(model_.parts.size());
+    for (size_t p = 0; p < model_.parts.size(); ++p)
+      for (int mk : model_.parts[p].markers) {
+        int j = -1;
+        for (size_t i = 0; i < truth_to_model_.size() && j < 0; ++i)
+          if (truth_to_model_[i] == mk) j = static_cast<int>(i);
+        truth_of_part_marker_[p].push_back(j);
+      }
+    skeleton_accuracy_.observed.resize(sk.bones.size());
+    skeleton_accuracy_.estimated.resize(sk.bones.size());
+  }
   encoder_.resize(cameras_.size());
   last_angles_.assign(cameras_.size(), Eigen::Vector2d(NAN, NAN));
   head_wait_.resize(cameras_.size());
@@ -409,10 +457,26 @@ void Studio::Process(Work& w, Output* out) {
       for (int c = 0; c < 3; ++c) pr.rotation[3 * r + c] = p.world_from_part.rotation(r, c);
     for (int k = 0; k < 3; ++k) pr.translation_mm[k] = p.world_from_part.translation[k];
   }
+
+  // 5. Skeleton: joint angles and segment poses from the part poses (docs/skeleton.md); the
+  //    solver never throws.
+  const int64_t t_skeleton_start = NowNs();
+  int64_t bones_valid = 0, bones_estimated = 0;
+  if (skeleton_solver_) {
+    skeleton::PosesFromLabel(lab, &part_poses_);
+    part_poses_.resize(static_cast<size_t>(skeleton_solver_->skeleton().num_parts));
+    skeleton_solver_->Solve(part_poses_.data(), &skeleton_frame_);
+    FillSegments(skeleton_frame_, &rec.segments);
+    for (const auto& b : skeleton_frame_.bones) {
+      bones_valid += b.valid;
+      bones_estimated += b.valid && b.estimated;
+    }
+  }
+  const int64_t t_skeleton = NowNs();
   prior_ = std::move(lab);
   have_prior_ = true;
 
-  // 5. Tracking.
+  // 6. Tracking.
   if (tracker_) tracker_->Update(f.timestamp_ns, pts, last_angles_, heads_);
   const int64_t t_track = NowNs();
 
@@ -433,7 +497,12 @@ void Studio::Process(Work& w, Output* out) {
     latency_.head_angles.Add(t_angles - t_extract);
     latency_.reconstruct.Add(t_recon - t_angles);
     latency_.label.Add(t_label - t_recon);
-    latency_.track.Add(t_track - t_label);
+    if (skeleton_solver_) {
+      latency_.skeleton.Add(t_skeleton - t_skeleton_start);
+      skeleton_accuracy_.bone_frames_valid += bones_valid;
+      skeleton_accuracy_.bone_frames_estimated += bones_estimated;
+    }
+    latency_.track.Add(t_track - t_skeleton);
     latency_.compute.Add(t_label - f.available_ns);
     ++window_frames_;
     window_points_ += n;
@@ -487,6 +556,7 @@ void Studio::OutputLoop() {
     }
     if (on_frame_) on_frame_(out.record);
     if (out.truth) Evaluate(out);
+    if (out.truth && truth_solver_) EvaluateSkeleton(out);
     const int64_t t1 = NowNs();
     busy_output_ns_ = ThreadCpuNs();
     std::lock_guard<std::mutex> lock(stats_mu_);
@@ -614,6 +684,69 @@ void Studio::Evaluate(const Output& out) {
   }
 }
 
+void Studio::EvaluateSkeleton(const Output& out) {
+  const sim::FrameTruth& t = *out.truth;
+  const std::vector<SegmentRecord>& live = out.record.segments;
+  const skeleton::Skeleton& sk = truth_solver_->skeleton();
+  if (static_cast<int>(live.size()) != sk.num_bones()) return;
+  // The true part poses: rigid fits of the noise-free markers (>= 3 present).
+  truth_poses_.resize(static_cast<size_t>(sk.num_parts));
+  std::vector<Eigen::Vector3d> local, world;
+  for (int p = 0; p < sk.num_parts; ++p) {
+    const label::PartModel& part = model_.parts[static_cast<size_t>(p)];
+    local.clear();
+    world.clear();
+    for (size_t i = 0; i < part.markers.size(); ++i) {
+      const int j = truth_of_part_marker_[static_cast<size_t>(p)][i];
+      if (j < 0 || j >= t.points.rows() || !std::isfinite(t.points(j, 0))) continue;
+      local.push_back(part.local_mm[i]);
+      world.emplace_back(t.points(j, 0), t.points(j, 1), t.points(j, 2));
+    }
+    skeleton::PartPose& tp = truth_poses_[static_cast<size_t>(p)];
+    tp.found = local.size() >= 3;
+    if (tp.found) label::FitRigid(local.data(), world.data(), static_cast<int>(local.size()), &tp.world_from_part);
+  }
+  truth_solver_->Solve(truth_poses_.data(), &truth_frame_);
+  // Joint rotation of bone b (relative to its parent's segment, the root's to the lab frame).
+  auto relative = [&](int b, bool truth) -> std::optional<Eigen::Matrix3d> {
+    const int parent = sk.bones[static_cast<size_t>(b)].parent;
+    auto world = [&](int k) -> std::optional<Eigen::Matrix3d> {
+      if (truth) {
+        const skeleton::BoneState& s = truth_frame_.bones[static_cast<size_t>(k)];
+        if (!s.valid || s.estimated) return std::nullopt;  // the truth is every part found
+        return s.world_from_segment;
+      }
+      const SegmentRecord& s = live[static_cast<size_t>(k)];
+      if (!s.valid) return std::nullopt;
+      return RowMajor(s.world_from_segment);
+    };
+    const auto w = world(b);
+    if (!w) return std::nullopt;
+    if (parent < 0) return Eigen::Matrix3d(sk.world_from_lab.transpose() * *w);
+    const auto pw = world(parent);
+    if (!pw) return std::nullopt;
+    return Eigen::Matrix3d(pw->transpose() * *w);
+  };
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  SkeletonAccuracy& a = skeleton_accuracy_;
+  a.frames += truth_frame_.bones[0].valid && !truth_frame_.bones[0].estimated;
+  for (int b = 0; b < sk.num_bones(); ++b) {
+    const auto rt = relative(b, true), rl = relative(b, false);
+    if (!rt || !rl) continue;
+    JointErrors& e = live[static_cast<size_t>(b)].estimated ? a.estimated[static_cast<size_t>(b)]
+                                                             : a.observed[static_cast<size_t>(b)];
+    ++e.frames;
+    for (int k = 0; k < 3; ++k) {
+      const double d = std::remainder(live[static_cast<size_t>(b)].angles_rad[k] -
+                                          truth_frame_.bones[static_cast<size_t>(b)].angles_rad[k],
+                                      2 * M_PI) * 180.0 / M_PI;
+      e.sum_sq_deg2[k] += d * d;
+    }
+    const double r = RotationAngleDeg(*rt, *rl);
+    e.sum_sq_rot_deg2 += r * r;
+  }
+}
+
 StatusSnapshot Studio::Status() {
   StatusSnapshot s;
   const int64_t now = NowNs();
@@ -639,7 +772,7 @@ StatusSnapshot Studio::Status() {
     s.mean_labeled = window_frames_ ? double(window_labeled_) / window_frames_ : 0;
     for (LatencyStats* l : {&latency_.compute, &latency_.extract, &latency_.head_angles, &latency_.reconstruct,
                             &latency_.label, &latency_.track, &latency_.queue_wait,
-                            &latency_.output})
+                            &latency_.output, &latency_.skeleton})
       l->ResetWindow();
     window_frames_ = window_points_ = window_labeled_ = 0;
     window_start_ns_ = now;
@@ -789,6 +922,7 @@ std::string Studio::Report() const {
   line("  head angles (latch / encoder wait)", latency_.head_angles);
   line("  reconstruction", latency_.reconstruct);
   line("  labeling", latency_.label);
+  if (options_.skeleton) line("skeleton (labeled->joint angles)", latency_.skeleton);
   line("tracking", latency_.track);
   line("output (labeled->recorded)", latency_.output);
   if (run_s > 0) {
@@ -843,6 +977,32 @@ std::string Studio::Report() const {
                     "  estimated missing markers: %lld, none present in the simulated scene (no truth to compare)\n",
                     (long long)a.estimated);
       o << buf;
+    }
+  }
+  if (options_.skeleton) {
+    const skeleton::Skeleton& sk = *options_.skeleton;
+    const SkeletonAccuracy& s = skeleton_accuracy_;
+    std::snprintf(buf, sizeof buf,
+                  "skeleton: %d bones (root %s), %lld bone-frames posed, %lld of them estimated (part not found)\n",
+                  sk.num_bones(), sk.bones[0].name.c_str(), (long long)s.bone_frames_valid,
+                  (long long)s.bone_frames_estimated);
+    o << buf;
+    if (s.frames > 0) {
+      o << "  joint-angle error against the simulator's truth (" << s.frames
+        << " frames; deg, RMS of q0 q1 q2 / of the joint rotation, bone-frames), observed | estimated:\n";
+      auto rms = [](double sum, int64_t n) { return n > 0 ? std::sqrt(sum / n) : 0.0; };
+      for (int b = 0; b < sk.num_bones(); ++b) {
+        const JointErrors& ob = s.observed[static_cast<size_t>(b)];
+        const JointErrors& es = s.estimated[static_cast<size_t>(b)];
+        std::snprintf(buf, sizeof buf,
+                      "    %-12s %7.2f %7.2f %7.2f / %7.2f %6lld | %7.2f %7.2f %7.2f / %7.2f %6lld\n",
+                      sk.bones[static_cast<size_t>(b)].name.c_str(), rms(ob.sum_sq_deg2[0], ob.frames),
+                      rms(ob.sum_sq_deg2[1], ob.frames), rms(ob.sum_sq_deg2[2], ob.frames),
+                      rms(ob.sum_sq_rot_deg2, ob.frames), (long long)ob.frames, rms(es.sum_sq_deg2[0], es.frames),
+                      rms(es.sum_sq_deg2[1], es.frames), rms(es.sum_sq_deg2[2], es.frames),
+                      rms(es.sum_sq_rot_deg2, es.frames), (long long)es.frames);
+        o << buf;
+      }
     }
   }
   for (const auto& e : errors_) o << "error: " << e << "\n";

@@ -1,5 +1,6 @@
 // The realtime studio pipeline: capture -> per-camera extraction (in parallel) -> head angles at
-// the exposure time -> reconstruction -> threaded labeling -> part poses -> tracking -> outputs
+// the exposure time -> reconstruction -> threaded labeling -> part poses -> skeleton (joint
+// angles, when StudioOptions::skeleton is set) -> tracking -> outputs
 // (crash-safe take recording, stream publishing, accuracy against the simulator's truth).
 //
 // Threads: the source thread (rendering or capture) hands complete frames to the processing
@@ -20,6 +21,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -30,6 +32,7 @@
 #include "ptm/label/labeler.h"
 #include "ptm/reconstruct/encoder.h"
 #include "ptm/reconstruct/reconstruct.h"
+#include "ptm/skeleton/skeleton.h"
 #include "ptm/studio/bounded_queue.h"
 #include "ptm/studio/frame_record.h"
 #include "ptm/studio/latency.h"
@@ -99,12 +102,30 @@ struct StudioOptions {
   ExtractOptions extract;
   ReconstructOptions reconstruct;
   label::LabelerOptions label;
+  // The live skeleton stage (after labeling, on the processing thread): joint angles and segment
+  // poses of this skeleton every frame, in FrameRecord::segments. nullopt: no skeleton stage.
+  std::optional<skeleton::Skeleton> skeleton;
 };
 
 struct StageLatency {
   // head_angles: the head poses at the exposure time, including the bounded wait for an encoder
   // sample after it (max_encoder_wait_ms); reconstruct: the reconstruction itself.
-  LatencyStats extract, head_angles, reconstruct, label, track, compute, queue_wait, output;
+  // skeleton: the skeleton stage (part poses -> joint angles and segment poses).
+  LatencyStats extract, head_angles, reconstruct, label, track, compute, queue_wait, output, skeleton;
+};
+
+// Joint-angle error of the live skeleton against the same skeleton solved on the simulator's
+// true part poses (rigid fits of the noise-free markers), per bone. "observed": the bone's part
+// was found live; "estimated": posed by the whole-skeleton fit. Degrees, wrapped to +-180.
+struct JointErrors {
+  int64_t frames = 0;
+  double sum_sq_deg2[3] = {0, 0, 0};  // per angle q0, q1, q2
+  double sum_sq_rot_deg2 = 0.0;       // the angle of the rotation between true and live joint rotations
+};
+struct SkeletonAccuracy {
+  std::vector<JointErrors> observed, estimated;  // per bone
+  int64_t frames = 0;                 // frames with the true skeleton's root posed
+  int64_t bone_frames_valid = 0, bone_frames_estimated = 0;  // live, over all processed frames
 };
 
 // Accuracy against the simulator's ground truth (simulated sources only).
@@ -207,6 +228,7 @@ class Studio {
   std::string Report() const;
   const Accuracy& accuracy() const { return accuracy_; }
   const StageLatency& latency() const { return latency_; }
+  const SkeletonAccuracy& skeleton_accuracy() const { return skeleton_accuracy_; }
   int64_t processed() const { return processed_; }
   int64_t dropped_input() const { return dropped_input_; }
   int64_t recorded() const { return recorded_; }
@@ -232,6 +254,7 @@ class Studio {
   void OutputLoop();
   void Process(Work& work, Output* out);
   void Evaluate(const Output& out);
+  void EvaluateSkeleton(const Output& out);
   void Error(const std::string& e);
   // "cam0:track/disabled" per head; `remember` adds the states that are not ok to states_seen_.
   std::vector<std::string> HeadStates(bool remember);
@@ -250,6 +273,13 @@ class Studio {
   std::vector<std::vector<Blob>> blobs_;
   std::unique_ptr<Reconstructor> reconstructor_;
   std::unique_ptr<label::Labeler> labeler_;
+  std::unique_ptr<skeleton::SkeletonSolver> skeleton_solver_;  // processing thread
+  std::vector<skeleton::PartPose> part_poses_;
+  skeleton::SkeletonFrame skeleton_frame_;
+  std::unique_ptr<skeleton::SkeletonSolver> truth_solver_;  // output thread (Evaluate)
+  std::vector<skeleton::PartPose> truth_poses_;
+  skeleton::SkeletonFrame truth_frame_;
+  std::vector<std::vector<int>> truth_of_part_marker_;  // per part, per marker: truth index or -1
   label::LabelResult prior_;
   bool have_prior_ = false;
   std::vector<std::vector<EncoderSample>> encoder_;  // recent samples per camera
@@ -283,6 +313,7 @@ class Studio {
   mutable std::mutex stats_mu_;  // latency_, window stats, accuracy_, errors_
   StageLatency latency_;
   Accuracy accuracy_;
+  SkeletonAccuracy skeleton_accuracy_;
   int64_t window_frames_ = 0, window_points_ = 0, window_labeled_ = 0;
   int64_t window_start_ns_ = 0;
   std::vector<std::string> errors_;
