@@ -360,6 +360,19 @@ class OutputsConfig:
 
 
 @dataclass
+class SkeletonConfig:
+    """The studio's live skeleton stage (docs/skeleton.md): joint angles and segment poses every
+    frame from the labeled parts, served as the QTM RT Skeleton component."""
+    # On when the body model has jointed links (a model without joints: the stage is off, said
+    # at start); false: off.
+    enabled: bool = True
+    root: str = ""  # root part; "" = pelvis if there is one, else the part with the most links
+    # Hinge bones (child part names), their axes fitted by SARA on the motion's take; null = by
+    # name (knees and elbows: shank, forearm, ...), [] = none.
+    hinges: Optional[list[str]] = None
+
+
+@dataclass
 class StudioInfo:
     name: str = "studio"
     frame_rate_hz: float = field(default=262.0, metadata=_positive)
@@ -384,6 +397,7 @@ class StudioConfig:
     # The heads' tracking controller (real and Modbus-simulated heads; keys in deg, mm, s).
     tracking: _core.TrackingOptions = field(default_factory=_core.TrackingOptions)
     outputs: OutputsConfig = field(default_factory=OutputsConfig)
+    skeleton: SkeletonConfig = field(default_factory=SkeletonConfig)
     register_maps: dict[str, Any] = field(default_factory=dict)
     # The file it was loaded from (set by the loader, not a key of the file).
     source: Optional[str] = field(default=None, compare=False, repr=False,

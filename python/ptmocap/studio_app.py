@@ -392,6 +392,37 @@ def _model_for(args: argparse.Namespace, cfg: StudioConfig, take, labels: Sequen
     return model
 
 
+def _skeleton_for(cfg: StudioConfig, model, take) -> Any:
+    """The live skeleton stage's skeleton (``_core.SkeletonData``) from the body model and the
+    ``skeleton`` section, or None when the stage is off. Hinge axes by SARA on the motion's take
+    (the one the default model is fitted on); a take without the model's markers gives none
+    (knees and elbows are then ball joints)."""
+    import sys
+
+    from .skeleton import Skeleton, part_poses
+
+    sc = cfg.skeleton
+    if not sc.enabled:
+        return None
+    if not any(lk.joints for lk in model.links):
+        print("ptmocap-studio: the body model has no joints: no skeleton stage "
+              "(`ptmocap model fit` solves them)", file=sys.stderr)
+        return None
+    rot = found = None
+    try:
+        pts = np.array(take.points, dtype=np.float64)
+        pts[~take.visible()] = np.nan
+        rot, _, found = part_poses(model, pts, take.labels)
+    except ConfigError:
+        pass
+    keys = {"--root": "skeleton.root", "--hinge": "skeleton.hinges"}
+    try:
+        sk = Skeleton.build(model, rot, found, root=sc.root or None, hinges=sc.hinges)
+    except ConfigError as e:
+        raise ConfigError(keys.get(e.key_path, e.key_path), e.reason, cfg.source) from None
+    return sk.core
+
+
 def _take_dir(args: argparse.Namespace, cfg: StudioConfig) -> Optional[Path]:
     if args.no_record:
         return None
@@ -488,6 +519,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     out["model"] = model.to_core()
     out["model_dict"] = model.to_dict()
     out["truth_to_model"] = [model_names.index(m) if m in model_names else -1 for m in labels]
+    out["skeleton"] = _skeleton_for(cfg, model, take)
 
     from . import hw
 
