@@ -20,6 +20,13 @@ On the real takes (docs/labeling.md) offline and stream reach >= 99.5 % of finda
 ``continuity=0`` or ``ambiguity_margin=0.5``; an unknown key or a value out of range is an error
 before anything is read.
 
+Several subjects and objects in one volume (a scene, :mod:`ptmocap.scene`): ``--model A.yaml
+--model B.yaml [--name alice --name bob]`` labels them together as one body, each marker named
+``subject:marker``; ``--count N`` (one per ``--model``) uses a model for N identical subjects,
+``wand1``..``wandN``. A subject's name is its ``--name``, else the prefix its model's markers carry,
+else ``subject1``, ``subject2``... A C3D output lists the subjects in its SUBJECTS group. With the
+temporal prior (offline, stream) identical subjects keep their names from frame to frame.
+
 ``--assignments A.npz`` saves ``labels`` (marker names), ``assignment`` (int32, frames x input
 points: index into labels, -1 = unlabeled) and ``estimated`` (bool, frames x markers).
 """
@@ -50,7 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", help="input take (.c3d, .trc or QTM .tsv); names and order of its points are ignored")
     p.add_argument("-o", "--output", required=True, help="output take (.c3d, .trc or .tsv)")
-    p.add_argument("--model", required=True, help="body model YAML (ptmocap model fit)")
+    p.add_argument("--model", required=True, action="append",
+                   help="body model YAML (ptmocap model fit); repeat for several subjects in one volume")
+    p.add_argument("--name", action="append", metavar="SUBJECT",
+                   help="subject name of each --model, in order (default: the model's marker prefix, or subjectK)")
+    p.add_argument("--count", action="append", type=_positive, metavar="N",
+                   help="identical subjects of each --model, in order, named NAME1..NAMEN (default 1)")
     p.add_argument("--assignments", help="also write per-frame assignments to this .npz")
     p.add_argument("--threads", type=int, default=0, help="worker threads (default: all cores)")
     p.add_argument("--method", choices=["fast", "reference"], default="fast")
@@ -151,7 +163,8 @@ def run(args: argparse.Namespace) -> int:
         from ..label import check_labeler_options
 
         check_labeler_options(options, "--option")
-    model = BodyModel.load(args.model)
+    scene = _scene(args, BodyModel)
+    model = BodyModel.load(args.model[0]) if scene is None else scene.model
     from ..io.virtual import drop_virtual
 
     take = drop_virtual(read_take(args.input), keep=args.keep_virtual, command="label")
@@ -180,9 +193,11 @@ def run(args: argparse.Namespace) -> int:
     residuals[est] = 0.0
     masks[est] = 0
     flags = np.where(est, FLAG_ESTIMATED, 0).astype(np.uint8)
-    meta = {}
+    meta: dict = {}
     prefixes = {n.rsplit(":", 1)[0] for n in names if ":" in n}
-    if len(prefixes) == 1 and all(":" in n for n in names):  # the model's subject prefix
+    if scene is not None:
+        meta["subjects"] = scene.subject_names
+    elif len(prefixes) == 1 and all(":" in n for n in names):  # the model's subject prefix
         meta["subject"] = prefixes.pop()
     write_take(args.output, Take(points=out, labels=names, rate=take.rate, first_frame=take.first_frame,
                                  residuals=residuals, flags=flags, metadata=meta, camera_masks=masks))
@@ -198,4 +213,29 @@ def run(args: argparse.Namespace) -> int:
     print(f"  markers estimated    : {int(est.sum())} ({100.0 * est.sum() / max(1, est.size):.2f} % of marker-frames)")
     print(f"  unlabeled points     : {unlabeled} of {int(observed.sum())} observed")
     print(f"  time                 : {us:.1f} us/frame in C++, {wall:.2f} s wall")
+    if scene is not None:
+        labeled = np.isfinite(out[..., 0]) & ~est
+        for k, name in enumerate(scene.subject_names):
+            cols = scene.marker_subject == k
+            print(f"  subject {name:13s}: {int(labeled[:, cols].sum())} marker-frames labeled, "
+                  f"{int(est[:, cols].sum())} estimated ({int(cols.sum())} markers)")
     return 0
+
+
+def _scene(args: argparse.Namespace, body_model):
+    """The scene of several --model / --name / --count, or None for one plain model."""
+    from ..errors import ConfigError
+    from ..scene import Scene
+
+    models, names, counts = args.model, args.name, args.count
+    if len(models) == 1 and not names and not counts:
+        return None
+    if names and len(names) != len(models):
+        raise ConfigError("--name", f"{len(names)} names for {len(models)} --model (give one per --model)")
+    if counts and len(counts) != len(models):
+        raise ConfigError("--count", f"{len(counts)} counts for {len(models)} --model (give one per --model)")
+    loaded = [body_model.load(m) for m in models]
+    try:
+        return Scene.from_models(loaded, names, counts)
+    except ValueError as e:
+        raise ConfigError("--model", str(e)) from None

@@ -275,7 +275,8 @@ def c3d_point_words(take: Take, scale: float) -> np.ndarray:
 def write_c3d(path: str | os.PathLike, take: Take) -> None:
     """Writes ``take`` as a float C3D (Intel): POINT:SCALE from :func:`c3d_point_scale`, each
     point's fourth word from :func:`c3d_point_words`, POINT:UNITS mm, RATE, LABELS (with the
-    subject prefix ``metadata["subject"] + ":"`` when set, and SUBJECTS group), DESCRIPTIONS
+    subject prefix ``metadata["subject"] + ":"`` when set, and SUBJECTS group; or the SUBJECTS
+    group of ``metadata["subjects"]`` when every marker carries one of their prefixes), DESCRIPTIONS
     (``metadata["descriptions"]`` or marker/unlabeled), the ANALOG group with the channels of
     ``metadata["analog"]`` (:func:`_analog`; none, the studio records none, is an ANALOG group
     with USED 0), TRIAL:ACTUAL_START_FIELD/END_FIELD, MANUFACTURER; and for each entry of
@@ -290,6 +291,11 @@ def write_c3d(path: str | os.PathLike, take: Take) -> None:
     prefix = f"{subject}:" if subject else ""
     labels = [n if not prefix or n.startswith(prefix) or n.startswith("*") else prefix + n
               for n in take.labels]
+    # Several subjects (a scene, ptmocap.scene): SUBJECTS lists them when every marker carries
+    # one of their prefixes.
+    subjects = [] if subject else [str(n).strip() for n in take.metadata.get("subjects") or []]
+    if subjects and not all(n.startswith("*") or n.split(":", 1)[0] in subjects and ":" in n for n in labels):
+        subjects = []
     descriptions = take.metadata.get("descriptions")
     if not descriptions or len(descriptions) != M:
         descriptions = ["unlabeled trajectory" if n.startswith("*") else "marker"
@@ -321,6 +327,11 @@ def write_c3d(path: str | os.PathLike, take: Take) -> None:
         _add_int(c, "SUBJECTS", "USED", [1])
         c.add_parameter("SUBJECTS", "NAMES", [subject])
         c.add_parameter("SUBJECTS", "LABEL_PREFIXES", [prefix])
+        _add_int(c, "SUBJECTS", "USES_PREFIXES", [1])
+    elif subjects:
+        _add_int(c, "SUBJECTS", "USED", [len(subjects)])
+        c.add_parameter("SUBJECTS", "NAMES", subjects)
+        c.add_parameter("SUBJECTS", "LABEL_PREFIXES", [f"{n}:" for n in subjects])
         _add_int(c, "SUBJECTS", "USES_PREFIXES", [1])
     written = dict(zip(take.labels, labels))
     for group, names in (take.metadata.get("point_groups") or {}).items():
