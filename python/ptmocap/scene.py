@@ -20,6 +20,7 @@ cannot tell identical subjects apart; along a stream the temporal prior keeps ea
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -98,7 +99,7 @@ class Scene:
                     counts: Optional[Sequence[int]] = None) -> "Scene":
         """One subject per model, or ``counts[k]`` identical ones named ``name1``..``nameN``.
         A model's own subject prefix is taken off; its name is ``names[k]``, else that prefix,
-        else ``subject{k+1}``."""
+        else its file's stem (``wand`` for wand.yaml), else ``subject{k+1}``."""
         models = list(models)
         if not models:
             raise ValueError("scene: no model")
@@ -109,7 +110,8 @@ class Scene:
         all_names: list[str] = []
         all_models: list[BodyModel] = []
         for k, m in enumerate(models):
-            base = names[k] if names is not None else (model_prefix(m) or f"subject{k + 1}")
+            stem = Path(m.source).stem if m.source else None
+            base = names[k] if names is not None else (model_prefix(m) or stem or f"subject{k + 1}")
             bare = strip_prefix(m)
             for n in numbered_names(base, counts[k] if counts is not None else 1):
                 all_names.append(n)

@@ -146,3 +146,24 @@ def test_cli_scene_errors_are_one_line(tmp_path):
     assert r.returncode != 0 and "--name: 1 names for 2 --model" in r.stderr and "Traceback" not in r.stderr
     r = _run(*write_args, "--name", "x", "--name", "x")
     assert r.returncode != 0 and "'x' given twice" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_cli_count_names_identical_subjects_after_the_model_file(tmp_path):
+    from ptmocap.io import Take, read_take, write_take
+
+    wand = _object(7, markers=4)
+    wand.save(tmp_path / "wand.yaml")
+    local = np.asarray(wand.parts["body"].local_mm)
+    frames = np.array([np.vstack([local + [300.0 * k, 10.0 * f, 0] for k in range(3)]) for f in range(5)])
+    write_take(tmp_path / "in.c3d", Take(points=frames, labels=[f"*{k}" for k in range(12)], rate=100.0))
+    r = _run("label", str(tmp_path / "in.c3d"), "-o", str(tmp_path / "out.c3d"), "--model", str(tmp_path / "wand.yaml"),
+             "--count", "3", "--mode", "per-frame", "--quiet")
+    assert r.returncode == 0, r.stderr
+    out = read_take(tmp_path / "out.c3d")
+    assert out.metadata["subjects"] == ["wand1", "wand2", "wand3"]
+    assert out.labels[4:8] == [f"wand2:m{k}" for k in range(4)]
+    # Each frame on its own: all three wands labeled, each whole (which is which is arbitrary).
+    assert np.all(np.isfinite(out.points))
+    for s in range(3):
+        got = out.points[:, 4 * s:4 * s + 4]
+        assert any(np.max(np.abs(got - frames[:, 4 * k:4 * k + 4])) < 1e-3 for k in range(3))

@@ -24,7 +24,7 @@ Several subjects and objects in one volume (a scene, :mod:`ptmocap.scene`): ``--
 --model B.yaml [--name alice --name bob]`` labels them together as one body, each marker named
 ``subject:marker``; ``--count N`` (one per ``--model``) uses a model for N identical subjects,
 ``wand1``..``wandN``. A subject's name is its ``--name``, else the prefix its model's markers carry,
-else ``subject1``, ``subject2``... A C3D output lists the subjects in its SUBJECTS group. With the
+else the model file's stem (``wand`` for wand.yaml). A C3D output lists the subjects in its SUBJECTS group. With the
 temporal prior (offline, stream) identical subjects keep their names from frame to frame.
 
 ``--assignments A.npz`` saves ``labels`` (marker names), ``assignment`` (int32, frames x input
@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", required=True, action="append",
                    help="body model YAML (ptmocap model fit); repeat for several subjects in one volume")
     p.add_argument("--name", action="append", metavar="SUBJECT",
-                   help="subject name of each --model, in order (default: the model's marker prefix, or subjectK)")
+                   help="subject name of each --model, in order (default: the model's marker prefix, or its file's stem)")
     p.add_argument("--count", action="append", type=_positive, metavar="N",
                    help="identical subjects of each --model, in order, named NAME1..NAMEN (default 1)")
     p.add_argument("--assignments", help="also write per-frame assignments to this .npz")
