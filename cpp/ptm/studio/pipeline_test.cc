@@ -260,5 +260,72 @@ TEST(Pipeline, PosesAcrossWideEncoderGapsAreCountedAsDoubtful) {
   }
 }
 
+// The skeleton stage: every frame's record carries one segment per bone, solved from the part
+// poses the labeler found (the root segment is its part's pose carried by the fixed segment
+// frame), and the live joint angles match the same skeleton solved on the true part poses.
+TEST(Pipeline, SkeletonStageFillsSegmentsThatMatchTheTruth) {
+  label::BodyModel m = Model();
+  label::LinkModel link;
+  link.part_a = 0;
+  link.part_b = 1;
+  label::LinkJoint joint;
+  joint.local_a = {0, 200, 50};
+  joint.local_b = {0, -200, -50};
+  joint.tolerance_mm = 50;
+  joint.sigma_mm = 2;
+  link.joints.push_back(joint);
+  m.links.push_back(link);
+  skeleton::SkeletonOptions sko;
+  sko.root = "a";
+  const skeleton::Skeleton sk = skeleton::BuildSkeleton(m, sko);
+  ASSERT_EQ(sk.num_bones(), 2);
+
+  auto src = MakeSource(false, 120);
+  StudioOptions o = Options();
+  o.every_frame = true;
+  o.skeleton = sk;
+  Studio st(src.get(), src.get(), Cameras(), m, {0, 1, 2, 3, 4, 5, 6, 7}, o);
+  std::vector<FrameRecord> seen;  // filled on the output thread, read after Wait()
+  st.SetFrameCallback([&](const FrameRecord& r) { seen.push_back(r); });
+  std::string why;
+  ASSERT_TRUE(st.Start(&why)) << why;
+  st.Wait();
+  ASSERT_EQ(seen.size(), 120u);
+  int both_found = 0;
+  for (const FrameRecord& r : seen) {
+    ASSERT_EQ(r.segments.size(), 2u);
+    ASSERT_EQ(r.parts.size(), 2u);
+    if (!r.parts[0].found || !r.parts[1].found) continue;
+    ++both_found;
+    for (const SegmentRecord& s : r.segments) {
+      EXPECT_TRUE(s.valid);
+      EXPECT_FALSE(s.estimated);
+    }
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) R(i, k) = r.parts[0].rotation[3 * i + k];
+    const Eigen::Vector3d t(r.parts[0].translation_mm[0], r.parts[0].translation_mm[1],
+                            r.parts[0].translation_mm[2]);
+    const Eigen::Vector3d origin = R * sk.bones[0].joint_in_part + t;
+    const Eigen::Matrix3d world_from_segment = R * sk.bones[0].part_from_segment;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(r.segments[0].joint_mm[i], origin[i], 1e-9);
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(r.segments[0].world_from_segment[3 * i + k], world_from_segment(i, k), 1e-12);
+    }
+  }
+  EXPECT_GE(both_found, 110);
+  const SkeletonAccuracy& a = st.skeleton_accuracy();
+  EXPECT_EQ(a.frames, 120);
+  EXPECT_EQ(a.bone_frames_valid, 240);
+  for (int b = 0; b < 2; ++b) {
+    const JointErrors& e = a.observed[static_cast<size_t>(b)];
+    EXPECT_GE(e.frames, 110) << b;
+    EXPECT_LT(std::sqrt(e.sum_sq_rot_deg2 / e.frames), 0.5) << b;  // sub-mm markers: tenths of a degree
+  }
+  EXPECT_NE(st.Report().find("skeleton (labeled->joint angles)"), std::string::npos);
+  EXPECT_TRUE(st.errors().empty());
+}
+
 }  // namespace
 }  // namespace ptm::studio
