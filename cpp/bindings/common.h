@@ -14,6 +14,7 @@ void BindSkeleton(pybind11::module_& m);
 void BindCalib(pybind11::module_& m);
 void BindHw(pybind11::module_& m);
 void BindStream(pybind11::module_& m);
+void BindCamera(pybind11::module_& m);  // every build: the options need no Aravis
 void BindStudio(pybind11::module_& m);
 
 }  // namespace ptm::bindings

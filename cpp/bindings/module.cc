@@ -36,6 +36,7 @@ PYBIND11_MODULE(_core, m) {
 #ifdef PTM_HAVE_STREAM
   ptm::bindings::BindStream(m);
 #endif
+  ptm::bindings::BindCamera(m);
 #ifdef PTM_HAVE_STUDIO
   ptm::bindings::BindStudio(m);
 #endif

@@ -37,7 +37,6 @@ __all__ = [
     "DhLinkConfig",
     "PoseConfig",
     "DriverConfig",
-    "GenicamConfig",
     "SimulationConfig",
     "SimTruthConfig",
     "SimMotionConfig",
@@ -180,24 +179,6 @@ class DriverConfig:
 
 
 @dataclass
-class GenicamConfig:
-    """A GenICam camera (GigE Vision, USB3 Vision) opened through Aravis (--source genicam)."""
-    id: str = ""  # Aravis device id (arv-tool-0.8 lists them), e.g. Fake_1, Aravis-Fake-GV01
-    # ROI size and origin in px (0 size = the camera's own)
-    width_px: int = field(default=0, metadata=check(lambda v: v >= 0, "must be >= 0"))
-    height_px: int = field(default=0, metadata=check(lambda v: v >= 0, "must be >= 0"))
-    offset_x_px: int = field(default=0, metadata=check(lambda v: v >= 0, "must be >= 0"))
-    offset_y_px: int = field(default=0, metadata=check(lambda v: v >= 0, "must be >= 0"))
-    # exposure time; 0 = the camera's setting
-    exposure_us: float = field(default=0.0, metadata=check(lambda v: v >= 0, "must be >= 0"))
-    gain_db: float = -1.0  # < 0 = camera's setting
-    trigger_source: str = ""  # "" = free running at studio.frame_rate_hz; Line0, Software, ...
-    ptp: bool = False  # enable IEEE 1588 on the camera (an error if it has none)
-    frame_timeout_ms: int = field(default=1000, metadata=check(lambda v: v >= 10, "must be >= 10"))
-    reconnect_every_ms: int = field(default=500, metadata=check(lambda v: v >= 1, "must be >= 1"))
-
-
-@dataclass
 class CameraConfig:
     id: str = field(metadata=check(lambda v: bool(v.strip()), "must not be empty"))
     intrinsics: IntrinsicsConfig
@@ -209,7 +190,8 @@ class CameraConfig:
     # genicam (the `genicam` block); every camera must say the same.
     source: str = field(default="sim", metadata=check(lambda v: v in ("sim", "genicam"),
                                                       "must be sim or genicam"))
-    genicam: GenicamConfig = field(default_factory=GenicamConfig)
+    # The `genicam` block: the C++ ptm::camera::GenicamOptions itself (`ptmocap config show`).
+    genicam: _core.GenicamOptions = field(default_factory=_core.GenicamOptions)
 
     @property
     def home(self) -> tuple[float, float]:

@@ -459,8 +459,9 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     fixed = [c.driver.protocol == "none" for c in cfg.cameras]
     if args.source in ("sim", "replay") and any(fixed):
         i = fixed.index(True)
-        raise ConfigError(f"cameras[{i}].driver.protocol", f"none (a fixed camera) is for live "
-                          f"cameras; --source {args.source} simulates every camera's head", cfg.source)
+        raise ConfigError(f"cameras[{i}].driver.protocol", "none (a fixed camera) is for live "
+                          f"cameras; --source {args.source} simulates every camera's head",
+                          cfg.source)
     if args.source == "replay":
         _check_replay_memory(args.replay_frames, cfg.nominal_cameras(), _available_memory_bytes())
     if cfg.outputs.stream:
@@ -550,7 +551,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
             if not c.genicam.id.strip():
                 raise ConfigError(f"cameras[{i}].genicam.id", "--source genicam needs each "
                                   "camera's Aravis device id (arv-tool-0.8 lists them)", cfg.source)
-            out["genicam"].append(dataclasses.asdict(c.genicam))
+            out["genicam"].append(c.genicam)  # the C++ struct itself (GenicamOptions)
     if args.source == "v4l2" and not args.devices:
         raise ConfigError("--devices", "--source v4l2 needs the camera devices, e.g. "
                           "--devices /dev/video0 /dev/video1")

@@ -17,6 +17,7 @@ import subprocess
 import threading
 import time
 
+import pytest
 from conftest import REPO, studio_binary
 
 CONFIG = REPO / "python/ptmocap/data/studio_genicam.yaml"
@@ -66,6 +67,29 @@ def test_fixed_genicam_cameras_are_posed_for_reconstruction(tmp_path):
     rep = json.loads(report.read_text())
     assert rep["processed"] > 0
     assert all(h["pose_unknown"] > 0 for h in rep["heads"]), rep["heads"]
+
+
+def test_genicam_block_is_the_cpp_options_struct(tmp_path):
+    """cameras[i].genicam is ptm::camera::GenicamOptions itself: loaded from the file, every
+    field written back, a bad key named by its path; a simulated camera has no id and loads."""
+    from ptmocap import _core
+    from ptmocap.config import load_studio_config, save_studio_config
+    from ptmocap.errors import ConfigError
+
+    cfg = load_studio_config(CONFIG)
+    g = cfg.cameras[1].genicam
+    assert isinstance(g, _core.GenicamOptions)
+    assert (g.id, g.frame_timeout_ms, g.num_buffers) == ("Fake_1", 1000, 8)
+    assert load_studio_config().cameras[0].genicam.id == ""  # simulated: no GenICam id
+    save_studio_config(cfg, tmp_path / "again.yaml")
+    assert load_studio_config(tmp_path / "again.yaml").cameras[1].genicam == g
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(CONFIG.read_text().replace("frame_timeout_ms: 1000", "frame_timeout_ms: 5", 1))
+    with pytest.raises(ConfigError, match=r"cameras\[0\]\.genicam.*frame_timeout_ms must be >= 10"):
+        load_studio_config(bad)
+    bad.write_text(CONFIG.read_text().replace("ptp: false", "ptp: false, exposure: 3", 1))
+    with pytest.raises(ConfigError, match=r"cameras\[0\]\.genicam\.exposure"):
+        load_studio_config(bad)
 
 
 def test_genicam_config_errors_name_the_key(tmp_path):

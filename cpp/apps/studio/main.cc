@@ -370,22 +370,11 @@ int Run(const py::dict& spec) {
     std::string why;
     if (source_kind == "genicam") {
 #ifdef PTM_HAVE_GENICAM
-      // The cameras' `genicam` blocks, validated by ptmocap.config (names as in GenicamOptions).
+      // The cameras' `genicam` blocks: the structs ptmocap.config loaded and checked.
       std::vector<camera::GenicamOptions> gen;
       for (const auto& g : spec["genicam"]) {
-        camera::GenicamOptions o;
-        o.id = g["id"].cast<std::string>();
-        o.width_px = g["width_px"].cast<int>();
-        o.height_px = g["height_px"].cast<int>();
-        o.offset_x_px = g["offset_x_px"].cast<int>();
-        o.offset_y_px = g["offset_y_px"].cast<int>();
-        o.exposure_us = g["exposure_us"].cast<double>();
-        o.gain_db = g["gain_db"].cast<double>();
-        o.trigger_source = g["trigger_source"].cast<std::string>();
-        o.ptp = g["ptp"].cast<bool>();
-        o.frame_timeout_ms = g["frame_timeout_ms"].cast<int>();
-        o.reconnect_every_ms = g["reconnect_every_ms"].cast<int>();
-        o.frame_rate_hz = o.trigger_source.empty() ? rate : 0.0;
+        camera::GenicamOptions o = g.cast<camera::GenicamOptions>();
+        o.frame_rate_hz = o.trigger_source.empty() ? rate : 0.0;  // free running at the studio's rate
         gen.push_back(o);
       }
       source = studio::MakeGenicamSource(gen, rate, opt["late_frame_ms"].cast<double>(), max_frames, &why);

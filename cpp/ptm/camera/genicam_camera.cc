@@ -57,24 +57,6 @@ void OnControlLost(ArvDevice*, gpointer flag) {
 
 }  // namespace
 
-bool GenicamOptions::Check(std::string* why) const {
-  auto bad = [&](const std::string& m) {
-    if (why) *why = "camera " + (id.empty() ? std::string("<no id>") : id) + ": " + m;
-    return false;
-  };
-  if (id.empty()) return bad("id is empty (give the Aravis device id, e.g. Fake_1; arv-tool-0.8 lists them)");
-  if (width_px < 0 || height_px < 0) return bad("width_px/height_px must be >= 0 (0 = camera's own)");
-  if (offset_x_px < 0 || offset_y_px < 0) return bad("offset_x_px/offset_y_px must be >= 0");
-  if (exposure_us < 0) return bad("exposure_us must be >= 0 (0 = camera's own), got " + Num(exposure_us));
-  if (frame_rate_hz < 0) return bad("frame_rate_hz must be >= 0 (0 = camera's own), got " + Num(frame_rate_hz));
-  if (num_buffers < 2) return bad("num_buffers must be >= 2, got " + std::to_string(num_buffers));
-  if (queue_frames < 1) return bad("queue_frames must be >= 1, got " + std::to_string(queue_frames));
-  if (frame_timeout_ms < 10) return bad("frame_timeout_ms must be >= 10, got " + std::to_string(frame_timeout_ms));
-  if (failures_before_reconnect < 1) return bad("failures_before_reconnect must be >= 1");
-  if (reconnect_every_ms < 1) return bad("reconnect_every_ms must be >= 1");
-  return true;
-}
-
 int64_t ClockMapper::Map(int64_t camera_ns, int64_t arrival_ns) {
   const int64_t d = arrival_ns - camera_ns;
   if (!have_ || camera_ns < last_camera_ns_) {  // first frame, or the camera clock was reset
@@ -114,6 +96,10 @@ GenicamCamera::GenicamCamera(const GenicamOptions& options) : options_(options) 
 std::unique_ptr<GenicamCamera> GenicamCamera::Open(const GenicamOptions& options, std::string* why) {
   std::string local;
   if (!why) why = &local;
+  if (options.id.empty()) {
+    *why = "camera <no id>: id is empty (give the Aravis device id, e.g. Fake_1; arv-tool-0.8 lists them)";
+    return nullptr;
+  }
   if (!options.Check(why)) return nullptr;
   std::unique_ptr<GenicamCamera> cam(new GenicamCamera(options));
   if (!cam->OpenDevice(why)) return nullptr;

@@ -31,28 +31,9 @@
 #include <thread>
 #include <vector>
 
+#include "ptm/camera/genicam_options.h"
+
 namespace ptm::camera {
-
-struct GenicamOptions {
-  std::string id;                  // Aravis device id: "Fake_1", "Aravis-Fake-GV01", vendor-serial, IP
-  int width_px = 0;                // ROI width; 0 = the camera's current width
-  int height_px = 0;               // ROI height; 0 = the camera's current height
-  int offset_x_px = 0;             // ROI origin (applied when the camera offers offsets)
-  int offset_y_px = 0;
-  double exposure_us = 0.0;        // exposure time; 0 = leave the camera's setting
-  double gain_db = -1.0;           // gain; < 0 = leave the camera's setting
-  double frame_rate_hz = 0.0;      // free-running rate; 0 = leave (ignored with a trigger)
-  std::string trigger_source;      // "" = free running; "Line0", "Software", ...: FrameStart trigger
-  bool ptp = false;                // enable IEEE 1588 on the camera (error if it has none)
-  int num_buffers = 8;             // buffers queued to Aravis
-  int queue_frames = 4;            // complete frames held for Grab() before the oldest is dropped
-  int frame_timeout_ms = 1000;     // free running: no frame for this long = device lost
-  int failures_before_reconnect = 50;  // consecutive failed buffers = device lost
-  int reconnect_every_ms = 500;    // reopen attempts of a lost device, at most this often
-
-  // False and why (naming the camera id and the field) when an option is out of range.
-  bool Check(std::string* why) const;
-};
 
 // Running estimate of the offset from a camera clock to the host steady clock:
 //   offset_k = min(arrival_k - camera_k, offset_{k-1} + drift * (camera_k - camera_{k-1}))

@@ -88,7 +88,8 @@ TEST(ClockMapper, FollowsASlowCameraClockAndAReset) {
 TEST(GenicamOptions, CheckNamesTheCameraAndTheField) {
   GenicamOptions o;
   std::string why;
-  EXPECT_FALSE(o.Check(&why));
+  EXPECT_TRUE(o.Check(&why)) << why;  // no id: valid options, but nothing to open
+  EXPECT_FALSE(GenicamCamera::Open(o, &why));
   EXPECT_NE(why.find("id is empty"), std::string::npos) << why;
   o.id = "cam7";
   o.exposure_us = -1;
