@@ -166,12 +166,15 @@ bool HeadLink::latch_requested() const {
 }
 
 void HeadLink::FinishLatch(LatchResult r) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  ++(r.outcome == LatchOutcome::kOk       ? num_latched_
-     : r.outcome == LatchOutcome::kMissed ? num_latch_missed_
-                                          : num_latch_failed_);
-  latch_results_.push_back(r);
-  while (latch_results_.size() > 32) latch_results_.pop_front();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++(r.outcome == LatchOutcome::kOk       ? num_latched_
+       : r.outcome == LatchOutcome::kMissed ? num_latch_missed_
+                                            : num_latch_failed_);
+    latch_results_.push_back(r);
+    while (latch_results_.size() > 32) latch_results_.pop_front();
+  }
+  if (latch_done_) latch_done_();
 }
 
 void HeadLink::ServiceLatch(int64_t now_ns) {

@@ -164,6 +164,9 @@ class HeadLink {
   void ServiceLatch(int64_t now_ns);
   // Frame `frame_index`'s outcome (kPending while not serviced; kMissed once forgotten).
   LatchResult LatchFor(int64_t frame_index) const;
+  // Called (on the thread that finished it, no lock held) whenever an outcome is in. Set before
+  // the link is polled.
+  void SetLatchCallback(std::function<void()> done) { latch_done_ = std::move(done); }
   int64_t num_latched() const;       // frames whose latch matched
   int64_t num_latch_missed() const;  // ... that did not (not stored, off the count, overwritten)
   int64_t num_latch_failed() const;  // ... whose read failed or never came
@@ -221,6 +224,7 @@ class HeadLink {
 
   void ResetClocks();
   void FinishLatch(LatchResult r);
+  std::function<void()> latch_done_;
   // Latch matching, the polling thread only (header comment); per axis.
   bool latch_active_ = false;
   int64_t latch_count_span_ = 0;

@@ -38,6 +38,25 @@ ModbusHeads::ModbusHeads(std::vector<std::string> ids, std::vector<hw::DriverOpt
   std::vector<hw::HeadLink*> raw;
   for (auto& l : links_) raw.push_back(l.get());
   poller_ = std::make_unique<hw::HeadPoller>(raw, options.poll_rate_hz);
+  WireLatchCallbacks();
+}
+
+void ModbusHeads::WireLatchCallbacks() {
+  for (auto& l : links_) {
+    l->SetLatchCallback([this] {
+      {
+        std::lock_guard<std::mutex> lock(latch_mu_);
+        ++latch_seq_;
+      }
+      latch_cv_.notify_all();
+    });
+  }
+}
+
+void ModbusHeads::WaitForLatch(int64_t timeout_ns) {
+  std::unique_lock<std::mutex> lock(latch_mu_);
+  const uint64_t seq = latch_seq_;
+  latch_cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [&] { return latch_seq_ != seq; });
 }
 
 std::unique_ptr<ModbusHeads> ModbusHeads::Simulated(std::vector<std::string> ids,
@@ -81,6 +100,7 @@ std::unique_ptr<ModbusHeads> ModbusHeads::Simulated(std::vector<std::string> ids
   std::vector<hw::HeadLink*> raw;
   for (auto& l : h->links_) raw.push_back(l.get());
   h->poller_ = std::make_unique<hw::HeadPoller>(raw, options.poll_rate_hz);
+  h->WireLatchCallbacks();
   return h;
 }
 

@@ -14,6 +14,7 @@
 // and the image's readout instead of following them.
 #pragma once
 
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -70,6 +71,7 @@ class ModbusHeads : public HeadSystem {
   bool Latches(int c) const override { return links_.at(c)->latch_active(); }
   void RequestLatch(int64_t frame_index, int64_t exposure_ns, int64_t period_ns) override;
   LatchedPose Latched(int c, int64_t frame_index, double* pan_rad, double* tilt_rad) override;
+  void WaitForLatch(int64_t timeout_ns) override;
   // Simulated drivers only: frame `frame_index`'s trigger at steady-clock t_ns fires every
   // driver's latch input (hw::SimDriverServer::FireLatchInput), then RequestLatch.
   void Strobe(int64_t frame_index, int64_t t_ns, int64_t period_ns);
@@ -98,6 +100,11 @@ class ModbusHeads : public HeadSystem {
   // Its one thread per link: a driver that stops answering blocks only its own polls.
   std::unique_ptr<hw::HeadPoller> poller_;
   std::vector<int64_t> drained_until_;
+  // Latch outcomes in (HeadLink::SetLatchCallback), for WaitForLatch.
+  std::mutex latch_mu_;
+  std::condition_variable latch_cv_;
+  uint64_t latch_seq_ = 0;
+  void WireLatchCallbacks();
   std::mutex mu_;
   bool shut_down_ = false;
 };

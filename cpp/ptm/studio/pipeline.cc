@@ -319,7 +319,7 @@ void Studio::Process(Work& w, Output* out) {
       waiting[i] = waiting.back();
       waiting.pop_back();
     }
-    if (!waiting.empty()) std::this_thread::sleep_for(std::chrono::nanoseconds(kWaitPollNs));
+    if (!waiting.empty()) heads_->WaitForLatch(kWaitPollNs);  // woken early by a latch read
   }
   for (int c = 0; c < num_cams; ++c) {
     CameraRecord& cr = rec.cameras[c];

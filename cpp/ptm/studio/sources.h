@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -95,6 +96,10 @@ class HeadSystem {
   // Head c's latched angles for that frame (kPending until read).
   virtual LatchedPose Latched(int c, int64_t frame_index, double* pan_rad, double* tilt_rad) {
     return LatchedPose::kMissed;
+  }
+  // Sleeps up to timeout_ns, less if a latch read comes in meanwhile (the pipeline's wait).
+  virtual void WaitForLatch(int64_t timeout_ns) {
+    std::this_thread::sleep_for(std::chrono::nanoseconds(timeout_ns));
   }
   virtual int64_t fault_count() const { return 0; }
   // Hold position, then disable.
