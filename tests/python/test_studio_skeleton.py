@@ -58,8 +58,12 @@ def test_qtm_rt_receives_the_studio_skeleton(tmp_path):
             xml = await conn.get_parameters(parameters=["skeleton"])
             packets = []
             await conn.stream_frames(components=["skeleton:global"], on_packet=packets.append)
-            until = time.monotonic() + 60  # counts, not time
-            while len(packets) < 201 and time.monotonic() < until:
+            # Counts, not time: 200 frames, 100 of them past frame 400 (the walking take's first
+            # 1.1 s has no pelvis markers, so no found root part to compare with).
+            until = time.monotonic() + 90
+            while time.monotonic() < until and (
+                len(packets) < 201 or sum(p.framenumber >= 400 for p in packets) < 100
+            ):
                 await asyncio.sleep(0.1)
             await conn.stream_frames_stop()
         finally:
@@ -112,7 +116,7 @@ def test_qtm_rt_receives_the_studio_skeleton(tmp_path):
             assert (want.inv() * got).magnitude() < 1e-5
             checked_root += 1
     assert finite > 0.5 * len(packets) * len(names)
-    assert checked_root > 20  # the walking take starts with the pelvis markers partly missing
+    assert checked_root > 20
 
     assert re.search(r"skeleton \(labeled->joint angles\)\s+[\d.]+ us", report), report
     row = r"^\s{4}(\w+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+) /\s+([\d.]+)\s+(\d+) \|"
