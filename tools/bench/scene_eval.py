@@ -9,7 +9,8 @@ turning; as many random markers as the cell has (n - 6 m, new every frame, >= 30
 everything), 0.2 mm noise, 100 Hz, points shuffled. Labeled as one stream with the temporal
 prior. A subject's identity is the object it labels first; ``correct`` counts labels of the
 right marker of that object, among the objects' points; ``swaps`` the frames where a subject's
-labels go to another object (goal 0); ``ratio`` the cost per frame against one object.
+labels go to another object (goal 0); ``us/frame`` the median C++ time, ``ratio`` that against one
+object.
 
 Table B, two real takes played together: each take's model fitted on its fit blocks
 (label_accuracy.py's protocol: alternate 1 s blocks, 10 % dropout, 2 ghosts per take, 0.5 mm
@@ -115,7 +116,8 @@ def label_stream(scene, frames: np.ndarray, prior: bool = True, threads: int = 1
     t0 = time.perf_counter()
     rs = lab.label_batch(frames)
     wall = time.perf_counter() - t0
-    return np.array([r.assignment for r in rs]), float(np.mean([r.time_us for r in rs])), wall
+    # The median: a busy machine's single slow frames would rule a mean of a few microseconds.
+    return np.array([r.assignment for r in rs]), float(np.median([r.time_us for r in rs])), wall
 
 
 def table_a(frames: int, seed: int, cells, max_objects: int = 6):
