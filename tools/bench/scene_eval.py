@@ -4,8 +4,8 @@
 Table A, the paper's Table 1 objects over time: 1..6 congruent rigid polyhedra (the cell's shape:
 ``make_table1_case(m, n)``, tolerance 2 mm) as identical subjects ``obj1``..``objN``, each on a
 straight path through the volume's centre at its own angle (paths cross in plan; heights 300 mm
-apart, so objects pass within a few cm of each other), swinging at 0.5-0.8 Hz (up to 2.2 m/s) and
-turning; as many random markers as the cell has (n - 6 m, new every frame, >= 30 mm from
+apart: with six objects their closest markers come 27-32 mm apart), swinging at 0.5-0.8 Hz (up
+to 2.2 m/s) and turning; as many random markers as the cell has (n - 6 m, new every frame, >= 30 mm from
 everything), 0.2 mm noise, 100 Hz, points shuffled. Labeled as one stream with the temporal
 prior. A subject's identity is the object it labels first; ``correct`` counts labels of the
 right marker of that object, among the objects' points; ``swaps`` the frames where a subject's
