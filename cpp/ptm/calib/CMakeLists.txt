@@ -3,7 +3,9 @@ find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 
 ptm_add_library(calib
-  SRCS pan_tilt_calibration.cc sweep_simulator.cc wand_calibration.cc wand_simulator.cc
+  SRCS pan_tilt_calibration.cc sweep_simulator.cc wand_adjustment.cc wand_bump_check.cc
+       wand_calibration.cc wand_detection.cc wand_floor_frame.cc wand_initial_poses.cc
+       wand_simulator.cc
   DEPS ptm_geometry Ceres::ceres
   PRIVATE_DEPS ${OpenCV_LIBS})
 target_include_directories(ptm_calib SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

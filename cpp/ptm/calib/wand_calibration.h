@@ -35,6 +35,11 @@
 // re-estimated from them (resection, intrinsics held); the image displacement between the saved
 // and re-estimated pose over the wave's markers names a moved camera. Moved cameras are removed
 // from the triangulation and the check repeated, so one moved camera does not taint the others.
+//
+// Files: one per step, each serving the fixed cameras and the pan-tilt heads alike
+// (wand_calibration_internal.h): wand_detection.cc (1), wand_initial_poses.cc (2, and
+// TriangulatePoint), wand_adjustment.cc (3 and the quality), wand_floor_frame.cc (4),
+// wand_bump_check.cc; wand_calibration.cc puts the two calibrations together.
 #pragma once
 
 #include <functional>
