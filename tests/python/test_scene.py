@@ -82,8 +82,6 @@ def test_congruent_objects_are_labeled_whole_in_every_frame(objects):
         assert len(pairs) == objects and len({p[1] for p in pairs}) == objects
 
 
-@pytest.mark.xfail(strict=True, reason="symmetry breaking orders tracked congruent parts by their points: "
-                                       "a tracked subject is dropped or swapped (docs/labeling.md, Several subjects)")
 @pytest.mark.parametrize("objects", [2, 6])
 def test_congruent_objects_keep_their_names_over_time(objects):
     # Along a stream the prior keeps each identical subject on its object, passing within cm of

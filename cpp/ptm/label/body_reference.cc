@@ -95,8 +95,16 @@ int NumChunks(int64_t n, const ParallelRun& parallel) {
   return static_cast<int>(std::max<int64_t>(1, std::min(8 * workers, n / kParallelCombinations)));
 }
 
-// Interchangeable parts (symmetry_class) take candidates in increasing key order, as in
-// SolveBody: their permutations are one labeling.
+// Whether two parts have the same candidates in this frame (by their keys).
+bool SameKeys(const CandidateSet& a, const CandidateSet& b) {
+  if (a.size() != b.size()) return false;
+  for (int c = 0; c < a.size(); ++c)
+    if (Key(a, c) != Key(b, c)) return false;
+  return true;
+}
+
+// Interchangeable parts (symmetry_class) with the same candidates take them in increasing key
+// order, as in SolveBody: their permutations are one labeling.
 bool KeysOrdered(const CompiledBody& body, const std::vector<CandidateSet>& sets, const std::vector<int>& combo) {
   const int np = static_cast<int>(body.parts.size());
   for (int p = 0; p < np; ++p) {
@@ -105,6 +113,7 @@ bool KeysOrdered(const CompiledBody& body, const std::vector<CandidateSet>& sets
     const int kp = combo[p] >= 0 ? Key(sets[p], combo[p]) : kAbsent;
     for (int r = q; r < p; ++r) {
       if (r != q && body.symmetry_class[r] != q) continue;
+      if (!SameKeys(sets[r], sets[p])) continue;
       if ((combo[r] >= 0 ? Key(sets[r], combo[r]) : kAbsent) > kp) return false;
     }
   }

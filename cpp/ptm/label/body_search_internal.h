@@ -393,9 +393,15 @@ struct Dfs {
     for (int p = 0; p < np; ++p) {
       if (!has_symmetry[p]) continue;
       for (int c = 0; c < sets[p].size(); ++c) keys[p].push_back(Key(sets[p], c));
+    }
+    // Only peers with the same candidates are interchangeable in this frame: a part the prior
+    // pruned to its tracked candidate is not, and ordering it would drop or swap it.
+    for (int p = 0; p < np; ++p) {
+      if (!has_symmetry[p]) continue;
       const int cls = body.symmetry_class[p] >= 0 ? body.symmetry_class[p] : p;
       for (int q = 0; q < np; ++q)
-        if (q != p && (body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q) == cls) peers[p].push_back(q);
+        if (q != p && (body.symmetry_class[q] >= 0 ? body.symmetry_class[q] : q) == cls && keys[q] == keys[p])
+          peers[p].push_back(q);
     }
     for (int p = 0; p < np; ++p) {
       if (!has_symmetry[p] || ws->depth_of[p] < 0) continue;
