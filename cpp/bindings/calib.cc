@@ -23,6 +23,16 @@ namespace {
 using VecX = Eigen::VectorXd;
 using VecXi = Eigen::Matrix<int64_t, Eigen::Dynamic, 1>;
 
+// (ok, why) of a Check() or IsValid() for Python: .def("check", OkWhy(&Options::Check)).
+template <typename T>
+auto OkWhy(bool (T::*check)(std::string*) const) {
+  return [check](const T& t) {
+    std::string why;
+    const bool ok = (t.*check)(&why);
+    return py::make_tuple(ok, why);
+  };
+}
+
 std::vector<PanTiltObservation> ToObservations(const VecX& pan, const VecX& tilt,
                                                const VecXi& marker_ids, const PointsX2& pixels,
                                                const std::optional<VecXi>& timestamps_ns) {
@@ -96,6 +106,52 @@ WandModel MakeWand(const std::vector<double>& offsets) {
   return w;
 }
 
+// The fields both wand summaries have (fixed cameras and pan-tilt heads); the caller adds its own.
+template <typename S>
+py::class_<S> BindWandSummary(py::module_& m, const char* name) {
+  return py::class_<S>(m, name)
+      .def_readonly("status", &S::status)
+      .def_readonly("message", &S::message)
+      .def_readonly("cameras", &S::cameras)
+      .def_readonly("quality", &S::quality)
+      .def_readonly("reference_camera", &S::reference_camera)
+      .def_readonly("num_frames", &S::num_frames)
+      .def_readonly("iterations", &S::iterations)
+      .def_readonly("solve_time_s", &S::solve_time_s)
+      .def_readonly("rms_px", &S::rms_px)
+      .def_readonly("cost_per_iteration", &S::cost_per_iteration)
+      .def_readonly("first_fine_iteration", &S::first_fine_iteration)
+      .def_readonly("length_frames", &S::length_frames)
+      .def_readonly("length_error_mm", &S::length_error_mm)
+      .def_readonly("length_error_mean_mm", &S::length_error_mean_mm)
+      .def_readonly("length_error_p95_mm", &S::length_error_p95_mm);
+}
+
+// options->progress calls `progress(stage, iteration, cost)` under the GIL (None: no progress).
+void SetProgress(const py::object& progress, WandCalibrationOptions* options) {
+  if (progress.is_none()) return;
+  py::function f = progress;
+  options->progress = [f](int stage, int iteration, double cost) {
+    py::gil_scoped_acquire gil;
+    try {
+      f(stage, iteration, cost);
+    } catch (const py::error_already_set&) {
+      // A failing progress display must not abort the solve.
+    }
+  };
+}
+
+// The cameras (FixedCamera or pan-tilt Camera) re-expressed in the world given world_from_calib.
+template <typename Cam>
+std::vector<Cam> InWorldFrame(const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                              std::vector<Cam> cameras) {
+  Rigidd w;
+  w.R = R;
+  w.t = t;
+  ApplyWorldFrame(w, &cameras);
+  return cameras;
+}
+
 void BindWandCalib(py::module_& m) {
   py::class_<WandModel>(m, "WandModel")
       .def(py::init(&MakeWand), py::arg("offsets_mm"),
@@ -133,11 +189,7 @@ void BindWandCalib(py::module_& m) {
       PTM_RW(estimate_focal_and_center) PTM_RW(estimate_radial_distortion)
       PTM_RW(estimate_tangential_distortion) PTM_RW(max_num_iterations)
       PTM_RW(function_tolerance) PTM_RW(num_threads) PTM_RW(suspect_rms_factor)
-      .def("check", [](const WandCalibrationOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+      .def("check", OkWhy(&WandCalibrationOptions::Check));
 #undef PTM_RW
 
   py::class_<WandCameraQuality>(m, "WandCameraQuality")
@@ -151,30 +203,11 @@ void BindWandCalib(py::module_& m) {
       .def_readonly("why_suspect", &WandCameraQuality::why_suspect);
 
   using W = WandCalibrationSummary;
-  py::class_<W>(m, "WandCalibrationSummary")
-      .def_readonly("status", &W::status)
-      .def_readonly("message", &W::message)
-      .def_readonly("cameras", &W::cameras)
-      .def_readonly("quality", &W::quality)
-      .def_readonly("reference_camera", &W::reference_camera)
-      .def_readonly("num_frames", &W::num_frames)
-      .def_readonly("iterations", &W::iterations)
+  BindWandSummary<W>(m, "WandCalibrationSummary")
       .def_readonly("init_time_s", &W::init_time_s)
-      .def_readonly("solve_time_s", &W::solve_time_s)
-      .def_readonly("rms_px", &W::rms_px)
-      .def_readonly("cost_per_iteration", &W::cost_per_iteration)
-      .def_readonly("first_fine_iteration", &W::first_fine_iteration)
-      .def_readonly("length_frames", &W::length_frames)
-      .def_readonly("length_error_mm", &W::length_error_mm)
-      .def_readonly("length_error_mean_mm", &W::length_error_mean_mm)
-      .def_readonly("length_error_p95_mm", &W::length_error_p95_mm)
       .def_readonly("wand_points", &W::wand_points)
       .def_readonly("wand_directions", &W::wand_directions)
-      .def("is_valid", [](const W& s) {
-        std::string why;
-        const bool ok = s.IsValid(&why);
-        return py::make_tuple(ok, why);
-      });
+      .def("is_valid", OkWhy(&W::IsValid));
 
   py::class_<FloorAlignment>(m, "FloorAlignment")
       .def_readonly("ok", &FloorAlignment::ok)
@@ -222,17 +255,7 @@ void BindWandCalib(py::module_& m) {
          const VecXi& cameras, const PointsX2& pixels, WandCalibrationOptions options,
          const py::object& progress) {
         const auto sightings = ToSightings(frames, cameras, pixels, wand.num_markers());
-        if (!progress.is_none()) {
-          py::function f = progress;
-          options.progress = [f](int stage, int iteration, double cost) {
-            py::gil_scoped_acquire gil;
-            try {
-              f(stage, iteration, cost);
-            } catch (const py::error_already_set&) {
-              // A failing progress display must not abort the solve.
-            }
-          };
-        }
+        SetProgress(progress, &options);
         py::gil_scoped_release release;
         return CalibrateWand(initial, wand, sightings, options);
       },
@@ -253,17 +276,9 @@ void BindWandCalib(py::module_& m) {
         py::arg("max_rms_mm") = 5.0,
         "Matches triangulated floor-frame markers to the model; world_from_calib as rotation, "
         "translation.");
-  m.def(
-      "apply_world_frame",
-      [](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, std::vector<FixedCamera> cameras) {
-        Rigidd w;
-        w.R = R;
-        w.t = t;
-        ApplyWorldFrame(w, &cameras);
-        return cameras;
-      },
-      py::arg("rotation"), py::arg("translation"), py::arg("cameras"),
-      "The cameras re-expressed in the world given world_from_calib.");
+  m.def("apply_world_frame", &InWorldFrame<FixedCamera>, py::arg("rotation"), py::arg("translation"),
+        py::arg("cameras"),
+        "The cameras re-expressed in the world given world_from_calib.");
   m.def(
       "check_bump",
       [](const std::vector<FixedCamera>& saved, const WandModel& wand, const VecXi& frames,
@@ -280,23 +295,7 @@ void BindWandCalib(py::module_& m) {
       py::arg("max_displacement_px") = 0.2, py::arg("min_sightings") = 10,
       "Compares a new wave with the saved calibration; names the cameras that moved.");
 
-  using P = PanTiltWandSummary;
-  py::class_<P>(m, "PanTiltWandSummary")
-      .def_readonly("status", &P::status)
-      .def_readonly("message", &P::message)
-      .def_readonly("cameras", &P::cameras)
-      .def_readonly("quality", &P::quality)
-      .def_readonly("reference_camera", &P::reference_camera)
-      .def_readonly("num_frames", &P::num_frames)
-      .def_readonly("iterations", &P::iterations)
-      .def_readonly("solve_time_s", &P::solve_time_s)
-      .def_readonly("rms_px", &P::rms_px)
-      .def_readonly("cost_per_iteration", &P::cost_per_iteration)
-      .def_readonly("first_fine_iteration", &P::first_fine_iteration)
-      .def_readonly("length_frames", &P::length_frames)
-      .def_readonly("length_error_mm", &P::length_error_mm)
-      .def_readonly("length_error_mean_mm", &P::length_error_mean_mm)
-      .def_readonly("length_error_p95_mm", &P::length_error_p95_mm);
+  BindWandSummary<PanTiltWandSummary>(m, "PanTiltWandSummary");
   m.def(
       "calibrate_wand_pan_tilt",
       [](const std::vector<Camera>& initial, const WandModel& wand, const VecXi& frames,
@@ -313,16 +312,7 @@ void BindWandCalib(py::module_& m) {
           sightings[i].pan_rad = pan[static_cast<Eigen::Index>(i)];
           sightings[i].tilt_rad = tilt[static_cast<Eigen::Index>(i)];
         }
-        if (!progress.is_none()) {
-          py::function f = progress;
-          options.progress = [f](int stage, int iteration, double cost) {
-            py::gil_scoped_acquire gil;
-            try {
-              f(stage, iteration, cost);
-            } catch (const py::error_already_set&) {
-            }
-          };
-        }
+        SetProgress(progress, &options);
         py::gil_scoped_release release;
         return CalibrateWandPanTilt(initial, wand, sightings, options);
       },
@@ -331,17 +321,9 @@ void BindWandCalib(py::module_& m) {
       py::arg("options") = WandCalibrationOptions(), py::arg("progress") = py::none(),
       "Wand calibration of pan-tilt cameras moving during the wave: intrinsics and DH heads, the "
       "encoder angles (pan, tilt) of each sighting entering the chain.");
-  m.def(
-      "apply_world_frame_heads",
-      [](const Eigen::Matrix3d& R, const Eigen::Vector3d& t, std::vector<Camera> cameras) {
-        Rigidd w;
-        w.R = R;
-        w.t = t;
-        ApplyWorldFrame(w, &cameras);
-        return cameras;
-      },
-      py::arg("rotation"), py::arg("translation"), py::arg("cameras"),
-      "The pan-tilt cameras with world_from_base <- world_from_calib * world_from_base.");
+  m.def("apply_world_frame_heads", &InWorldFrame<Camera>, py::arg("rotation"), py::arg("translation"),
+        py::arg("cameras"),
+        "The pan-tilt cameras with world_from_base <- world_from_calib * world_from_base.");
   m.def(
       "simulate_wand_scene",
       [](int num_cameras, int num_frames, double noise_px, uint64_t seed) {
@@ -412,11 +394,7 @@ void BindCalib(py::module_& m) {
       PTM_RW(gradient_tolerance) PTM_RW(compute_covariance) PTM_RW(min_relative_singular_value)
       PTM_RW(max_sigma_rad) PTM_RW(max_sigma_mm) PTM_RW(max_sigma_alpha_px)
       PTM_RW(max_alpha_change_fraction) PTM_RW(num_threads) PTM_RW(share_orientation_poses)
-      .def("check", [](const PanTiltCalibrationOptions& o) {
-        std::string why;
-        const bool ok = o.Check(&why);
-        return py::make_tuple(ok, why);
-      });
+      .def("check", OkWhy(&PanTiltCalibrationOptions::Check));
 #undef PTM_RW
 
   py::class_<JointCalibrationOptions>(m, "JointCalibrationOptions")
@@ -467,12 +445,7 @@ void BindCalib(py::module_& m) {
                                for (size_t i = 0; i < s.inlier.size(); ++i) v[i] = s.inlier[i];
                                return v;
                              })
-      .def("is_valid",
-           [](const S& s) {
-             std::string why;
-             const bool ok = s.IsValid(&why);
-             return py::make_tuple(ok, why);
-           })
+      .def("is_valid", OkWhy(&S::IsValid))
       .def("to_camera", &S::ToCamera);
 
   using J = JointCalibrationSummary;
@@ -485,11 +458,7 @@ void BindCalib(py::module_& m) {
       .def_readonly("iterations", &J::iterations)
       .def_readonly("solve_time_s", &J::solve_time_s)
       .def_readonly("rms_px", &J::rms_px)
-      .def("is_valid", [](const J& s) {
-        std::string why;
-        const bool ok = s.IsValid(&why);
-        return py::make_tuple(ok, why);
-      });
+      .def("is_valid", OkWhy(&J::IsValid));
 
   auto single = [](bool sequential) {
     return [sequential](const Camera& initial, const CalibrationFrame& frame, const VecX& pan,
