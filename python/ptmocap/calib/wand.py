@@ -20,6 +20,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
@@ -199,18 +200,47 @@ def calibrate_wand(
             "wand calibration: the wand was not found in any camera's "
             "centroids (wrong --wand spacing, or not in view?)"
         )
-    s = _core.calibrate_wand(
-        list(initial),
-        wand,
-        sightings.frames,
-        sightings.cameras,
-        sightings.flat_pixels(),
-        options or _core.WandCalibrationOptions(),
-        progress,
+    s = _solved(
+        _core.calibrate_wand(
+            list(initial),
+            wand,
+            sightings.frames,
+            sightings.cameras,
+            sightings.flat_pixels(),
+            options or _core.WandCalibrationOptions(),
+            progress,
+        )
     )
+    return WandCalibration(s, list(s.cameras), wand, sightings)
+
+
+_Summary = TypeVar("_Summary", _core.WandCalibrationSummary, _core.PanTiltWandSummary)
+
+
+def _solved(s: _Summary) -> _Summary:
+    """The summary of a solve that succeeded; CalibrationError (one line, the solver's reason)
+    otherwise."""
     if s.status != _core.CalibStatus.SUCCESS:
         raise CalibrationError(f"wand calibration: {s.status.name}: {s.message}")
-    return WandCalibration(s, list(s.cameras), wand, sightings)
+    return s
+
+
+def _align_floor(
+    cameras: Sequence[_core.FixedCamera],
+    centroids: Sequence[np.ndarray],
+    floor_model_mm: np.ndarray,
+    max_px: float,
+    max_rms_mm: float,
+) -> tuple[_core.FloorAlignment, np.ndarray]:
+    """The floor frame triangulated with ``cameras`` and fitted to its model: the alignment and
+    the triangulated markers (P, 3) mm; CalibrationError when it does not fit."""
+    pts = _core.triangulate_static_markers(
+        list(cameras), [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in centroids], max_px
+    )
+    a = _core.align_floor_frame(np.asarray(floor_model_mm, dtype=np.float64), pts, max_rms_mm)
+    if not a.ok:
+        raise CalibrationError(a.message)
+    return a, pts
 
 
 def set_world_from_floor(
@@ -223,12 +253,7 @@ def set_world_from_floor(
     """Triangulates the floor frame from one view per camera (``centroids[i]`` (P_i, 2) of
     camera i, unordered) and moves the cameras into its world: origin at the corner, x along
     the first arm, z up."""
-    pts = _core.triangulate_static_markers(
-        cal.cameras, [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in centroids], max_px
-    )
-    a = _core.align_floor_frame(np.asarray(floor_model_mm, dtype=np.float64), pts, max_rms_mm)
-    if not a.ok:
-        raise CalibrationError(a.message)
+    a, pts = _align_floor(cal.cameras, centroids, floor_model_mm, max_px, max_rms_mm)
     cal.cameras = _core.apply_world_frame(a.rotation, a.translation, cal.cameras)
     cal.floor = a
     cal.floor_points_mm = pts
@@ -263,19 +288,19 @@ def calibrate_wand_pan_tilt(
             f"wand calibration of pan-tilt heads: {bad or len(sightings)} sightings have no "
             "head angles (give pan_rad / tilt_rad or encoder samples in the centroid file)"
         )
-    s = _core.calibrate_wand_pan_tilt(
-        list(initial),
-        wand,
-        sightings.frames,
-        sightings.cameras,
-        sightings.flat_pixels(),
-        np.ascontiguousarray(pt[:, 0]),
-        np.ascontiguousarray(pt[:, 1]),
-        options or _core.WandCalibrationOptions(),
-        progress,
+    s = _solved(
+        _core.calibrate_wand_pan_tilt(
+            list(initial),
+            wand,
+            sightings.frames,
+            sightings.cameras,
+            sightings.flat_pixels(),
+            np.ascontiguousarray(pt[:, 0]),
+            np.ascontiguousarray(pt[:, 1]),
+            options or _core.WandCalibrationOptions(),
+            progress,
+        )
     )
-    if s.status != _core.CalibStatus.SUCCESS:
-        raise CalibrationError(f"wand calibration: {s.status.name}: {s.message}")
     return PanTiltWandCalibration(s, list(s.cameras), wand, sightings)
 
 
@@ -293,12 +318,7 @@ def set_world_from_floor_heads(
     for cam, (p, t) in zip(cal.cameras, np.asarray(angles, dtype=np.float64).reshape(-1, 2)):
         R, tr = cam.head.cam_from_world(float(p), float(t))
         fixed.append(_core.FixedCamera(cam.id, cam.intrinsics, np.asarray(R), np.asarray(tr)))
-    pts = _core.triangulate_static_markers(
-        fixed, [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in centroids], max_px
-    )
-    a = _core.align_floor_frame(np.asarray(floor_model_mm, dtype=np.float64), pts, max_rms_mm)
-    if not a.ok:
-        raise CalibrationError(a.message)
+    a, _ = _align_floor(fixed, centroids, floor_model_mm, max_px, max_rms_mm)
     cal.cameras = _core.apply_world_frame_heads(a.rotation, a.translation, cal.cameras)
     cal.floor = a
 
