@@ -104,6 +104,17 @@ def test_two_real_subjects_as_one_stream():
     assert m["swaps"] <= 1, m
 
 
+def test_two_subjects_of_one_model_are_labeled_and_keep_their_names():
+    # walking2 twice (the second turned and 1 m beside the first's path): one frame cannot tell the
+    # two apart, so the first labeled frame names them and the prior keeps the names (measured
+    # over these 200 frames: 6 wrong of 4947 labels, 0 swaps; before, the exchanged rival left
+    # every point unlabeled).
+    m, per = scene_eval.two_takes("opensim-core_walking2.c3d", "opensim-core_walking2.c3d", 200, 0, 1000.0, 90.0)
+    for name, (findable, ok) in per.items():
+        assert ok >= 0.8 * findable, (name, findable, ok)
+    assert m["wrong"] <= 0.002 * m["labeled"] and m["swaps"] == 0, m
+
+
 def _run(*args):
     return subprocess.run([sys.executable, "-m", "ptmocap", *args], capture_output=True, text=True, cwd=ROOT)
 

@@ -188,11 +188,21 @@ def two_takes(take_a: str, take_b: str, frames: int, seed: int, offset_mm: float
     rs = lab.label_batch(pts)
     a = np.array([r.assignment for r in rs])
     us = float(np.mean([r.time_us for r in rs]))
-    c = identity_counts(scene, a, ts, tm, stream_starts=range(0, f, la.RUN))
+    # Two copies of one take are identical subjects: which is which is the labeler's choice in
+    # each stream's first labeled frame, then kept.
+    twins = take_a == take_b
+    c = identity_counts(scene, a, ts, tm, interchangeable=twins, stream_starts=range(0, f, la.RUN))
     # Findable per subject, as label_accuracy: markers of parts with >= 3 visible markers.
     per = {}
     sub = scene.subject_of(a)
     loc = scene.local_marker(a)
+    if twins:  # each stream's subjects renamed to the true subject they label most
+        for s0 in range(0, f, la.RUN):
+            block = sub[s0:s0 + la.RUN]
+            votes = [np.bincount(ts[s0:s0 + la.RUN][(block == k) & (ts[s0:s0 + la.RUN] >= 0)], minlength=2)
+                     for k in range(2)]
+            if votes[0][1] + votes[1][0] > votes[0][0] + votes[1][1]:
+                sub[s0:s0 + la.RUN] = np.where(block >= 0, 1 - block, block)
     for k, (seg, model, _fr, _truth) in enumerate(preps):
         part_local = [[model.marker_names.index(m) for m in ms] for ms in seg.parts.values()]
         findable = ok = 0

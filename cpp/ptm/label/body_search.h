@@ -56,6 +56,9 @@ struct BodyWorkspace {
     double old_term;
   };
   std::vector<Kill> trail;
+  // Whether identical subjects may be exchanged (CompiledBody::subject_swaps): only while no
+  // earlier frame tells them apart, i.e. the prior found none of their parts.
+  bool subjects_interchangeable = false;
 };
 
 // near_margin >= 0 also keeps the solutions within that margin of the best (BodyChoice::near):

@@ -323,6 +323,32 @@ inline void MarkDifferent(const CompiledBody& body, const std::vector<CandidateS
                    const BodyWorkspace& ws, std::vector<std::vector<char>>* ambiguous,
                    const PartialEvidence* evidence = nullptr, int num_points = 0) {
   const int np = static_cast<int>(body.parts.size());
+  // The solution is compared with the chosen one as it is, or with two identical subjects
+  // exchanged (CompiledBody::subject_swaps), whichever differs at fewer vertices.
+  const std::vector<int>* swap = nullptr;
+  if (!body.subject_swaps.empty() && ws.subjects_interchangeable) {
+    auto differences = [&](const std::vector<int>* s) {
+      int n = 0;
+      for (int p = 0; p < np; ++p) {
+        if (choice.chosen[p] < 0) continue;
+        const int* map = sets[p].mapping(choice.chosen[p]);
+        for (int v = 0; v < body.parts[p].num_markers; ++v) {
+          if (map[v] < 0) continue;
+          const int label = ws.point_count[map[v]] > 0 ? ws.point_marker[map[v]] : -1;
+          n += (label < 0 ? -1 : s ? (*s)[label] : label) != body.part_markers[p][v];
+        }
+      }
+      return n;
+    };
+    int fewest = differences(nullptr);
+    for (const std::vector<int>& s : body.subject_swaps) {
+      const int n = fewest > 0 ? differences(&s) : fewest;
+      if (n < fewest) {
+        fewest = n;
+        swap = &s;
+      }
+    }
+  }
   std::vector<signed char> weak;
   for (int p = 0; p < np; ++p) {
     const int c = choice.chosen[p];
@@ -334,7 +360,8 @@ inline void MarkDifferent(const CompiledBody& body, const std::vector<CandidateS
     for (int v = 0; v < body.parts[p].num_markers; ++v) {
       const int pt = map[v];
       if (pt < 0 || (*ambiguous)[p][v]) continue;
-      const int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
+      int label = ws.point_count[pt] > 0 ? ws.point_marker[pt] : -1;
+      if (swap && label >= 0) label = (*swap)[label];
       if (label == body.part_markers[p][v]) continue;
       if (supported && WeakRival(body, sets, pt, ws, *evidence, num_points, need, &weak)) continue;
       (*ambiguous)[p][v] = 1;

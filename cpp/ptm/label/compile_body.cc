@@ -141,6 +141,67 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
       if (same) body.symmetry_class[p] = q;
     }
   }
+  // Identical subjects: the linked groups of >= 2 parts (connected through links, joints or
+  // shared markers), compared part by part in index order.
+  {
+    std::vector<int> group(np, -1);
+    std::vector<std::vector<int>> groups;
+    for (int p = 0; p < np; ++p) {
+      if (group[p] >= 0) continue;
+      std::vector<int> members{p}, stack{p};
+      group[p] = static_cast<int>(groups.size());
+      while (!stack.empty()) {
+        const int a = stack.back();
+        stack.pop_back();
+        for (int b : body.constrained[a])
+          if (group[b] < 0) {
+            group[b] = group[p];
+            members.push_back(b);
+            stack.push_back(b);
+          }
+      }
+      std::sort(members.begin(), members.end());
+      groups.push_back(std::move(members));
+    }
+    auto congruent = [&](const std::vector<int>& ga, const std::vector<int>& gb) {
+      if (ga.size() != gb.size() || ga.size() < 2) return false;
+      std::vector<int> to(np, -1);
+      for (size_t i = 0; i < ga.size(); ++i) to[ga[i]] = gb[i];
+      for (size_t i = 0; i < ga.size(); ++i) {
+        const int p = ga[i], q = gb[i];
+        if (!identical(p, q) || body.links[p].size() != body.links[q].size() ||
+            body.joints[p].size() != body.joints[q].size() || body.shared[p].size() != body.shared[q].size())
+          return false;
+        for (size_t k = 0; k < body.links[p].size(); ++k) {
+          const auto &lp = body.links[p][k], &lq = body.links[q][k];
+          if (to[lp.other_part] != lq.other_part || lp.local != lq.local || lp.other_local != lq.other_local ||
+              lp.min_mm != lq.min_mm || lp.max_mm != lq.max_mm)
+            return false;
+        }
+        for (size_t k = 0; k < body.joints[p].size(); ++k) {
+          const auto &jp = body.joints[p][k], &jq = body.joints[q][k];
+          if (to[jp.other_part] != jq.other_part || (jp.local - jq.local).norm() >= 1e-9 ||
+              (jp.other_local - jq.other_local).norm() >= 1e-9 || jp.tolerance_mm != jq.tolerance_mm)
+            return false;
+        }
+      }
+      return true;
+    };
+    for (size_t a = 0; a < groups.size(); ++a)
+      for (size_t b = a + 1; b < groups.size(); ++b) {
+        if (!congruent(groups[a], groups[b])) continue;
+        std::vector<int> swap(body.num_markers);
+        for (int mk = 0; mk < body.num_markers; ++mk) swap[mk] = mk;
+        for (size_t i = 0; i < groups[a].size(); ++i) {
+          const auto &ma = body.part_markers[groups[a][i]], &mb = body.part_markers[groups[b][i]];
+          for (size_t v = 0; v < ma.size(); ++v) {
+            swap[ma[v]] = mb[v];
+            swap[mb[v]] = ma[v];
+          }
+        }
+        body.subject_swaps.push_back(std::move(swap));
+      }
+  }
   for (const ExtraModel& extra : model.extras) {
     body.extra_marker.push_back(extra.marker);
     std::vector<CompiledBody::ExtraRef> refs;

@@ -45,6 +45,12 @@ struct CompiledBody {
   // tolerance, no links, shared markers or extras), or -1. The search breaks this symmetry by
   // requiring interchangeable parts to take candidates in increasing order of their first point.
   std::vector<int> symmetry_class;
+  // Marker permutations that exchange two identical subjects (linked groups of parts with the
+  // same parts, links and joints in the same order, as a scene of one model used twice has):
+  // subject_swaps[i][m] is the marker that m becomes. Which of two identical subjects is which
+  // is no evidence of a frame's points, so a rival labeling that differs from the chosen one only
+  // by such an exchange is no rival (MarkDifferent).
+  std::vector<std::vector<int>> subject_swaps;
   // Per part: the lowest-index part with an identical rigid model (geometry and tolerances, links
   // not considered), or -1. Identical parts have identical search results, computed once.
   std::vector<int> search_class;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "ptm/label/labeler_test_util.h"
+#include "ptm/label/scene.h"
 
 namespace ptm::label {
 namespace {
@@ -41,6 +42,22 @@ TEST(CompileBody, APinningJointWidensTheRejectRangeOfItsBands) {
       EXPECT_FLOAT_EQ(body.links[1][i].reject_max_mm, l.reject_max_mm);
     }
   }
+}
+
+// Two subjects of one linked model are exchanged by exactly one marker permutation; a subject
+// with a different model (here its knee bent another way) is no twin.
+TEST(CompileBody, TwoSubjectsOfOneModelAreExchangedByOneMarkerPermutation) {
+  const BodyModel one = ThighAndIsoscelesShankWithBands(KneeBentShank());
+  const SceneModel twins = MakeSceneModel({{"alice", one}, {"bob", one}});
+  const CompiledBody body = CompileBody(twins.body, 0);
+  ASSERT_EQ(body.subject_swaps.size(), 1u);
+  const std::vector<int>& swap = body.subject_swaps[0];
+  const int n = one.num_markers();
+  for (int m = 0; m < 2 * n; ++m) EXPECT_EQ(swap[m], m < n ? m + n : m - n) << m;
+  BodyModel other = one;
+  other.parts[1].local_mm[0] += Eigen::Vector3d(0, 0, 5);
+  EXPECT_TRUE(CompileBody(MakeSceneModel({{"alice", one}, {"carol", other}}).body, 0).subject_swaps.empty());
+  EXPECT_TRUE(CompileBody(one, 0).subject_swaps.empty());
 }
 
 }  // namespace

@@ -139,6 +139,11 @@ bool Labeler::SolveAndFill(Workspace* ws, const double* pts, int m, const LabelR
   if (evidence)
     WeighPartialEvidence(body_, ws->sets, m, options_.ambiguity_margin, &choice, &ws->body_ws, evidence,
                          &ws->relaxable);
+  // Identical subjects are interchangeable until a frame has labeled one of their parts: then
+  // the prior's tracks say which is which, and a rival exchanging them is a rival.
+  ws->body_ws.subjects_interchangeable = !body_.subject_swaps.empty();
+  if (prior != nullptr)
+    for (const PartResult& pr : prior->parts) ws->body_ws.subjects_interchangeable &= !pr.found && !pr.trackable;
   if (fast) {
     int64_t used = 0;
     const bool decided = FindAmbiguities(body_, ws->sets, m, choice, options_.ambiguity_margin, ws->nodes_left,
