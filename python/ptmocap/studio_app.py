@@ -364,19 +364,6 @@ def _check_output_file(path: Optional[str], key: str) -> None:
             raise ConfigError(key, f"the folder {folder} of {path} does not exist")
 
 
-def _camera_dict(cam: _core.Camera) -> dict:
-    h = cam.head
-    return {
-        "id": cam.id,
-        "intrinsics": [float(v) for v in cam.intrinsics.to_params()],
-        "width": int(cam.intrinsics.width),
-        "height": int(cam.intrinsics.height),
-        "head": [float(v) for v in h.to_params()],
-        "pan_limits": [h.pan_limits.min, h.pan_limits.max],
-        "tilt_limits": [h.tilt_limits.min, h.tilt_limits.max],
-    }
-
-
 def _model_for(args: argparse.Namespace, cfg: StudioConfig, take, labels: Sequence[str]):
     from .label import BodyModel
     from .model_fit import fit_model, load_segments
@@ -497,7 +484,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     if [c.id for c in recon_cfg.cameras] != ids:
         raise ConfigError("--calibration", f"cameras {[c.id for c in recon_cfg.cameras]} differ "
                           f"from the studio's {ids}")
-    out["cameras"] = [_camera_dict(c) for c in recon_cfg.nominal_cameras()]
+    out["cameras"] = recon_cfg.nominal_cameras()  # _core.Camera, cast by the binary
     out["calibration"] = calibration or str(cfg.source)
     out["home"] = [list(c.home) for c in cfg.cameras]
 
@@ -532,7 +519,7 @@ def prepare(argv: Sequence[str]) -> dict[str, Any]:
     ]
     if args.source in ("sim", "replay"):
         true_cams = cfg.true_cameras()
-        out["true_cameras"] = [_camera_dict(c.to_core()) for c in true_cams]
+        out["true_cameras"] = [c.to_core() for c in true_cams]
         out["sim_options"] = simstudio._studio_options(cfg)
         motors = []
         for c in cfg.cameras:

@@ -56,56 +56,6 @@ std::string ExeDir() {
   return p.substr(0, p.find_last_of('/'));
 }
 
-Camera CameraFrom(const py::handle& d) {
-  Intrinsics in = Intrinsics::FromParams(d["intrinsics"].cast<std::vector<double>>().data(),
-                                         d["width"].cast<int>(), d["height"].cast<int>());
-  PanTiltHead head;
-  head.SetParams(d["head"].cast<std::vector<double>>().data());
-  const auto pl = d["pan_limits"].cast<std::vector<double>>();
-  const auto tl = d["tilt_limits"].cast<std::vector<double>>();
-  head.pan_limits = {pl[0], pl[1]};
-  head.tilt_limits = {tl[0], tl[1]};
-  return Camera(d["id"].cast<std::string>(), in, head);
-}
-
-template <typename T>
-T Attr(const py::handle& o, const char* name) {
-  return o.attr(name).cast<T>();
-}
-
-label::BodyModel ModelFrom(const py::handle& o) {
-  label::BodyModel m;
-  m.marker_names = Attr<std::vector<std::string>>(o, "marker_names");
-  for (const auto& p : o.attr("parts")) {
-    label::PartModel pm;
-    pm.name = Attr<std::string>(p, "name");
-    pm.markers = Attr<std::vector<int>>(p, "markers");
-    const auto local = py::array_t<double, py::array::c_style | py::array::forcecast>(p.attr("local_mm"));
-    for (py::ssize_t i = 0; i < local.shape(0); ++i)
-      pm.local_mm.emplace_back(local.at(i, 0), local.at(i, 1), local.at(i, 2));
-    pm.tolerance_mm = Attr<double>(p, "tolerance_mm");
-    m.parts.push_back(std::move(pm));
-  }
-  for (const auto& l : o.attr("links")) {
-    label::LinkModel lm;
-    lm.part_a = Attr<int>(l, "part_a");
-    lm.part_b = Attr<int>(l, "part_b");
-    for (const auto& b : l.attr("bands"))
-      lm.bands.push_back({Attr<int>(b, "marker_a"), Attr<int>(b, "marker_b"), Attr<double>(b, "min_mm"),
-                          Attr<double>(b, "max_mm")});
-    m.links.push_back(std::move(lm));
-  }
-  for (const auto& e : o.attr("extras")) {
-    label::ExtraModel em;
-    em.marker = Attr<int>(e, "marker");
-    for (const auto& b : e.attr("bands"))
-      em.bands.push_back({Attr<int>(b, "part"), Attr<int>(b, "marker"), Attr<double>(b, "min_mm"),
-                          Attr<double>(b, "max_mm")});
-    m.extras.push_back(std::move(em));
-  }
-  return m;
-}
-
 // The tracking controller of ptm/hw (prediction over the latency, inverse pointing through the
 // DH chain, velocity/acceleration limits, dead-band, search when lost) driving the head system.
 class HwTracker : public studio::Tracker {
@@ -266,14 +216,17 @@ int Run(const py::dict& spec) {
   const std::string source_kind = spec["args"]["source"].cast<std::string>();
 
   std::vector<Camera> cameras;
-  for (const auto& c : spec["cameras"]) cameras.push_back(CameraFrom(c));
+  // ptmocap.Camera objects themselves (intrinsics, DH head, joint limits): cast, not read by key.
+  for (const auto& c : spec["cameras"]) cameras.push_back(c.cast<Camera>());
   std::vector<Eigen::Vector2d> home;
   for (const auto& h : spec["home"]) {
     const auto v = h.cast<std::vector<double>>();
     home.emplace_back(v[0], v[1]);
   }
   for (size_t i = 0; i < cameras.size(); ++i) cameras[i].SetAngles(home[i].x(), home[i].y());
-  label::BodyModel model = ModelFrom(spec["model"]);
+  // The body model as ptmocap.label.BodyModel.to_core() built it, every field (per-marker
+  // tolerances and noise, joints, rotation priors, up) as `ptmocap label` uses it.
+  label::BodyModel model = spec["model"].cast<label::BodyModel>();
   const auto truth_to_model = spec["truth_to_model"].cast<std::vector<int>>();
 
   studio::SourceFaults faults;
@@ -292,7 +245,7 @@ int Run(const py::dict& spec) {
   int num_markers = 0;
   if (source_kind == "sim" || source_kind == "replay") {
     std::vector<Camera> truth;
-    for (const auto& c : spec["true_cameras"]) truth.push_back(CameraFrom(c));
+    for (const auto& c : spec["true_cameras"]) truth.push_back(c.cast<Camera>());
     for (const auto& m : spec["motors"]) {
       const py::tuple t = m.cast<py::tuple>();
       motors.push_back({t[0].cast<sim::MotorAxisOptions>(), t[1].cast<sim::MotorAxisOptions>()});
