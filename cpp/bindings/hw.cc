@@ -23,7 +23,10 @@ namespace ptm::bindings {
 using namespace ptm::hw;  // NOLINT
 
 namespace {
-py::tuple CheckTuple(bool ok, const std::string& why) { return py::make_tuple(ok, why); }
+// check() as every bound options struct has it (BindOptions): None, or ValueError with the why.
+void CheckOrRaise(bool ok, const std::string& why) {
+  if (!ok) throw py::value_error(why);
+}
 using GilFree = py::call_guard<py::gil_scoped_release>;
 
 // A DriverClient read as Python sees it: (HwStatus, the reading), the GIL released while the
@@ -154,8 +157,7 @@ void BindHw(py::module_& m) {
       .def_readwrite("max_position_rad", &RegisterMap::max_position_rad)
       .def("check", [](const RegisterMap& r) {
         std::string why;
-        const bool ok = r.Check(&why);
-        return CheckTuple(ok, why);
+        CheckOrRaise(r.Check(&why), why);
       });
 
   py::class_<Status>(m, "HwStatus")
@@ -185,8 +187,7 @@ void BindHw(py::module_& m) {
       .def("endpoint", &DriverOptions::Endpoint)
       .def("check", [](const DriverOptions& o) {
         std::string why;
-        const bool ok = o.Check(&why);
-        return CheckTuple(ok, why);
+        CheckOrRaise(o.Check(&why), why);
       });
 
   py::class_<LatchReading>(m, "LatchReading", "A driver's position latch (DriverClient.read_latch)")
@@ -334,8 +335,7 @@ void BindHw(py::module_& m) {
       .def_readwrite("enable_settle_ms", &HeadLinkOptions::enable_settle_ms)
       .def("check", [](const HeadLinkOptions& o) {
         std::string why;
-        const bool ok = o.Check(&why);
-        return CheckTuple(ok, why);
+        CheckOrRaise(o.Check(&why), why);
       });
 
   py::class_<HeadLink>(m, "HeadLink", "One camera's pan-tilt head: driver link + ok/unknown/reconnecting state")

@@ -2796,7 +2796,7 @@ class RegisterMap:
         ...
     def __init__(self) -> None:
         ...
-    def check(self) -> tuple:
+    def check(self) -> None:
         ...
     @property
     def control_disable(self) -> int:
@@ -2877,7 +2877,7 @@ class DriverOptions:
     serial_device: str
     def __init__(self) -> None:
         ...
-    def check(self) -> tuple:
+    def check(self) -> None:
         ...
     def endpoint(self) -> str:
         ...
@@ -3247,7 +3247,7 @@ class HeadLinkOptions:
     use_driver_clock: bool
     def __init__(self) -> None:
         ...
-    def check(self) -> tuple:
+    def check(self) -> None:
         ...
     @property
     def backoff_factor(self) -> float:

@@ -210,12 +210,14 @@ def register_map_from_dict(
         if not lo < hi:
             raise ConfigError(p, f"need min < max, got [{lo}, {hi}]", source)
         m.min_position_rad, m.max_position_rad = math.radians(lo), math.radians(hi)
-    ok, why = m.check()
-    if not ok:
+    try:
+        m.check()
+    except ValueError as e:
+        why = str(e)
         key, _, message = why.partition(": ")
         if message and " " not in key:
-            raise ConfigError(f"{path}.{_YAML_KEYS.get(key, key)}", message, source)
-        raise ConfigError(path, why, source)
+            raise ConfigError(f"{path}.{_YAML_KEYS.get(key, key)}", message, source) from None
+        raise ConfigError(path, why, source) from None
     return m
 
 
@@ -284,10 +286,11 @@ def driver_options(
     o.pan_unit, o.tilt_unit = d.pan_unit, d.tilt_unit
     o.response_timeout_ms = d.response_timeout_ms
     o.retries = d.retries
-    ok, why = o.check()
-    if not ok:
+    try:
+        o.check()
+    except ValueError as e:
         where = f"cameras[{index}].driver" if index is not None else f"camera '{cam.id}' driver"
-        raise ConfigError(where, why)
+        raise ConfigError(where, str(e)) from None
     return o
 
 
@@ -304,9 +307,10 @@ def head_link_options(cam: CameraConfig, **overrides: Any) -> _core.HeadLinkOpti
         if not hasattr(o, k):
             raise TypeError(f"head_link_options: unknown option {k!r}")
         setattr(o, k, v)
-    ok, why = o.check()
-    if not ok:
-        raise ValueError(f"head_link_options (camera '{cam.id}'): {why}")
+    try:
+        o.check()
+    except ValueError as e:
+        raise ValueError(f"head_link_options (camera '{cam.id}'): {e}") from None
     return o
 
 

@@ -484,3 +484,17 @@ def test_the_latch_reads_through_the_binding():
         assert plain.connect().ok
         assert "no position latch" in plain.arm_latch(_core.Axis.PAN).message
         plain.close()
+
+
+@pytest.mark.parametrize("make, field, bad", [
+    (_core.DriverOptions, "port", 0),
+    (_core.RegisterMap.default, "target_position", _core.RegisterField()),
+    (_core.HeadLinkOptions, "history_size", 1),
+])
+def test_hw_options_check_as_every_bound_struct(make, field, bad):
+    """check() is the bindings' one convention: None when valid, else ValueError naming it."""
+    o = make()
+    assert o.check() is None
+    setattr(o, field, bad)
+    with pytest.raises(ValueError, match=field):
+        o.check()
