@@ -69,6 +69,39 @@ def test_fixed_genicam_cameras_are_posed_for_reconstruction(tmp_path):
     assert all(h["pose_unknown"] > 0 for h in rep["heads"]), rep["heads"]
 
 
+def test_a_fixed_camera_beside_one_on_a_driven_head(tmp_path):
+    """cam0 fixed (protocol none), cam1 on a pan-tilt head whose driver is a simulated Modbus
+    server: both cameras' frames are used, cam0 at its home pose, cam1 at its encoders'."""
+    from ptmocap import hw
+    from ptmocap.config import load_studio_config
+    from ptmocap.studio_take import CAMERA_USED, read_studio_take
+
+    with hw.SimDrivers(load_studio_config(CONFIG)) as drivers:
+        cfg = tmp_path / "mixed.yaml"
+        head, tail = CONFIG.read_text().rsplit("protocol: none, host: 127.0.0.1, port: 5021", 1)
+        cfg.write_text(head + f"protocol: sim, host: 127.0.0.1, port: {drivers.port('cam1')}"
+                       + tail)
+        report = tmp_path / "mixed.json"
+        r = subprocess.run([studio_binary(), "--quiet", "--no-stream", "--config", str(cfg),
+                            "--seconds", "2", "--take-dir", str(tmp_path / "take"),
+                            "--report-json", str(report)],
+                           capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    heads = {h["id"]: h for h in json.loads(report.read_text())["heads"]}
+    assert heads["cam0"]["pose_unknown"] == 0 and heads["cam0"]["waits"] == 0
+    take = read_studio_take(tmp_path / "take" / "take.ptmt")
+    used = {c: [f.cameras[c] for f in take.frames if f.cameras[c].state == CAMERA_USED]
+            for c in (0, 1)}
+    n = len(take.frames)
+    # cam0 needs nothing but its image; cam1 also its driver's samples (how many frames they
+    # cover depends on the machine's load: only that they come is checked).
+    assert len(used[0]) == n - heads["cam0"]["late"] - heads["cam0"]["no_image"] > 0, heads
+    assert used[1] and sum(len(c.encoder) for c in used[1]) > 0, heads
+    assert all(len(c.encoder) == 1 for c in used[0])  # its pose, stamped at each exposure
+    home_tilt = math.radians(31.218403)
+    assert all(abs(c.tilt_rad - home_tilt) < 1e-9 for c in used[0])
+
+
 def test_genicam_block_is_the_cpp_options_struct(tmp_path):
     """cameras[i].genicam is ptm::camera::GenicamOptions itself: loaded from the file, every
     field written back, a bad key named by its path; a simulated camera has no id and loads."""
