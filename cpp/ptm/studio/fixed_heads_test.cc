@@ -20,17 +20,7 @@ std::vector<double> Motion(int frames) {
   return out;
 }
 
-label::BodyModel Model() {
-  label::BodyModel m;
-  m.marker_names = {"A0", "A1", "A2", "A3"};
-  label::PartModel a;
-  a.name = "a";
-  a.markers = {0, 1, 2, 3};
-  a.local_mm = {{0, 0, 0}, {130, 0, 0}, {20, 95, 0}, {40, 30, 70}};
-  a.tolerance_mm = 4.0;
-  m.parts = {a};
-  return m;
-}
+label::BodyModel Model() { return testing::OnePartModel(); }
 
 // The simulated studio's frames as a live camera would deliver them: images, no encoder samples.
 std::unique_ptr<MemoryReplaySource> LiveLikeFrames(const std::vector<Camera>& cams, int n) {

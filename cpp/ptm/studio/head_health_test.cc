@@ -23,20 +23,7 @@
 namespace ptm::studio {
 namespace {
 
-label::BodyModel Model() {
-  label::BodyModel m;
-  m.marker_names = {"A0", "A1", "A2", "A3"};
-  label::PartModel a;
-  a.name = "a";
-  const double local[4][3] = {{0, 0, 0}, {130, 0, 0}, {20, 95, 0}, {40, 30, 70}};
-  for (int i = 0; i < 4; ++i) {
-    a.markers.push_back(i);
-    a.local_mm.emplace_back(local[i][0], local[i][1], local[i][2]);
-  }
-  a.tolerance_mm = 4.0;
-  m.parts = {a};
-  return m;
-}
+label::BodyModel Model() { return testing::OnePartModel(); }
 
 // Frames of an in-process render (the heads at home, where the Modbus motors hold too) with the
 // exposure stamped on the drivers' clock as described above; begins the fault at `fault_frame`.

@@ -6,8 +6,22 @@
 #include <vector>
 
 #include "ptm/geometry/camera.h"
+#include "ptm/label/body_model.h"
 
 namespace ptm::studio::testing {
+
+// One rigid part "a" of four markers A0..A3 (tolerance 4 mm), the studio tests' subject.
+inline label::BodyModel OnePartModel() {
+  label::BodyModel m;
+  m.marker_names = {"A0", "A1", "A2", "A3"};
+  label::PartModel a;
+  a.name = "a";
+  a.markers = {0, 1, 2, 3};
+  a.local_mm = {{0, 0, 0}, {130, 0, 0}, {20, 95, 0}, {40, 30, 70}};
+  a.tolerance_mm = 4.0;
+  m.parts = {a};
+  return m;
+}
 
 // `n` ceiling-mounted pan-tilt cameras on a 3 m ring, 3 m up, `spacing_rad` apart from 45 deg
 // (default: evenly round the ring), each aimed at (0, 0, 1000) mm.
