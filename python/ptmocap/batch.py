@@ -161,8 +161,9 @@ def _below(path: Path, folder: Path) -> bool:
 
 def _take_inputs(command: str, take: Path, options: dict) -> list[Path]:
     """The files a take's job reads: a change in any of them redoes it."""
-    if command == "label":
-        return [take, Path(options["model"])]
+    if command == "label":  # --model once per subject of a scene
+        models = options["model"]
+        return [take, *(Path(m) for m in (models if isinstance(models, list) else [models]))]
     folder = take.parent if take.suffix == ".ptmt" else take
     files = [folder / "take.ptmt" if take.suffix != ".ptmt" else take,
              Path(options.get("config") or folder / "studio.yaml"),

@@ -385,14 +385,15 @@ def test_write_error_is_loud_and_keeps_what_was_recorded(tmp_path, policy):
     assert (d / "report.txt").read_text() == out.split("take: ")[0]
 
 
-def test_faulted_drivers_are_shown_and_not_waited_for(tmp_path):
+@pytest.mark.parametrize("latch", [True, False])
+def test_faulted_drivers_are_shown_and_not_waited_for(tmp_path, latch):
     # Real Modbus servers: cam2's driver drops its connections for 1 s, cam4's servos are turned
     # off by a second client for 1 s. cam2 is not waited for while its link is down; cam4 still
     # answers (pose known) and shows as disabled; neither stops the run.
     js = tmp_path / "r.json"
     r = _run("--seconds", "3", "--no-record", "--every-frame", "--status-interval", "0.1",
              "--fault-driver", "cam2:disconnect:1:1", "--fault-driver", "cam4:disable:1:1",
-             "--report-json", str(js))
+             "--report-json", str(js), *([] if latch else ["--no-head-latch"]))
     assert r.returncode == 0, r.stderr
     for cam, kind in (("cam2", "disconnect"), ("cam4", "disable")):
         assert re.search(rf"fault injected: {cam} driver {kind} begins at [\d.]+ s", r.stderr)
@@ -400,7 +401,13 @@ def test_faulted_drivers_are_shown_and_not_waited_for(tmp_path):
     figures = json.loads(js.read_text())
     assert figures["processed"] == 786
     heads = {h["id"]: h for h in figures["heads"]}
-    assert heads["cam2"]["not_waited_unresponsive"] > 0
+    # Not waited for: with the drivers' position latch (the default map has one) cam2's frames
+    # are left out as soon as its latch read fails; without it, the encoder wait skips cam2.
+    if latch:
+        left_out = re.search(r"per head polled\+left out:.* cam2 \d+\+(\d+)", r.stdout)
+        assert left_out and int(left_out.group(1)) > 0, r.stdout
+    else:
+        assert heads["cam2"]["not_waited_unresponsive"] > 0
     assert heads["cam2"]["pose_unknown"] > 0
     assert re.search(r"  cam4 was:.* disabled", r.stdout), r.stdout
     assert re.search(r"  cam2 was:.* (unknown|reconnecting)", r.stdout), r.stdout

@@ -133,8 +133,9 @@ def _plan(B, command, options, args):
         check_labeler_options(dict(options["label_option"]), "--label-option")
     for key in ("model", "config"):  # files every take reads: missing is no take's fault
         given = options.get(key)
-        if given and not Path(given).is_file():
-            raise B.BatchError(f"{given}: no such file (--{key})")
+        for path in (given if isinstance(given, list) else [given] if given else []):  # label: one per subject
+            if not Path(path).is_file():
+                raise B.BatchError(f"{path}: no such file (--{key})")
     out_dir = None
     if args.output_dir:
         out_dir = Path(args.output_dir)
