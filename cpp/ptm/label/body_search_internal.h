@@ -35,8 +35,7 @@ inline constexpr double kJointSlackMm = 40.0;
 inline bool BandCorroborates(const CompiledBody::LinkRef& l, const Eigen::Vector3d* pos, const Eigen::Vector3d* other_pos,
                       double* d) {
   *d = (pos[l.local] - other_pos[l.other_local]).norm();
-  const double slack = kBandSlackMm + 0.25 * (l.max_mm - l.min_mm);
-  return *d >= l.min_mm - slack && *d <= l.max_mm + slack;
+  return *d >= l.corroborate_min_mm && *d <= l.corroborate_max_mm;
 }
 
 // Whether candidate c of part p fits the parts already chosen in ws->chosen; *link_gain is the

@@ -55,6 +55,8 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
       const float lo = static_cast<float>(band.min_mm), hi = static_cast<float>(band.max_mm);
       const double slack = kBandSlackMm + 0.25 * (band.max_mm - band.min_mm);
       double reject_lo = band.min_mm - slack, reject_hi = band.max_mm + slack;
+      const double fslack = kBandSlackMm + 0.25 * (hi - lo);  // of the stored (float) band
+      const double corroborate_lo = lo - fslack, corroborate_hi = hi + fslack;
       // A pinning joint: the markers lie at fixed distances ra, rb from it, so in any posture
       // |a - b| is within [|ra - rb|, ra + rb], +- the joint's and the markers' tolerances.
       for (const LinkJoint& joint : link.joints) {
@@ -67,8 +69,8 @@ CompiledBody CompileBody(const BodyModel& model, int max_triangles) {
         reject_hi = std::max(reject_hi, ra + rb + loose);
       }
       const float rlo = static_cast<float>(reject_lo), rhi = static_cast<float>(reject_hi);
-      body.links[link.part_a].push_back({link.part_b, va, vb, lo, hi, rlo, rhi});
-      body.links[link.part_b].push_back({link.part_a, vb, va, lo, hi, rlo, rhi});
+      body.links[link.part_a].push_back({link.part_b, va, vb, lo, hi, rlo, rhi, corroborate_lo, corroborate_hi});
+      body.links[link.part_b].push_back({link.part_a, vb, va, lo, hi, rlo, rhi, corroborate_lo, corroborate_hi});
     }
   for (const LinkModel& link : model.links)
     for (const LinkJoint& joint : link.joints) {

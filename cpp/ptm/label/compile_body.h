@@ -23,6 +23,9 @@ struct CompiledBody {
     // Beyond this the pair is impossible: the band plus its slack, widened to what a pinning
     // joint of the link allows in any posture (the band itself is one posture's range).
     float reject_min_mm, reject_max_mm;
+    // The band widened by its slack (kBandSlackMm + a quarter of its width): within it the
+    // link corroborates (BandCorroborates).
+    double corroborate_min_mm, corroborate_max_mm;
   };
   struct JointRef {
     int other_part;
