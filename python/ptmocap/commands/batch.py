@@ -24,20 +24,15 @@ import sys
 import time
 from pathlib import Path
 
+from ._args import whole_number
+
 __all__ = ["register", "run"]
 
 # The single command's own arguments the batch sets per take (or leaves unset) itself.
 _PER_TAKE = {"take", "input", "output", "assignments", "quiet", "help", "func"}
 
 
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
-    return v
+_count = whole_number(0)
 
 
 def _single_parser(name: str) -> argparse.ArgumentParser:
@@ -132,8 +127,8 @@ def _plan(B, command, options, args):
 
         check_labeler_options(dict(options["label_option"]), "--label-option")
     for key in ("model", "config"):  # files every take reads: missing is no take's fault
-        given = options.get(key)
-        for path in (given if isinstance(given, list) else [given] if given else []):  # label: one per subject
+        given = options.get(key)  # label's --model: one per subject of a scene
+        for path in (given if isinstance(given, list) else [given] if given else []):
             if not Path(path).is_file():
                 raise B.BatchError(f"{path}: no such file (--{key})")
     out_dir = None

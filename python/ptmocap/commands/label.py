@@ -39,17 +39,12 @@ import time
 
 import numpy as np
 
+from ._args import whole_number
+
 __all__ = ["register", "run"]
 
 
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
+_positive = whole_number(1)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
